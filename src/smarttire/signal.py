@@ -1,0 +1,216 @@
+"""Pure signal functions: filtering, resampling to the angle domain, integration.
+
+Every function takes arrays and the sample rate (or the revolution's period) as
+arguments; none keeps state. Units are SI: accelerations in m/s², times in s,
+displacements in m.
+
+The paper's radial and lateral deflections come from integrating an
+acceleration twice "in conjunction with" a high-pass filter, per wheel turn
+(Singh & Taheri, section 4.1, Figures 7–8). A wheel turn is periodic, so the
+exact form of that operation is in the angle domain: resample the revolution
+to a fixed number of points, take its discrete Fourier series, drop the lowest
+harmonics (the mean is the sensor's offset and the centripetal term; the first
+harmonic is gravity and offset drift), and divide each remaining harmonic by
+``-(k·2π/period)²``. :func:`double_integrate_periodic` does that;
+:func:`double_integrate_highpass` is the time-domain filter-and-integrate
+chain of the paper's Figure 7, kept for comparison and for Figure 8.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.signal
+
+__all__ = [
+    "double_integrate_highpass",
+    "double_integrate_periodic",
+    "highpass",
+    "highpass_periodic",
+    "lowpass",
+    "resample_uniform",
+]
+
+
+def highpass(x: np.ndarray, sample_rate: float, cutoff: float, order: int = 4) -> np.ndarray:
+    """Zero-phase Butterworth high-pass filter.
+
+    Parameters
+    ----------
+    x : ndarray
+        Signal, sampled uniformly.
+    sample_rate : float
+        Samples per second [Hz].
+    cutoff : float
+        -3 dB frequency of each pass [Hz]; must be below the Nyquist frequency.
+    order : int
+        Filter order of each pass (forward and backward: the effective order is
+        twice this).
+
+    Returns
+    -------
+    ndarray
+        The filtered signal, same shape as ``x``.
+    """
+    _check_cutoff(cutoff, sample_rate)
+    sos = scipy.signal.butter(order, cutoff, btype="highpass", fs=sample_rate, output="sos")
+    return np.asarray(scipy.signal.sosfiltfilt(sos, x))
+
+
+def lowpass(x: np.ndarray, sample_rate: float, cutoff: float, order: int = 4) -> np.ndarray:
+    """Zero-phase Butterworth low-pass filter (arguments as :func:`highpass`)."""
+    _check_cutoff(cutoff, sample_rate)
+    sos = scipy.signal.butter(order, cutoff, btype="lowpass", fs=sample_rate, output="sos")
+    return np.asarray(scipy.signal.sosfiltfilt(sos, x))
+
+
+def _check_cutoff(cutoff: float, sample_rate: float) -> None:
+    if not 0 < cutoff < sample_rate / 2:
+        raise ValueError(
+            f"cutoff {cutoff} Hz must lie between 0 and the Nyquist frequency "
+            f"{sample_rate / 2} Hz"
+        )
+
+
+def resample_uniform(
+    time: np.ndarray, x: np.ndarray, start: float, stop: float, n_points: int
+) -> np.ndarray:
+    """Linear interpolation of ``x(time)`` onto ``n_points`` uniform points in [start, stop).
+
+    Used to put one revolution on a fixed grid of angles: with the revolution
+    cut from one contact patch centre to the next, point ``j`` lies at the
+    fraction ``j / n_points`` of the revolution.
+
+    Parameters
+    ----------
+    time : ndarray
+        Sample times [s], increasing.
+    x : ndarray
+        Samples, same length as ``time``.
+    start, stop : float
+        The interval to resample [s]; ``stop`` itself is excluded, since a
+        periodic grid's last point is its first.
+    n_points : int
+        Number of output points.
+    """
+    grid = start + (stop - start) * np.arange(n_points) / n_points
+    return np.interp(grid, time, x)
+
+
+def highpass_periodic(x: np.ndarray, n_drop: int = 1) -> np.ndarray:
+    """Remove harmonics 0..``n_drop`` of a signal that is one period long.
+
+    Parameters
+    ----------
+    x : ndarray
+        One period of a periodic signal on a uniform grid (last axis).
+    n_drop : int
+        Highest harmonic removed: 0 removes the mean only, 1 also the
+        once-per-revolution sinusoid.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> phi = 2 * np.pi * np.arange(64) / 64
+    >>> y = highpass_periodic(3.0 + 2.0 * np.cos(phi) + np.cos(5 * phi), n_drop=1)
+    >>> bool(np.allclose(y, np.cos(5 * phi)))
+    True
+    """
+    spectrum = np.fft.rfft(x, axis=-1)
+    spectrum[..., : n_drop + 1] = 0.0
+    return np.fft.irfft(spectrum, n=x.shape[-1], axis=-1)
+
+
+def double_integrate_periodic(acc: np.ndarray, period: float, n_drop: int = 1) -> np.ndarray:
+    """Displacement whose second time derivative is ``acc``, for one revolution.
+
+    The revolution is taken as periodic and run at constant speed: ``acc`` is
+    one period on a uniform grid of ``n`` points spanning ``period`` seconds.
+    Harmonic ``k`` of the result is harmonic ``k`` of ``acc`` divided by
+    ``-(2πk/period)²``; harmonics 0..``n_drop`` are set to zero (they hold the
+    sensor's offset, the centripetal term, gravity and offset drift, none of
+    which is deflection, and an integral of a constant is unbounded). This is
+    the high-pass-then-integrate-twice chain of Singh & Taheri, section 4.1,
+    Figure 7, done exactly in the frequency domain.
+
+    Parameters
+    ----------
+    acc : ndarray
+        Acceleration over one revolution on a uniform grid [m/s²] (last axis;
+        a 2-D array holds one revolution per row).
+    period : float or ndarray
+        Duration of the revolution [s] (one per row for a 2-D ``acc``).
+    n_drop : int
+        Highest harmonic removed (default 1).
+
+    Returns
+    -------
+    ndarray
+        Displacement [m] with zero mean, same shape as ``acc``.
+
+    Examples
+    --------
+    A displacement ``d(t) = D cos(2π·3t/T)`` has ``d'' = -(2π·3/T)² d``:
+
+    >>> import numpy as np
+    >>> T, n = 0.1, 256
+    >>> t = T * np.arange(n) / n
+    >>> d = 0.002 * np.cos(2 * np.pi * 3 * t / T)
+    >>> acc = -(2 * np.pi * 3 / T) ** 2 * d
+    >>> bool(np.allclose(double_integrate_periodic(acc, T), d))
+    True
+    """
+    acc = np.asarray(acc, dtype=np.float64)
+    n = acc.shape[-1]
+    if n_drop < 0:
+        raise ValueError("n_drop must be 0 or more")
+    spectrum = np.fft.rfft(acc, axis=-1)
+    k = np.arange(spectrum.shape[-1], dtype=np.float64)
+    period_arr = np.asarray(period, dtype=np.float64)
+    if period_arr.ndim:
+        period_arr = period_arr[..., np.newaxis]
+    omega = 2.0 * np.pi * k / period_arr
+    with np.errstate(divide="ignore", invalid="ignore"):
+        gain = np.where(k > n_drop, -1.0 / omega**2, 0.0)
+    return np.fft.irfft(spectrum * gain, n=n, axis=-1)
+
+
+def double_integrate_highpass(
+    acc: np.ndarray, sample_rate: float, cutoff: float | None, order: int = 2
+) -> np.ndarray:
+    """Time-domain double integration, with or without high-pass filtering.
+
+    The chain of Singh & Taheri, Figure 7: high-pass the acceleration, integrate
+    (trapezoid) to velocity, high-pass, integrate to displacement, high-pass.
+    With ``cutoff=None`` no filter is applied, which shows the drift of
+    Figure 8a: a bias ``b`` grows into ``b·t²/2``.
+
+    Parameters
+    ----------
+    acc : ndarray
+        Acceleration [m/s²], uniformly sampled.
+    sample_rate : float
+        [Hz].
+    cutoff : float or None
+        High-pass cutoff [Hz]; below the revolution frequency so the contact
+        patch's shape passes, above the drift.
+    order : int
+        Butterworth order of each high-pass.
+
+    Returns
+    -------
+    ndarray
+        Displacement [m].
+    """
+    dt = 1.0 / sample_rate
+
+    def integrate(y: np.ndarray) -> np.ndarray:
+        out = np.empty_like(y)
+        out[0] = 0.0
+        out[1:] = np.cumsum(0.5 * (y[1:] + y[:-1])) * dt
+        return out
+
+    def filt(y: np.ndarray) -> np.ndarray:
+        return y if cutoff is None else highpass(y, sample_rate, cutoff, order)
+
+    acc = np.asarray(acc, dtype=np.float64)
+    return filt(integrate(filt(integrate(filt(acc)))))
