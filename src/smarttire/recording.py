@@ -8,15 +8,20 @@ files lives in :mod:`smarttire.io`.
 
 from __future__ import annotations
 
+import builtins
 import copy
+import difflib
 import json
+import numbers
 from collections.abc import Iterator, Mapping, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
 
 from smarttire.errors import DataError, MissingInputError
+
+if TYPE_CHECKING:  # pandas is imported only when a DataFrame is asked for
+    import pandas as pd
 
 FORMAT_NAME = "smarttire-recording"
 FORMAT_VERSION = 1
@@ -56,6 +61,10 @@ _RESERVED_KEYS = ("format", "version", "sample_rate")
 
 #: A step in time longer than this many sample periods is a gap.
 GAP_FACTOR = 1.5
+
+#: Start of the processing-history entry a reader writes when it had to infer
+#: the sample rate from the time column (no metadata said it).
+SAMPLE_RATE_INFERRED = "sample_rate inferred"
 
 
 class Recording:
@@ -225,6 +234,75 @@ class Recording:
                 counts[name] = n
         return counts
 
+    @property
+    def sample_rate_inferred(self) -> bool:
+        """True when a reader inferred :attr:`sample_rate` from the time column.
+
+        Readers say so in the processing history (an entry starting with
+        :data:`SAMPLE_RATE_INFERRED`), so it survives being written and read again.
+        """
+        return any(step.startswith(SAMPLE_RATE_INFERRED) for step in self.history)
+
+    def summary(self) -> dict[str, Any]:
+        """What ``smarttire info`` shows, as plain Python values.
+
+        Returns
+        -------
+        dict
+            ``n_samples``; ``duration`` [s]; ``sample_rate`` [Hz];
+            ``sample_rate_inferred``; ``n_gaps`` and ``longest_gap`` [s] (the
+            longest step between samples that is a gap, 0.0 when there is none);
+            ``channels``: per channel its ``unit``, ``n_nan``, ``min`` and
+            ``max`` (None when all NaN); ``ranges``: per input or label that the
+            recording has (``pressure``, ``speed``, ``load``, ``slip_angle``,
+            ``tread_depth``, ``temperature``) its ``unit``, ``source``
+            ("column" or "constant"), ``min`` and ``max``; ``metadata``;
+            ``processing`` (the history).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> t = np.array([0.0, 0.001, 0.002, 0.005])
+        >>> rec = Recording({"time": t, "acc_radial": [1.0, np.nan, 3.0, 4.0],
+        ...                  "acc_tangential": np.zeros(4)}, 1000.0, {"load": 4000.0})
+        >>> s = rec.summary()
+        >>> s["n_gaps"], round(s["longest_gap"], 6), s["channels"]["acc_radial"]["n_nan"]
+        (1, 0.003, 1)
+        >>> s["ranges"]["load"]["source"], s["ranges"]["load"]["min"]
+        ('constant', 4000.0)
+        """
+        gaps = self.gaps()
+        steps = np.diff(self.time)
+        channels: dict[str, dict[str, Any]] = {}
+        for name, column in self._channels.items():
+            finite = column[~np.isnan(column)]
+            channels[name] = {
+                "unit": self.unit(name),
+                "n_nan": int(column.size - finite.size),
+                "min": float(finite.min()) if finite.size else None,
+                "max": float(finite.max()) if finite.size else None,
+            }
+        ranges: dict[str, dict[str, Any]] = {}
+        for name in CONSTANT_CHANNELS:
+            if name in self._channels:
+                ranges[name] = {"unit": self.unit(name), "source": "column",
+                                "min": channels[name]["min"], "max": channels[name]["max"]}
+            elif self.constant(name) is not None:
+                ranges[name] = {"unit": self.unit(name), "source": "constant",
+                                "min": self.constant(name), "max": self.constant(name)}
+        return {
+            "n_samples": self.n_samples,
+            "duration": self.duration,
+            "sample_rate": self.sample_rate,
+            "sample_rate_inferred": self.sample_rate_inferred,
+            "n_gaps": int(gaps.size),
+            "longest_gap": float(steps[gaps].max()) if gaps.size else 0.0,
+            "channels": channels,
+            "ranges": ranges,
+            "metadata": copy.deepcopy(self.metadata),
+            "processing": list(self.history),
+        }
+
     # -- derived recordings ---------------------------------------------------
     def slice(self, start: float | None = None, stop: float | None = None) -> Recording:
         """The samples with ``start <= time < stop`` [s], as a new recording."""
@@ -232,7 +310,7 @@ class Recording:
         hi = self.n_samples if stop is None else int(np.searchsorted(self.time, stop, "left"))
         return self.take(slice(lo, hi), f"slice(start={start}, stop={stop})")
 
-    def take(self, index: slice | np.ndarray, step: str | None = None) -> Recording:
+    def take(self, index: builtins.slice | np.ndarray, step: str | None = None) -> Recording:
         """A new recording of the samples at ``index`` (a slice or an index array)."""
         columns = {name: column[index] for name, column in self._channels.items()}
         history = [*self.history, step or "take"]
@@ -253,6 +331,8 @@ class Recording:
     # -- tables and metadata --------------------------------------------------
     def to_dataframe(self) -> pd.DataFrame:
         """The columns as a :class:`pandas.DataFrame` (metadata in ``df.attrs``)."""
+        import pandas as pd
+
         df = pd.DataFrame(self._channels)
         df.attrs["smarttire"] = self.metadata_json()
         return df
@@ -338,13 +418,27 @@ def metadata_from_text(text: str) -> dict[str, Any]:
     return meta
 
 
+def _json_default(value: Any) -> Any:
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    raise TypeError(f"{type(value).__name__} {value!r} is not JSON serialisable")
+
+
 def _validate_channels(channels: Mapping[str, Any]) -> dict[str, np.ndarray]:
     missing = [name for name in REQUIRED_CHANNELS if name not in channels]
     if missing:
         found = ", ".join(map(str, channels)) or "none"
+        hints = []
+        for name in missing:
+            close = difflib.get_close_matches(name, [str(c) for c in channels], n=1)
+            if close:
+                hints.append(f"{close[0]!r} for {name!r}?")
+        hint = f" (did you mean {' '.join(hints)})" if hints else ""
         raise DataError(
             f"missing column{'s' if len(missing) > 1 else ''} {', '.join(missing)}; "
-            f"found columns: {found}"
+            f"found columns: {found}{hint}"
         )
     out: dict[str, np.ndarray] = {}
     # Contract channels first, in the contract's order, then the others as given.
@@ -396,17 +490,31 @@ def _validate_sample_rate(sample_rate: Any) -> float:
 def _validate_metadata(
     metadata: Mapping[str, Any], channels: Mapping[str, np.ndarray]
 ) -> dict[str, Any]:
-    meta = copy.deepcopy(dict(metadata))
+    if not isinstance(metadata, Mapping):
+        raise DataError("metadata must be a mapping (a JSON object)")
+    if "processing" in metadata:
+        raise DataError(
+            "'processing' is not metadata; pass the processing history as 'history'"
+        )
+    for name in CONSTANT_CHANNELS:
+        if name in metadata:
+            value = metadata[name]
+            if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Real):
+                raise DataError(f"metadata constant {name!r} must be a number, not {value!r}")
+            if not np.isfinite(float(value)):
+                raise DataError(f"metadata constant {name!r} must be finite, not {value!r}")
+    # Metadata is stored as JSON in every format; normalise it through JSON here
+    # (tuples become lists, numpy scalars plain numbers) so a round trip through
+    # a file gives back an equal object, and so what cannot be stored fails now.
+    try:
+        meta = json.loads(json.dumps(dict(metadata), allow_nan=False, default=_json_default))
+    except (TypeError, ValueError) as exc:
+        raise DataError(f"metadata cannot be stored as JSON: {exc}") from None
     for key in _RESERVED_KEYS:
         meta.pop(key, None)
     for name in CONSTANT_CHANNELS:
         if name in meta:
-            value = meta[name]
-            if isinstance(value, bool) or not isinstance(value, int | float):
-                raise DataError(f"metadata constant {name!r} must be a number, not {value!r}")
-            if not np.isfinite(value):
-                raise DataError(f"metadata constant {name!r} must be finite")
-            meta[name] = float(value)
+            meta[name] = float(meta[name])
     units = meta.get("units", {})
     if not isinstance(units, Mapping):
         raise DataError("metadata 'units' must be an object of channel name to unit")

@@ -1,0 +1,153 @@
+"""Reading and writing recordings; the format is chosen by the file's extension.
+
+Each format lives in its own module with two functions, ``read(path) ->
+Recording`` and ``write(recording, path) -> None``; :data:`FORMATS` maps a file
+extension to that module's import name, so the modules (and their optional
+dependencies) are only imported when a file of that kind is used. A new format
+is one module and one call of :func:`register_format`::
+
+    register_format(".mf4", "smarttire.io.mdf")
+
+Examples
+--------
+>>> import numpy as np, smarttire
+>>> t = np.arange(4) / 1000.0
+>>> rec = smarttire.Recording({"time": t, "acc_radial": np.ones(4),
+...                            "acc_tangential": np.zeros(4)}, 1000.0)
+>>> import tempfile, pathlib
+>>> with tempfile.TemporaryDirectory() as tmp:
+...     path = smarttire.write(rec, pathlib.Path(tmp) / "run.parquet")
+...     smarttire.read(path).equals(rec)
+True
+"""
+
+from __future__ import annotations
+
+import errno
+import importlib
+import os
+from pathlib import Path
+from typing import Protocol, cast
+
+from smarttire.errors import DataError
+from smarttire.recording import Recording
+
+__all__ = ["FORMATS", "read", "register_format", "write"]
+
+
+class FormatModule(Protocol):
+    """What a format module provides."""
+
+    def read(self, path: Path) -> Recording:  # pragma: no cover - protocol
+        """Read the recording at ``path`` (which exists)."""
+        ...
+
+    def write(self, recording: Recording, path: Path) -> None:  # pragma: no cover
+        """Write ``recording`` to ``path``, atomically."""
+        ...
+
+
+#: File extension (lower case, with the dot) -> import name of its format module.
+FORMATS: dict[str, str] = {
+    ".parquet": "smarttire.io.parquet",
+    ".csv": "smarttire.io.csv",
+}
+
+
+def register_format(extension: str, module: str) -> None:
+    """Make ``read`` and ``write`` handle files ending in ``extension`` with ``module``.
+
+    Parameters
+    ----------
+    extension : str
+        File extension with its dot, e.g. ``".mf4"``; matched case-insensitively.
+    module : str
+        Import name of a module with ``read(path)`` and ``write(recording, path)``.
+    """
+    if not extension.startswith("."):
+        raise ValueError(f"extension must start with a dot, not {extension!r}")
+    FORMATS[extension.lower()] = module
+
+
+def format_module(path: str | os.PathLike[str]) -> FormatModule:
+    """The format module for ``path``, chosen by its extension.
+
+    Raises
+    ------
+    DataError
+        If no format is registered for the extension.
+    """
+    path = Path(path)
+    extension = path.suffix.lower()
+    name = FORMATS.get(extension)
+    if name is None:
+        known = ", ".join(sorted(FORMATS))
+        what = f"unknown file extension {extension!r}" if extension else "no file extension"
+        raise DataError(f"{what}; smarttire reads and writes {known}", str(path))
+    return cast(FormatModule, importlib.import_module(name))
+
+
+def read(path: str | os.PathLike[str]) -> Recording:
+    """Read a recording file (format by extension: ``.parquet``, ``.csv``, ...).
+
+    Parameters
+    ----------
+    path : str or path-like
+        The file.
+
+    Returns
+    -------
+    Recording
+
+    Raises
+    ------
+    DataError
+        If the extension is unknown or the file is not a valid recording; the
+        error names the file.
+    FileNotFoundError
+        If the file does not exist (other ``OSError`` if it cannot be read).
+    """
+    path = Path(path)
+    module = format_module(path)
+    if not path.exists():
+        raise FileNotFoundError(errno.ENOENT, "no such file", str(path))
+    if path.is_dir():
+        raise IsADirectoryError(errno.EISDIR, "is a directory, not a recording file", str(path))
+    try:
+        return module.read(path)
+    except DataError as exc:
+        named = exc.with_source(str(path))
+        if named is exc:
+            raise
+        raise named from exc
+
+
+def write(recording: Recording, path: str | os.PathLike[str]) -> Path:
+    """Write a recording (format by extension) and return the path written.
+
+    The file is written under a temporary name in the same folder and renamed
+    when complete, so a failure never leaves half a file. Missing parent
+    folders are created.
+
+    Parameters
+    ----------
+    recording : Recording
+    path : str or path-like
+        Where to write; ``.parquet`` or ``.csv`` (CSV also writes the sidecar
+        ``NAME.json``).
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
+    path = Path(path)
+    module = format_module(path)
+    try:
+        module.write(recording, path)
+    except DataError as exc:
+        named = exc.with_source(str(path))
+        if named is exc:
+            raise
+        raise named from exc
+    return path
