@@ -52,7 +52,8 @@ def read(path: Path) -> Recording:
     try:
         table = pq.read_table(path)
     except pa.ArrowException as exc:
-        raise DataError(f"not a readable Parquet file (truncated or corrupt?): {exc}") from None
+        reason = str(exc).replace(f"'{path}': ", "").replace(f"{path}: ", "")
+        raise DataError(f"not a readable Parquet file (truncated or corrupt?): {reason}") from None
     names = [str(n) for n in table.column_names]
     duplicates = sorted({n for n in names if names.count(n) > 1})
     if duplicates:

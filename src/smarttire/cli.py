@@ -1,0 +1,192 @@
+"""The ``smarttire`` command line (DESIGN.md section 5).
+
+The commands only parse arguments, call the library and print; they hold no
+logic. Errors are handled once, in :class:`SmarttireGroup`, for every command
+and sub-group below it:
+
+- a :class:`~smarttire.errors.DataError` (bad data) or an :class:`OSError` (a
+  missing or unreadable file) prints one line, ``smarttire: error: <file>:
+  <what is wrong>``, on stderr and exits with status 1;
+- bad usage is click's: a message and exit status 2;
+- ``--debug`` (or ``SMARTTIRE_DEBUG=1``) shows the full traceback instead.
+
+Adding a command is one of::
+
+    @main.command()
+    @click.argument("recording", type=RECORDING)
+    def estimate(recording: Path) -> None: ...
+
+    main.add_command(other_group)                          # imported now
+    main.add_lazy_command("simulate", "smarttire.simulate.cli:simulate")  # on use
+
+and it gets the error handling for free: raise ``DataError`` with the file as
+``source`` (``smarttire.read`` does that already) and let it propagate.
+"""
+
+from __future__ import annotations
+
+import errno
+import importlib
+import json
+import math
+from pathlib import Path
+from typing import Any, NoReturn
+
+import click
+
+from smarttire import __version__
+from smarttire.errors import DataError
+
+__all__ = ["RECORDING", "SmarttireGroup", "fail", "main"]
+
+#: The click type of a recording argument. Existence is checked by the reader,
+#: so that a missing file is a failure of the data (exit 1), as the contract says.
+RECORDING = click.Path(path_type=Path)
+
+
+def fail(message: str) -> NoReturn:
+    """Print ``smarttire: error: <message>`` (one line) on stderr and exit with status 1."""
+    click.echo(f"smarttire: error: {' '.join(message.split())}", err=True)
+    raise click.exceptions.Exit(1)
+
+
+def _describe_os_error(exc: OSError) -> str:
+    what = exc.strerror or str(exc)
+    return f"{exc.filename}: {what}" if exc.filename else what
+
+
+class SmarttireGroup(click.Group):
+    """A click group that turns bad data into one line on stderr and exit status 1.
+
+    It also loads sub-commands registered with :meth:`add_lazy_command` only
+    when they are used, so ``smarttire info`` does not import the simulator.
+    """
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.lazy_commands: dict[str, str] = {}
+
+    def add_lazy_command(self, name: str, import_path: str) -> None:
+        """Register ``module:attribute`` as the command ``name``, imported on first use."""
+        self.lazy_commands[name] = import_path
+
+    def list_commands(self, ctx: click.Context) -> list[str]:
+        return sorted({*super().list_commands(ctx), *self.lazy_commands})
+
+    def get_command(self, ctx: click.Context, cmd_name: str) -> click.Command | None:
+        command = super().get_command(ctx, cmd_name)
+        if command is None and cmd_name in self.lazy_commands:
+            module_name, _, attribute = self.lazy_commands[cmd_name].partition(":")
+            command = getattr(importlib.import_module(module_name), attribute)
+            if not isinstance(command, click.Command):
+                raise TypeError(f"{self.lazy_commands[cmd_name]} is not a click command")
+            self.add_command(command, cmd_name)
+        return command
+
+    def invoke(self, ctx: click.Context) -> Any:
+        try:
+            return super().invoke(ctx)
+        except DataError as exc:
+            if ctx.params.get("debug"):
+                raise
+            fail(str(exc))
+        except OSError as exc:
+            if exc.errno == errno.EPIPE or ctx.params.get("debug"):
+                raise  # click handles a closed pipe (``smarttire info x | head``)
+            fail(_describe_os_error(exc))
+
+
+@click.group(cls=SmarttireGroup, context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(__version__, "-V", "--version", prog_name="smarttire")
+@click.option(
+    "--debug",
+    is_flag=True,
+    envvar="SMARTTIRE_DEBUG",
+    help="Show the full traceback of an error instead of one line.",
+)
+def main(debug: bool) -> None:
+    """Tyre load, slip angle, contact patch length, tread depth and speed
+    from an in-tyre tri-axial accelerometer (Singh & Taheri)."""
+
+
+# -- info ------------------------------------------------------------------------
+
+
+def _number(value: float | None) -> str:
+    if value is None:
+        return "all NaN"
+    if math.isfinite(value) and value == int(value) and abs(value) < 1e15:
+        return str(int(value))
+    return f"{value:.6g}"
+
+
+def _table(rows: list[list[str]], right: set[int]) -> list[str]:
+    widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]
+    return [
+        "  ".join(
+            cell.rjust(w) if i in right else cell.ljust(w)
+            for i, (cell, w) in enumerate(zip(row, widths, strict=True))
+        ).rstrip()
+        for row in rows
+    ]
+
+
+def format_summary(path: Path, summary: dict[str, Any]) -> str:
+    """The text ``smarttire info`` prints for :meth:`Recording.summary`."""
+    rate = f"{_number(summary['sample_rate'])} Hz"
+    if summary["sample_rate_inferred"]:
+        rate += " (inferred from the median time step)"
+    gaps = str(summary["n_gaps"])
+    if summary["n_gaps"]:
+        gaps += f", longest {_number(summary['longest_gap'])} s"
+    lines = _table(
+        [
+            ["file", f"{path} ({path.suffix.lstrip('.').lower()})"],
+            ["n_samples", str(summary["n_samples"])],
+            ["duration", f"{_number(summary['duration'])} s"],
+            ["sample_rate", rate],
+            ["gaps", gaps],
+        ],
+        right=set(),
+    )
+    lines += ["", "channels"]
+    rows = [["  name", "unit", "NaN", "min", "max"]]
+    for name, channel in summary["channels"].items():
+        rows.append(
+            [f"  {name}", channel["unit"], str(channel["n_nan"]),
+             _number(channel["min"]), _number(channel["max"])]
+        )
+    lines += _table(rows, right={2, 3, 4})
+    lines += ["", "inputs and labels"]
+    if summary["ranges"]:
+        rows = [["  name", "unit", "from", "min", "max"]]
+        for name, rng in summary["ranges"].items():
+            rows.append(
+                [f"  {name}", rng["unit"], rng["source"], _number(rng["min"]),
+                 _number(rng["max"])]
+            )
+        lines += _table(rows, right={3, 4})
+    else:
+        lines.append("  none")
+    lines += ["", "metadata"]
+    metadata = summary["metadata"]
+    lines += [f"  {key}: {json.dumps(value)}" for key, value in metadata.items()] or ["  none"]
+    lines += ["", "processing"]
+    steps = summary["processing"]
+    lines += [f"  {i}. {step}" for i, step in enumerate(steps, 1)] or ["  none"]
+    return "\n".join(lines)
+
+
+@main.command()
+@click.argument("recording", type=RECORDING)
+@click.option("--json", "as_json", is_flag=True, help="Print the summary as one JSON object.")
+def info(recording: Path, as_json: bool) -> None:
+    """Summarise RECORDING: channels with units, NaN counts, duration, sample
+    rate, gaps, ranges of the inputs and labels, metadata and processing history."""
+    from smarttire.io import read
+
+    summary = read(recording).summary()
+    if as_json:
+        click.echo(json.dumps({"file": str(recording), **summary}, indent=2))
+    else:
+        click.echo(format_summary(recording, summary))
