@@ -120,7 +120,9 @@ def highpass_periodic(x: np.ndarray, n_drop: int = 1) -> np.ndarray:
     return np.fft.irfft(spectrum, n=x.shape[-1], axis=-1)
 
 
-def double_integrate_periodic(acc: np.ndarray, period: float, n_drop: int = 1) -> np.ndarray:
+def double_integrate_periodic(
+    acc: np.ndarray, period: float | np.ndarray, n_drop: int = 1
+) -> np.ndarray:
     """Displacement whose second time derivative is ``acc``, for one revolution.
 
     The revolution is taken as periodic and run at constant speed: ``acc`` is

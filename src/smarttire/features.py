@@ -1,0 +1,330 @@
+"""Per-revolution features: contact patch, radial and lateral deflection, speed.
+
+One row per revolution (DESIGN.md section 3, steps 2, 3 and 5):
+
+- ``contact_duration`` [s] between the tangential edge peaks, and
+  ``contact_length`` [m] = duration × speed;
+- ``radial_deflection`` [m]: the radial acceleration of the revolution,
+  resampled to ``n_points`` equal steps of angle and integrated twice in the
+  frequency domain with harmonics 0..``n_drop`` removed
+  (:func:`smarttire.signal.double_integrate_periodic`), then the profile's peak.
+  Removing harmonic 0 drops the sensor offset and the centripetal term v²/R;
+  removing harmonic 1 drops gravity (±1 g once per turn) and the ring's rigid
+  translation, which a sensor cannot tell from gravity. The patch, 5–8 % of
+  the circumference, lives in harmonics 5 to 50, far above the cutoff, so its
+  shape passes untouched. This is the paper's high-pass-then-double-integrate
+  (Singh & Taheri, section 4.1, Figures 7–8) done exactly for a periodic
+  signal: the cutoff sits between the first and second harmonic of the wheel
+  speed, so it follows the speed by construction;
+- ``lateral_deflection`` [m] and ``lateral_slope`` [m/m] from the lateral
+  acceleration integrated the same way (section 4.2, Figure 12): the signed
+  value of the profile's largest excursion in and around the patch, and the
+  least-squares slope of the profile against rolled distance over the initial
+  part of the patch (``slope_fraction`` of its length from the leading edge);
+- ``period``, ``speed``, the per-revolution means of inputs and labels, and
+  ``flags`` (text, empty when clean).
+
+The computation is vectorised over revolutions: one call handles one
+revolution or a million, so streaming and batch share it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, fields
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from smarttire.recording import Recording
+from smarttire.revolutions import Revolutions, parabolic_peak, segment_revolutions
+from smarttire.signal import double_integrate_periodic
+
+__all__ = ["FeatureSettings", "compute_features", "extract_features", "profiles"]
+
+#: Channels averaged over each revolution and carried into the table.
+CARRIED_CHANNELS = ("pressure", "load", "slip_angle", "tread_depth", "temperature")
+
+#: Flags, in the order they are written.
+FLAG_GAP = "gap"
+FLAG_NAN = "nan"
+FLAG_SATURATION = "saturation"
+FLAG_NO_EDGES = "no_edges"
+FLAG_PERIOD = "period"
+
+
+@dataclass(frozen=True)
+class FeatureSettings:
+    """Processing settings of the feature extraction (stored in the model file).
+
+    Attributes
+    ----------
+    n_points : int
+        Points per revolution on the angle grid.
+    n_drop : int
+        Highest harmonic removed before integration (radial and lateral).
+    slope_fraction : float
+        Part of the patch, from the leading edge, over which ``lateral_slope``
+        is fitted.
+    period_tolerance : float
+        A period that differs from the median of its neighbours by more than
+        this fraction is flagged (a missed or a false patch).
+    """
+
+    n_points: int = 512
+    n_drop: int = 1
+    slope_fraction: float = 0.4
+    period_tolerance: float = 0.25
+
+    def to_dict(self) -> dict[str, Any]:
+        """The settings as a JSON-ready dict."""
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> FeatureSettings:
+        """Settings from a dict; unknown keys raise ``ValueError``."""
+        known = {f.name for f in fields(cls)}
+        unknown = set(data) - known
+        if unknown:
+            raise ValueError(f"unknown feature settings: {', '.join(sorted(unknown))}")
+        return cls(**data)
+
+
+def _window_means(time: np.ndarray, x: np.ndarray, start: np.ndarray, stop: np.ndarray):
+    """Mean of ``x`` over the samples in each ``[start, stop)`` (NaN where empty)."""
+    cs = np.concatenate([[0.0], np.cumsum(np.nan_to_num(x))])
+    lo = np.searchsorted(time, start, side="left")
+    hi = np.searchsorted(time, stop, side="left")
+    n = hi - lo
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(n > 0, (cs[hi] - cs[lo]) / n, np.nan)
+
+
+def _window_counts(time: np.ndarray, mask: np.ndarray, start: np.ndarray, stop: np.ndarray):
+    cs = np.concatenate([[0], np.cumsum(mask.astype(np.int64))])
+    lo = np.searchsorted(time, start, side="left")
+    hi = np.searchsorted(time, stop, side="left")
+    return cs[hi] - cs[lo]
+
+
+def _saturated(x: np.ndarray, limit: float | None) -> np.ndarray:
+    """Samples at the sensor's range: at ``limit`` when known, else at a flat extreme."""
+    finite = np.isfinite(x)
+    if not finite.any():
+        return np.zeros(x.size, dtype=bool)
+    if limit is not None:
+        return finite & (np.abs(x) >= 0.999 * limit)
+    hi, lo = np.nanmax(x), np.nanmin(x)
+    at_hi, at_lo = x == hi, x == lo
+    # One sample at the extreme is a peak; several are a clipped top.
+    out = np.zeros(x.size, dtype=bool)
+    if at_hi.sum() >= 3:
+        out |= at_hi
+    if at_lo.sum() >= 3:
+        out |= at_lo
+    return out
+
+
+def profiles(
+    time: np.ndarray,
+    acc: np.ndarray,
+    revs: Revolutions,
+    n_points: int,
+    n_drop: int,
+) -> np.ndarray:
+    """Displacement profile of every revolution on the angle grid [m].
+
+    Row ``k`` is revolution ``k`` resampled to ``n_points`` equal steps from
+    its start and integrated twice (:func:`double_integrate_periodic`).
+    """
+    if revs.n_revolutions == 0:
+        return np.zeros((0, n_points))
+    frac = np.arange(n_points) / n_points
+    grid = revs.start[:, None] + revs.period[:, None] * frac[None, :]
+    acc_grid = np.interp(grid.ravel(), time, acc).reshape(grid.shape)
+    return double_integrate_periodic(acc_grid, revs.period, n_drop)
+
+
+def _peak_value(profile: np.ndarray, lo: np.ndarray, hi: np.ndarray, signed: bool):
+    """Value of each row's largest (or largest absolute) point in columns [lo, hi]."""
+    n_rev, n = profile.shape
+    cols = np.arange(n)[None, :]
+    inside = (cols >= lo[:, None]) & (cols <= hi[:, None])
+    key = np.abs(profile) if signed else profile
+    key = np.where(inside, key, -np.inf)
+    i = np.argmax(key, axis=1)
+    i = np.clip(i, 1, n - 2)
+    rows = np.arange(n_rev)
+    # Parabolic refinement of the peak's value.
+    off = parabolic_peak(profile, i)
+    ym, y0, yp = profile[rows, i - 1], profile[rows, i], profile[rows, i + 1]
+    return y0 + 0.25 * (yp - ym) * off
+
+
+def compute_features(
+    recording: Recording,
+    revs: Revolutions,
+    settings: FeatureSettings,
+    rolling_circumference: float | None = None,
+) -> pd.DataFrame:
+    """Per-revolution features of ``recording`` for the revolutions ``revs``.
+
+    Parameters
+    ----------
+    recording : Recording
+        The recording the revolutions were found in.
+    revs : Revolutions
+        From :func:`smarttire.revolutions.segment_revolutions`.
+    settings : FeatureSettings
+        Processing settings.
+    rolling_circumference : float, optional
+        Distance rolled per revolution [m], to get speed from the period when
+        the recording has no ``speed`` channel. Without it (and without a
+        channel), the tyre's ``outer_radius`` from the metadata is used, and
+        failing that speed and contact length are NaN.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per revolution (see the module docstring for the columns).
+    """
+    time = recording.time
+    n_rev = revs.n_revolutions
+    period = revs.period
+    flags: list[list[str]] = [[] for _ in range(n_rev)]
+
+    def flag(mask: np.ndarray, name: str) -> None:
+        for k in np.flatnonzero(mask):
+            if name not in flags[k]:
+                flags[k].append(name)
+
+    flag(revs.spans_gap, FLAG_GAP)
+    sensor = recording.metadata.get("sensor", {}) or {}
+    limit = sensor.get("range")
+    bad = np.asarray(revs.spans_gap, dtype=bool).copy()
+    channels = ["acc_radial", "acc_tangential"]
+    if recording.acc_lateral is not None:
+        channels.append("acc_lateral")
+    for name in channels:
+        x = recording[name]
+        n_nan = _window_counts(time, ~np.isfinite(x), revs.start, revs.stop)
+        flag(n_nan > 0, FLAG_NAN)
+        bad |= n_nan > 0
+        sat = _window_counts(
+            time, _saturated(x, float(limit) if limit else None), revs.start, revs.stop
+        )
+        flag(sat > 0, FLAG_SATURATION)
+    # Period check against the median of the neighbourhood.
+    if n_rev >= 3:
+        neighbourhood = pd.Series(period).rolling(9, center=True, min_periods=1).median()
+        ratio = period / neighbourhood.to_numpy()
+        flag(np.abs(ratio - 1.0) > settings.period_tolerance, FLAG_PERIOD)
+    duration = revs.contact_duration
+    no_edges = ~np.isfinite(duration) | (duration <= 0) | (duration > 0.5 * period)
+    flag(no_edges, FLAG_NO_EDGES)
+    duration = np.where(no_edges, np.nan, duration)
+
+    # Speed: the wheel speed channel when there is one, else circumference / period.
+    if "speed" in recording:
+        speed = _window_means(time, recording["speed"], revs.start, revs.stop)
+    else:
+        if rolling_circumference is None:
+            radius = (recording.metadata.get("tire", {}) or {}).get("outer_radius")
+            rolling_circumference = 2 * np.pi * float(radius) if radius else None
+        speed = (
+            rolling_circumference / period
+            if rolling_circumference is not None
+            else np.full(n_rev, np.nan)
+        )
+
+    n = settings.n_points
+    with np.errstate(invalid="ignore"):
+        centre_col = np.round((revs.centre - revs.start) / period * n)
+        half = np.where(np.isfinite(duration), duration, 0.1 * period) / period * n
+    lo = np.clip(centre_col - 1.0 * half, 1, n - 2)
+    hi = np.clip(centre_col + 1.0 * half, 1, n - 2)
+    radial_profile = profiles(time, np.nan_to_num(recording.acc_radial), revs, n, settings.n_drop)
+    radial_deflection = _peak_value(radial_profile, lo, hi, signed=False)
+
+    lateral_deflection = np.full(n_rev, np.nan)
+    lateral_slope = np.full(n_rev, np.nan)
+    if recording.acc_lateral is not None and n_rev:
+        lat = profiles(time, np.nan_to_num(recording.acc_lateral), revs, n, settings.n_drop)
+        lateral_deflection = _peak_value(lat, lo, hi, signed=True)
+        lateral_slope = _initial_slope(lat, revs, duration, speed, settings)
+
+    radial_deflection = np.where(bad, np.nan, radial_deflection)
+    lateral_deflection = np.where(bad, np.nan, lateral_deflection)
+    lateral_slope = np.where(bad, np.nan, lateral_slope)
+    speed = np.where(revs.spans_gap, np.nan, speed)
+    period_out = np.where(revs.spans_gap, np.nan, period)
+
+    table: dict[str, Any] = {
+        "revolution": np.arange(n_rev),
+        "time": revs.centre,
+        "period": period_out,
+        "speed": speed,
+        "contact_duration": duration,
+        "contact_fraction": duration / period,
+        "contact_length": duration * speed,
+        "radial_deflection": radial_deflection,
+        "lateral_deflection": lateral_deflection,
+        "lateral_slope": lateral_slope,
+    }
+    for name in CARRIED_CHANNELS:
+        if name in recording:
+            table[name] = _window_means(time, recording[name], revs.start, revs.stop)
+        elif recording.constant(name) is not None:
+            table[name] = np.full(n_rev, recording.constant(name))
+    if "speed" in recording:
+        table["speed_channel"] = speed
+    table["flags"] = [",".join(f) for f in flags]
+    return pd.DataFrame(table)
+
+
+def _initial_slope(
+    lat: np.ndarray,
+    revs: Revolutions,
+    duration: np.ndarray,
+    speed: np.ndarray,
+    settings: FeatureSettings,
+) -> np.ndarray:
+    """Least-squares slope of the lateral profile against rolled distance [m/m]."""
+    n = lat.shape[1]
+    frac = np.arange(n) / n
+    t = revs.start[:, None] + revs.period[:, None] * frac[None, :]
+    t0 = revs.leading[:, None]
+    t1 = t0 + settings.slope_fraction * duration[:, None]
+    with np.errstate(invalid="ignore"):
+        mask = (t >= t0) & (t <= t1)
+    # Distance rolled from the leading edge; the speed cancels out of the
+    # slope's sign but sets its unit (m of deflection per m rolled).
+    v = np.where(np.isfinite(speed), speed, np.nan)[:, None]
+    x = (t - revs.start[:, None]) * v
+    w = mask.astype(np.float64)
+    nw = w.sum(axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        xm = (w * np.nan_to_num(x)).sum(axis=1) / nw
+        ym = (w * lat).sum(axis=1) / nw
+        dx = np.nan_to_num(x) - xm[:, None]
+        dy = lat - ym[:, None]
+        slope = (w * dx * dy).sum(axis=1) / (w * dx * dx).sum(axis=1)
+    return np.where((nw >= 3) & np.isfinite(v[:, 0]), slope, np.nan)
+
+
+def extract_features(
+    recording: Recording,
+    settings: FeatureSettings | None = None,
+    rolling_circumference: float | None = None,
+) -> pd.DataFrame:
+    """Segment ``recording`` into revolutions and compute their features.
+
+    Convenience for :func:`segment_revolutions` followed by
+    :func:`compute_features`.
+    """
+    settings = settings or FeatureSettings()
+    acc_t = recording.acc_tangential
+    revs = segment_revolutions(
+        recording.time, recording.acc_radial, acc_t, recording.sample_rate
+    )
+    return compute_features(recording, revs, settings, rolling_circumference)

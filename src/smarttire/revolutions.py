@@ -1,0 +1,347 @@
+"""Segmentation of a recording into wheel revolutions, and the contact edges.
+
+Pure functions on arrays. A revolution is cut at a stable event of each wheel
+turn, the contact patch (Singh & Taheri, section 4): inside the patch the liner
+is flat and the radial reading falls from about v²/R to about 0, a dip deeper
+than anything noise, offset or gravity (±1 g) can make at road speeds. The
+patch centre is the midpoint of the two crossings of half the local level,
+interpolated between samples; the level is the median of the radial reading
+over short blocks, so it follows speed changes. Revolution ``k`` runs from the
+midpoint between patch centres ``k-1`` and ``k`` to the midpoint between ``k``
+and ``k+1``: its patch sits in the middle, and the first and last patch of each
+contiguous stretch (partial revolutions) are dropped.
+
+Leading and trailing edges come from the tangential acceleration's two
+opposite peaks around each patch (section 4.1), located to a fraction of a
+sample by fitting a parabola through the peak sample and its neighbours.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = [
+    "Revolutions",
+    "contact_edges",
+    "contiguous_segments",
+    "find_patch_centres",
+    "parabolic_peak",
+    "segment_revolutions",
+]
+
+#: Fraction of the local radial level below which a sample is inside the patch.
+DIP_THRESHOLD = 0.5
+#: Length of the blocks whose median gives the local radial level [s].
+LEVEL_BLOCK = 0.1
+#: Width of the moving average applied before the dip is searched [s].
+SMOOTHING = 0.0005
+#: A step in time longer than this many sample periods is a gap.
+GAP_FACTOR = 1.5
+
+
+@dataclass(frozen=True)
+class Revolutions:
+    """Revolutions found in a recording (one entry per revolution).
+
+    Attributes
+    ----------
+    centre : ndarray
+        Time of the contact patch centre [s].
+    start, stop : ndarray
+        Start and end of the revolution [s]: midpoints to the neighbouring
+        patch centres.
+    leading, trailing : ndarray
+        Times of the leading and trailing edge peaks of the tangential
+        acceleration [s] (NaN where they could not be found).
+    spans_gap : ndarray of bool
+        True where a gap in time lies inside the revolution: its samples are
+        not contiguous and it must not be integrated.
+    """
+
+    centre: np.ndarray
+    start: np.ndarray
+    stop: np.ndarray
+    leading: np.ndarray
+    trailing: np.ndarray
+    spans_gap: np.ndarray
+
+    @property
+    def n_revolutions(self) -> int:
+        """Number of revolutions."""
+        return int(self.centre.size)
+
+    @property
+    def period(self) -> np.ndarray:
+        """Duration of each revolution [s]."""
+        return self.stop - self.start
+
+    @property
+    def contact_duration(self) -> np.ndarray:
+        """Time between the leading and trailing edge peaks [s]."""
+        return self.trailing - self.leading
+
+
+def contiguous_segments(
+    time: np.ndarray, sample_rate: float, gap_factor: float = GAP_FACTOR
+) -> list[tuple[int, int]]:
+    """Index ranges ``[lo, hi)`` of the stretches of ``time`` without gaps.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> contiguous_segments(np.array([0.0, 0.1, 0.2, 0.9, 1.0]), 10.0)
+    [(0, 3), (3, 5)]
+    """
+    if time.size == 0:
+        return []
+    breaks = np.flatnonzero(np.diff(time) > gap_factor / sample_rate) + 1
+    edges = [0, *breaks.tolist(), int(time.size)]
+    return [(edges[i], edges[i + 1]) for i in range(len(edges) - 1)]
+
+
+def _moving_average(x: np.ndarray, width: int) -> np.ndarray:
+    if width <= 1:
+        return x
+    kernel = np.full(width, 1.0 / width)
+    return np.convolve(x, kernel, mode="same")
+
+
+def _local_level(x: np.ndarray, block: int) -> np.ndarray:
+    """Median of ``x`` over blocks of ``block`` samples, interpolated per sample."""
+    n = x.size
+    n_blocks = max(1, n // block)
+    if n_blocks == 1:
+        return np.full(n, np.nanmedian(x))
+    used = n_blocks * block
+    medians = np.nanmedian(x[:used].reshape(n_blocks, block), axis=1)
+    # The last partial block joins the last whole one.
+    centres = (np.arange(n_blocks) + 0.5) * block
+    return np.interp(np.arange(n), centres, medians)
+
+
+def find_patch_centres(
+    time: np.ndarray,
+    acc_radial: np.ndarray,
+    sample_rate: float,
+    threshold: float = DIP_THRESHOLD,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Contact patch centres in one contiguous stretch of radial acceleration.
+
+    Parameters
+    ----------
+    time : ndarray
+        Sample times [s], contiguous (no gaps).
+    acc_radial : ndarray
+        Radial specific force [m/s²], positive toward the wheel axis.
+    sample_rate : float
+        [Hz].
+    threshold : float
+        Fraction of the local level that marks the patch (default 0.5).
+
+    Returns
+    -------
+    centres : ndarray
+        Patch centre times [s].
+    widths : ndarray
+        Time between the two threshold crossings of each patch [s].
+    """
+    x = np.asarray(acc_radial, dtype=np.float64)
+    if x.size < 3:
+        return np.zeros(0), np.zeros(0)
+    # NaN samples (dropouts marked as NaN) are treated as "not in a dip".
+    finite = np.isfinite(x)
+    x = np.where(finite, x, np.nanmedian(x) if finite.any() else 0.0)
+    smooth = _moving_average(x, round(SMOOTHING * sample_rate))
+    level = _local_level(x, max(3, round(LEVEL_BLOCK * sample_rate)))
+    # A level under about 1 g cannot be told from gravity: no patch to find.
+    level = np.where(level > 9.81, level, np.inf)
+    rel = smooth - threshold * level
+    below = rel < 0
+    change = np.diff(below.astype(np.int8))
+    downs = np.flatnonzero(change == 1)  # rel[i] >= 0, rel[i+1] < 0
+    ups = np.flatnonzero(change == -1)  # rel[i] < 0, rel[i+1] >= 0
+    # Crossings alternate; drop an up before the first down and a down after
+    # the last up, so that each dip is one (down, up) pair.
+    if ups.size and downs.size and ups[0] < downs[0]:
+        ups = ups[1:]
+    downs = downs[: ups.size]
+    if downs.size == 0:
+        return np.zeros(0), np.zeros(0)
+    t_down = _crossing_time(time, rel, downs)
+    t_up = _crossing_time(time, rel, ups)
+    widths = t_up - t_down
+    if widths.size == 0:
+        return np.zeros(0), np.zeros(0)
+    # Merge dips split by noise: a short bump above threshold inside a patch.
+    typical = float(np.median(widths))
+    gaps_between = t_down[1:] - t_up[:-1]
+    split = np.flatnonzero(gaps_between < 0.3 * typical)
+    if split.size:
+        t_up = np.delete(t_up, split)
+        t_down = np.delete(t_down, split + 1)
+        widths = t_up - t_down
+        typical = float(np.median(widths))
+    # Drop dips far too short to be a patch (spikes).
+    real = widths >= 0.3 * typical
+    t_down, t_up = t_down[real], t_up[real]
+    return 0.5 * (t_down + t_up), t_up - t_down
+
+
+def _crossing_time(time: np.ndarray, rel: np.ndarray, i: np.ndarray) -> np.ndarray:
+    """Time where ``rel`` crosses zero between samples ``i`` and ``i + 1``."""
+    r0, r1 = rel[i], rel[i + 1]
+    frac = np.clip(r0 / (r0 - r1), 0.0, 1.0)
+    return time[i] + frac * (time[i + 1] - time[i])
+
+
+def parabolic_peak(y: np.ndarray, i: np.ndarray) -> np.ndarray:
+    """Sub-sample offset of the extremum of a parabola through ``y[i-1:i+2]``.
+
+    Parameters
+    ----------
+    y : ndarray
+        Samples, 1-D or 2-D (then ``i`` holds one index per row).
+    i : ndarray
+        Index of the peak sample (per row), not at either end.
+
+    Returns
+    -------
+    ndarray
+        Offset in samples, between -0.5 and 0.5.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> x = np.arange(10.0)
+    >>> y = -(x - 4.3) ** 2
+    >>> float(np.round(parabolic_peak(y, np.array([4]))[0], 6))
+    0.3
+    """
+    i = np.asarray(i)
+    if y.ndim == 1:
+        ym, y0, yp = y[i - 1], y[i], y[i + 1]
+    else:
+        rows = np.arange(y.shape[0])
+        ym, y0, yp = y[rows, i - 1], y[rows, i], y[rows, i + 1]
+    denom = ym - 2.0 * y0 + yp
+    with np.errstate(divide="ignore", invalid="ignore"):
+        offset = np.where(denom != 0, 0.5 * (ym - yp) / denom, 0.0)
+    return np.clip(offset, -0.5, 0.5)
+
+
+def contact_edges(
+    time: np.ndarray,
+    acc_tangential: np.ndarray,
+    centres: np.ndarray,
+    half_window: np.ndarray | float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Leading and trailing edge times from the tangential acceleration's peaks.
+
+    Around each patch centre, within ``±half_window``, the tangential reading
+    has one strong positive and one strong negative peak; the earlier of the two
+    is the leading edge. Each is refined by :func:`parabolic_peak`.
+
+    Parameters
+    ----------
+    time : ndarray
+        Sample times [s], uniformly sampled around each centre.
+    acc_tangential : ndarray
+        Tangential specific force [m/s²].
+    centres : ndarray
+        Patch centre times [s].
+    half_window : float or ndarray
+        Half-width of the search window [s] (per centre or one for all).
+
+    Returns
+    -------
+    leading, trailing : ndarray
+        Edge times [s]; NaN where the window leaves the data.
+    """
+    n_c = centres.size
+    if n_c == 0:
+        return np.zeros(0), np.zeros(0)
+    half = np.broadcast_to(np.asarray(half_window, dtype=np.float64), (n_c,))
+    dt = float(np.median(np.diff(time))) if time.size > 1 else 1.0
+    m = max(3, int(np.ceil(np.max(half) / dt)))
+    mid = np.searchsorted(time, centres)
+    offsets = np.arange(-m, m + 1)
+    idx = mid[:, None] + offsets[None, :]
+    inside = (idx >= 0) & (idx < time.size)
+    idx_c = np.clip(idx, 0, time.size - 1)
+    window = acc_tangential[idx_c]
+    within = inside & (np.abs(time[idx_c] - centres[:, None]) <= half[:, None])
+    window = np.where(within & np.isfinite(window), window, np.nan)
+    ok = np.isfinite(window).sum(axis=1) >= 3
+    safe = np.where(np.isfinite(window), window, 0.0)
+    hi_val = np.where(np.isfinite(window), window, -np.inf)
+    lo_val = np.where(np.isfinite(window), window, np.inf)
+    i_max = np.clip(np.argmax(hi_val, axis=1), 1, 2 * m - 1)
+    i_min = np.clip(np.argmin(lo_val, axis=1), 1, 2 * m - 1)
+    t_max = _refined_time(time, idx_c, safe, i_max, dt)
+    t_min = _refined_time(time, idx_c, safe, i_min, dt)
+    leading = np.where(ok, np.minimum(t_max, t_min), np.nan)
+    trailing = np.where(ok, np.maximum(t_max, t_min), np.nan)
+    return leading, trailing
+
+
+def _refined_time(
+    time: np.ndarray, idx: np.ndarray, window: np.ndarray, i: np.ndarray, dt: float
+) -> np.ndarray:
+    rows = np.arange(idx.shape[0])
+    return time[idx[rows, i]] + parabolic_peak(window, i) * dt
+
+
+def segment_revolutions(
+    time: np.ndarray,
+    acc_radial: np.ndarray,
+    acc_tangential: np.ndarray,
+    sample_rate: float,
+    threshold: float = DIP_THRESHOLD,
+    gap_factor: float = GAP_FACTOR,
+) -> Revolutions:
+    """Cut a recording into revolutions centred on their contact patches.
+
+    Patch centres are found in each contiguous stretch of samples; a
+    revolution whose neighbouring centres lie on either side of a gap is kept
+    and marked ``spans_gap`` (its samples must not be integrated), so a gap
+    never silently joins two stretches.
+
+    Parameters
+    ----------
+    time : ndarray
+        Sample times [s], increasing; gaps allowed.
+    acc_radial, acc_tangential : ndarray
+        Specific force [m/s²].
+    sample_rate : float
+        [Hz].
+    threshold : float
+        See :func:`find_patch_centres`.
+    gap_factor : float
+        A time step longer than this many sample periods is a gap.
+
+    Returns
+    -------
+    Revolutions
+    """
+    centres_list, widths_list = [], []
+    for lo, hi in contiguous_segments(time, sample_rate, gap_factor):
+        c, w = find_patch_centres(time[lo:hi], acc_radial[lo:hi], sample_rate, threshold)
+        centres_list.append(c)
+        widths_list.append(w)
+    centres = np.concatenate(centres_list) if centres_list else np.zeros(0)
+    widths = np.concatenate(widths_list) if widths_list else np.zeros(0)
+    if centres.size < 3:
+        empty = np.zeros(0)
+        return Revolutions(empty, empty, empty, empty, empty, np.zeros(0, dtype=bool))
+    start = 0.5 * (centres[:-2] + centres[1:-1])
+    stop = 0.5 * (centres[1:-1] + centres[2:])
+    inner = centres[1:-1]
+    gap_times = time[:-1][np.diff(time) > gap_factor / sample_rate]
+    # A revolution spans a gap when a gap starts between its outer patch centres.
+    lo_i = np.searchsorted(gap_times, centres[:-2], side="left")
+    hi_i = np.searchsorted(gap_times, centres[2:], side="left")
+    spans_gap = hi_i > lo_i
+    leading, trailing = contact_edges(time, acc_tangential, inner, 1.0 * widths[1:-1])
+    return Revolutions(inner, start, stop, leading, trailing, spans_gap)
