@@ -78,7 +78,7 @@ def read(path: Path) -> Recording:
         if str(name).startswith("Unnamed: "):
             raise DataError(f"a column has no name (column {df.columns.get_loc(name) + 1})")
         column = df[name]
-        if not pd.api.types.is_numeric_dtype(column):
+        if len(column) and not pd.api.types.is_numeric_dtype(column):
             sample = column.dropna().iloc[0] if column.notna().any() else ""
             raise DataError(f"column {name!r} is not numeric (it holds {sample!r})")
         columns[str(name)] = column.to_numpy(dtype=np.float64, na_value=np.nan)
