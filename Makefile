@@ -2,7 +2,8 @@
 # Each creates .venv if it is missing and installs the package (editable) with
 # what it needs; the install is skipped when pyproject.toml has not changed.
 
-PYTHON ?= python3
+# Python 3.11 when it is on the PATH, else whatever python3 is (>= 3.11 needed).
+PYTHON ?= $(shell command -v python3.11 2>/dev/null || echo python3)
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-dev
@@ -22,7 +23,7 @@ demo: $(STAMP)
 	$(BIN)/smarttire demo $(DEMO_DIR)
 
 test: $(STAMP)
-	$(BIN)/ruff check src tests benchmarks
+	$(BIN)/ruff check src tests $(wildcard benchmarks)
 	$(BIN)/mypy
 	$(BIN)/python -m pytest
 
