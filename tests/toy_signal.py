@@ -59,6 +59,9 @@ def toy_recording(
     k = np.arange(np.ceil((angle[0] - np.pi) / (2 * np.pi)),
                   np.floor((angle[-1] - np.pi) / (2 * np.pi)) + 1)
     centres = np.interp(np.pi + 2 * np.pi * k, angle, t)
+    # Only patches that lie wholly inside the recording.
+    margin = PATCH / np.interp(centres, t, v)
+    centres = centres[(centres - margin > t[0]) & (centres + margin < t[-1])]
     rec = Recording(channels, sample_rate, {"pressure": 220.0,
                                             "tire": {"outer_radius": RADIUS}})
     return rec, centres

@@ -52,6 +52,10 @@ FLAG_SATURATION = "saturation"
 FLAG_NO_EDGES = "no_edges"
 FLAG_PERIOD = "period"
 
+#: Half-width of the windows whose means give the drift over a revolution,
+#: as a fraction of the period (see :func:`profiles`).
+DRIFT_WINDOW = 0.02
+
 
 @dataclass(frozen=True)
 class FeatureSettings:
@@ -108,20 +112,29 @@ def _window_counts(time: np.ndarray, mask: np.ndarray, start: np.ndarray, stop: 
 
 
 def _saturated(x: np.ndarray, limit: float | None) -> np.ndarray:
-    """Samples at the sensor's range: at ``limit`` when known, else at a flat extreme."""
+    """Samples at the sensor's range.
+
+    At ``limit`` [m/s²] when the metadata gives the sensor's range; else
+    samples in runs of three or more consecutive samples at the recording's
+    largest or smallest value: a clipped top is flat, a peak is not.
+    """
     finite = np.isfinite(x)
     if not finite.any():
         return np.zeros(x.size, dtype=bool)
     if limit is not None:
         return finite & (np.abs(x) >= 0.999 * limit)
-    hi, lo = np.nanmax(x), np.nanmin(x)
-    at_hi, at_lo = x == hi, x == lo
-    # One sample at the extreme is a peak; several are a clipped top.
     out = np.zeros(x.size, dtype=bool)
-    if at_hi.sum() >= 3:
-        out |= at_hi
-    if at_lo.sum() >= 3:
-        out |= at_lo
+    if np.nanmax(x) == np.nanmin(x):  # a constant channel is dead, not clipped
+        return out
+    for extreme in (np.nanmax(x), np.nanmin(x)):
+        at = x == extreme
+        # Samples whose run of equal extremes is at least 3 long.
+        run3 = at[:-2] & at[1:-1] & at[2:]
+        hit = np.zeros(x.size, dtype=bool)
+        hit[:-2] |= run3
+        hit[1:-1] |= run3
+        hit[2:] |= run3
+        out |= hit
     return out
 
 
@@ -136,13 +149,27 @@ def profiles(
 
     Row ``k`` is revolution ``k`` resampled to ``n_points`` equal steps from
     its start and integrated twice (:func:`double_integrate_periodic`).
+
+    Before integrating, a linear drift of the acceleration over the revolution
+    is removed. A periodic signal takes the same values one period apart, so
+    the mean over a short window around the revolution's start and the mean
+    over the same window around its end differ only by drift (and noise):
+    their difference divided by the period is the drift's slope. Without this
+    a drift would reach the profile as a sawtooth, whose harmonics fall only
+    as 1/k.
     """
     if revs.n_revolutions == 0:
         return np.zeros((0, n_points))
     frac = np.arange(n_points) / n_points
-    grid = revs.start[:, None] + revs.period[:, None] * frac[None, :]
+    period = revs.period
+    grid = revs.start[:, None] + period[:, None] * frac[None, :]
     acc_grid = np.interp(grid.ravel(), time, acc).reshape(grid.shape)
-    return double_integrate_periodic(acc_grid, revs.period, n_drop)
+    w = DRIFT_WINDOW * period
+    at_start = _window_means(time, acc, revs.start - w, revs.start + w)
+    at_stop = _window_means(time, acc, revs.stop - w, revs.stop + w)
+    slope = np.nan_to_num((at_stop - at_start) / period)
+    acc_grid -= slope[:, None] * (grid - revs.start[:, None])
+    return double_integrate_periodic(acc_grid, period, n_drop)
 
 
 def _peak_value(profile: np.ndarray, lo: np.ndarray, hi: np.ndarray, signed: bool):

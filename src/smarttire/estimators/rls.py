@@ -36,7 +36,12 @@ class RecursiveLeastSquares:
     theta_ : ndarray
         Current estimate.
     covariance_ : ndarray
-        ``P``: the estimate's covariance divided by the noise variance.
+        ``P = (Σ λ^(k-i) φᵢφᵢᵀ)⁻¹``, the RLS gain matrix.
+    parameter_covariance_ : ndarray
+        Covariance of ``theta_`` over the noise variance: ``P S P`` with
+        ``S = Σ λ^(2(k-i)) φᵢφᵢᵀ``, the sandwich of weighted least squares.
+        With λ = 1 it equals ``P``; with λ < 1, ``P`` alone would overstate
+        the spread (by 1 + λ in steady state, for a scalar).
     noise_variance_ : float
         Exponentially weighted variance of the a-priori residuals, corrected
         for the estimate's own spread (NaN before two updates).
@@ -79,6 +84,7 @@ class RecursiveLeastSquares:
         theta0 = np.zeros(n) if self.initial_params is None else self.initial_params
         self.theta_ = np.array(theta0, dtype=np.float64).reshape(n)
         self.covariance_ = self.initial_covariance * np.eye(n)
+        self._s = np.zeros((n, n))
         self.noise_variance_ = float("nan")
         self._sq_sum = 0.0
         self._weight = 0.0
@@ -100,15 +106,16 @@ class RecursiveLeastSquares:
         denom = lam + phi @ p_phi
         gain = p_phi / denom
         residual = float(y - phi @ self.theta_)
-        # Noise variance from a-priori residuals: var(e) = σ²·(1 + φᵀPφ/λ).
+        # Noise variance from a-priori residuals: var(e) = σ²·(1 + φᵀ(PSP)φ).
         if self.n_updates_ >= self.n_params:
-            prior_spread = 1.0 + float(phi @ p_phi) / lam
+            prior_spread = 1.0 + float(phi @ self.parameter_covariance_ @ phi)
             self._sq_sum = lam * self._sq_sum + residual**2 / prior_spread
             self._weight = lam * self._weight + 1.0
             self.noise_variance_ = self._sq_sum / self._weight
         self.theta_ = self.theta_ + gain * residual
         self.covariance_ = (self.covariance_ - np.outer(gain, p_phi)) / lam
         self.covariance_ = 0.5 * (self.covariance_ + self.covariance_.T)
+        self._s = lam * lam * self._s + np.outer(phi, phi)
         self.n_updates_ += 1
         return self
 
@@ -120,15 +127,22 @@ class RecursiveLeastSquares:
         return self
 
     @property
+    def parameter_covariance_(self) -> np.ndarray:
+        """``P S P``: the estimate's covariance over the noise variance."""
+        p = self.covariance_
+        return p @ self._s @ p
+
+    @property
     def std_(self) -> np.ndarray:
         """One standard deviation of each parameter (NaN until noise is known)."""
-        return np.sqrt(np.diag(self.covariance_) * self.noise_variance_)
+        return np.sqrt(np.diag(self.parameter_covariance_) * self.noise_variance_)
 
     def get_state(self) -> dict[str, Any]:
         """JSON-ready state, so an estimator can resume after a restart."""
         return {
             "theta": self.theta_.tolist(),
             "covariance": self.covariance_.tolist(),
+            "s": self._s.tolist(),
             "sq_sum": self._sq_sum,
             "weight": self._weight,
             "noise_variance": None if np.isnan(self.noise_variance_) else self.noise_variance_,
@@ -141,6 +155,7 @@ class RecursiveLeastSquares:
         self.covariance_ = np.asarray(state["covariance"], dtype=np.float64).reshape(
             self.n_params, self.n_params
         )
+        self._s = np.asarray(state["s"], dtype=np.float64).reshape(self.n_params, self.n_params)
         self._sq_sum = float(state["sq_sum"])
         self._weight = float(state["weight"])
         nv = state["noise_variance"]
@@ -189,6 +204,7 @@ class LoadTracker:
         """Start over."""
         self.theta = 0.0
         self.covariance = self.initial_covariance
+        self._s = 0.0
         self.noise_variance = float("nan")
         self._sq_sum = 0.0
         self._weight = 0.0
@@ -209,17 +225,20 @@ class LoadTracker:
             gain = p / (lam + p)
             residual = pseudo_load - self.theta
             if self.n_updates >= 1:
-                self._sq_sum = lam * self._sq_sum + residual * residual / (1.0 + p / lam)
+                spread = 1.0 + p * p * self._s
+                self._sq_sum = lam * self._sq_sum + residual * residual / spread
                 self._weight = lam * self._weight + 1.0
                 self.noise_variance = self._sq_sum / self._weight
             self.theta += gain * residual
             self.covariance = (p - gain * p) / lam
+            self._s = lam * lam * self._s + 1.0
             self.n_updates += 1
         if self.n_updates == 0:
             return float("nan"), float("nan")
         if self.n_updates < self.min_std_updates:
             return self.theta, float("nan")
-        return self.theta, (self.covariance * self.noise_variance) ** 0.5
+        p = self.covariance
+        return self.theta, (p * p * self._s * self.noise_variance) ** 0.5
 
     def track(self, pseudo_loads: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Run :meth:`update` over a sequence; returns load and load_std arrays [N]."""
@@ -232,6 +251,7 @@ class LoadTracker:
         return {
             "theta": self.theta,
             "covariance": self.covariance,
+            "s": self._s,
             "sq_sum": self._sq_sum,
             "weight": self._weight,
             "noise_variance": None if nv != nv else nv,
@@ -242,6 +262,7 @@ class LoadTracker:
         """Restore a state from :meth:`get_state`."""
         self.theta = float(state["theta"])
         self.covariance = float(state["covariance"])
+        self._s = float(state["s"])
         self._sq_sum = float(state["sq_sum"])
         self._weight = float(state["weight"])
         nv = state["noise_variance"]

@@ -1,0 +1,72 @@
+"""Per-revolution features on the toy signal: drift, bias, NaN and gaps."""
+
+import numpy as np
+
+from smarttire.features import FeatureSettings, extract_features
+from tests.toy_signal import RADIUS, toy_recording
+
+
+def test_constant_bias_and_linear_drift_do_not_change_the_deflection():
+    rec, _ = toy_recording(duration=2.0, speed=16.0)
+    clean = extract_features(rec)
+    drifting = rec.with_channels(
+        "bias and drift", acc_radial=rec.acc_radial + 3 * 9.81 + 20.0 * rec.time
+    )
+    polluted = extract_features(drifting)
+    assert np.allclose(polluted.radial_deflection, clean.radial_deflection, rtol=1e-5)
+
+
+def test_speed_from_the_tyre_radius_and_contact_length():
+    rec, _ = toy_recording(duration=1.5, speed=20.0)
+    feats = extract_features(rec)
+    assert np.allclose(feats.speed, 20.0, rtol=2e-3)
+    assert np.allclose(feats.contact_length, 0.12, rtol=2e-2)
+    assert np.allclose(feats.contact_fraction, 0.12 / (2 * np.pi * RADIUS), rtol=2e-2)
+    assert (feats["flags"] == "").all()
+
+
+def test_nan_samples_flag_the_revolution_and_blank_its_deflection():
+    rec, _ = toy_recording(duration=1.5, speed=20.0)
+    acc = rec.acc_radial.copy()
+    acc[(rec.time > 0.70) & (rec.time < 0.701)] = np.nan
+    feats = extract_features(rec.with_channels("nan", acc_radial=acc))
+    hit = feats["flags"].str.contains("nan")
+    assert hit.sum() == 1
+    assert feats.radial_deflection[hit].isna().all()
+    assert feats.radial_deflection[~hit].notna().all()
+
+
+def test_a_gap_is_flagged():
+    rec, _ = toy_recording(duration=2.0, speed=16.0)
+    gapped = rec.take(np.flatnonzero((rec.time < 0.9) | (rec.time > 1.05)))
+    feats = extract_features(gapped)
+    hit = feats["flags"].str.contains("gap")
+    assert hit.any()
+    assert feats.radial_deflection[hit].isna().all()
+
+
+def test_saturation_is_flagged():
+    rec, _ = toy_recording(duration=1.5, speed=20.0)
+    limit = 0.9 * np.max(rec.acc_radial)
+    clipped = np.clip(rec.acc_radial, -limit, limit)
+    feats = extract_features(rec.with_channels("clip", acc_radial=clipped))
+    assert feats["flags"].str.contains("saturation").all()
+
+
+def test_settings_round_trip_and_reject_unknown_keys():
+    settings = FeatureSettings(n_points=256)
+    assert FeatureSettings.from_dict(settings.to_dict()) == settings
+    try:
+        FeatureSettings.from_dict({"n_point": 256})
+    except ValueError as exc:
+        assert "n_point" in str(exc)
+    else:  # pragma: no cover
+        raise AssertionError("an unknown key must raise")
+
+
+def test_lateral_features_follow_the_lateral_signal_sign():
+    pos = extract_features(toy_recording(duration=1.0, speed=16.0, lateral_gain=0.02)[0])
+    neg = extract_features(toy_recording(duration=1.0, speed=16.0, lateral_gain=-0.02)[0])
+    assert np.allclose(pos.lateral_deflection, -neg.lateral_deflection, rtol=1e-6)
+    assert np.allclose(pos.lateral_slope, -neg.lateral_slope, rtol=1e-6)
+    assert np.all(pos.lateral_deflection != 0)
