@@ -58,7 +58,7 @@ def test_contact_duration_is_patch_length_over_speed():
 
 
 def test_a_gap_is_never_integrated_across():
-    rec, centres = toy_recording(duration=2.0, speed=16.0)
+    rec, _ = toy_recording(duration=2.0, speed=16.0)
     keep = (rec.time < 0.9) | (rec.time > 1.05)
     gapped = rec.take(np.flatnonzero(keep))
     revs = _segment(gapped)
