@@ -190,3 +190,142 @@ def info(recording: Path, as_json: bool) -> None:
         click.echo(json.dumps({"file": str(recording), **summary}, indent=2))
     else:
         click.echo(format_summary(recording, summary))
+
+
+# -- calibrate, estimate, evaluate -------------------------------------------------
+
+
+def _load_model(path: Path) -> Any:
+    from smarttire.models import CalibratedModel
+
+    return CalibratedModel.load(path)
+
+
+def _warn(messages: list[str], source: Path) -> None:
+    for message in messages:
+        click.echo(f"smarttire: warning: {source}: {message}", err=True)
+
+
+def format_model(model: Any) -> str:
+    """Fit statistics of every sub-model of a calibrated model, as text."""
+    rows = [["model", "target", "R²", "RMSE", "unit", "n"]]
+    parts = [
+        ("deflection (eq. 1)", "radial_deflection", model.deflection, "mm", 1e3),
+        ("contact_length", "contact_length", model.contact_length, "mm", 1e3),
+        ("slip_angle (MLR)", "slip_angle", model.slip_angle, "deg", 1.0),
+        ("tread_depth", "tread_depth", model.tread_depth, "mm", 1.0),
+    ]
+    for name, target, sub, unit, scale in parts:
+        if sub is None:
+            rows.append([name, target, "-", "-", "-", "not fitted"])
+            continue
+        stats = sub.stats_
+        rows.append([name, target, f"{stats['r2']:.4f}", f"{stats['rmse'] * scale:.4g}",
+                     unit, str(stats["n"])])
+    lines = _table(rows, right={2, 3, 5})
+    campaign = model.campaign
+    lines.append("")
+    lines.append(
+        f"campaign: {campaign.get('n_recordings', '?')} recordings, "
+        f"{campaign.get('n_clean_revolutions', '?')} clean revolutions of "
+        f"{campaign.get('n_revolutions', '?')}"
+    )
+    for name, (lo, hi) in campaign.get("range", {}).items():
+        lines.append(f"  {name}: {_number(lo)} .. {_number(hi)}")
+    if model.rolling_circumference:
+        lines.append(f"rolling circumference: {model.rolling_circumference * 1e3:.1f} mm")
+    return "\n".join(lines)
+
+
+@main.command()
+@click.argument("campaign", nargs=-1, required=True, type=click.Path(path_type=Path))
+@click.option("-o", "--output", "output", required=True, type=click.Path(path_type=Path),
+              help="Model file to write (JSON).")
+@click.option("--forgetting", type=click.FloatRange(0.0, 1.0, min_open=True), default=None,
+              help="RLS forgetting factor of the load trackers (default 0.8).")
+def calibrate(campaign: tuple[Path, ...], output: Path, forgetting: float | None) -> None:
+    """Fit the load, slip angle and tread depth models on CAMPAIGN (folders or
+    recording files) and write MODEL.json; prints the fit statistics."""
+    from smarttire.models import EstimatorSettings
+    from smarttire.pipeline import calibrate as run
+    from smarttire.progress import progress_factory
+
+    estimator = EstimatorSettings() if forgetting is None else EstimatorSettings(forgetting)
+    model = run(list(campaign), estimator=estimator, progress=progress_factory("calibrate"))
+    model.save(output)
+    click.echo(format_model(model))
+    click.echo(f"wrote {output}")
+
+
+@main.command()
+@click.argument("recording", type=RECORDING)
+@click.option("-m", "--model", "model_path", required=True, type=click.Path(path_type=Path),
+              help="Model file from `smarttire calibrate`.")
+@click.option("-o", "--output", "output", required=True, type=click.Path(path_type=Path),
+              help="Per-revolution table to write (.csv or .parquet).")
+def estimate(recording: Path, model_path: Path, output: Path) -> None:
+    """Estimate load, slip angle, contact length, tread depth and speed per
+    revolution of RECORDING, and write the per-revolution table."""
+    from smarttire.io import read
+    from smarttire.io.tables import TABLE_EXTENSIONS, write_table
+    from smarttire.pipeline import estimate as run
+
+    if output.suffix.lower() not in TABLE_EXTENSIONS:
+        raise click.BadParameter(
+            f"{output}: the table is written as .csv or .parquet", param_hint="'-o'"
+        )
+    model = _load_model(model_path)
+    rec = read(recording)
+    try:
+        result = run(rec, model)
+    except DataError as exc:
+        raise exc.with_source(str(recording)) from None
+    _warn(result.warnings, recording)
+    write_table(result.table, output)
+    n_flagged = int((result.table["flags"] != "").sum())
+    click.echo(
+        f"wrote {output}: {len(result.table)} revolutions, {n_flagged} flagged"
+    )
+
+
+def format_evaluation(evaluation: Any) -> str:
+    """The error table of ``smarttire evaluate``."""
+    rows = [["quantity", "metric", "value", "unit"]]
+    for quantity, metric, unit, value in evaluation.rows():
+        if metric == "n":
+            continue
+        text = "nan" if not math.isfinite(value) else (
+            str(int(value)) if unit == "rev" else f"{value:.3f}"
+        )
+        rows.append([quantity, metric, text, unit])
+    return "\n".join(_table(rows, right={2}))
+
+
+@main.command()
+@click.argument("recording", type=RECORDING)
+@click.option("-m", "--model", "model_path", required=True, type=click.Path(path_type=Path),
+              help="Model file from `smarttire calibrate`.")
+@click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
+def evaluate(recording: Path, model_path: Path, as_json: bool) -> None:
+    """Estimate RECORDING and print the errors against its labels: load error
+    [%] and convergence [revolutions] of both load models, slip angle error
+    [deg], tread depth error [mm]."""
+    from smarttire.io import read
+    from smarttire.pipeline import evaluate as run
+
+    model = _load_model(model_path)
+    rec = read(recording)
+    try:
+        evaluation = run(rec, model)
+    except DataError as exc:
+        raise exc.with_source(str(recording)) from None
+    _warn(evaluation.warnings, recording)
+    if not evaluation.summary:
+        raise DataError("the recording has no labels to evaluate against", str(recording))
+    if as_json:
+        click.echo(json.dumps(evaluation.summary, indent=2))
+    else:
+        click.echo(format_evaluation(evaluation))
+
+
+main.add_lazy_command("simulate", "smarttire.simulate.cli:simulate")

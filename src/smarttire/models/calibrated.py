@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -164,16 +163,12 @@ class CalibratedModel:
 
     def save(self, path: str | os.PathLike[str]) -> Path:
         """Write the model file (to a temporary name, then renamed)."""
+        from smarttire.io._files import atomic_paths
+
         path = Path(path)
         text = json.dumps(self.to_dict(), indent=2, allow_nan=False)
-        fd, tmp = tempfile.mkstemp(dir=path.parent or ".", prefix=f".{path.name}.", suffix=".tmp")
-        try:
-            with os.fdopen(fd, "w") as fh:
-                fh.write(text + "\n")
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+        with atomic_paths(path) as (tmp,):
+            tmp.write_text(text + "\n")
         return path
 
     @classmethod
