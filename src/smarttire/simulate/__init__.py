@@ -1,0 +1,24 @@
+"""Simulator: physically based in-tyre accelerometer signals with known truth.
+
+Layers, as elsewhere in smarttire: the tyre model (:mod:`.tire`), the
+kinematics of a sensor on the liner (:mod:`.kinematics`), the sensor model
+(:mod:`.sensor`), road and driver profiles (:mod:`.road`), and on top of them
+steady conditions (:func:`simulate_condition`), named drives
+(:func:`simulate_drive`, :data:`SCENARIOS`) and campaigns
+(:func:`campaign_design`, :func:`write_campaign`).
+"""
+
+from __future__ import annotations
+
+from smarttire.simulate.conditions import simulate_condition
+from smarttire.simulate.sensor import SensorParameters
+from smarttire.simulate.tire import RevolutionProfile, TireModel, TireParameters, TireState
+
+__all__ = [
+    "RevolutionProfile",
+    "SensorParameters",
+    "TireModel",
+    "TireParameters",
+    "TireState",
+    "simulate_condition",
+]

@@ -1,0 +1,145 @@
+"""Engine: from input profiles (load, pressure, speed, ...) to a :class:`Recording`.
+
+1. The rolling radius ``R_e`` follows the state along the recording; the
+   sensor's material angle is ``θ(t) = θ_0 + ∫ v/R_e dt`` (so acceleration and
+   braking come out of the kinematics), and ``Ω̇`` is its rate.
+2. At each patch centre (``θ = 2πj``) the tyre model gives the liner's shape
+   for the state there; its projections are tabulated
+   (:func:`~smarttire.simulate.kinematics.profile_table`), passed through the
+   sensor's anti-alias filter at that revolution's speed, and blended into the
+   next revolution's over the turn.
+3. :func:`~smarttire.simulate.kinematics.specific_force` evaluates the three
+   axes at every sample; :func:`~smarttire.simulate.sensor.apply_sensor` adds
+   the sensor's errors and dropouts.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from smarttire.recording import Recording
+from smarttire.simulate.kinematics import antialias_table, profile_table, specific_force
+from smarttire.simulate.sensor import SensorParameters, apply_sensor
+from smarttire.simulate.tire import G, TireModel, TireParameters
+
+__all__ = ["SIMULATOR_VERSION", "simulate_inputs"]
+
+SIMULATOR_VERSION = "1"
+INPUTS = ("load", "pressure", "tread_depth", "speed", "slip_angle", "temperature")
+_COARSE = 32  # samples between evaluations of the rolling radius
+
+
+def simulate_inputs(
+    time: np.ndarray,
+    inputs: Mapping[str, Any],
+    *,
+    sample_rate: float,
+    tire: TireParameters | None = None,
+    sensor: SensorParameters | None = None,
+    rng: np.random.Generator,
+    theta0: float = np.pi,
+    hub_lateral: bool = False,
+    metadata: Mapping[str, Any] | None = None,
+    history: str = "simulate",
+) -> Recording:
+    """Simulate the sensor's recording for given input profiles.
+
+    Parameters
+    ----------
+    time : ndarray
+        Uniform sample times [s], from 0.
+    inputs : mapping
+        Per-sample ``load`` [N], ``pressure`` [kPa], ``tread_depth`` [mm],
+        ``speed`` [m/s], ``slip_angle`` [deg], ``temperature`` [°C].
+    sample_rate : float
+        [Hz].
+    tire, sensor : optional
+        Tyre and sensor parameters (defaults: 225/60R16, high-g MEMS).
+    rng : numpy.random.Generator
+        Source of the sensor's randomness.
+    theta0 : float
+        Material angle of the sensor at ``time[0]`` [rad], in [0, 2π); π puts
+        it at the top of the wheel.
+    hub_lateral : bool
+        Add the wheel centre's lateral acceleration ``g·F_y/F_z`` (a vehicle
+        whose wheel's share of mass is ``F_z/g``), as on a road; False for a
+        rig, whose hub does not move.
+    metadata : mapping, optional
+        Extra metadata (scenario, seed, ...).
+    history : str
+        Processing step recorded in the recording's history.
+
+    Returns
+    -------
+    Recording
+    """
+    tire = tire or TireParameters()
+    sensor = sensor or SensorParameters()
+    model = TireModel(tire)
+    t = np.asarray(time, dtype=np.float64)
+    values = {k: np.broadcast_to(np.asarray(inputs[k], dtype=np.float64), t.shape).copy()
+              for k in INPUTS}
+    speed = values["speed"]
+
+    coarse = np.arange(0, t.size, _COARSE)
+    if coarse[-1] != t.size - 1:
+        coarse = np.append(coarse, t.size - 1)
+    r_e = model.rolling_radius(values["load"][coarse], values["pressure"][coarse],
+                               values["tread_depth"][coarse], speed[coarse])
+    omega = speed / np.interp(t, t[coarse], r_e)
+    theta = np.empty_like(t)
+    theta[0] = theta0
+    if t.size > 1:
+        theta[1:] = theta0 + np.cumsum(0.5 * (omega[1:] + omega[:-1]) * np.diff(t))
+        omega_dot = np.gradient(omega, t)
+        hub_x = np.gradient(speed, t)
+    else:
+        omega_dot = np.zeros_like(t)
+        hub_x = np.zeros_like(t)
+
+    n_tables = int(np.floor(theta[-1] / (2.0 * np.pi))) + 2
+    centres = 2.0 * np.pi * np.arange(n_tables)
+    t_centre = np.interp(centres, theta, t)
+    filt = sensor.filter_coefficients(sample_rate)
+    cache: dict[tuple[float, ...], np.ndarray] = {}
+    tables = np.empty((n_tables, model.n_points, 9))
+    for j, tc in enumerate(t_centre):
+        state = tuple(round(float(np.interp(tc, t, values[k])), 9) for k in INPUTS[:5])
+        om = state[3] / float(model.rolling_radius(*state[:4]))
+        key = (*state, round(om, 9))
+        if key not in cache:
+            table = profile_table(model.profile(*state))
+            if filt is not None:
+                table = antialias_table(table, om, *filt)
+            cache[key] = table
+        tables[j] = cache[key]
+
+    if hub_lateral:
+        st = model.state(values["load"][coarse], values["pressure"][coarse],
+                         values["tread_depth"][coarse], speed[coarse],
+                         values["slip_angle"][coarse])
+        hub_y = np.interp(t, t[coarse], G * st.lateral_force / st.load)
+    else:
+        hub_y = np.zeros_like(t)
+    radial, tangential, lateral = specific_force(tables, theta, omega, omega_dot, hub_x, hub_y)
+    acc = np.stack([radial, tangential, lateral], axis=1)
+    out, keep = apply_sensor(acc, sample_rate, sensor, rng, values["temperature"])
+
+    channels = {
+        "time": t[keep],
+        "acc_radial": out[keep, 0],
+        "acc_tangential": out[keep, 1],
+        "acc_lateral": out[keep, 2],
+        **{k: values[k][keep] for k in INPUTS},
+    }
+    meta: dict[str, Any] = {
+        "tire": tire.to_dict(),
+        "sensor": sensor.to_dict(),
+        "simulator": {"version": SIMULATOR_VERSION, "theta0": float(theta0),
+                      "n_points": model.n_points, "hub_lateral": hub_lateral},
+    }
+    meta.update(metadata or {})
+    return Recording(channels, sample_rate, meta, [history])

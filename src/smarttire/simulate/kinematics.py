@@ -1,0 +1,144 @@
+"""Kinematics: the specific force on a sensor travelling along the deformed liner.
+
+The sensor is a material point of the liner. Its material angle ``θ(t)`` grows
+with the wheel's angular speed ``Ω(t) = v(t)/R_e(t)``, integrated from the speed
+profile, and its position in the (non-rotating, translating) wheel frame is
+``p(θ)`` from :class:`~smarttire.simulate.tire.RevolutionProfile`. Then
+
+``a = p''(θ)·Ω² + p'(θ)·Ω̇ + a_hub``
+
+and the accelerometer reads the specific force ``f = a - g`` (gravity
+``g = (0, -9.81)`` in the frame's x-forward, z-up coordinates). ``f`` is
+projected on the sensor's own axes, which turn with the liner: tangential
+``t = p'/|p'|`` (direction of travel of the sensor), radial ``n = (t_z, -t_x)``
+(the liner's normal, toward the wheel axis) and lateral (the spin axis, ISO
+8855 y). The shape changes slowly from revolution to revolution; its own rate
+of change is neglected (a load change over one revolution moves the liner by
+micrometres per revolution, against accelerations of tens of g).
+
+The projections that do not depend on ``Ω`` are tabulated per revolution on a
+uniform grid of ``θ`` (:func:`profile_table`) so that a whole recording is a
+few gathers and multiplications per sample (:func:`specific_force`).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import scipy.signal
+
+from smarttire.simulate.tire import G, RevolutionProfile
+
+__all__ = ["TABLE_COLUMNS", "antialias_table", "profile_table", "specific_force"]
+
+#: Columns of a profile table: centripetal-type terms per Ω² (n, t), speed
+#: factor |p'| (times Ω̇), unit-vector components for gravity and hub
+#: acceleration (n_z, t_z, n_x, t_x), lateral terms per Ω² and per Ω̇.
+TABLE_COLUMNS = ("pn", "pt", "s", "nz", "tz", "nx", "tx", "ypp", "yp")
+
+
+def profile_table(profile: RevolutionProfile) -> np.ndarray:
+    """Tabulate the Ω-independent projections of one revolution's liner.
+
+    Parameters
+    ----------
+    profile : RevolutionProfile
+
+    Returns
+    -------
+    ndarray, shape (n_points, 9)
+        Columns :data:`TABLE_COLUMNS`.
+    """
+    speed = np.hypot(profile.dx, profile.dz)
+    tx = profile.dx / speed
+    tz = profile.dz / speed
+    nx, nz = tz, -tx
+    pn = profile.ddx * nx + profile.ddz * nz
+    pt = profile.ddx * tx + profile.ddz * tz
+    return np.stack([pn, pt, speed, nz, tz, nx, tx, profile.ddy, profile.dy], axis=1)
+
+
+def antialias_table(table: np.ndarray, omega: float, b: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """Apply an analog filter ``b/a`` (s-domain) to a table as if it were sampled in
+    time at the constant angular speed ``omega`` [rad/s].
+
+    Harmonic ``k`` of the revolution is at ``k·Ω`` [rad/s]; each is multiplied by
+    the filter's complex response there. Exact at constant speed.
+    """
+    n = table.shape[0]
+    spectrum = np.fft.rfft(table, axis=0)
+    k = np.arange(spectrum.shape[0], dtype=np.float64)
+    _, h = scipy.signal.freqs(b, a, worN=k * omega)
+    return np.fft.irfft(spectrum * h[:, None], n=n, axis=0)
+
+
+def specific_force(
+    tables: np.ndarray,
+    theta: np.ndarray,
+    omega: np.ndarray,
+    omega_dot: np.ndarray,
+    hub_acc_x: np.ndarray | float = 0.0,
+    hub_acc_y: np.ndarray | float = 0.0,
+    gravity: float = G,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Radial, tangential and lateral specific force along a recording.
+
+    Parameters
+    ----------
+    tables : ndarray, shape (n_tables, n_points, 9)
+        :func:`profile_table` for revolutions ``j = 0, 1, ...``; table ``j``
+        holds the shape at the patch centre ``θ = 2πj`` and is blended linearly
+        into table ``j + 1`` over the revolution.
+    theta : ndarray
+        Material angle of the sensor [rad], ``0 <= theta < 2π·(n_tables - 1)``.
+    omega, omega_dot : ndarray
+        Angular speed [rad/s] and its rate [rad/s²].
+    hub_acc_x, hub_acc_y : ndarray or float
+        Acceleration of the wheel centre, forward and lateral [m/s²].
+    gravity : float
+        [m/s²].
+
+    Returns
+    -------
+    tuple of ndarray
+        ``(radial, tangential, lateral)`` [m/s²].
+    """
+    n_tables, n_points, _ = tables.shape
+    turns = theta / (2.0 * np.pi)
+    j = np.floor(turns).astype(np.int64)
+    j = np.clip(j, 0, n_tables - 2)
+    beta = turns - j
+    pos = np.clip(beta, 0.0, 1.0) * n_points
+    i0 = np.floor(pos).astype(np.int64)
+    w = pos - i0
+    i0 %= n_points
+    i1 = (i0 + 1) % n_points
+    flat = tables.reshape(n_tables * n_points, tables.shape[2])
+    base0 = j * n_points
+    base1 = base0 + n_points
+    w = w[:, None]
+    b = beta[:, None]
+    row = (1.0 - b) * ((1.0 - w) * flat[base0 + i0] + w * flat[base0 + i1]) + b * (
+        (1.0 - w) * flat[base1 + i0] + w * flat[base1 + i1]
+    )
+    om2 = omega * omega
+    radial = om2 * row[:, 0] + gravity * row[:, 3] + hub_acc_x * row[:, 5]
+    tangential = (
+        om2 * row[:, 1] + omega_dot * row[:, 2] + gravity * row[:, 4] + hub_acc_x * row[:, 6]
+    )
+    lateral = om2 * row[:, 7] + omega_dot * row[:, 8] + hub_acc_y
+    return radial, tangential, lateral
+
+
+def constant_speed_revolution(
+    profile: RevolutionProfile, omega: float, *, gravity: float = 0.0, **_: Any
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Specific force over one revolution at constant ``omega`` [rad/s], on the
+    profile's grid (``θ = 2πk/n``, starting at the patch centre)."""
+    table = profile_table(profile)
+    om2 = omega * omega
+    radial = om2 * table[:, 0] + gravity * table[:, 3]
+    tangential = om2 * table[:, 1] + gravity * table[:, 4]
+    lateral = om2 * table[:, 7]
+    return radial, tangential, lateral

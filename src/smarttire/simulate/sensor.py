@@ -1,0 +1,196 @@
+"""Sensor model: what a tri-axial MEMS accelerometer makes of the specific force.
+
+The chain, in order: anti-alias low-pass (an analog Butterworth applied in the
+angle domain per revolution, see :mod:`smarttire.simulate.kinematics`), axis
+misalignment and cross-axis coupling, sensitivity error, offset (static,
+random walk, temperature coefficient), white and 1/f noise, spikes, range
+saturation, quantisation, and dropouts (samples lost, leaving time gaps).
+Every random draw comes from the ``numpy.random.Generator`` passed in.
+
+The defaults describe a high-g tri-axial MEMS part for in-tyre use: ±500 g
+range, 14-bit output, a total noise of 0.2 g rms white plus 0.05 g rms 1/f
+(the electronic noise of such parts is far lower; the floor here also stands
+for the tread-texture vibration that real in-tyre signals carry), a static
+offset of about 1 g, offset drift of a few g over temperature, 1 %
+sensitivity error and 1 % cross-axis coupling. They are representative
+values, not one datasheet's. The paper's own part (Singh & Taheri, Table 2)
+was a ±5000 g, 1 mV/g sensor with a 1.2–10 kHz response.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import scipy.signal
+
+from smarttire.simulate.tire import G
+
+__all__ = ["SensorParameters", "apply_sensor", "pink_noise"]
+
+
+@dataclass(frozen=True)
+class SensorParameters:
+    """Accelerometer parameters (all in g where an acceleration, 1 g = 9.80665 m/s²).
+
+    Attributes
+    ----------
+    name : str
+        Description of the part.
+    range : float or None
+        Full scale, ± [g]; None for no saturation.
+    resolution_bits : int or None
+        Output word length over the full scale; None for no quantisation.
+    white_noise : float
+        White noise, rms [g].
+    pink_noise : float
+        1/f noise, rms over the recording's band [g].
+    offset : float
+        Standard deviation of each axis's static offset [g].
+    offset_random_walk : float
+        Offset random walk [g/√s].
+    offset_temperature : float
+        Standard deviation of each axis's offset temperature coefficient [g/°C].
+    reference_temperature : float
+        Temperature of zero temperature-offset [°C].
+    sensitivity_error : float
+        Standard deviation of each axis's relative sensitivity error [-].
+    cross_axis : float
+        Standard deviation of each off-diagonal coupling (misalignment) [-].
+    bandwidth : float or None
+        -3 dB frequency of the anti-alias filter [Hz]; None: 0.4 × sample rate.
+    filter_order : int
+        Order of the Butterworth anti-alias filter; 0 for none.
+    spike_rate : float
+        Mean number of spikes per second (each on one sample of one axis) [1/s].
+    spike_amplitude : float
+        Typical spike size [g].
+    dropout_rate : float
+        Mean number of dropouts per second [1/s].
+    dropout_duration : float
+        Mean length of a dropout [s].
+    """
+
+    name: str = "high-g tri-axial MEMS accelerometer, ±500 g, 14 bit"
+    range: float | None = 500.0
+    resolution_bits: int | None = 14
+    white_noise: float = 0.2
+    pink_noise: float = 0.05
+    offset: float = 1.0
+    offset_random_walk: float = 0.02
+    offset_temperature: float = 0.03
+    reference_temperature: float = 25.0
+    sensitivity_error: float = 0.01
+    cross_axis: float = 0.01
+    bandwidth: float | None = None
+    filter_order: int = 2
+    spike_rate: float = 0.0
+    spike_amplitude: float = 100.0
+    dropout_rate: float = 0.0
+    dropout_duration: float = 0.005
+
+    @classmethod
+    def ideal(cls) -> SensorParameters:
+        """A perfect sensor: no noise, offset, errors, filter, saturation or quantisation."""
+        return cls(
+            name="ideal", range=None, resolution_bits=None, white_noise=0.0, pink_noise=0.0,
+            offset=0.0, offset_random_walk=0.0, offset_temperature=0.0,
+            sensitivity_error=0.0, cross_axis=0.0, filter_order=0,
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        """The parameters as a JSON-ready dict."""
+        return dataclasses.asdict(self)
+
+    def filter_coefficients(self, sample_rate: float) -> tuple[np.ndarray, np.ndarray] | None:
+        """Analog (s-domain) ``b, a`` of the anti-alias filter, or None."""
+        if self.filter_order <= 0:
+            return None
+        cutoff = self.bandwidth if self.bandwidth is not None else 0.4 * sample_rate
+        b, a = scipy.signal.butter(self.filter_order, 2.0 * np.pi * cutoff, analog=True)
+        return np.asarray(b), np.asarray(a)
+
+
+def pink_noise(n: int, rms: float, rng: np.random.Generator) -> np.ndarray:
+    """1/f (pink) noise of ``n`` samples scaled to ``rms``, by spectral shaping."""
+    if rms <= 0.0 or n < 2:
+        return np.zeros(n)
+    spectrum = np.fft.rfft(rng.standard_normal(n))
+    f = np.arange(spectrum.size, dtype=np.float64)
+    f[0] = np.inf
+    x = np.fft.irfft(spectrum / np.sqrt(f), n=n)
+    x -= x.mean()
+    return x * (rms / np.sqrt(np.mean(x * x)))
+
+
+def apply_sensor(
+    acc: np.ndarray,
+    sample_rate: float,
+    sensor: SensorParameters,
+    rng: np.random.Generator,
+    temperature: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Turn the true specific force into the sensor's output.
+
+    Parameters
+    ----------
+    acc : ndarray, shape (n, 3)
+        True specific force on the radial, tangential and lateral axes [m/s²]
+        (already through the anti-alias filter).
+    sample_rate : float
+        [Hz].
+    sensor : SensorParameters
+    rng : numpy.random.Generator
+    temperature : ndarray, optional
+        Sensor temperature per sample [°C].
+
+    Returns
+    -------
+    out : ndarray, shape (n, 3)
+        Sensor output [m/s²].
+    keep : ndarray of bool, shape (n,)
+        False for samples lost in dropouts.
+    """
+    n = acc.shape[0]
+    s = sensor
+    dt = 1.0 / sample_rate
+    gain = np.eye(3) + s.cross_axis * rng.standard_normal((3, 3)) * (1.0 - np.eye(3))
+    gain *= (1.0 + s.sensitivity_error * rng.standard_normal(3))[:, None]
+    out = acc @ gain.T
+    offsets = s.offset * G * rng.standard_normal(3)
+    temp_coef = s.offset_temperature * G * rng.standard_normal(3)
+    for axis in range(3):
+        column = out[:, axis]
+        column += offsets[axis]
+        if s.offset_random_walk > 0:
+            column += np.cumsum(rng.standard_normal(n)) * (s.offset_random_walk * G * np.sqrt(dt))
+        if temperature is not None and s.offset_temperature > 0:
+            column += temp_coef[axis] * (temperature - s.reference_temperature)
+        if s.white_noise > 0:
+            column += rng.standard_normal(n) * (s.white_noise * G)
+        if s.pink_noise > 0:
+            column += pink_noise(n, s.pink_noise * G, rng)
+    if s.spike_rate > 0:
+        n_spikes = rng.poisson(s.spike_rate * n * dt)
+        where = rng.integers(0, n, n_spikes)
+        axis_of = rng.integers(0, 3, n_spikes)
+        size = s.spike_amplitude * G * rng.choice([-1.0, 1.0], n_spikes) * (
+            0.5 + rng.random(n_spikes)
+        )
+        np.add.at(out, (where, axis_of), size)
+    if s.range is not None:
+        limit = s.range * G
+        np.clip(out, -limit, limit, out=out)
+    if s.resolution_bits is not None and s.range is not None:
+        lsb = 2.0 * s.range * G / 2**s.resolution_bits
+        out = np.round(out / lsb) * lsb
+    keep = np.ones(n, dtype=bool)
+    if s.dropout_rate > 0:
+        n_drop = rng.poisson(s.dropout_rate * n * dt)
+        starts = rng.integers(1, max(n - 1, 2), n_drop)
+        lengths = np.maximum(1, rng.exponential(s.dropout_duration, n_drop) * sample_rate)
+        for start, length in zip(starts, lengths.astype(np.int64), strict=True):
+            keep[start : min(start + length, n - 1)] = False
+    return out, keep
