@@ -30,6 +30,9 @@ __all__ = ["SIMULATOR_VERSION", "simulate_inputs"]
 SIMULATOR_VERSION = "1"
 INPUTS = ("load", "pressure", "tread_depth", "speed", "slip_angle", "temperature")
 _COARSE = 32  # samples between evaluations of the rolling radius
+#: Grid of states whose shapes are computed (load and slip angle interpolated).
+_STEP = {"load": 100.0, "slip_angle": 0.25, "pressure": 0.5, "tread_depth": 0.05,
+         "speed": 2.0}
 
 
 def simulate_inputs(
@@ -105,17 +108,36 @@ def simulate_inputs(
     t_centre = np.interp(centres, theta, t)
     filt = sensor.filter_coefficients(sample_rate)
     cache: dict[tuple[float, ...], np.ndarray] = {}
-    tables = np.empty((n_tables, model.n_points, 9))
-    for j, tc in enumerate(t_centre):
-        state = tuple(round(float(np.interp(tc, t, values[k])), 9) for k in INPUTS[:5])
-        om = state[3] / float(model.rolling_radius(*state[:4]))
-        key = (*state, round(om, 9))
+
+    def table_at(load: float, pres: float, tread: float, v: float, slip: float) -> np.ndarray:
+        key = (load, pres, tread, v, slip)
         if key not in cache:
-            table = profile_table(model.profile(*state))
-            if filt is not None:
-                table = antialias_table(table, om, *filt)
-            cache[key] = table
-        tables[j] = cache[key]
+            cache[key] = profile_table(model.profile(load, pres, tread, v, slip))
+        return cache[key]
+
+    tables = np.empty((n_tables, model.n_points, 9))
+    at_centre = [np.interp(t_centre, t, values[k]) for k in INPUTS[:5]]
+    om_centre = at_centre[3] / model.rolling_radius(*at_centre[:4])
+    for j in range(n_tables):
+        load, pres, tread, v, slip = (float(x[j]) for x in at_centre)
+        om = float(om_centre[j])
+        # shapes on a grid of states: bilinear in load and slip angle, nearest
+        # in the others (speed only stiffens the tyre a little); the
+        # anti-alias filter is applied at this revolution's own speed
+        pres = round(pres / _STEP["pressure"]) * _STEP["pressure"]
+        tread = round(tread / _STEP["tread_depth"]) * _STEP["tread_depth"]
+        v = max(round(v / _STEP["speed"]) * _STEP["speed"], _STEP["speed"])
+        fl, fa = load / _STEP["load"], slip / _STEP["slip_angle"]
+        il, ia = int(np.floor(fl)), int(np.floor(fa))
+        wl, wa = fl - il, fa - ia
+        out = np.zeros((model.n_points, 9))
+        for dl, w1 in ((0, 1.0 - wl), (1, wl)):
+            for da, w2 in ((0, 1.0 - wa), (1, wa)):
+                if w1 * w2 > 1e-9:
+                    out += (w1 * w2) * table_at(
+                        (il + dl) * _STEP["load"], pres, tread, v, (ia + da) * _STEP["slip_angle"]
+                    )
+        tables[j] = out if filt is None else antialias_table(out, om, *filt)
 
     if hub_lateral:
         st = model.state(values["load"][coarse], values["pressure"][coarse],

@@ -104,30 +104,39 @@ def specific_force(
     tuple of ndarray
         ``(radial, tangential, lateral)`` [m/s²].
     """
-    n_tables, n_points, _ = tables.shape
-    turns = theta / (2.0 * np.pi)
-    j = np.floor(turns).astype(np.int64)
-    j = np.clip(j, 0, n_tables - 2)
-    beta = turns - j
-    pos = np.clip(beta, 0.0, 1.0) * n_points
-    i0 = np.floor(pos).astype(np.int64)
-    w = pos - i0
-    i0 %= n_points
-    i1 = (i0 + 1) % n_points
-    flat = tables.reshape(n_tables * n_points, tables.shape[2])
-    base0 = j * n_points
-    base1 = base0 + n_points
-    w = w[:, None]
-    b = beta[:, None]
-    row = (1.0 - b) * ((1.0 - w) * flat[base0 + i0] + w * flat[base0 + i1]) + b * (
-        (1.0 - w) * flat[base1 + i0] + w * flat[base1 + i1]
-    )
-    om2 = omega * omega
-    radial = om2 * row[:, 0] + gravity * row[:, 3] + hub_acc_x * row[:, 5]
-    tangential = (
-        om2 * row[:, 1] + omega_dot * row[:, 2] + gravity * row[:, 4] + hub_acc_x * row[:, 6]
-    )
-    lateral = om2 * row[:, 7] + omega_dot * row[:, 8] + hub_acc_y
+    n_tables, n_points, n_cols = tables.shape
+    flat = tables.reshape(n_tables * n_points, n_cols)
+    n = theta.size
+    radial = np.empty(n)
+    tangential = np.empty(n)
+    lateral = np.empty(n)
+    hx = np.broadcast_to(np.asarray(hub_acc_x, dtype=np.float64), (n,))
+    hy = np.broadcast_to(np.asarray(hub_acc_y, dtype=np.float64), (n,))
+    chunk = 1 << 15
+    for lo in range(0, n, chunk):
+        sl = slice(lo, min(lo + chunk, n))
+        turns = theta[sl] * (1.0 / (2.0 * np.pi))
+        j = np.clip(np.floor(turns).astype(np.int64), 0, n_tables - 2)
+        beta = np.clip(turns - j, 0.0, 1.0)
+        pos = beta * n_points
+        i0 = np.minimum(pos.astype(np.int64), n_points - 1)
+        w = pos - i0
+        i1 = i0 + 1
+        i1[i1 == n_points] = 0
+        base = j * n_points
+        w = w[:, None]
+        b = beta[:, None]
+        row = flat[base + i0]
+        row += w * (flat[base + i1] - row)
+        nxt = flat[base + n_points + i0]
+        nxt += w * (flat[base + n_points + i1] - nxt)
+        row += b * (nxt - row)
+        om2 = omega[sl] * omega[sl]
+        od = omega_dot[sl]
+        radial[sl] = om2 * row[:, 0] + gravity * row[:, 3] + hx[sl] * row[:, 5]
+        tangential[sl] = (om2 * row[:, 1] + od * row[:, 2] + gravity * row[:, 4]
+                          + hx[sl] * row[:, 6])
+        lateral[sl] = om2 * row[:, 7] + od * row[:, 8] + hy[sl]
     return radial, tangential, lateral
 
 

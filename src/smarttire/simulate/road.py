@@ -63,6 +63,8 @@ def ramp(time: np.ndarray, knots_t: np.ndarray, knots_v: np.ndarray) -> np.ndarr
         return y
     fs = 1.0 / float(time[1] - time[0])
     w = max(1, int(fs))
-    kernel = np.ones(w) / w
     padded = np.concatenate([np.full(w, y[0]), y, np.full(w, y[-1])])
-    return np.convolve(padded, kernel, mode="same")[w:-w]
+    c = np.concatenate([[0.0], np.cumsum(padded)])
+    half = w // 2
+    idx = np.arange(y.size) + w
+    return (c[idx + w - half] - c[idx - half]) / w

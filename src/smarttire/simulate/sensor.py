@@ -24,6 +24,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import scipy.fft
 import scipy.signal
 
 from smarttire.simulate.tire import G
@@ -117,10 +118,11 @@ def pink_noise(n: int, rms: float, rng: np.random.Generator) -> np.ndarray:
     """1/f (pink) noise of ``n`` samples scaled to ``rms``, by spectral shaping."""
     if rms <= 0.0 or n < 2:
         return np.zeros(n)
-    spectrum = np.fft.rfft(rng.standard_normal(n))
+    m = scipy.fft.next_fast_len(n, real=True)
+    spectrum = np.fft.rfft(rng.standard_normal(m))
     f = np.arange(spectrum.size, dtype=np.float64)
     f[0] = np.inf
-    x = np.fft.irfft(spectrum / np.sqrt(f), n=n)
+    x = np.fft.irfft(spectrum / np.sqrt(f), n=m)[:n]
     x -= x.mean()
     return x * (rms / np.sqrt(np.mean(x * x)))
 

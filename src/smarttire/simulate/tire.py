@@ -46,16 +46,20 @@ liner's perimeter. The tangential acceleration is the rate of change of that
 speed: a positive peak where the sensor enters the gripping region, a
 negative one where it leaves.
 
-Under a slip angle the tread is a brush (Pacejka, 2012, section 3.2): in the
-adhesion region the lateral force per unit length grows linearly from the
-leading edge, ``c_p·tan(α)·(s + a)``; it is bounded by friction on a parabolic
-pressure distribution, ``μ·q(s)``, so the rear of the patch slides. The
-carcass (and the liner glued to it) deflects laterally as a string on an
-elastic foundation under that force distribution: the deflection is its
-convolution with ``exp(-|s|/σ)/(2σk_y)``, where ``σ`` is the lateral
-relaxation length (Pacejka, 2012, section 5.3). Inside the patch the liner's
-lateral displacement grows about linearly from the leading edge; outside it
-decays exponentially.
+Under a slip angle the carcass (and the liner glued to it) is a stretched
+string on an elastic lateral foundation, ``k_y`` [N/m²], with relaxation
+length ``σ`` (Pacejka, 2012, section 5.3). In the adhesion region its contact
+points stay on the straight track they touched down on, so the lateral
+deflection grows linearly from the leading edge,
+``y = tan(α)·(σ + s + a)``; ahead of the patch it decays as
+``σ·tan(α)·exp((s + a)/σ)``. Where the foundation force ``k_y·y`` would exceed
+friction on the contact pressure, ``μ·q(s)`` with ``q ∝ 1 - |s/a|^n``, the
+string slides (``y = μq/k_y``), which happens near the trailing edge;
+behind the patch the deflection decays exponentially again. The initial
+slope of the profile is ``tan(α)`` and its peak about ``tan(α)·(σ + 2a)``,
+both nearly linear in the slip angle (paper, Figures 12–13). The lateral
+force (used for the hub's lateral acceleration on a road) is that of the
+brush model on the same pressure (Pacejka, 2012, section 3.2).
 
 All inputs and outputs are SI except the glossary units: pressure [kPa], tread
 depth [mm], slip angle [deg].
@@ -147,6 +151,8 @@ class TireParameters:
         cornering stiffness ``2·c_p·a²`` (about 70 kN/rad at nominal load).
     friction : float
         Tyre-road friction coefficient ``μ``.
+    pressure_shape : float
+        Exponent ``n`` of the contact pressure ``q ∝ 1 - |x/a|^n`` (2: parabolic).
     lateral_relaxation_length : float
         Decay length ``σ`` of the carcass's lateral deflection [m].
     lateral_foundation_stiffness : float
@@ -181,8 +187,9 @@ class TireParameters:
     contact_fraction: float = 0.8
     tread_stiffness: float = 1.15e7
     friction: float = 1.0
+    pressure_shape: float = 4.0
     lateral_relaxation_length: float = 0.09
-    lateral_foundation_stiffness: float = 2.5e6
+    lateral_foundation_stiffness: float = 1.45e6
     edge_length: float = 0.004
     transition_length: float = 0.006
 
@@ -311,6 +318,29 @@ class RevolutionProfile:
     speed_factor: np.ndarray = field(repr=False)
 
 
+def _pressure(x: np.ndarray, load_per_half_length: Any, shape: float) -> np.ndarray:
+    """Contact pressure per unit length, ``q ∝ 1 - |x|^n`` for ``|x| <= 1`` [N/m].
+
+    ``x`` is the position over the half-length; ``n = 2`` is the brush model's
+    parabola, larger ``n`` the flatter distribution of a radial tyre (pressure
+    about the inflation pressure over most of the patch, falling at the ends).
+    The integral over the patch is the load.
+    """
+    mean = shape / (shape + 1.0)
+    return load_per_half_length / (2.0 * mean) * (1.0 - np.abs(x) ** shape)
+
+
+def _brush_force(a: np.ndarray, load: np.ndarray, slip: np.ndarray,
+                 p: TireParameters) -> np.ndarray:
+    """Lateral force of the brush model [N] (vectorised), by quadrature over the patch."""
+    x = (np.arange(64) + 0.5) / 32.0 - 1.0
+    a_ = np.asarray(a)[..., None]
+    tan = np.abs(np.tan(np.radians(np.asarray(slip))))[..., None]
+    q = _pressure(x, np.asarray(load)[..., None] / a_, p.pressure_shape)
+    f = np.minimum(p.tread_stiffness * tan * a_ * (x + 1.0), p.friction * q)
+    return np.asarray(np.sign(slip) * f.sum(axis=-1) * (a / 32.0))
+
+
 def _periodic_derivatives(
     values: np.ndarray, sigma: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -347,7 +377,7 @@ class TireModel:
     True
     """
 
-    def __init__(self, tire: TireParameters | None = None, n_points: int = 2048) -> None:
+    def __init__(self, tire: TireParameters | None = None, n_points: int = 1024) -> None:
         self.tire = tire or TireParameters()
         self.n_points = int(n_points)
 
@@ -359,6 +389,8 @@ class TireModel:
         tread_depth: Any = 8.0,
         speed: Any = 16.7,
         slip_angle: Any = 0.0,
+        *,
+        lateral: bool = True,
     ) -> TireState:
         """Steady state of the tyre (vectorised: arguments broadcast).
 
@@ -374,6 +406,8 @@ class TireModel:
             Wheel centre speed [m/s].
         slip_angle : float or ndarray
             Slip angle [deg].
+        lateral : bool
+            Compute the lateral force (False: leave it 0, which is faster).
 
         Returns
         -------
@@ -418,13 +452,10 @@ class TireModel:
         r_e = r0 - deflection / 3.0
 
         c_alpha = 2.0 * p.tread_stiffness * a_road**2
-        theta_y = c_alpha * np.abs(np.tan(np.radians(slip_a))) / (
-            3.0 * p.friction * load_a
-        )
-        theta_c = np.minimum(theta_y, 1.0)
-        f_y = np.sign(slip_a) * 3.0 * p.friction * load_a * theta_c * (
-            1.0 - theta_c + theta_c**2 / 3.0
-        )
+        if lateral and np.any(slip_a != 0.0):
+            f_y = _brush_force(a_road, load_a, slip_a, p)
+        else:
+            f_y = np.zeros_like(load_a)
         return TireState(
             load=load_a, pressure=pres_a, tread_depth=tread_a, speed=speed_a,
             slip_angle=slip_a, deflection=deflection, ring_translation=e,
@@ -437,7 +468,7 @@ class TireModel:
 
     def rolling_radius(self, load: Any, pressure: Any, tread_depth: Any, speed: Any) -> Any:
         """Effective rolling radius [m] (vectorised; see :meth:`state`)."""
-        return self.state(load, pressure, tread_depth, speed).rolling_radius
+        return self.state(load, pressure, tread_depth, speed, lateral=False).rolling_radius
 
     # -- profile ---------------------------------------------------------------
     def profile(
@@ -466,7 +497,7 @@ class TireModel:
         -------
         RevolutionProfile
         """
-        st = self.state(load, pressure, tread_depth, speed, slip_angle)
+        st = self.state(load, pressure, tread_depth, speed, slip_angle, lateral=False)
         p = self.tire
         r_l = p.liner_radius
         a = float(st.belt_contact_length) / 2.0
@@ -477,7 +508,7 @@ class TireModel:
         e = float(st.ring_translation)
 
         # 1. the curve, on a fine grid of polar angle around the ring centre
-        m = 4 * self.n_points
+        m = 2 * self.n_points
         phi = -np.pi + 2.0 * np.pi * np.arange(m) / m
         phi_b = math.atan2(a, d)
         rho = np.where(
@@ -529,25 +560,30 @@ class TireModel:
         )
 
     def _lateral(self, st: TireState, s_mat: np.ndarray, perimeter: float) -> np.ndarray:
-        """Lateral liner displacement [m] at arclengths ``s_mat`` from the patch centre."""
+        """Lateral liner displacement [m] at arclengths ``s_mat`` from the patch centre
+        (the string model of the module's docstring; leading edge at ``s = -a``)."""
         p = self.tire
         alpha = float(st.slip_angle)
         if alpha == 0.0:
             return np.zeros_like(s_mat)
         a = float(st.belt_contact_length) / 2.0
         load = float(st.load)
-        m = 4 * self.n_points
+        m = 2 * self.n_points
         s = -perimeter / 2.0 + perimeter * np.arange(m) / m
-        ds = perimeter / m
-        inside = np.abs(s) <= a
-        q = np.where(inside, 0.75 * load / a * (1.0 - (s / a) ** 2), 0.0)
-        adhesion = p.tread_stiffness * abs(math.tan(math.radians(alpha))) * (s + a)
-        force = np.where(inside, np.minimum(adhesion, p.friction * q), 0.0) * np.sign(alpha)
         sig = p.lateral_relaxation_length
-        dist = np.minimum(np.abs(s), perimeter - np.abs(s))
-        kernel = np.exp(-dist / sig) / (2.0 * sig * p.lateral_foundation_stiffness)
-        # periodic convolution: kernel centred at index m/2 (s = 0)
-        conv = np.fft.irfft(
-            np.fft.rfft(force) * np.fft.rfft(np.fft.ifftshift(kernel)), n=m
-        ) * ds
+        k_y = p.lateral_foundation_stiffness
+        tan = abs(math.tan(math.radians(alpha)))
+        inside = np.abs(s) <= a
+        q = np.where(inside, _pressure(s / a, load / a, p.pressure_shape), 0.0)
+        # contact points stay on the road's track (adhesion) until the
+        # foundation force k_y*y reaches friction; then they slide
+        stuck = tan * (sig + s + a)
+        y_in = np.minimum(stuck, p.friction * q / k_y)
+        y_trail = float(np.interp(a, s, np.where(inside, y_in, 0.0)))
+        y = np.where(
+            inside, y_in,
+            np.where(s < -a, tan * sig * np.exp(np.minimum(s + a, 0.0) / sig),
+                     y_trail * np.exp(-np.maximum(s - a, 0.0) / sig)),
+        )
+        conv = math.copysign(1.0, alpha) * y
         return np.interp(s_mat, s, conv, period=perimeter)
