@@ -10,15 +10,21 @@ steady conditions (:func:`simulate_condition`), named drives
 
 from __future__ import annotations
 
+from smarttire.simulate.campaign import campaign_design, write_campaign
 from smarttire.simulate.conditions import simulate_condition
+from smarttire.simulate.scenarios import SCENARIOS, simulate_drive
 from smarttire.simulate.sensor import SensorParameters
 from smarttire.simulate.tire import RevolutionProfile, TireModel, TireParameters, TireState
 
 __all__ = [
+    "SCENARIOS",
     "RevolutionProfile",
     "SensorParameters",
     "TireModel",
     "TireParameters",
     "TireState",
+    "campaign_design",
     "simulate_condition",
+    "simulate_drive",
+    "write_campaign",
 ]

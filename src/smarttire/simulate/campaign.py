@@ -1,0 +1,145 @@
+"""Campaigns: a design of experiments written as a folder of recordings.
+
+Like a rig campaign: each recording is one steady condition (load, pressure,
+tread depth, slip angle, speed) of about 20 revolutions, written as
+``OUTDIR/NNN_<condition>.<fmt>``, with ``OUTDIR/campaign.csv`` listing the
+conditions and files.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from smarttire.errors import DataError
+from smarttire.simulate.conditions import simulate_condition
+from smarttire.simulate.sensor import SensorParameters
+from smarttire.simulate.tire import TireParameters
+
+__all__ = ["DESIGNS", "campaign_design", "write_campaign"]
+
+KMH = 1.0 / 3.6
+DESIGNS = ("default", "small")
+FORMATS = ("parquet", "csv")
+
+
+def campaign_design(design: str = "default", seed: int = 0) -> pd.DataFrame:
+    """The conditions of a campaign.
+
+    ``default``: full factorial load (5 levels, 3.6–6.7 kN, the paper's
+    800–1500 lbf) × pressure (200, 220, 241 kPa, the paper's 29–35 psi) × tread
+    depth (2, 5, 8 mm) at slip 0, plus slip angles −5…+5° in 1° steps at three
+    loads, 220 kPa and 8 mm; 20 revolutions each. ``small``: 3 loads × 2
+    pressures × 2 tread depths, plus slip −4, 0, +4° at the nominal load; 8
+    revolutions each. Speeds (40–100 km/h) are drawn per condition from the
+    seed, so that a model fitted on the campaign sees speed vary.
+
+    Parameters
+    ----------
+    design : {"default", "small"}
+    seed : int
+        Seeds the speeds and each condition's own seed.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns ``condition`` (index, from 0), ``load`` [N], ``pressure``
+        [kPa], ``tread_depth`` [mm], ``slip_angle`` [deg], ``speed`` [m/s],
+        ``n_revolutions``, ``seed``, ``name``.
+    """
+    if design == "default":
+        loads = np.linspace(3600.0, 6700.0, 5)
+        pressures, treads = [200.0, 220.0, 241.0], [2.0, 5.0, 8.0]
+        slips, slip_loads, n_rev = np.arange(-5.0, 6.0), [3600.0, 5150.0, 6700.0], 20
+    elif design == "small":
+        loads = np.array([3600.0, 5150.0, 6700.0])
+        pressures, treads = [200.0, 241.0], [2.0, 8.0]
+        slips, slip_loads, n_rev = np.array([-4.0, 0.0, 4.0]), [5150.0], 8
+    else:
+        raise ValueError(f"unknown design {design!r}; choose one of {', '.join(DESIGNS)}")
+    rows = [(f, p, t, 0.0) for f in loads for p in pressures for t in treads]
+    rows += [(f, 220.0, 8.0, float(a)) for f in slip_loads for a in slips]
+    rng = np.random.default_rng([seed, 1])
+    speeds = rng.choice(np.arange(40.0, 101.0, 10.0), len(rows)) * KMH
+    df = pd.DataFrame(rows, columns=["load", "pressure", "tread_depth", "slip_angle"])
+    df.insert(0, "condition", np.arange(len(df)))
+    df["speed"] = np.round(speeds, 4)
+    df["n_revolutions"] = n_rev
+    df["seed"] = rng.integers(0, 2**31 - 1, len(df))
+    df["name"] = [
+        f"{i:03d}_F{r.load:.0f}_p{r.pressure:.0f}_t{r.tread_depth:.0f}_a{r.slip_angle:+.0f}"
+        f"_v{r.speed / KMH:.0f}"
+        for i, r in zip(df["condition"], df.itertuples(), strict=True)
+    ]
+    return df
+
+
+def write_campaign(
+    outdir: str | os.PathLike[str],
+    *,
+    seed: int = 0,
+    fmt: str = "parquet",
+    design: str = "default",
+    sample_rate: float = 10000.0,
+    tire: TireParameters | None = None,
+    sensor: SensorParameters | None = None,
+    progress: bool | None = None,
+) -> list[Path]:
+    """Simulate a campaign and write it as a folder of recordings.
+
+    Parameters
+    ----------
+    outdir : path
+        Folder to write (created if needed).
+    seed : int
+    fmt : {"parquet", "csv"}
+        File format of the recordings.
+    design : {"default", "small"}
+        See :func:`campaign_design`.
+    sample_rate : float
+        [Hz].
+    tire, sensor : optional
+        Tyre and sensor parameters.
+    progress : bool, optional
+        Show a progress bar; default: when stderr is a terminal.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The recordings written, in condition order (``campaign.csv`` lists them).
+    """
+    from tqdm import tqdm
+
+    from smarttire import io
+
+    if fmt not in FORMATS:
+        raise ValueError(f"unknown format {fmt!r}; choose one of {', '.join(FORMATS)}")
+    design_df = campaign_design(design, seed)
+    out = Path(outdir)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise DataError(f"cannot create the campaign folder: {exc.strerror}", str(out)) from None
+    show = sys.stderr.isatty() if progress is None else progress
+    paths: list[Path] = []
+    files: list[str] = []
+    for row in tqdm(design_df.itertuples(), total=len(design_df), disable=not show,
+                    desc="campaign", unit="rec"):
+        rec = simulate_condition(
+            row.load, row.pressure, row.tread_depth, row.slip_angle, row.speed,
+            int(row.n_revolutions), sample_rate=sample_rate, tire=tire, sensor=sensor,
+            seed=int(row.seed),
+        )
+        rec.metadata["campaign"] = {"design": design, "seed": int(seed),
+                                    "condition": int(row.condition)}
+        path = out / f"{row.name}.{fmt}"
+        io.write(rec, path)
+        paths.append(path)
+        files.append(path.name)
+    index = design_df.drop(columns=["name"]).assign(file=files)
+    index.to_csv(out / "campaign.csv", index=False)
+    return paths
