@@ -1,8 +1,10 @@
 """Per-revolution features on the toy signal: drift, bias, NaN and gaps."""
 
 import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from smarttire.features import FeatureSettings, extract_features
+from smarttire.features import FeatureSettings, extract_features, sample_index
 from tests.toy_signal import RADIUS, toy_recording
 
 
@@ -70,3 +72,21 @@ def test_lateral_features_follow_the_lateral_signal_sign():
     assert np.allclose(pos.lateral_deflection, -neg.lateral_deflection, rtol=1e-6)
     assert np.allclose(pos.lateral_slope, -neg.lateral_slope, rtol=1e-6)
     assert np.all(pos.lateral_deflection != 0)
+
+
+@given(
+    n=st.integers(2, 3000),
+    gaps=st.lists(st.integers(1, 2999), max_size=3),
+    side=st.sampled_from(["left", "right"]),
+    seed=st.integers(0, 100),
+)
+@settings(max_examples=60, deadline=None)
+def test_sample_index_equals_searchsorted(n, gaps, side, seed):
+    rng = np.random.default_rng(seed)
+    time = np.arange(n) / 1000.0
+    for g in gaps:
+        time[g % n:] += 0.05  # a gap
+    query = np.sort(rng.uniform(time[0] - 0.01, time[-1] + 0.01, 200))
+    query[:10] = time[rng.integers(0, n, 10)]  # exact hits
+    query = np.sort(query)
+    assert np.array_equal(sample_index(time, query, side), np.searchsorted(time, query, side))

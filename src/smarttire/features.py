@@ -94,21 +94,70 @@ class FeatureSettings:
         return cls(**data)
 
 
+def _window_sums(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Sum of ``x[lo[k]:hi[k]]`` for each k (0 for an empty window).
+
+    Windows that are sorted and do not overlap (revolutions, the drift
+    windows) take one :func:`numpy.add.reduceat` pass; others a cumulative sum.
+    """
+    n = x.size
+    if lo.size == 0:
+        return np.zeros(0)
+    sorted_ok = bool(np.all(hi[:-1] <= lo[1:])) and int(hi[-1]) < n
+    if sorted_ok:
+        idx = np.empty(2 * lo.size, dtype=np.int64)
+        idx[0::2], idx[1::2] = lo, hi
+        sums = np.add.reduceat(x, idx)[0::2]
+        return np.where(hi > lo, sums, 0.0)
+    cs = np.concatenate([[0.0], np.cumsum(x)])
+    return cs[hi] - cs[lo]
+
+
+def sample_index(time: np.ndarray, query: np.ndarray, side: str = "left") -> np.ndarray:
+    """``numpy.searchsorted(time, query, side)``, fast for uniform sampling.
+
+    For a uniformly sampled ``time`` the index follows from the first sample
+    and the median step; it is then checked against ``time`` itself, and any
+    query where the guess is off (after a gap, say) falls back to a binary
+    search. The result is always that of :func:`numpy.searchsorted`.
+    """
+    n = time.size
+    if n < 2 or query.size < 64:
+        return np.searchsorted(time, query, side=side)  # type: ignore[call-overload]
+    step = (time[-1] - time[0]) / (n - 1)
+    guess = np.clip(np.ceil((query - time[0]) / step).astype(np.int64), 0, n)
+    # searchsorted 'left': time[i-1] < q <= time[i]; 'right': time[i-1] <= q < time[i].
+    before = time[np.clip(guess - 1, 0, n - 1)]
+    after = time[np.clip(guess, 0, n - 1)]
+    if side == "left":
+        ok = ((guess == 0) | (before < query)) & ((guess == n) | (query <= after))
+    else:
+        ok = ((guess == 0) | (before <= query)) & ((guess == n) | (query < after))
+    if not ok.all():
+        bad = ~ok
+        guess[bad] = np.searchsorted(time, query[bad], side=side)  # type: ignore[call-overload]
+    return guess
+
+
+def _window_index(time: np.ndarray, start: np.ndarray, stop: np.ndarray):
+    return sample_index(time, start), sample_index(time, stop)
+
+
 def _window_means(time: np.ndarray, x: np.ndarray, start: np.ndarray, stop: np.ndarray):
-    """Mean of ``x`` over the samples in each ``[start, stop)`` (NaN where empty)."""
-    cs = np.concatenate([[0.0], np.cumsum(np.nan_to_num(x))])
-    lo = np.searchsorted(time, start, side="left")
-    hi = np.searchsorted(time, stop, side="left")
+    """Mean of ``x`` over the samples in each ``[start, stop)`` [s] (NaN where
+    empty, or where the window holds a NaN)."""
+    lo, hi = _window_index(time, start, stop)
     n = hi - lo
     with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(n > 0, (cs[hi] - cs[lo]) / n, np.nan)
+        return np.where(n > 0, _window_sums(x, lo, hi) / n, np.nan)
 
 
 def _window_counts(time: np.ndarray, mask: np.ndarray, start: np.ndarray, stop: np.ndarray):
-    cs = np.concatenate([[0], np.cumsum(mask.astype(np.int64))])
-    lo = np.searchsorted(time, start, side="left")
-    hi = np.searchsorted(time, stop, side="left")
-    return cs[hi] - cs[lo]
+    """Number of True samples of ``mask`` in each ``[start, stop)`` [s]."""
+    if not mask.any():
+        return np.zeros(start.size, dtype=np.int64)
+    lo, hi = _window_index(time, start, stop)
+    return np.round(_window_sums(mask.astype(np.float64), lo, hi)).astype(np.int64)
 
 
 def _saturated(x: np.ndarray, limit: float | None) -> np.ndarray:
@@ -118,15 +167,17 @@ def _saturated(x: np.ndarray, limit: float | None) -> np.ndarray:
     samples in runs of three or more consecutive samples at the recording's
     largest or smallest value: a clipped top is flat, a peak is not.
     """
-    finite = np.isfinite(x)
-    if not finite.any():
+    hi, lo = np.nanmax(x), np.nanmin(x)
+    if not np.isfinite(hi):  # all NaN
         return np.zeros(x.size, dtype=bool)
     if limit is not None:
-        return finite & (np.abs(x) >= 0.999 * limit)
+        if max(hi, -lo) < 0.999 * limit:  # the common case: nothing near the range
+            return np.zeros(x.size, dtype=bool)
+        return np.abs(x) >= 0.999 * limit
     out = np.zeros(x.size, dtype=bool)
-    if np.nanmax(x) == np.nanmin(x):  # a constant channel is dead, not clipped
+    if hi == lo:  # a constant channel is dead, not clipped
         return out
-    for extreme in (np.nanmax(x), np.nanmin(x)):
+    for extreme in (hi, lo):
         at = x == extreme
         # Samples whose run of equal extremes is at least 3 long.
         run3 = at[:-2] & at[1:-1] & at[2:]
@@ -136,6 +187,44 @@ def _saturated(x: np.ndarray, limit: float | None) -> np.ndarray:
         hit[2:] |= run3
         out |= hit
     return out
+
+
+class AngleGrid:
+    """Where each revolution's angle grid falls among the samples.
+
+    Point ``j`` of revolution ``k`` lies at ``start[k] + period[k]·j/n``; it is
+    found once (one binary search) and shared by every channel resampled on
+    it, each then costing one gather and one multiply-add.
+    """
+
+    def __init__(self, time: np.ndarray, revs: Revolutions, n_points: int) -> None:
+        frac = np.arange(n_points) / n_points
+        self.revs = revs
+        self.time = time
+        self.n_points = n_points
+        self.t = revs.start[:, None] + revs.period[:, None] * frac[None, :]
+        flat = self.t.ravel()
+        i = np.clip(sample_index(time, flat, side="right") - 1, 0, max(time.size - 2, 0))
+        dt = time[i + 1] - time[i] if time.size > 1 else np.ones_like(flat)
+        self._i = i
+        self._w = np.clip((flat - time[i]) / dt, 0.0, 1.0)
+
+    def resample(self, x: np.ndarray) -> np.ndarray:
+        """``x`` linearly interpolated onto the grid, one row per revolution."""
+        i, w = self._i, self._w
+        x0 = x[i]
+        return (x0 + w * (x[i + 1] - x0)).reshape(self.t.shape)
+
+    def displacement(self, acc: np.ndarray, n_drop: int) -> np.ndarray:
+        """Displacement profile [m] of every revolution (see :func:`profiles`)."""
+        revs, time = self.revs, self.time
+        acc_grid = self.resample(acc)
+        w = DRIFT_WINDOW * revs.period
+        at_start = _window_means(time, acc, revs.start - w, revs.start + w)
+        at_stop = _window_means(time, acc, revs.stop - w, revs.stop + w)
+        slope = np.nan_to_num((at_stop - at_start) / revs.period)
+        acc_grid -= slope[:, None] * (self.t - revs.start[:, None])
+        return double_integrate_periodic(acc_grid, revs.period, n_drop)
 
 
 def profiles(
@@ -160,16 +249,7 @@ def profiles(
     """
     if revs.n_revolutions == 0:
         return np.zeros((0, n_points))
-    frac = np.arange(n_points) / n_points
-    period = revs.period
-    grid = revs.start[:, None] + period[:, None] * frac[None, :]
-    acc_grid = np.interp(grid.ravel(), time, acc).reshape(grid.shape)
-    w = DRIFT_WINDOW * period
-    at_start = _window_means(time, acc, revs.start - w, revs.start + w)
-    at_stop = _window_means(time, acc, revs.stop - w, revs.stop + w)
-    slope = np.nan_to_num((at_stop - at_start) / period)
-    acc_grid -= slope[:, None] * (grid - revs.start[:, None])
-    return double_integrate_periodic(acc_grid, period, n_drop)
+    return AngleGrid(time, revs, n_points).displacement(acc, n_drop)
 
 
 def _peak_value(profile: np.ndarray, lo: np.ndarray, hi: np.ndarray, signed: bool):
@@ -227,7 +307,9 @@ def compute_features(
 
     flag(revs.spans_gap, FLAG_GAP)
     sensor = recording.metadata.get("sensor", {}) or {}
-    limit = sensor.get("range")
+    # A datasheet (and the simulator) gives the range in g.
+    range_g = sensor.get("range")
+    limit = float(range_g) * 9.80665 if range_g else None
     bad = np.asarray(revs.spans_gap, dtype=bool).copy()
     channels = ["acc_radial", "acc_tangential"]
     if recording.acc_lateral is not None:
@@ -238,7 +320,7 @@ def compute_features(
         flag(n_nan > 0, FLAG_NAN)
         bad |= n_nan > 0
         sat = _window_counts(
-            time, _saturated(x, float(limit) if limit else None), revs.start, revs.stop
+            time, _saturated(x, limit), revs.start, revs.stop
         )
         flag(sat > 0, FLAG_SATURATION)
     # Period check against the median of the neighbourhood.
@@ -270,13 +352,16 @@ def compute_features(
         half = np.where(np.isfinite(duration), duration, 0.1 * period) / period * n
     lo = np.clip(centre_col - 1.0 * half, 1, n - 2)
     hi = np.clip(centre_col + 1.0 * half, 1, n - 2)
-    radial_profile = profiles(time, np.nan_to_num(recording.acc_radial), revs, n, settings.n_drop)
-    radial_deflection = _peak_value(radial_profile, lo, hi, signed=False)
+    grid = AngleGrid(time, revs, n) if n_rev else None
+    radial_deflection = np.full(n_rev, np.nan)
+    if grid is not None:
+        radial_profile = grid.displacement(recording.acc_radial, settings.n_drop)
+        radial_deflection = _peak_value(np.nan_to_num(radial_profile), lo, hi, signed=False)
 
     lateral_deflection = np.full(n_rev, np.nan)
     lateral_slope = np.full(n_rev, np.nan)
-    if recording.acc_lateral is not None and n_rev:
-        lat = profiles(time, np.nan_to_num(recording.acc_lateral), revs, n, settings.n_drop)
+    if recording.acc_lateral is not None and grid is not None:
+        lat = np.nan_to_num(grid.displacement(recording.acc_lateral, settings.n_drop))
         lateral_deflection = _peak_value(lat, lo, hi, signed=True)
         lateral_slope = _initial_slope(lat, revs, duration, speed, settings)
 

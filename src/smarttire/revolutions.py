@@ -109,13 +109,16 @@ def _moving_average(x: np.ndarray, width: int) -> np.ndarray:
 
 
 def _local_level(x: np.ndarray, block: int) -> np.ndarray:
-    """Median of ``x`` over blocks of ``block`` samples, interpolated per sample."""
+    """Median of ``x`` (finite) over blocks of ``block`` samples, interpolated per sample."""
     n = x.size
     n_blocks = max(1, n // block)
     if n_blocks == 1:
-        return np.full(n, np.nanmedian(x))
+        return np.full(n, np.median(x))
     used = n_blocks * block
-    medians = np.nanmedian(x[:used].reshape(n_blocks, block), axis=1)
+    # The level is smooth: a median over every few samples of a block is as
+    # good as over all of them, at a fraction of the cost.
+    stride = max(1, block // 64)
+    medians = np.median(x[:used].reshape(n_blocks, block)[:, ::stride], axis=1)
     # The last partial block joins the last whole one.
     centres = (np.arange(n_blocks) + 0.5) * block
     return np.interp(np.arange(n), centres, medians)
@@ -152,7 +155,8 @@ def find_patch_centres(
         return np.zeros(0), np.zeros(0)
     # NaN samples (dropouts marked as NaN) are treated as "not in a dip".
     finite = np.isfinite(x)
-    x = np.where(finite, x, np.nanmedian(x) if finite.any() else 0.0)
+    if not finite.all():
+        x = np.where(finite, x, np.nanmedian(x) if finite.any() else 0.0)
     smooth = _moving_average(x, round(SMOOTHING * sample_rate))
     level = _local_level(x, max(3, round(LEVEL_BLOCK * sample_rate)))
     # A level under about 1 g cannot be told from gravity: no patch to find.
