@@ -27,10 +27,13 @@ import errno
 import importlib
 import os
 from pathlib import Path
-from typing import Protocol, cast
+from typing import TYPE_CHECKING, Protocol, cast
 
 from smarttire.errors import DataError
 from smarttire.recording import Recording
+
+if TYPE_CHECKING:
+    from smarttire.io.channel_map import ChannelMap
 
 __all__ = ["FORMATS", "read", "register_format", "write"]
 
@@ -51,6 +54,10 @@ class FormatModule(Protocol):
 FORMATS: dict[str, str] = {
     ".parquet": "smarttire.io.parquet",
     ".csv": "smarttire.io.csv",
+    ".mf4": "smarttire.io.mdf",
+    ".mdf": "smarttire.io.mdf",
+    ".tdms": "smarttire.io.tdms",
+    ".mat": "smarttire.io.mat",
 }
 
 
@@ -87,13 +94,21 @@ def format_module(path: str | os.PathLike[str]) -> FormatModule:
     return cast(FormatModule, importlib.import_module(name))
 
 
-def read(path: str | os.PathLike[str]) -> Recording:
-    """Read a recording file (format by extension: ``.parquet``, ``.csv``, ...).
+def read(
+    path: str | os.PathLike[str],
+    channels: ChannelMap | str | os.PathLike[str] | None = None,
+) -> Recording:
+    """Read a recording file (format by extension: ``.parquet``, ``.csv``, ``.mf4``,
+    ``.mdf``, ``.tdms``, ``.mat``).
 
     Parameters
     ----------
     path : str or path-like
         The file.
+    channels : ChannelMap or str or path-like, optional
+        A channel map (:mod:`smarttire.io.channel_map`), or the path of its
+        TOML file, for a file whose channel names or units are not the
+        contract's.
 
     Returns
     -------
@@ -114,7 +129,14 @@ def read(path: str | os.PathLike[str]) -> Recording:
     if path.is_dir():
         raise IsADirectoryError(errno.EISDIR, "is a directory, not a recording file", str(path))
     try:
-        return module.read(path)
+        if channels is None:
+            return module.read(path)
+        from smarttire.io.channel_map import as_channel_map
+        from smarttire.io.sources import open_source, read_source
+
+        channel_map = as_channel_map(channels)
+        with open_source(path) as source:
+            return read_source(source, channel_map)
     except DataError as exc:
         named = exc.with_source(str(path))
         if named is exc:

@@ -1,0 +1,303 @@
+"""ASAM MDF recording files (``.mf4``, ``.mdf``) through asammdf (extra ``mdf``).
+
+Reading takes the contract's channels (or, through a channel map, the logger's
+own) from whichever data groups hold them. The acceleration channels' group
+gives the time base (its master channel); a channel recorded in another group,
+on its own time base (a 10 Hz pressure, a CAN wheel speed), is resampled onto
+it by linear interpolation, holding its first and last value for at most one
+of its own steps beyond its ends (NaN further out), and the processing history
+says so. A channel name that occurs in several groups is an error that lists
+them; a channel map picks one with ``group = N``.
+
+Units come from the file: a contract channel whose MDF unit differs from the
+contract's (``g`` for an acceleration, ``bar`` for pressure) is converted with
+pint; a unit pint does not know, or of the wrong kind, is rejected. The
+smarttire metadata object (DESIGN.md section 5) lives in the header comment
+as JSON; a file without it keeps its header fields (author, project, ...)
+under ``metadata["mdf"]``.
+
+Writing puts every channel of a recording in one data group, with its unit,
+and the metadata JSON in the header comment, so that a round trip gives the
+same recording. Long files are read in blocks of records
+(:mod:`smarttire.io.chunked`).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import logging
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from smarttire.errors import DataError
+from smarttire.io._files import atomic_paths, check_not_empty
+from smarttire.io.sources import Source, read_source
+from smarttire.recording import ACCELERATION_CHANNELS, CHANNEL_UNITS, FORMAT_NAME, Recording
+
+__all__ = ["MdfSource", "open_source", "read", "write"]
+
+#: What an MDF file starts with (finalised, and a logger's unfinalised file).
+_MAGIC = (b"MDF     ", b"UnFinMF ")
+#: Version written.
+MDF_VERSION = "4.10"
+
+
+def _asammdf() -> Any:
+    try:
+        import asammdf
+    except ImportError:
+        raise DataError(
+            "reading and writing MDF files needs asammdf; install it with: "
+            "pip install smarttire[mdf]"
+        ) from None
+    return asammdf
+
+
+@contextlib.contextmanager
+def _quiet() -> Iterator[None]:
+    """Silence asammdf's own error log while we turn its errors into ours."""
+    logger = logging.getLogger("asammdf")
+    level = logger.level
+    logger.setLevel(logging.CRITICAL + 1)
+    try:
+        yield
+    finally:
+        logger.setLevel(level)
+
+
+def _header_text(mdf: Any) -> str:
+    header = mdf.header
+    text = getattr(header, "description", None)
+    if text is None:
+        text = getattr(header, "comment", "") or ""
+    return str(text).strip()
+
+
+class MdfSource(Source):
+    """An MDF file's channels, by data group, read in blocks of records."""
+
+    format = "mdf"
+
+    def __init__(self, path: Path) -> None:
+        super().__init__(path)
+        asammdf = _asammdf()
+        check_not_empty(path)
+        with open(path, "rb") as fh:
+            magic = fh.read(8)
+        if magic not in _MAGIC:
+            raise DataError(f"not an MDF file (it starts with {magic[:8]!r}, not b'MDF     ')")
+        try:
+            with _quiet():
+                self._mdf = asammdf.MDF(path)
+        except Exception as exc:  # asammdf raises many kinds on a corrupt file
+            raise DataError(
+                f"not a readable MDF file (truncated or corrupt?): {exc}"
+            ) from None
+        self.declares_units = True
+        groups = self._mdf.groups
+        self._where: dict[str, list[tuple[int, int]]] = {}
+        self._group_names: list[str] = []
+        masters = self._mdf.masters_db
+        for g, group in enumerate(groups):
+            acq = getattr(group.channel_group, "acq_name", "") or ""
+            comment = getattr(group.channel_group, "comment", "") or ""
+            self._group_names.append(str(acq or comment).strip())
+            for i, channel in enumerate(group.channels):
+                if masters.get(g) == i:
+                    self.implicit_time.add(channel.name)
+                    continue
+                self._where.setdefault(channel.name, []).append((g, i))
+        if not self._where:
+            raise DataError("the MDF file holds no channels")
+        self.implicit_time.add("time")
+        self.available = list(self._where)
+        for name, places in self._where.items():
+            g, i = places[0]
+            unit = groups[g].channels[i].unit
+            if unit:
+                self.units[name] = str(unit)
+        # Master units (usually s): the first master's unit stands for all.
+        for g in masters:
+            unit = groups[g].channels[masters[g]].unit
+            if unit:
+                for name in self.implicit_time:
+                    self.units.setdefault(name, str(unit))
+                break
+        text = _header_text(self._mdf)
+        meta = None
+        if text.startswith("{"):
+            with contextlib.suppress(json.JSONDecodeError):
+                meta = json.loads(text)
+        if isinstance(meta, dict) and meta.get("format") == FORMAT_NAME:
+            self.metadata = meta
+        else:
+            header = self._mdf.header
+            for key in ("author", "department", "project", "subject"):
+                value = getattr(header, key, "")
+                if value:
+                    self.properties[key] = str(value)
+            if text:
+                self.properties["comment"] = text
+            start = getattr(header, "start_time", None)
+            if start is not None:
+                self.properties["start_time"] = str(start)
+        # Without a map: the contract's channels wherever they are, and every
+        # other channel of the accelerations' group.
+        home = self._where.get("acc_radial", [(0, 0)])[0][0]
+        self.columns = [
+            name for name, places in self._where.items()
+            if name in CHANNEL_UNITS or any(g == home for g, _ in places)
+        ]
+
+    def close(self) -> None:
+        with contextlib.suppress(Exception):
+            self._mdf.close()
+
+    def _describe_group(self, g: int) -> str:
+        name = self._group_names[g]
+        n = self._mdf.groups[g].channel_group.cycles_nr
+        return f"{g} ({name!r}, {n} samples)" if name else f"{g} ({n} samples)"
+
+    def _locate(self, name: str, group: int | str | None) -> tuple[int, int]:
+        places = self._where.get(name)
+        if not places:
+            raise self.missing(name, "channel")
+        if group is not None:
+            chosen = [
+                (g, i) for g, i in places
+                if g == group or (isinstance(group, str) and self._group_names[g] == group)
+            ]
+            if not chosen:
+                raise DataError(
+                    f"channel {name!r} is not in group {group!r}; it is in group"
+                    f"{'s' if len(places) > 1 else ''} "
+                    f"{', '.join(self._describe_group(g) for g, _ in places)}"
+                )
+            places = chosen
+        if len(places) > 1:
+            raise DataError(
+                f"channel {name!r} occurs in {len(places)} groups: "
+                f"{', '.join(self._describe_group(g) for g, _ in places)}; "
+                "say which in a channel map (group = N)"
+            )
+        return places[0]
+
+    def _select(self, names: list[str], primary: list[str],
+                groups: dict[str, int | str | None]) -> None:
+        self._place = {name: self._locate(name, groups.get(name)) for name in names}
+        lead = primary[0] if primary else (names[0] if names else None)
+        if lead is None:
+            raise DataError("no channel to read")
+        self._group = self._place[lead][0]
+        self._n = int(self._mdf.groups[self._group].channel_group.cycles_nr)
+        self.n_samples = self._n
+        self._other: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+        for name in names:
+            g, i = self._place[name]
+            if g == self._group:
+                continue
+            with _quiet():
+                signal = self._read(g, i, 0, None, name)
+                time = np.asarray(self._mdf.get_master(g), dtype=np.float64)
+            if time.size != signal.size or time.size == 0:
+                raise DataError(f"channel {name!r}: group {g} holds no complete samples")
+            self._other[name] = (time, signal)
+            rate = (time.size - 1) / (time[-1] - time[0]) if time.size > 1 else float("nan")
+            self.history.append(
+                f"resampled {name} from its own time base (group {g}, {time.size} samples, "
+                f"about {rate:.6g} Hz) onto the acceleration channels' (group {self._group}) "
+                "by linear interpolation"
+            )
+
+    def _read(self, g: int, i: int, offset: int, count: int | None, name: str) -> np.ndarray:
+        try:
+            samples, _ = self._mdf.get(group=g, index=i, record_offset=offset,
+                                       record_count=count, samples_only=True)
+        except Exception as exc:  # a corrupt data block surfaces as anything
+            raise DataError(
+                f"cannot read channel {name!r} (truncated or corrupt file?): {exc}"
+            ) from None
+        samples = np.asarray(samples)
+        if samples.dtype.kind not in "fiub":
+            raise DataError(f"channel {name!r} is not numeric (it holds {samples.dtype})")
+        return samples.astype(np.float64)
+
+    def blocks(self, block_samples: int | None) -> Iterator[dict[str, np.ndarray]]:
+        step = self._n if block_samples is None else int(block_samples)
+        for offset in range(0, self._n, max(step, 1)):
+            count = min(step, self._n - offset)
+            with _quiet():
+                try:
+                    time = np.asarray(
+                        self._mdf.get_master(self._group, record_offset=offset,
+                                             record_count=count), dtype=np.float64)
+                except Exception as exc:
+                    raise DataError(
+                        f"cannot read the time base (truncated or corrupt file?): {exc}"
+                    ) from None
+                block = {"time": time}
+                for name in self.selected:
+                    g, i = self._place[name]
+                    if g == self._group:
+                        block[name] = self._read(g, i, offset, count, name)
+                    else:
+                        block[name] = _resample(time, *self._other[name])
+            for name, values in block.items():
+                if values.size != count:
+                    raise DataError(
+                        f"the file is truncated: group {self._group} declares {self._n} "
+                        f"samples, but {name!r} has only {offset + values.size}"
+                    )
+            yield block
+
+
+def _resample(time: np.ndarray, source_time: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """``values`` at ``time`` by linear interpolation; held for one step beyond the ends."""
+    out = np.interp(time, source_time, values)
+    if source_time.size > 1:
+        before = source_time[0] - (source_time[1] - source_time[0])
+        after = source_time[-1] + (source_time[-1] - source_time[-2])
+        out[(time < before) | (time > after)] = np.nan
+    return out
+
+
+def open_source(path: Path) -> MdfSource:
+    """Open the MDF file ``path`` as a :class:`~smarttire.io.sources.Source`."""
+    return MdfSource(path)
+
+
+def read(path: Path) -> Recording:
+    """Read the MDF recording file ``path`` (see the module docstring)."""
+    with open_source(path) as source:
+        return read_source(source)
+
+
+def write(recording: Recording, path: Path) -> None:
+    """Write ``recording`` to ``path`` as MDF 4.10 (atomically).
+
+    One data group with the ``time`` master [s] and every other channel with
+    its unit; the metadata JSON in the header comment.
+    """
+    asammdf = _asammdf()
+    time = recording.time
+    signals = []
+    order = [n for n in ACCELERATION_CHANNELS if n in recording]
+    order += [n for n in recording.channel_names if n not in order and n != "time"]
+    for name in order:
+        unit = recording.unit(name)
+        signals.append(asammdf.Signal(recording[name], time, name=name,
+                                      unit="" if unit == "-" else unit))
+    mdf = asammdf.MDF(version=MDF_VERSION)
+    try:
+        with _quiet():
+            mdf.append(signals, acq_name="smarttire", comment="smarttire recording",
+                       common_timebase=True)
+        mdf.header.comment = json.dumps(recording.metadata_json(), allow_nan=False)
+        with atomic_paths(path) as (tmp,), open(tmp, "wb") as out, _quiet():
+            mdf.save(out, overwrite=True)
+    finally:
+        mdf.close()
