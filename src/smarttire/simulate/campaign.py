@@ -67,13 +67,12 @@ def campaign_design(design: str = "default", seed: int = 0) -> pd.DataFrame:
     speeds = rng.choice(np.arange(40.0, 101.0, 10.0), len(rows)) * KMH
     df = pd.DataFrame(rows, columns=["load", "pressure", "tread_depth", "slip_angle"])
     df.insert(0, "condition", np.arange(len(df)))
-    df["speed"] = np.round(speeds, 4)
+    df["speed"] = speeds
     df["n_revolutions"] = n_rev
     df["seed"] = rng.integers(0, 2**31 - 1, len(df))
     df["name"] = [
-        f"{i:03d}_F{r.load:.0f}_p{r.pressure:.0f}_t{r.tread_depth:.0f}_a{r.slip_angle:+.0f}"
-        f"_v{r.speed / KMH:.0f}"
-        for i, r in zip(df["condition"], df.itertuples(), strict=True)
+        f"{i:03d}_F{f:.0f}_p{p:.0f}_t{t:.0f}_a{a:+.0f}_v{v / KMH:.0f}"
+        for i, (f, p, t, a), v in zip(range(len(rows)), rows, df["speed"].tolist(), strict=True)
     ]
     return df
 
@@ -127,16 +126,16 @@ def write_campaign(
     show = sys.stderr.isatty() if progress is None else progress
     paths: list[Path] = []
     files: list[str] = []
-    for row in tqdm(design_df.itertuples(), total=len(design_df), disable=not show,
-                    desc="campaign", unit="rec"):
+    records = design_df.to_dict("records")
+    for row in tqdm(records, disable=not show, desc="campaign", unit="rec"):
         rec = simulate_condition(
-            row.load, row.pressure, row.tread_depth, row.slip_angle, row.speed,
-            int(row.n_revolutions), sample_rate=sample_rate, tire=tire, sensor=sensor,
-            seed=int(row.seed),
+            float(row["load"]), float(row["pressure"]), float(row["tread_depth"]),
+            float(row["slip_angle"]), float(row["speed"]), int(row["n_revolutions"]),
+            sample_rate=sample_rate, tire=tire, sensor=sensor, seed=int(row["seed"]),
         )
         rec.metadata["campaign"] = {"design": design, "seed": int(seed),
-                                    "condition": int(row.condition)}
-        path = out / f"{row.name}.{fmt}"
+                                    "condition": int(row["condition"])}
+        path = out / f"{row['name']}.{fmt}"
         io.write(rec, path)
         paths.append(path)
         files.append(path.name)
