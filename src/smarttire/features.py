@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from smarttire.recording import Recording
+from smarttire.recording import ACCELERATION_CHANNELS, Recording
 from smarttire.revolutions import Revolutions, parabolic_peak, segment_revolutions
 from smarttire.signal import double_integrate_periodic
 
@@ -45,7 +45,8 @@ __all__ = ["FeatureSettings", "compute_features", "extract_features", "profiles"
 #: Channels averaged over each revolution and carried into the table.
 CARRIED_CHANNELS = ("pressure", "load", "slip_angle", "tread_depth", "temperature")
 
-#: Flags, in the order they are written.
+#: Flags, in the order they are written. NaN and saturation carry the axis
+#: (``nan_radial``, ``saturation_lateral``): only that axis's features are lost.
 FLAG_GAP = "gap"
 FLAG_NAN = "nan"
 FLAG_SATURATION = "saturation"
@@ -310,28 +311,33 @@ def compute_features(
     # A datasheet (and the simulator) gives the range in g.
     range_g = sensor.get("range")
     limit = float(range_g) * 9.80665 if range_g else None
-    bad = np.asarray(revs.spans_gap, dtype=bool).copy()
-    channels = ["acc_radial", "acc_tangential"]
-    if recording.acc_lateral is not None:
-        channels.append("acc_lateral")
-    for name in channels:
+    # A revolution with NaN or clipped samples on a channel loses the features
+    # that come from that channel (and says so in its flags); the others stand.
+    bad: dict[str, np.ndarray] = {}
+    for name in ACCELERATION_CHANNELS:
+        if name not in recording:
+            continue
         x = recording[name]
+        axis = name.removeprefix("acc_")
         n_nan = _window_counts(time, ~np.isfinite(x), revs.start, revs.stop)
-        flag(n_nan > 0, FLAG_NAN)
-        bad |= n_nan > 0
-        sat = _window_counts(
-            time, _saturated(x, limit), revs.start, revs.stop
-        )
-        flag(sat > 0, FLAG_SATURATION)
+        flag(n_nan > 0, f"{FLAG_NAN}_{axis}")
+        sat = _window_counts(time, _saturated(x, limit), revs.start, revs.stop)
+        flag(sat > 0, f"{FLAG_SATURATION}_{axis}")
+        bad[name] = revs.spans_gap | (n_nan > 0) | (sat > 0)
     # Period check against the median of the neighbourhood.
     if n_rev >= 3:
         neighbourhood = pd.Series(period).rolling(9, center=True, min_periods=1).median()
         ratio = period / neighbourhood.to_numpy()
-        flag(np.abs(ratio - 1.0) > settings.period_tolerance, FLAG_PERIOD)
+        odd_period = np.abs(ratio - 1.0) > settings.period_tolerance
+        flag(odd_period, FLAG_PERIOD)
+        # A patch missed or invented: the revolution's window is wrong, so is
+        # every feature from it.
+        for name in bad:
+            bad[name] = bad[name] | odd_period
     duration = revs.contact_duration
     no_edges = ~np.isfinite(duration) | (duration <= 0) | (duration > 0.5 * period)
     flag(no_edges, FLAG_NO_EDGES)
-    duration = np.where(no_edges, np.nan, duration)
+    duration = np.where(no_edges | bad["acc_tangential"], np.nan, duration)
 
     # Speed: the wheel speed channel when there is one, else circumference / period.
     if "speed" in recording:
@@ -365,9 +371,10 @@ def compute_features(
         lateral_deflection = _peak_value(lat, lo, hi, signed=True)
         lateral_slope = _initial_slope(lat, revs, duration, speed, settings)
 
-    radial_deflection = np.where(bad, np.nan, radial_deflection)
-    lateral_deflection = np.where(bad, np.nan, lateral_deflection)
-    lateral_slope = np.where(bad, np.nan, lateral_slope)
+    radial_deflection = np.where(bad["acc_radial"], np.nan, radial_deflection)
+    if "acc_lateral" in bad:
+        lateral_deflection = np.where(bad["acc_lateral"], np.nan, lateral_deflection)
+        lateral_slope = np.where(bad["acc_lateral"], np.nan, lateral_slope)
     speed = np.where(revs.spans_gap, np.nan, speed)
     period_out = np.where(revs.spans_gap, np.nan, period)
 

@@ -148,7 +148,13 @@ def campaign_features(
 
 
 def _clean(table: pd.DataFrame, columns: Sequence[str]) -> pd.DataFrame:
-    mask = table["flags"].eq("")
+    """Rows where ``columns`` are finite and the revolution itself is sound.
+
+    A flag on one axis (NaN or saturation) has already blanked the features of
+    that axis, so those rows drop out only of the fits that need them.
+    """
+    flags = table["flags"].astype(str)
+    mask = ~flags.str.contains(r"\b(?:gap|period|no_edges)\b", regex=True)
     for name in columns:
         mask &= np.isfinite(table[name].to_numpy(dtype=np.float64))
     return table[mask]
