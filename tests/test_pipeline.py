@@ -1,0 +1,151 @@
+"""calibrate → estimate → evaluate on simulated data, and the pipeline's bad input."""
+
+import json
+
+import numpy as np
+import pytest
+
+from smarttire.errors import MissingInputError, ModelFileError
+from smarttire.models import CalibratedModel
+from smarttire.pipeline import (
+    ESTIMATE_COLUMNS,
+    calibrate,
+    campaign_files,
+    estimate,
+    evaluate,
+    load_error_summary,
+)
+from smarttire.recording import Recording
+from smarttire.simulate import simulate_condition
+
+
+def test_campaign_folder_lists_recordings_not_the_index(small_campaign):
+    files = campaign_files([small_campaign])
+    assert len(files) == 15
+    assert all(f.stem != "campaign" for f in files)
+
+
+def test_calibration_fits_equation_one_well(small_model):
+    assert small_model.deflection.stats_["r2"] > 0.98
+    assert small_model.contact_length is not None
+    assert small_model.rolling_circumference == pytest.approx(2.06, rel=0.05)
+    rng = small_model.campaign["range"]
+    assert rng["load"] == [pytest.approx(3600.0), pytest.approx(6700.0)]
+    # Table 3's directions: more load, more deflection; more pressure, less.
+    d = small_model.deflection
+    assert d.predict(6000.0, 220.0) > d.predict(4000.0, 220.0)
+    assert d.predict(5000.0, 240.0) < d.predict(5000.0, 200.0)
+
+
+def test_model_file_round_trip(small_model, tmp_path):
+    path = small_model.save(tmp_path / "m.json")
+    again = CalibratedModel.load(path)
+    assert again.to_dict() == json.loads(path.read_text())
+    assert again.deflection.coef_ == small_model.deflection.coef_
+
+
+def test_estimate_on_a_condition_not_in_the_campaign(small_model):
+    rec = simulate_condition(4700.0, 228.0, 6.0, 0.0, 20.0, n_revolutions=30, seed=123)
+    table = estimate(rec, small_model).table
+    assert list(table.columns[: len(ESTIMATE_COLUMNS)]) == list(ESTIMATE_COLUMNS)
+    assert len(table) >= 25
+    err = np.abs(table["load"] - 4700.0) / 4700.0
+    assert np.median(err) < 0.03
+    assert table["load_std"].iloc[5:].between(1.0, 500.0).all()
+    assert np.allclose(table["speed_from_period"], 20.0, rtol=0.03)
+
+
+def test_evaluate_reports_the_papers_terms(small_model):
+    rec = simulate_condition(5600.0, 210.0, 8.0, 0.0, 16.0, n_revolutions=30, seed=7)
+    ev = evaluate(rec, small_model)
+    load = ev.summary["load"]
+    assert load["convergence"] <= 10
+    assert load["error_mean"] < 3.0
+    assert set(ev.summary) >= {"load", "load_contact_length", "tread_depth"}
+
+
+def test_no_pressure_is_a_clear_error(small_model):
+    rec = simulate_condition(5000.0, 220.0, n_revolutions=5, seed=1)
+    channels = {k: v for k, v in rec.channels.items() if k != "pressure"}
+    meta = {k: v for k, v in rec.metadata.items() if k != "pressure"}
+    with pytest.raises(MissingInputError, match="pressure"):
+        estimate(Recording(channels, rec.sample_rate, meta), small_model)
+
+
+def test_short_recording_writes_the_columns_and_says_why(small_model):
+    rec = simulate_condition(5000.0, 220.0, n_revolutions=20, seed=1).slice(0.0, 0.15)
+    result = estimate(rec, small_model)
+    assert len(result.table) == 0
+    assert list(result.table.columns[: len(ESTIMATE_COLUMNS)]) == list(ESTIMATE_COLUMNS)
+    assert any("no complete revolution" in w for w in result.warnings)
+
+
+def test_no_lateral_channel_gives_no_slip_angle_but_everything_else(small_model):
+    rec = simulate_condition(5000.0, 220.0, n_revolutions=10, seed=2)
+    channels = {k: v for k, v in rec.channels.items() if k != "acc_lateral"}
+    result = estimate(Recording(channels, rec.sample_rate, rec.metadata), small_model)
+    assert result.table["slip_angle"].isna().all()
+    assert result.table["load"].notna().all()
+    assert any("acc_lateral" in w for w in result.warnings)
+
+
+def test_a_drive_outside_the_campaign_is_estimated_and_flagged(small_model):
+    rec = simulate_condition(8000.0, 260.0, n_revolutions=10, seed=3)
+    table = estimate(rec, small_model).table
+    assert table["load"].notna().all()
+    assert table["flags"].str.contains("out_of_range").all()
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("not json", "not a JSON model file"),
+        ('{"format": "other"}', "expected 'smarttire-model'"),
+        ('{"format": "smarttire-model", "version": 9}', "version"),
+    ],
+)
+def test_bad_model_files(tmp_path, text, message):
+    path = tmp_path / "bad.json"
+    path.write_text(text)
+    with pytest.raises(ModelFileError, match=message) as info:
+        CalibratedModel.load(path)
+    assert str(path) in str(info.value)
+
+
+def test_model_file_missing_a_coefficient(small_model, tmp_path):
+    data = small_model.to_dict()
+    del data["models"]["deflection"]["coefficients"]["p11"]
+    path = tmp_path / "m.json"
+    path.write_text(json.dumps(data))
+    with pytest.raises(ModelFileError, match="p11"):
+        CalibratedModel.load(path)
+
+
+def test_campaign_without_load_cannot_calibrate():
+    rec = simulate_condition(5000.0, 220.0, n_revolutions=8, seed=1)
+    channels = {k: v for k, v in rec.channels.items() if k != "load"}
+    with pytest.raises(MissingInputError, match="load"):
+        calibrate([Recording(channels, rec.sample_rate, rec.metadata)])
+
+
+# -- the paper's error terms, on sequences with a known answer -------------------
+
+
+def test_convergence_is_the_first_revolution_after_which_the_error_stays_small():
+    true = np.full(30, 5000.0)
+    est = true.copy()
+    est[:4] = [1000.0, 3000.0, 5400.0, 4600.0]  # 80 %, 40 %, 8 %, 8 % off
+    summary = load_error_summary(est, true)
+    assert summary["convergence"] == 4
+    assert summary["error_mean"] == pytest.approx(0.0)
+
+
+def test_recovery_after_a_load_step():
+    true = np.r_[np.full(20, 4000.0), np.full(20, 6000.0)]
+    est = true.copy()
+    est[20:26] = 4000.0 + 2000.0 * (1 - 0.5 ** np.arange(1, 7))  # lagging
+    summary = load_error_summary(est, true)
+    assert summary["convergence"] == 0
+    # 5000 (17 % off), 5500 (8 %), 5750 (4 %): within 5 % from the third revolution on.
+    assert summary["recovery"] == 2
+    assert summary["error_steady"] == pytest.approx(0.0, abs=1e-9)
