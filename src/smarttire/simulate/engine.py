@@ -31,8 +31,7 @@ SIMULATOR_VERSION = "1"
 INPUTS = ("load", "pressure", "tread_depth", "speed", "slip_angle", "temperature")
 _COARSE = 32  # samples between evaluations of the rolling radius
 #: Grid of states whose shapes are computed (load and slip angle interpolated).
-_STEP = {"load": 100.0, "slip_angle": 0.25, "pressure": 0.5, "tread_depth": 0.05,
-         "speed": 2.0}
+_STEP = {"load": 100.0, "slip_angle": 0.5, "pressure": 0.5, "tread_depth": 0.05}
 
 
 def simulate_inputs(
@@ -122,12 +121,14 @@ def simulate_inputs(
         load, pres, tread, v, slip = (float(x[j]) for x in at_centre)
         om = float(om_centre[j])
         # shapes on a grid of states: bilinear in load and slip angle, nearest
-        # in the others (speed only stiffens the tyre a little); the
-        # anti-alias filter is applied at this revolution's own speed
+        # in pressure and tread depth; the anti-alias filter is applied at this
+        # revolution's own speed
         pres = round(pres / _STEP["pressure"]) * _STEP["pressure"]
         tread = round(tread / _STEP["tread_depth"]) * _STEP["tread_depth"]
-        v = max(round(v / _STEP["speed"]) * _STEP["speed"], _STEP["speed"])
-        fl, fa = load / _STEP["load"], slip / _STEP["slip_angle"]
+        # speed stiffens both springs by (1 + c·v²): the same shape as the load
+        # F / (1 + c·v²) at rest (to 0.2 % with the load exponents)
+        load_eq = load / (1.0 + tire.speed_stiffening * v * v)
+        fl, fa = load_eq / _STEP["load"], slip / _STEP["slip_angle"]
         il, ia = int(np.floor(fl)), int(np.floor(fa))
         wl, wa = fl - il, fa - ia
         out = np.zeros((model.n_points, 9))
@@ -135,7 +136,7 @@ def simulate_inputs(
             for da, w2 in ((0, 1.0 - wa), (1, wa)):
                 if w1 * w2 > 1e-9:
                     out += (w1 * w2) * table_at(
-                        (il + dl) * _STEP["load"], pres, tread, v, (ia + da) * _STEP["slip_angle"]
+                        (il + dl) * _STEP["load"], pres, tread, 0.0, (ia + da) * _STEP["slip_angle"]
                     )
         tables[j] = out if filt is None else antialias_table(out, om, *filt)
 
