@@ -148,4 +148,6 @@ def test_recovery_after_a_load_step():
     assert summary["convergence"] == 0
     # 5000 (17 % off), 5500 (8 %), 5750 (4 %): within 5 % from the third revolution on.
     assert summary["recovery"] == 2
-    assert summary["error_steady"] == pytest.approx(0.0, abs=1e-9)
+    # Steady: all but the two transient revolutions (22..25 still lag a little).
+    lag = 100 * 2000 * 0.5 ** np.arange(3, 7) / 6000
+    assert summary["error_steady"] == pytest.approx(lag.sum() / 38)
