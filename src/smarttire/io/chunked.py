@@ -1,0 +1,369 @@
+"""Recordings longer than memory: read in blocks, estimated revolution by revolution.
+
+:func:`iter_blocks` reads any supported file (Parquet row groups, MDF4 record
+blocks, TDMS slices, MATLAB v7.3 slices, CSV row chunks) as consecutive
+:class:`~smarttire.recording.Recording` blocks that share the sample rate and
+metadata. :func:`estimate_chunked` gives the per-revolution table of
+:func:`smarttire.pipeline.estimate` with memory that does not grow with the
+file's length.
+
+How the blocks are stitched
+---------------------------
+Features of a revolution depend only on samples near it: its patch and its
+neighbours' (segmentation, Singh & Taheri section 4), the contact edges around
+it, the radial level (a median over 0.1 s blocks aligned to the start of the
+contiguous stretch, :data:`smarttire.revolutions.LEVEL_BLOCK`), and the period
+check over four revolutions either side. So each new block is appended to the
+tail carried from the previous one, the pipeline's own feature extraction runs
+on the joined buffer, and only the revolutions that have
+:data:`CONTEXT_REVOLUTIONS` complete revolutions after them inside the
+exactly-levelled part of the buffer are kept; the rest are found again, with
+their full context, in the next buffer. The carried tail starts
+:data:`CONTEXT_REVOLUTIONS` revolutions before the first revolution not yet
+kept, moved back to a level-block boundary of its stretch, so the levels (and
+thus patch centres) are those of the whole-file computation. Revolutions are
+numbered over the whole file. The load trackers (RLS, equation 2) then run
+over the concatenated feature table, one row per revolution, in order.
+
+What the in-memory path computes over the whole file and the chunked path over
+a buffer, and which can therefore differ in rare cases: the sensor-saturation
+test without a ``sensor.range`` in the metadata (runs at the recording's
+extreme value), the typical patch width used to merge a patch split by noise,
+and a sample rate that has to be inferred (from the first block). A stretch
+without any contact patch longer than a few blocks (standing still) is not
+carried whole: the revolution that ends it may differ.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pandas as pd
+
+from smarttire.errors import MissingInputError
+from smarttire.io.channel_map import ChannelMap, as_channel_map
+from smarttire.io.sources import Assembler, named_errors, open_source
+from smarttire.recording import Recording
+
+if TYPE_CHECKING:
+    from smarttire.features import FeatureSettings
+    from smarttire.models.calibrated import CalibratedModel
+    from smarttire.pipeline import EstimateResult
+
+__all__ = [
+    "CONTEXT_REVOLUTIONS",
+    "DEFAULT_BLOCK_SAMPLES",
+    "estimate_chunked",
+    "estimate_from_features",
+    "iter_blocks",
+    "iter_features",
+]
+
+#: Samples read at a time by default (about 52 s at 10 kHz).
+DEFAULT_BLOCK_SAMPLES = 1 << 19
+#: Complete revolutions a kept revolution needs after it (and a carried tail
+#: before it) in the buffer: 1 for its own boundaries, 4 for the period check,
+#: 2 to spare.
+CONTEXT_REVOLUTIONS = 7
+#: Longest stretch [s] carried while waiting for enough contact patches.
+MAX_CONTEXT = 60.0
+
+MapArg = ChannelMap | str | os.PathLike[str] | None
+
+
+def iter_blocks(
+    path: str | os.PathLike[str],
+    block_samples: int = DEFAULT_BLOCK_SAMPLES,
+    channels: MapArg = None,
+) -> Iterator[Recording]:
+    """The recording in ``path`` as consecutive blocks of at most ``block_samples``.
+
+    Parameters
+    ----------
+    path : str or path-like
+        Any supported recording file.
+    block_samples : int
+        Largest number of samples per block (a format may give smaller ones,
+        e.g. at a Parquet row group's end).
+    channels : ChannelMap or str or path-like, optional
+        A channel map or its TOML file (see :func:`smarttire.io.read`).
+
+    Yields
+    ------
+    Recording
+        Contiguous, non-overlapping blocks, each with the sample rate,
+        metadata and processing history of the whole recording.
+
+    Raises
+    ------
+    DataError
+        As :func:`smarttire.io.read` (naming the file), also when time goes
+        back from one block to the next or a block is truncated.
+    """
+    if int(block_samples) < 1:
+        raise ValueError(f"block_samples must be at least 1, not {block_samples}")
+    path = Path(path)
+    channel_map = as_channel_map(channels)
+    source = open_source(path)
+    with source, named_errors(path):
+        assembler = Assembler(source, channel_map)
+        for block in source.blocks(int(block_samples)):
+            if block and next(iter(block.values())).size:
+                yield assembler.recording(block)
+
+
+def _concat(a: dict[str, np.ndarray] | None, b: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    if a is None:
+        return b
+    return {k: np.concatenate([a[k], b[k]]) for k in b}
+
+
+def iter_features(
+    path: str | os.PathLike[str],
+    settings: FeatureSettings | None = None,
+    rolling_circumference: float | None = None,
+    block_samples: int = DEFAULT_BLOCK_SAMPLES,
+    channels: MapArg = None,
+) -> Iterator[tuple[pd.DataFrame, Recording]]:
+    """Per-revolution features of a long recording, block by block.
+
+    The features are those of :func:`smarttire.features.extract_features` on
+    the whole recording (see the module docstring for how blocks are joined).
+
+    Yields
+    ------
+    features : pandas.DataFrame
+        The next revolutions, ``revolution`` numbered over the whole file.
+    block : Recording
+        The last block read (its metadata, sample rate and channels).
+    """
+    from smarttire.features import FeatureSettings, extract_features
+    from smarttire.revolutions import GAP_FACTOR, LEVEL_BLOCK, contiguous_segments
+
+    settings = settings or FeatureSettings()
+    carry: dict[str, np.ndarray] | None = None
+    last_centre = -np.inf
+    n_done = 0
+    blocks = iter_blocks(path, block_samples, channels)
+    block = next(blocks, None)
+    while block is not None:
+        following = next(blocks, None)
+        final = following is None
+        buffer = _concat(carry, block.channels)
+        rec = Recording(buffer, block.sample_rate, block.metadata, block.history)
+        feats = extract_features(rec, settings, rolling_circumference)
+        centres = feats["time"].to_numpy(dtype=np.float64)
+        spacing = float(np.median(np.diff(centres))) if centres.size > 1 else 0.0
+        new = centres > last_centre + 0.5 * spacing
+        time = rec.time
+        level = max(3, round(LEVEL_BLOCK * rec.sample_rate))
+        segments = contiguous_segments(time, rec.sample_rate, GAP_FACTOR)
+        if final:
+            keep = new
+        else:
+            seg_lo = segments[-1][0]
+            n_whole = (time.size - seg_lo) // level
+            exact_end = (
+                time[seg_lo + (n_whole - 1) * level + level // 2] if n_whole >= 2
+                else time[seg_lo]
+            )
+            ahead = np.full(centres.size, np.inf)
+            k = CONTEXT_REVOLUTIONS
+            if centres.size > k:
+                ahead[: centres.size - k] = centres[k:]
+            keep = new & (ahead < exact_end)
+        out = feats[keep].copy()
+        if len(out):
+            out["revolution"] = np.arange(n_done, n_done + len(out))
+            n_done += len(out)
+            last_centre = float(centres[keep][-1])
+            yield out.reset_index(drop=True), block
+        elif final:
+            yield out.reset_index(drop=True), block
+        if final:
+            return
+        # The tail to carry: from CONTEXT_REVOLUTIONS revolutions before the first
+        # one not kept, back to a level-block boundary of its stretch.
+        pending = np.flatnonzero(centres > last_centre + 0.5 * spacing)
+        first = int(pending[0]) if pending.size else centres.size
+        if first - CONTEXT_REVOLUTIONS - 1 >= 0:
+            cut = int(np.searchsorted(time, centres[first - CONTEXT_REVOLUTIONS - 1])) - level
+        elif time.size > max(4 * int(block_samples), int(MAX_CONTEXT * rec.sample_rate)):
+            # No patches to keep context for (standing still): stay bounded.
+            cut = time.size - max(int(block_samples), 2 * level)
+        else:
+            cut = 0
+        cut = max(cut, 0)
+        seg_lo = max(lo for lo, _ in segments if lo <= cut)
+        cut = seg_lo + ((cut - seg_lo) // level) * level
+        carry = {k: v[cut:].copy() for k, v in buffer.items()}
+        block = following
+
+
+def estimate_from_features(
+    features: pd.DataFrame, model: CalibratedModel, has_lateral: bool
+) -> EstimateResult:
+    """The per-revolution table from a feature table (the steps of
+    :func:`smarttire.pipeline.estimate` after the feature extraction).
+
+    Parameters
+    ----------
+    features : pandas.DataFrame
+        From :func:`smarttire.features.extract_features` (or
+        :func:`iter_features`, concatenated), all revolutions in order.
+    model : CalibratedModel
+    has_lateral : bool
+        Whether the recording has ``acc_lateral`` (else no slip angle).
+
+    Returns
+    -------
+    EstimateResult
+    """
+    from smarttire import pipeline
+
+    hook = getattr(pipeline, "estimate_from_features", None)
+    if hook is not None:
+        return hook(features, model, has_lateral)
+    return _estimate_from_features(features, model, has_lateral)
+
+
+def _estimate_from_features(
+    feats: pd.DataFrame, model: CalibratedModel, has_lateral: bool
+) -> EstimateResult:
+    # Mirror of smarttire.pipeline.estimate after extract_features, until the
+    # pipeline exposes it (the test of chunked == in-memory guards the copy).
+    from smarttire.pipeline import (
+        ESTIMATE_COLUMNS,
+        EXTRA_COLUMNS,
+        EstimateResult,
+        _out_of_range,
+        _track,
+    )
+
+    warnings: list[str] = []
+    n = len(feats)
+    if n == 0:
+        warnings.append(
+            "no complete revolution found (a recording needs at least three contact "
+            "patches, about two revolutions)"
+        )
+    settings = model.estimator
+    pressure = feats["pressure"].to_numpy(dtype=np.float64) if n else np.zeros(0)
+    pseudo = model.deflection.invert(feats["radial_deflection"].to_numpy(), pressure)
+    load, load_std = _track(pseudo, settings.forgetting)
+    out = feats.copy()
+    out["load_revolution"] = pseudo
+    out["load"] = load
+    out["load_std"] = load_std
+    out["speed_from_period"] = (
+        model.rolling_circumference / feats["period"] if model.rolling_circumference else np.nan
+    )
+    if model.contact_length is not None:
+        cl_pseudo = model.contact_length.invert(feats["contact_length"].to_numpy(), pressure)
+        out["load_contact_length"] = _track(cl_pseudo, settings.forgetting)[0]
+    else:
+        out["load_contact_length"] = np.nan
+        warnings.append("the model has no contact length load model")
+    if not has_lateral:
+        out["slip_angle"] = np.nan
+        warnings.append("no acc_lateral channel: slip_angle is not computed")
+    elif model.slip_angle is None:
+        out["slip_angle"] = np.nan
+        warnings.append("the model has no slip angle model (campaign without slip angles)")
+    else:
+        out["slip_angle"] = model.slip_angle.predict(feats)
+    if model.tread_depth is not None:
+        tread_inputs = {
+            "contact_length": feats["contact_length"].to_numpy(),
+            "load": load,
+            "pressure": pressure,
+        }
+        per_rev = model.tread_depth.predict(tread_inputs)
+        out["tread_depth"] = _track(per_rev, settings.tread_forgetting)[0]
+    else:
+        out["tread_depth"] = np.nan
+        warnings.append("the model has no tread depth model (campaign at one tread depth)")
+    rng = model.campaign.get("range", {})
+    margin = settings.range_margin
+    outside = _out_of_range(pressure, rng.get("pressure"), margin)
+    outside |= _out_of_range(pseudo, rng.get("load"), margin)
+    if has_lateral and model.slip_angle is not None:
+        outside |= _out_of_range(out["slip_angle"].to_numpy(), rng.get("slip_angle"), margin)
+    flags = out["flags"].to_numpy(dtype=object) if n else np.zeros(0, dtype=object)
+    for k in np.flatnonzero(outside):
+        flags[k] = "out_of_range" if not flags[k] else f"{flags[k]},out_of_range"
+    out["flags"] = flags
+    columns = [*ESTIMATE_COLUMNS, *EXTRA_COLUMNS]
+    for name in columns:
+        if name not in out:
+            out[name] = np.nan
+    return EstimateResult(out[columns].reset_index(drop=True), warnings, feats)
+
+
+def estimate_chunked(
+    path: str | os.PathLike[str],
+    model: CalibratedModel,
+    block_samples: int = DEFAULT_BLOCK_SAMPLES,
+    channels: MapArg = None,
+) -> pd.DataFrame:
+    """The per-revolution table of a recording file, read block by block.
+
+    Gives the table of ``smarttire.pipeline.estimate(smarttire.read(path),
+    model).table`` (see the module docstring for the rare differences), with
+    peak memory set by ``block_samples``, not by the file's length.
+
+    Parameters
+    ----------
+    path : str or path-like
+        Any supported recording file.
+    model : CalibratedModel
+    block_samples : int
+        Samples read at a time.
+    channels : ChannelMap or str or path-like, optional
+        A channel map or its TOML file.
+
+    Returns
+    -------
+    pandas.DataFrame
+        The contract's per-revolution table (:data:`smarttire.pipeline.ESTIMATE_COLUMNS`
+        and the extra columns).
+
+    Raises
+    ------
+    MissingInputError
+        If the recording has no pressure (column or constant).
+    DataError
+        If the file cannot be read (naming it).
+    """
+    return estimate_chunked_result(path, model, block_samples, channels).table
+
+
+def estimate_chunked_result(
+    path: str | os.PathLike[str],
+    model: CalibratedModel,
+    block_samples: int = DEFAULT_BLOCK_SAMPLES,
+    channels: MapArg = None,
+) -> EstimateResult:
+    """:func:`estimate_chunked` with the warnings and features (an ``EstimateResult``)."""
+    tables: list[pd.DataFrame] = []
+    has_lateral = False
+    checked = False
+    for feats, block in iter_features(path, model.features, model.rolling_circumference,
+                                      block_samples, channels):
+        if not checked:
+            if not block.has("pressure"):
+                raise MissingInputError(
+                    "no 'pressure' (neither a column nor a metadata constant): the load "
+                    "models need the inflation pressure [kPa]", str(path)
+                )
+            has_lateral = block.acc_lateral is not None
+            checked = True
+        tables.append(feats)
+    features: pd.DataFrame = (
+        pd.concat(tables, ignore_index=True) if tables else pd.DataFrame()
+    )
+    return estimate_from_features(features, model, has_lateral)
