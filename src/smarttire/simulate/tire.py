@@ -54,8 +54,9 @@ deflection grows linearly from the leading edge,
 ``y = tan(α)·(σ + s + a)``; ahead of the patch it decays as
 ``σ·tan(α)·exp((s + a)/σ)``. Where the foundation force ``k_y·y`` would exceed
 friction on the contact pressure, ``μ·q(s)`` with ``q ∝ 1 - |s/a|^n``, the
-string slides (``y = μq/k_y``), which happens near the trailing edge;
-behind the patch the deflection decays exponentially again. The initial
+string slides and, from there on, relaxes toward the wheel plane as it does
+behind the patch, exponentially over ``σ``. The carcass's bending stiffness
+rounds the string's kinks (a Gaussian of ``lateral_smoothing_length``). The initial
 slope of the profile is ``tan(α)`` and its peak about ``tan(α)·(σ + 2a)``,
 both nearly linear in the slip angle (paper, Figures 12–13). The lateral
 force (used for the hub's lateral acceleration on a road) is that of the
@@ -157,6 +158,9 @@ class TireParameters:
         Decay length ``σ`` of the carcass's lateral deflection [m].
     lateral_foundation_stiffness : float
         Lateral foundation stiffness of the carcass ``k_y`` [N/m²].
+    lateral_smoothing_length : float
+        Gaussian length over which the carcass's bending stiffness rounds the
+        string's kinks at the trailing edge and where sliding starts [m].
     edge_length : float
         Gaussian smoothing length of the liner's shape: how sharp the bending
         at the patch edges is [m].
@@ -190,6 +194,7 @@ class TireParameters:
     pressure_shape: float = 4.0
     lateral_relaxation_length: float = 0.09
     lateral_foundation_stiffness: float = 1.45e6
+    lateral_smoothing_length: float = 0.015
     edge_length: float = 0.004
     transition_length: float = 0.006
 
@@ -339,6 +344,13 @@ def _brush_force(a: np.ndarray, load: np.ndarray, slip: np.ndarray,
     q = _pressure(x, np.asarray(load)[..., None] / a_, p.pressure_shape)
     f = np.minimum(p.tread_stiffness * tan * a_ * (x + 1.0), p.friction * q)
     return np.asarray(np.sign(slip) * f.sum(axis=-1) * (a / 32.0))
+
+
+def _gaussian_periodic(values: np.ndarray, width: float) -> np.ndarray:
+    """Gaussian smoothing of a periodic signal; ``width`` in samples."""
+    spectrum = np.fft.rfft(values)
+    k = 2.0 * np.pi * np.arange(spectrum.size) / values.size
+    return np.fft.irfft(spectrum * np.exp(-0.5 * (k * width) ** 2), n=values.size)
 
 
 def _periodic_derivatives(
@@ -578,12 +590,14 @@ class TireModel:
         # contact points stay on the road's track (adhesion) until the
         # foundation force k_y*y reaches friction; then they slide
         stuck = tan * (sig + s + a)
-        y_in = np.minimum(stuck, p.friction * q / k_y)
-        y_trail = float(np.interp(a, s, np.where(inside, y_in, 0.0)))
+        sliding = inside & (stuck * k_y > p.friction * q) & (s > 0)
+        s_slide = float(s[sliding][0]) if np.any(sliding) else a
+        y_slide = tan * (sig + s_slide + a)
         y = np.where(
-            inside, y_in,
-            np.where(s < -a, tan * sig * np.exp(np.minimum(s + a, 0.0) / sig),
-                     y_trail * np.exp(-np.maximum(s - a, 0.0) / sig)),
+            s < -a, tan * sig * np.exp(np.minimum(s + a, 0.0) / sig),
+            np.where(s <= s_slide, stuck, y_slide * np.exp(-np.maximum(s - s_slide, 0.0) / sig)),
         )
+        # the carcass's bending stiffness rounds the string's kinks
+        y = _gaussian_periodic(y, p.lateral_smoothing_length / (perimeter / m))
         conv = math.copysign(1.0, alpha) * y
         return np.interp(s_mat, s, conv, period=perimeter)
