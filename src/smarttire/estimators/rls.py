@@ -191,7 +191,7 @@ class LoadTracker:
     """
 
     def __init__(
-        self, forgetting: float = 0.8, min_std_updates: int = 3, initial_covariance: float = 1e9
+        self, forgetting: float = 0.3, min_std_updates: int = 3, initial_covariance: float = 1e9
     ) -> None:
         if not 0.0 < forgetting <= 1.0:
             raise ValueError(f"forgetting must lie in (0, 1], not {forgetting}")

@@ -34,7 +34,14 @@ class EstimatorSettings:
     Attributes
     ----------
     forgetting : float
-        RLS forgetting factor of the load trackers (both load models).
+        RLS forgetting factor λ of the load trackers (both load models). The
+        default, 0.3, comes from ``benchmarks/accuracy.py``: on the simulator
+        each revolution's pseudo-measurement is within about 1 % of that
+        revolution's load, while road roughness moves the load itself by about
+        3 % from one revolution to the next, so heavy smoothing (λ → 1) lags
+        the truth: the steady error grows from 0.8 % at λ = 0.3 to 1.7 % at
+        0.8, and the recovery after a load step from 8 to 16 revolutions. A
+        noisier sensor or road calls for a larger λ.
     tread_forgetting : float
         RLS forgetting factor of the tread depth tracker (wear is slow).
     range_margin : float
@@ -42,7 +49,7 @@ class EstimatorSettings:
         before the revolution is flagged ``out_of_range``.
     """
 
-    forgetting: float = 0.8
+    forgetting: float = 0.3
     tread_forgetting: float = 0.98
     range_margin: float = 0.05
 
