@@ -54,7 +54,7 @@ Every table and key is optional, except ``source`` of a channel::
 
     [sensor]                       # copied into the metadata's "sensor" object
     model = "ADXL372"
-    range = { value = 200.0, unit = "g" }          # stored in m/s²
+    range = { value = 200.0, unit = "g" }          # stored in g (as features.py reads it)
 
 A channel may also be given as just its source name: ``acc_lateral = "AccY"``
 under ``[channels]``. A value becomes ``(raw × scale + offset)`` in the source
@@ -100,7 +100,7 @@ _TOP_KEYS = {"sample_rate", "keep_unmapped", "channels", "constants", "tire", "s
 _CHANNEL_KEYS = {"source", "unit", "scale", "invert", "offset", "group"}
 #: Units of the tyre and sensor values that a map may give with a unit.
 _TIRE_UNITS = {"outer_radius": "m", "inner_radius": "m", "width": "m"}
-_SENSOR_UNITS = {"range": "m/s^2"}
+_SENSOR_UNITS = {"range": "g_0"}
 #: A lone "g" or "G" in a unit: gram and gauss for pint, gravity for a logger.
 _GRAVITY = re.compile(r"(?<![A-Za-z_])[gG](?![A-Za-z_0-9])")
 

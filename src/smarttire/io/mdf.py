@@ -69,6 +69,22 @@ def _quiet() -> Iterator[None]:
         logger.setLevel(level)
 
 
+def _disarm(exc: BaseException) -> None:
+    """Mark the half-built asammdf object of a failed open as closed.
+
+    Its destructor would otherwise fail on the attributes it never got and
+    print "Exception ignored in ..." on stderr, long after our one-line error.
+    """
+    tb = exc.__traceback__
+    while tb is not None:
+        obj = tb.tb_frame.f_locals.get("self")
+        if type(obj).__name__ in ("MDF3", "MDF4") and not getattr(obj, "_closed", True):
+            with contextlib.suppress(Exception):
+                obj._tempfile.close()
+            obj._closed = True
+        tb = tb.tb_next
+
+
 def _header_text(mdf: Any) -> str:
     header = mdf.header
     text = getattr(header, "description", None)
@@ -90,10 +106,16 @@ class MdfSource(Source):
             magic = fh.read(8)
         if magic not in _MAGIC:
             raise DataError(f"not an MDF file (it starts with {magic[:8]!r}, not b'MDF     ')")
+        # A file object, not the path: asammdf then reads with seeks instead of
+        # memory-mapping the file (whose pages would count as the process's
+        # memory), and a failed open does not trip its own destructor.
+        self._fh = open(path, "rb")
         try:
             with _quiet():
-                self._mdf = asammdf.MDF(path)
+                self._mdf = asammdf.MDF(self._fh)
         except Exception as exc:  # asammdf raises many kinds on a corrupt file
+            _disarm(exc)
+            self._fh.close()
             raise DataError(
                 f"not a readable MDF file (truncated or corrupt?): {exc}"
             ) from None
@@ -156,6 +178,7 @@ class MdfSource(Source):
     def close(self) -> None:
         with contextlib.suppress(Exception):
             self._mdf.close()
+        self._fh.close()
 
     def _describe_group(self, g: int) -> str:
         name = self._group_names[g]

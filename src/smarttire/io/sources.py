@@ -140,6 +140,10 @@ class Source:
     def close(self) -> None:
         """Release the file."""
 
+    def has(self, name: str) -> bool:
+        """Whether the file has a channel ``name`` (perhaps more than one)."""
+        return name in self.available
+
     def missing(self, name: str, what: str) -> DataError:
         """The error for a channel ``name`` that the file lacks."""
         import difflib
@@ -241,7 +245,7 @@ class Assembler:
         used: set[str] = set()
         for target, spec in mapped.items():
             key = TIME if spec.source in source.implicit_time else spec.source
-            if key != TIME and spec.source not in source.available:
+            if key != TIME and not source.has(spec.source):
                 raise source.missing(spec.source, f"channel map {channel_map.name}: channel"
                                      if channel_map else "channel")
             unit = spec.unit or self._declared(spec.source)

@@ -162,6 +162,9 @@ class TdmsSource(Source):
             or n in CHANNEL_UNITS
         ] if home is not None else [n for n in self.available if n in CHANNEL_UNITS]
 
+    def has(self, name: str) -> bool:
+        return name in self._channels or name in self._duplicated
+
     def close(self) -> None:
         with contextlib.suppress(Exception):
             self._file.close()
