@@ -77,8 +77,9 @@ def _disarm(exc: BaseException) -> None:
     """
     tb = exc.__traceback__
     while tb is not None:
-        obj = tb.tb_frame.f_locals.get("self")
-        if type(obj).__name__ in ("MDF3", "MDF4") and not getattr(obj, "_closed", True):
+        obj: Any = tb.tb_frame.f_locals.get("self")
+        if obj is not None and type(obj).__name__ in ("MDF3", "MDF4") \
+                and not getattr(obj, "_closed", True):
             with contextlib.suppress(Exception):
                 obj._tempfile.close()
             obj._closed = True
