@@ -253,7 +253,8 @@ def _estimate_from_features(
         )
     settings = model.estimator
     pressure = feats["pressure"].to_numpy(dtype=np.float64) if n else np.zeros(0)
-    pseudo = model.deflection.invert(feats["radial_deflection"].to_numpy(), pressure)
+    speed = feats["speed"].to_numpy(dtype=np.float64) if n else np.zeros(0)
+    pseudo = model.deflection.invert(feats["radial_deflection"].to_numpy(), pressure, speed)
     load, load_std = _track(pseudo, settings.forgetting)
     out = feats.copy()
     out["load_revolution"] = pseudo
@@ -263,7 +264,9 @@ def _estimate_from_features(
         model.rolling_circumference / feats["period"] if model.rolling_circumference else np.nan
     )
     if model.contact_length is not None:
-        cl_pseudo = model.contact_length.invert(feats["contact_length"].to_numpy(), pressure)
+        cl_pseudo = model.contact_length.invert(
+            feats["contact_length"].to_numpy(), pressure, speed
+        )
         out["load_contact_length"] = _track(cl_pseudo, settings.forgetting)[0]
     else:
         out["load_contact_length"] = np.nan

@@ -129,6 +129,7 @@ class Source:
         self.history: list[str] = []
         self.n_samples: int | None = None
         self.constants: dict[str, float] = {}
+        self.no_rate_reason = "the file gives no sample rate"
         self.selected: list[str] = []
 
     def __enter__(self) -> Source:
@@ -351,9 +352,7 @@ class Assembler:
         history = self.history
         if self._rate is None:
             provisional = Recording(channels, 1.0)
-            self._rate, note = infer_sample_rate(
-                provisional.time, "the file gives no sample rate"
-            )
+            self._rate, note = infer_sample_rate(provisional.time, self.source.no_rate_reason)
             self.history = history = [*self.history, note]
         time = channels.get(TIME)
         if time is not None and len(time) and self._last_time is not None:
@@ -413,6 +412,7 @@ class ParquetSource(Source):
         if meta is not None:
             self.metadata = metadata_from_text(meta.decode("utf-8", "replace"))
         self.n_samples = self._file.metadata.num_rows
+        self.no_rate_reason = "no 'smarttire' metadata in the file"
 
     def _select(self, names: list[str], primary: list[str],
                 groups: dict[str, int | str | None]) -> None:
@@ -468,6 +468,7 @@ class CsvSource(Source):
         sidecar = sidecar_path(path)
         if sidecar.exists():
             self.metadata = metadata_from_text(sidecar.read_text(encoding="utf-8"))
+        self.no_rate_reason = f"no sidecar {sidecar.name}"
 
     def blocks(self, block_samples: int | None) -> Iterator[dict[str, np.ndarray]]:
         import pandas as pd
