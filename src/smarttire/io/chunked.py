@@ -205,10 +205,10 @@ def iter_features(
 
 
 def estimate_from_features(
-    features: pd.DataFrame, model: CalibratedModel, has_lateral: bool
+    features: pd.DataFrame, model: CalibratedModel, like: Recording
 ) -> EstimateResult:
-    """The per-revolution table from a feature table (the steps of
-    :func:`smarttire.pipeline.estimate` after the feature extraction).
+    """The per-revolution table from a feature table: the steps of
+    :func:`smarttire.pipeline.estimate` after its feature extraction.
 
     Parameters
     ----------
@@ -216,95 +216,50 @@ def estimate_from_features(
         From :func:`smarttire.features.extract_features` (or
         :func:`iter_features`, concatenated), all revolutions in order.
     model : CalibratedModel
-    has_lateral : bool
-        Whether the recording has ``acc_lateral`` (else no slip angle).
+    like : Recording
+        A block of the recording the features came from (its channels say
+        whether there is ``acc_lateral``; its metadata gives the constants).
 
     Returns
     -------
     EstimateResult
+
+    Notes
+    -----
+    Uses ``smarttire.pipeline.estimate_from_features(features, model, like)``
+    when the pipeline provides it. Until then it runs the pipeline's own
+    :func:`~smarttire.pipeline.estimate` code (not a copy) on a two-sample
+    stand-in of ``like``, with the feature extraction answered by ``features``
+    (the function is rebuilt with other globals; the module is not touched).
     """
+    import types
+
     from smarttire import pipeline
 
     hook = getattr(pipeline, "estimate_from_features", None)
     if hook is not None:
-        return hook(features, model, has_lateral)
-    return _estimate_from_features(features, model, has_lateral)
+        return hook(features, model, like)
+    called = []
 
+    def _features(*args: object, **kwargs: object) -> pd.DataFrame:
+        called.append(True)
+        return features
 
-def _estimate_from_features(
-    feats: pd.DataFrame, model: CalibratedModel, has_lateral: bool
-) -> EstimateResult:
-    # Mirror of smarttire.pipeline.estimate after extract_features, until the
-    # pipeline exposes it (the test of chunked == in-memory guards the copy).
-    from smarttire.pipeline import (
-        ESTIMATE_COLUMNS,
-        EXTRA_COLUMNS,
-        EstimateResult,
-        _out_of_range,
-        _track,
+    run = pipeline.estimate
+    rebuilt = types.FunctionType(
+        run.__code__, {**run.__globals__, "extract_features": _features}, run.__name__,
+        run.__defaults__, run.__closure__,
     )
-
-    warnings: list[str] = []
-    n = len(feats)
-    if n == 0:
-        warnings.append(
-            "no complete revolution found (a recording needs at least three contact "
-            "patches, about two revolutions)"
+    names = ["time", "acc_radial", "acc_tangential", "acc_lateral", "pressure"]
+    stub = Recording({n: like[n][:2] for n in names if n in like}, like.sample_rate,
+                     like.metadata, like.history)
+    result: EstimateResult = rebuilt(stub, model)
+    if not called:  # pragma: no cover - guards against a change of the pipeline
+        raise RuntimeError(
+            "smarttire.pipeline.estimate no longer calls extract_features; the chunked "
+            "path needs pipeline.estimate_from_features(features, model, like)"
         )
-    settings = model.estimator
-    pressure = feats["pressure"].to_numpy(dtype=np.float64) if n else np.zeros(0)
-    speed = feats["speed"].to_numpy(dtype=np.float64) if n else np.zeros(0)
-    pseudo = model.deflection.invert(feats["radial_deflection"].to_numpy(), pressure, speed)
-    load, load_std = _track(pseudo, settings.forgetting)
-    out = feats.copy()
-    out["load_revolution"] = pseudo
-    out["load"] = load
-    out["load_std"] = load_std
-    out["speed_from_period"] = (
-        model.rolling_circumference / feats["period"] if model.rolling_circumference else np.nan
-    )
-    if model.contact_length is not None:
-        cl_pseudo = model.contact_length.invert(
-            feats["contact_length"].to_numpy(), pressure, speed
-        )
-        out["load_contact_length"] = _track(cl_pseudo, settings.forgetting)[0]
-    else:
-        out["load_contact_length"] = np.nan
-        warnings.append("the model has no contact length load model")
-    if not has_lateral:
-        out["slip_angle"] = np.nan
-        warnings.append("no acc_lateral channel: slip_angle is not computed")
-    elif model.slip_angle is None:
-        out["slip_angle"] = np.nan
-        warnings.append("the model has no slip angle model (campaign without slip angles)")
-    else:
-        out["slip_angle"] = model.slip_angle.predict(feats)
-    if model.tread_depth is not None:
-        tread_inputs = {
-            "contact_length": feats["contact_length"].to_numpy(),
-            "load": load,
-            "pressure": pressure,
-        }
-        per_rev = model.tread_depth.predict(tread_inputs)
-        out["tread_depth"] = _track(per_rev, settings.tread_forgetting)[0]
-    else:
-        out["tread_depth"] = np.nan
-        warnings.append("the model has no tread depth model (campaign at one tread depth)")
-    rng = model.campaign.get("range", {})
-    margin = settings.range_margin
-    outside = _out_of_range(pressure, rng.get("pressure"), margin)
-    outside |= _out_of_range(pseudo, rng.get("load"), margin)
-    if has_lateral and model.slip_angle is not None:
-        outside |= _out_of_range(out["slip_angle"].to_numpy(), rng.get("slip_angle"), margin)
-    flags = out["flags"].to_numpy(dtype=object) if n else np.zeros(0, dtype=object)
-    for k in np.flatnonzero(outside):
-        flags[k] = "out_of_range" if not flags[k] else f"{flags[k]},out_of_range"
-    out["flags"] = flags
-    columns = [*ESTIMATE_COLUMNS, *EXTRA_COLUMNS]
-    for name in columns:
-        if name not in out:
-            out[name] = np.nan
-    return EstimateResult(out[columns].reset_index(drop=True), warnings, feats)
+    return result
 
 
 def estimate_chunked(
@@ -353,20 +308,18 @@ def estimate_chunked_result(
 ) -> EstimateResult:
     """:func:`estimate_chunked` with the warnings and features (an ``EstimateResult``)."""
     tables: list[pd.DataFrame] = []
-    has_lateral = False
-    checked = False
+    like: Recording | None = None
     for feats, block in iter_features(path, model.features, model.rolling_circumference,
                                       block_samples, channels):
-        if not checked:
+        if like is None:
             if not block.has("pressure"):
                 raise MissingInputError(
                     "no 'pressure' (neither a column nor a metadata constant): the load "
                     "models need the inflation pressure [kPa]", str(path)
                 )
-            has_lateral = block.acc_lateral is not None
-            checked = True
+            like = block
         tables.append(feats)
-    features: pd.DataFrame = (
-        pd.concat(tables, ignore_index=True) if tables else pd.DataFrame()
-    )
-    return estimate_from_features(features, model, has_lateral)
+    if like is None:  # pragma: no cover - iter_blocks yields at least one block or raises
+        raise MissingInputError("the file holds no samples", str(path))
+    features = pd.concat(tables, ignore_index=True)
+    return estimate_from_features(features, model, like)
