@@ -33,8 +33,17 @@ def test_calibration_fits_equation_one_well(small_model):
     assert rng["load"] == [pytest.approx(3600.0), pytest.approx(6700.0)]
     # Table 3's directions: more load, more deflection; more pressure, less.
     d = small_model.deflection
-    assert d.predict(6000.0, 220.0) > d.predict(4000.0, 220.0)
-    assert d.predict(5000.0, 240.0) < d.predict(5000.0, 200.0)
+    at = {"speed": 16.7, "tread_depth": 5.0}
+    assert d.predict(6000.0, 220.0, **at) > d.predict(4000.0, 220.0, **at)
+    assert d.predict(5000.0, 240.0, **at) < d.predict(5000.0, 200.0, **at)
+    # The small campaign spans speeds and tread depths: both terms are fitted,
+    # and the contact length, not the deflection, carries the tread depth.
+    assert d.speed_term and d.tread_term
+    tread = small_model.tread_depth
+    assert tread is not None
+    cl_per_mm = tread.coef_["pt"] / tread.predict(5000.0, 220.0, 16.7, 5.0)
+    defl_per_mm = d.coef_["pt"] / d.predict(5000.0, 220.0, 16.7, 5.0)
+    assert cl_per_mm > 0.02 and abs(defl_per_mm) < 0.5 * cl_per_mm
 
 
 def test_model_file_round_trip(small_model, tmp_path):

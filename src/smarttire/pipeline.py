@@ -26,11 +26,11 @@ import numpy as np
 import pandas as pd
 
 from smarttire.errors import DataError, MissingInputError
-from smarttire.estimators.rls import LoadTracker
+from smarttire.estimators.rls import LoadTracker, TreadAwareLoadEstimator
 from smarttire.features import FeatureSettings, extract_features
 from smarttire.models.calibrated import CalibratedModel, EstimatorSettings
 from smarttire.models.linear import LinearModel
-from smarttire.models.load import ContactLengthLoadModel, DeflectionLoadModel
+from smarttire.models.load import ContactLengthLoadModel, DeflectionLoadModel, TreadDepthModel
 from smarttire.recording import Recording
 
 __all__ = [
@@ -67,10 +67,12 @@ EXTRA_COLUMNS = ("contact_duration", "pressure", "load_revolution", "speed_from_
 
 #: Tolerance of the convergence criterion (the paper's "predict the load within").
 CONVERGENCE_TOLERANCE = 0.05
+#: A campaign whose speeds span more than this [m/s] gets the speed term.
+SPEED_TERM_SPAN = 5.0
 #: Slip angle regressors (section 4.2).
 SLIP_TERMS = ("lateral_deflection", "lateral_slope")
-#: Tread depth regressors: what the contact length says beyond load and pressure.
-TREAD_TERMS = ("contact_length", "load", "pressure", "load*pressure")
+#: A campaign whose tread depths span more than this [mm] gets the tread models.
+TREAD_TERM_SPAN = 1.0
 
 ProgressFactory = Callable[[Iterable[Any], int], Iterable[Any]]
 
@@ -160,6 +162,14 @@ def _clean(table: pd.DataFrame, columns: Sequence[str]) -> pd.DataFrame:
     return table[mask]
 
 
+def _spans(table: pd.DataFrame, name: str, span: float) -> bool:
+    """True when column ``name`` is finite throughout and spans more than ``span``."""
+    if name not in table or len(table) == 0:
+        return False
+    values = table[name].to_numpy(dtype=np.float64)
+    return bool(np.isfinite(values).all() and np.ptp(values) > span)
+
+
 def _range(table: pd.DataFrame, name: str) -> list[float] | None:
     if name not in table:
         return None
@@ -209,22 +219,30 @@ def calibrate(
             f"the campaign has {len(base)} clean revolutions with load and pressure; "
             "at least 5 are needed"
         )
-    deflection = DeflectionLoadModel().fit(base["load"], base["pressure"],
-                                           base["radial_deflection"])
+    # Optional terms only where the campaign spans the variable (models.load).
+    speed_term = _spans(base, "speed", SPEED_TERM_SPAN)
+    tread_term = _spans(base, "tread_depth", TREAD_TERM_SPAN)
+    deflection = DeflectionLoadModel(speed_term=speed_term, tread_term=tread_term).fit(
+        base["load"], base["pressure"], base["radial_deflection"], base["speed"],
+        base["tread_depth"] if tread_term else None,
+    )
     contact = None
-    cl = _clean(table, ["load", "pressure", "contact_length"])
-    if len(cl) >= 5:
-        contact = ContactLengthLoadModel().fit(cl["load"], cl["pressure"], cl["contact_length"])
+    tread = None
+    cl = _clean(table, ["load", "pressure", "contact_length", "speed"])
+    if len(cl) >= 7:
+        contact = ContactLengthLoadModel(speed_term=speed_term).fit(
+            cl["load"], cl["pressure"], cl["contact_length"], cl["speed"]
+        )
+        td = _clean(cl, ["tread_depth"]) if "tread_depth" in cl else cl.iloc[:0]
+        if len(td) >= 10 and _spans(td, "tread_depth", TREAD_TERM_SPAN):
+            tread = TreadDepthModel(speed_term=speed_term).fit(
+                td["load"], td["pressure"], td["contact_length"], td["speed"], td["tread_depth"]
+            )
     slip = None
     if "slip_angle" in table:
         sl = _clean(table, ["slip_angle", *SLIP_TERMS])
         if len(sl) >= 10 and np.ptp(sl["slip_angle"]) > 0.5:
             slip = LinearModel("slip_angle", SLIP_TERMS).fit(sl)
-    tread = None
-    if "tread_depth" in table:
-        td = _clean(table, ["tread_depth", "contact_length", "load", "pressure"])
-        if len(td) >= 10 and np.ptp(td["tread_depth"]) > 1.0:
-            tread = LinearModel("tread_depth", TREAD_TERMS).fit(td)
     circumference = None
     if "speed_channel" in table:
         sp = _clean(table, ["speed_channel", "period"])
@@ -307,19 +325,35 @@ def estimate(recording: Recording, model: CalibratedModel) -> EstimateResult:
         )
     settings = model.estimator
     pressure = feats["pressure"].to_numpy(dtype=np.float64) if n else np.zeros(0)
-    pseudo = model.deflection.invert(feats["radial_deflection"].to_numpy(), pressure)
-    load, load_std = _track(pseudo, settings.forgetting)
+    speed = feats["speed"].to_numpy(dtype=np.float64) if n else np.zeros(0)
+    tread_range = model.campaign.get("range", {}).get("tread_depth")
+    tracker = TreadAwareLoadEstimator(
+        model.deflection,
+        model.tread_depth,
+        forgetting=settings.forgetting,
+        tread_forgetting=settings.tread_forgetting,
+        initial_tread=float(np.mean(tread_range)) if tread_range else None,
+    )
+    tracked = tracker.run(
+        feats["radial_deflection"].to_numpy(dtype=np.float64),
+        feats["contact_length"].to_numpy(dtype=np.float64),
+        pressure,
+        speed,
+    )
+    pseudo = tracked["load_revolution"]
     out = feats.copy()
     out["load_revolution"] = pseudo
-    out["load"] = load
-    out["load_std"] = load_std
+    out["load"] = tracked["load"]
+    out["load_std"] = tracked["load_std"]
     out["speed_from_period"] = (
         model.rolling_circumference / feats["period"]
         if model.rolling_circumference
         else np.nan
     )
     if model.contact_length is not None:
-        cl_pseudo = model.contact_length.invert(feats["contact_length"].to_numpy(), pressure)
+        cl_pseudo = model.contact_length.invert(
+            feats["contact_length"].to_numpy(), pressure, speed
+        )
         out["load_contact_length"] = _track(cl_pseudo, settings.forgetting)[0]
     else:
         out["load_contact_length"] = np.nan
@@ -333,13 +367,7 @@ def estimate(recording: Recording, model: CalibratedModel) -> EstimateResult:
     else:
         out["slip_angle"] = model.slip_angle.predict(feats)
     if model.tread_depth is not None:
-        tread_inputs = {
-            "contact_length": feats["contact_length"].to_numpy(),
-            "load": load,
-            "pressure": pressure,
-        }
-        per_rev = model.tread_depth.predict(tread_inputs)
-        out["tread_depth"] = _track(per_rev, settings.tread_forgetting)[0]
+        out["tread_depth"] = tracked["tread_depth"]
     else:
         out["tread_depth"] = np.nan
         warnings.append("the model has no tread depth model (campaign at one tread depth)")

@@ -97,3 +97,32 @@ def test_bad_forgetting_is_rejected(lam):
         RecursiveLeastSquares(1, forgetting=lam)
     with pytest.raises(ValueError, match="forgetting"):
         LoadTracker(forgetting=lam)
+
+
+def test_tread_aware_estimator_recovers_load_and_tread_from_exact_features():
+    from smarttire.estimators import TreadAwareLoadEstimator
+    from smarttire.models import DeflectionLoadModel, TreadDepthModel
+
+    rng = np.random.default_rng(2)
+    L, P = rng.uniform(3600, 6700, 300), rng.uniform(200, 241, 300)
+    V, T = rng.uniform(11, 28, 300), rng.uniform(2, 8, 300)
+    d = 0.004 + 3e-6 * L - 2e-5 * P + 2e-8 * P**2 - 3e-7 * V**2 - 3e-5 * T
+    c = 0.05 + 1.5e-5 * L - 1e-4 * P - 2e-6 * V**2 + 3e-3 * T
+    defl = DeflectionLoadModel(speed_term=True, tread_term=True).fit(L, P, d, V, T)
+    tread = TreadDepthModel(speed_term=True).fit(L, P, c, V, T)
+    # A worn tyre at a steady load: the tread estimate corrects the deflection.
+    n = 80
+    load, p, v, t = np.full(n, 5200.0), np.full(n, 225.0), np.full(n, 20.0), np.full(n, 3.0)
+    est = TreadAwareLoadEstimator(defl, tread, initial_tread=5.0).run(
+        defl.predict(load, p, v, t), tread.predict(load, p, v, t), p, v
+    )
+    # The slow tread tracker (λ = 0.98) still remembers its first, prior-biased
+    # revolutions a little after 80 of them.
+    assert est["tread_depth"][-1] == pytest.approx(3.0, abs=2e-3)
+    assert est["load"][-1] == pytest.approx(5200.0, rel=1e-4)
+    # Without the tread model, the prior 5 mm leaves a bias.
+    biased = TreadAwareLoadEstimator(defl, None, initial_tread=5.0).run(
+        defl.predict(load, p, v, t), tread.predict(load, p, v, t), p, v
+    )
+    assert abs(biased["load"][-1] - 5200.0) > 1.0
+    assert np.isnan(biased["tread_depth"]).all()

@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from smarttire.errors import ModelFileError
-from smarttire.models import ContactLengthLoadModel, DeflectionLoadModel
+from smarttire.models import ContactLengthLoadModel, DeflectionLoadModel, TreadDepthModel
 
 LOADS = np.linspace(3600.0, 6700.0, 5)
 PRESSURES = np.array([200.0, 220.0, 241.0])
@@ -77,7 +77,7 @@ def test_json_round_trip():
 
 
 def test_too_few_revolutions_is_an_error():
-    with pytest.raises(ValueError, match="at least 5"):
+    with pytest.raises(ValueError, match="at least 7"):
         DeflectionLoadModel().fit([1.0, 2.0], [1.0, 2.0], [1.0, 2.0])
 
 
@@ -92,3 +92,38 @@ def test_too_few_revolutions_is_an_error():
 def test_bad_model_dicts_say_what_is_wrong(data, message):
     with pytest.raises(ModelFileError, match=message):
         DeflectionLoadModel.from_dict(data)
+
+
+def test_speed_and_tread_terms_are_recovered_and_inverted():
+    rng = np.random.default_rng(0)
+    L = rng.uniform(3600, 6700, 200)
+    P = rng.uniform(200, 241, 200)
+    V = rng.uniform(11, 28, 200)
+    T = rng.uniform(2, 8, 200)
+    coef = {"p00": 0.004, "p10": 3e-6, "p01": -2e-5, "p11": -4e-9, "p02": 2e-8}
+    y = _eq1(coef, L, P) - 3e-7 * V**2 - 3e-5 * T
+    model = DeflectionLoadModel(speed_term=True, tread_term=True).fit(L, P, y, V, T)
+    assert model.coef_["pv2"] == pytest.approx(-3e-7, rel=1e-6)
+    assert model.coef_["pt"] == pytest.approx(-3e-5, rel=1e-6)
+    assert np.allclose(model.invert(y, P, V, T), L, rtol=1e-8)
+    with pytest.raises(ValueError, match="speed"):
+        model.invert(y, P)
+    again = DeflectionLoadModel.from_dict(json.loads(json.dumps(model.to_dict())))
+    assert np.allclose(again.invert(y, P, V, T), L, rtol=1e-8)
+
+
+def test_tread_depth_model_inverts_for_the_tread_depth():
+    rng = np.random.default_rng(1)
+    L, P, T = rng.uniform(3600, 6700, 100), rng.uniform(200, 241, 100), rng.uniform(2, 8, 100)
+    cl = 0.05 + 1.5e-5 * L - 1e-4 * P + 3e-3 * T
+    model = TreadDepthModel().fit(L, P, cl, tread_depth=T)
+    assert np.allclose(model.invert_tread(cl, L, P), T, atol=1e-9)
+
+
+def test_an_old_model_file_without_the_optional_terms_still_loads():
+    L, P = _grid()
+    model = DeflectionLoadModel().fit(L, P, 0.002 + 3e-6 * L - 1e-5 * P)
+    data = model.to_dict()
+    del data["coefficients"]["pv2"], data["coefficients"]["pt"], data["speed_term"]
+    again = DeflectionLoadModel.from_dict(data)
+    assert np.allclose(again.invert(model.predict(L, P), P), L)

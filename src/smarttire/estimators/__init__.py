@@ -1,5 +1,5 @@
 """Estimators that track tyre states over revolutions (RLS; later Kalman and Table 1)."""
 
-from smarttire.estimators.rls import LoadTracker, RecursiveLeastSquares
+from smarttire.estimators.rls import LoadTracker, RecursiveLeastSquares, TreadAwareLoadEstimator
 
-__all__ = ["LoadTracker", "RecursiveLeastSquares"]
+__all__ = ["LoadTracker", "RecursiveLeastSquares", "TreadAwareLoadEstimator"]

@@ -269,3 +269,108 @@ class LoadTracker:
         self.noise_variance = float("nan") if nv is None else float(nv)
         self.n_updates = int(state["n_updates"])
         return self
+
+
+class TreadAwareLoadEstimator:
+    """Load from the deflection by RLS, corrected by the tread depth from the contact length.
+
+    Per revolution, in order:
+
+    1. pseudo-load from the deflection model (equation 1, solved for load, as
+       equation 2) at the current tread depth estimate;
+    2. RLS on the pseudo-load (:class:`LoadTracker`, forgetting λ);
+    3. tread depth from the contact length at that load
+       (:meth:`~smarttire.models.load.TreadDepthModel.invert_tread`), tracked
+       by a slow RLS (wear takes thousands of kilometres, so λ near 1).
+
+    Without a tread model (a campaign at one tread depth) it is the paper's
+    estimator: steps 1–2 with the deflection model as it is.
+
+    Parameters
+    ----------
+    deflection : DeflectionLoadModel
+    tread : TreadDepthModel or None
+    forgetting, tread_forgetting : float
+        λ of the load and tread depth trackers.
+    initial_tread : float or None
+        Tread depth [mm] assumed before the first estimate (the middle of the
+        campaign's range, say).
+    """
+
+    def __init__(
+        self,
+        deflection: Any,
+        tread: Any = None,
+        forgetting: float = 0.3,
+        tread_forgetting: float = 0.98,
+        initial_tread: float | None = None,
+    ) -> None:
+        self.deflection = deflection
+        self.tread = tread
+        self.initial_tread = initial_tread
+        self.load_tracker = LoadTracker(forgetting)
+        self.tread_tracker = LoadTracker(tread_forgetting)
+
+    def reset(self) -> TreadAwareLoadEstimator:
+        """Start over."""
+        self.load_tracker.reset()
+        self.tread_tracker.reset()
+        return self
+
+    @property
+    def tread_depth(self) -> float:
+        """Current tread depth estimate [mm] (the initial value before any)."""
+        if self.tread_tracker.n_updates:
+            return self.tread_tracker.theta
+        return float("nan") if self.initial_tread is None else self.initial_tread
+
+    def update(
+        self, radial_deflection: float, contact_length: float, pressure: float, speed: float
+    ) -> tuple[float, float, float, float]:
+        """One revolution → (load [N], load_std [N], tread_depth [mm], pseudo-load [N])."""
+        tread = self.tread_depth
+        # No prior and no estimate yet: only valid for a model without a tread term.
+        tread_now = None if tread != tread else tread
+        pseudo = float(
+            self.deflection.invert(radial_deflection, pressure, speed, tread_now)
+        )
+        load, load_std = self.load_tracker.update(pseudo)
+        tread_out = float("nan")
+        if self.tread is not None:
+            raw = float(self.tread.invert_tread(contact_length, load, pressure, speed))
+            tread_out, _ = self.tread_tracker.update(raw)
+            if tread_out != tread_out:  # nothing yet: keep the prior
+                tread_out = self.tread_depth
+        return load, load_std, tread_out, pseudo
+
+    def run(
+        self,
+        radial_deflection: np.ndarray,
+        contact_length: np.ndarray,
+        pressure: np.ndarray,
+        speed: np.ndarray,
+    ) -> dict[str, np.ndarray]:
+        """:meth:`update` over arrays; returns ``load``, ``load_std``,
+        ``tread_depth`` and ``load_revolution`` arrays."""
+        rows = [
+            self.update(float(d), float(c), float(p), float(v))
+            for d, c, p, v in zip(radial_deflection, contact_length, pressure, speed,
+                                  strict=True)
+        ]
+        out = np.array(rows, dtype=np.float64).reshape(-1, 4)
+        return {
+            "load": out[:, 0],
+            "load_std": out[:, 1],
+            "tread_depth": out[:, 2],
+            "load_revolution": out[:, 3],
+        }
+
+    def get_state(self) -> dict[str, Any]:
+        """JSON-ready state of both trackers."""
+        return {"load": self.load_tracker.get_state(), "tread": self.tread_tracker.get_state()}
+
+    def set_state(self, state: dict[str, Any]) -> TreadAwareLoadEstimator:
+        """Restore :meth:`get_state`."""
+        self.load_tracker.set_state(state["load"])
+        self.tread_tracker.set_state(state["tread"])
+        return self

@@ -2,7 +2,12 @@
 
 from smarttire.models.calibrated import CalibratedModel, EstimatorSettings
 from smarttire.models.linear import LinearModel
-from smarttire.models.load import ContactLengthLoadModel, DeflectionLoadModel, PolynomialLoadModel
+from smarttire.models.load import (
+    ContactLengthLoadModel,
+    DeflectionLoadModel,
+    PolynomialLoadModel,
+    TreadDepthModel,
+)
 
 __all__ = [
     "CalibratedModel",
@@ -11,4 +16,5 @@ __all__ = [
     "EstimatorSettings",
     "LinearModel",
     "PolynomialLoadModel",
+    "TreadDepthModel",
 ]

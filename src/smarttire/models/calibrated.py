@@ -19,7 +19,7 @@ from smarttire import __version__
 from smarttire.errors import ModelFileError
 from smarttire.features import FeatureSettings
 from smarttire.models.linear import LinearModel
-from smarttire.models.load import ContactLengthLoadModel, DeflectionLoadModel
+from smarttire.models.load import ContactLengthLoadModel, DeflectionLoadModel, TreadDepthModel
 
 __all__ = ["MODEL_FORMAT", "MODEL_VERSION", "CalibratedModel", "EstimatorSettings"]
 
@@ -82,8 +82,9 @@ class CalibratedModel:
         Equation (1)'s form on the contact length (for comparison).
     slip_angle : LinearModel or None
         Slip angle [deg] from the lateral features (None without lateral data).
-    tread_depth : LinearModel or None
-        Tread depth [mm] from the contact length, load and pressure.
+    tread_depth : TreadDepthModel or None
+        The contact length with a tread depth term, inverted for tread depth
+        [mm] given the load (None for a campaign at one tread depth).
     rolling_circumference : float or None
         Distance rolled per revolution [m], for speed from the period.
     features : FeatureSettings
@@ -95,7 +96,7 @@ class CalibratedModel:
     deflection: DeflectionLoadModel
     contact_length: ContactLengthLoadModel | None = None
     slip_angle: LinearModel | None = None
-    tread_depth: LinearModel | None = None
+    tread_depth: TreadDepthModel | None = None
     rolling_circumference: float | None = None
     features: FeatureSettings = field(default_factory=FeatureSettings)
     estimator: EstimatorSettings = field(default_factory=EstimatorSettings)
@@ -161,7 +162,7 @@ class CalibratedModel:
             deflection=DeflectionLoadModel.from_dict(models["deflection"]),
             contact_length=optional("contact_length", ContactLengthLoadModel.from_dict),
             slip_angle=optional("slip_angle", LinearModel.from_dict),
-            tread_depth=optional("tread_depth", LinearModel.from_dict),
+            tread_depth=optional("tread_depth", TreadDepthModel.from_dict),
             rolling_circumference=None if circ is None else float(circ),
             features=features,
             estimator=estimator,

@@ -14,6 +14,20 @@ against (5.3 % against 2.6 %). Being linear in load, it inverts in closed form:
 (the paper's equation (2) prints the numerator's pressure terms with other
 indices; this is the inversion of its equation (1)).
 
+Beyond the paper, two optional terms, each fitted only where the campaign
+spans the variable and each measured to help (``benchmarks/accuracy.py``):
+
+- ``speed_term``: ``+ pv2·speed²``. A tyre stiffens with speed (the belt's
+  centrifugal tension), so at one load the deflection falls by a few per cent
+  from 40 to 100 km/h. The speed is known on the vehicle, from the period.
+- ``tread_term``: ``+ pt·tread_depth``. Table 3 calls the deflection's
+  sensitivity to tread depth negligible, and it is small (about 2 % over
+  2–8 mm) but not zero; the contact length's is large (15–20 %). The same
+  polynomial with a tread term, fitted on the contact length, is the tread
+  depth model: given the load (from the deflection), it inverts for the tread
+  depth, which in turn corrects the deflection (:class:`TreadDepthModel`,
+  :class:`smarttire.estimators.TreadAwareLoadEstimator`).
+
 Units: load [N], pressure [kPa], the feature in its own SI unit [m].
 """
 
@@ -25,9 +39,17 @@ import numpy as np
 
 from smarttire.errors import ModelFileError
 
-__all__ = ["ContactLengthLoadModel", "DeflectionLoadModel", "PolynomialLoadModel", "fit_stats"]
+__all__ = [
+    "ContactLengthLoadModel",
+    "DeflectionLoadModel",
+    "PolynomialLoadModel",
+    "TreadDepthModel",
+    "fit_stats",
+]
 
 TERMS = ("p00", "p10", "p01", "p11", "p02")
+#: Optional terms (speed², tread depth), zero when absent from a model file.
+OPTIONAL_TERMS = ("pv2", "pt")
 
 
 def fit_stats(y: np.ndarray, y_fit: np.ndarray) -> dict[str, float]:
@@ -50,6 +72,8 @@ class PolynomialLoadModel:
     center_pressure : float
         Pressure subtracted before fitting [kPa], for conditioning only; the
         stored coefficients are those of equation (1) in the raw pressure.
+    speed_term : bool
+        Add ``pv2·speed²`` [feature unit per (m/s)²] to equation (1).
 
     Attributes
     ----------
@@ -75,58 +99,114 @@ class PolynomialLoadModel:
     feature: ClassVar[str] = "feature"
     name: ClassVar[str] = "polynomial"
 
-    def __init__(self, center_pressure: float = 220.0) -> None:
+    def __init__(
+        self, center_pressure: float = 220.0, speed_term: bool = False, tread_term: bool = False
+    ) -> None:
         self.center_pressure = center_pressure
+        self.speed_term = speed_term
+        self.tread_term = tread_term
 
-    @staticmethod
-    def _design(load: np.ndarray, pressure: np.ndarray) -> np.ndarray:
-        return np.column_stack(
-            [np.ones_like(load), load, pressure, load * pressure, pressure**2]
-        )
+    def fit(
+        self,
+        load: Any,
+        pressure: Any,
+        feature: Any,
+        speed: Any = None,
+        tread_depth: Any = None,
+    ) -> Self:
+        """Least-squares fit on campaign revolutions (NaN rows are dropped).
 
-    def fit(self, load: Any, pressure: Any, feature: Any) -> Self:
-        """Least-squares fit on campaign revolutions (NaN rows are dropped)."""
+        ``speed`` [m/s] and ``tread_depth`` [mm] are needed when the model has
+        those terms.
+        """
         load, pressure, feature = (
             np.asarray(a, dtype=np.float64) for a in (load, pressure, feature)
         )
+        v = self._optional(self.speed_term, speed, "speed", load)
+        t = self._optional(self.tread_term, tread_depth, "tread depth", load)
         ok = np.isfinite(load) & np.isfinite(pressure) & np.isfinite(feature)
-        if ok.sum() < 5:
+        ok &= np.isfinite(v) & np.isfinite(t)
+        if ok.sum() < 7:
             raise ValueError(
-                f"{self.name}: need at least 5 finite revolutions to fit, got {int(ok.sum())}"
+                f"{self.name}: need at least 7 finite revolutions to fit, got {int(ok.sum())}"
             )
-        L, P, y = load[ok], pressure[ok], feature[ok]
-        # Fit in scaled variables (kN, centred kPa) for conditioning, then map
-        # the coefficients back to equation (1) in raw units.
+        L, P, y, V, T = load[ok], pressure[ok], feature[ok], v[ok], t[ok]
+        # Fit in scaled variables (kN, centred kPa, (10 m/s)², mm) for
+        # conditioning, then map the coefficients back to raw units.
         c = self.center_pressure
         lk, pc = L / 1000.0, P - c
-        a = np.linalg.lstsq(self._design(lk, pc), y, rcond=None)[0]
-        a00, a10, a01, a11, a02 = a
-        # y = a00 + a10 L/1000 + a01 (P-c) + a11 (L/1000)(P-c) + a02 (P-c)^2
+        columns = [np.ones_like(lk), lk, pc, lk * pc, pc**2]
+        if self.speed_term:
+            columns.append((V / 10.0) ** 2)
+        if self.tread_term:
+            columns.append(T)
+        a = np.linalg.lstsq(np.column_stack(columns), y, rcond=None)[0]
+        a00, a10, a01, a11, a02 = a[:5]
+        extra = list(a[5:])
+        # y = a00 + a10 L/1000 + a01 (P-c) + a11 (L/1000)(P-c) + a02 (P-c)^2 + ...
         self.coef_ = {
             "p00": float(a00 - a01 * c + a02 * c * c),
             "p10": float(a10 / 1000.0 - a11 * c / 1000.0),
             "p01": float(a01 - 2.0 * a02 * c),
             "p11": float(a11 / 1000.0),
             "p02": float(a02),
+            "pv2": float(extra.pop(0) / 100.0) if self.speed_term else 0.0,
+            "pt": float(extra.pop(0)) if self.tread_term else 0.0,
         }
-        self.stats_ = fit_stats(y, self.predict(L, P))
+        self.stats_ = fit_stats(y, self.predict(L, P, V, T))
         self.range_ = {
             "load": [float(L.min()), float(L.max())],
             "pressure": [float(P.min()), float(P.max())],
         }
+        if self.speed_term:
+            self.range_["speed"] = [float(V.min()), float(V.max())]
+        if self.tread_term:
+            self.range_["tread_depth"] = [float(T.min()), float(T.max())]
         return self
 
-    def predict(self, load: Any, pressure: Any) -> np.ndarray:
-        """The feature at ``load`` [N] and ``pressure`` [kPa]."""
-        c = self.coef_
-        L, P = np.asarray(load, dtype=np.float64), np.asarray(pressure, dtype=np.float64)
-        return c["p00"] + c["p10"] * L + c["p01"] * P + c["p11"] * L * P + c["p02"] * P**2
+    def _optional(self, used: bool, values: Any, what: str, like: np.ndarray) -> np.ndarray:
+        if not used:
+            return np.zeros_like(like)
+        if values is None:
+            raise ValueError(f"{self.name}: the {what} term needs the {what}")
+        return np.asarray(values, dtype=np.float64)
 
-    def invert(self, feature: Any, pressure: Any) -> np.ndarray:
-        """Load [N] that gives ``feature`` at ``pressure`` [kPa] (equation 2's y)."""
+    def _extra_part(self, speed: Any, tread_depth: Any) -> Any:
+        """The optional terms' contribution: pv2·speed² + pt·tread_depth."""
+        out: Any = 0.0
+        for name, value, power, what in (
+            ("pv2", speed, 2, "speed"),
+            ("pt", tread_depth, 1, "tread depth"),
+        ):
+            coef = self.coef_.get(name, 0.0)
+            if coef == 0.0:
+                continue
+            if value is None:
+                raise ValueError(f"{self.name}: the model has a {what} term; give the {what}")
+            out = out + coef * np.asarray(value, dtype=np.float64) ** power
+        return out
+
+    def _base(self, pressure: np.ndarray) -> np.ndarray:
         c = self.coef_
+        return c["p00"] + c["p01"] * pressure + c["p02"] * pressure**2
+
+    def predict(
+        self, load: Any, pressure: Any, speed: Any = None, tread_depth: Any = None
+    ) -> np.ndarray:
+        """The feature at ``load`` [N] and ``pressure`` [kPa] (and ``speed``
+        [m/s] and ``tread_depth`` [mm] where the model has those terms)."""
+        L, P = np.asarray(load, dtype=np.float64), np.asarray(pressure, dtype=np.float64)
+        return (
+            self._base(P) + self.sensitivity(P) * L + self._extra_part(speed, tread_depth)
+        )
+
+    def invert(
+        self, feature: Any, pressure: Any, speed: Any = None, tread_depth: Any = None
+    ) -> np.ndarray:
+        """Load [N] that gives ``feature`` at ``pressure`` [kPa] (equation 2's y)."""
         y, P = np.asarray(feature, dtype=np.float64), np.asarray(pressure, dtype=np.float64)
-        return (y - c["p00"] - c["p01"] * P - c["p02"] * P**2) / (c["p10"] + c["p11"] * P)
+        y = y - self._extra_part(speed, tread_depth)
+        return (y - self._base(P)) / self.sensitivity(P)
 
     def sensitivity(self, pressure: Any) -> np.ndarray:
         """d feature / d load at ``pressure`` [feature unit per N]."""
@@ -138,6 +218,8 @@ class PolynomialLoadModel:
             "name": self.name,
             "feature": self.feature,
             "center_pressure": self.center_pressure,
+            "speed_term": self.speed_term,
+            "tread_term": self.tread_term,
             "coefficients": dict(self.coef_),
             "stats": dict(self.stats_),
             "range": dict(self.range_),
@@ -147,11 +229,17 @@ class PolynomialLoadModel:
     def from_dict(cls, data: dict[str, Any]) -> Self:
         """Rebuild from :meth:`to_dict`; a missing or non-numeric field raises."""
         coef = _require(data, "coefficients", dict, cls.name)
-        model = cls(center_pressure=float(data.get("center_pressure", 220.0)))
+        model = cls(
+            center_pressure=float(data.get("center_pressure", 220.0)),
+            speed_term=bool(data.get("speed_term", False)),
+            tread_term=bool(data.get("tread_term", False)),
+        )
         missing = [t for t in TERMS if t not in coef]
         if missing:
             raise ModelFileError(f"{cls.name}: missing coefficient(s) {', '.join(missing)}")
         model.coef_ = {t: _number(coef[t], f"{cls.name}.{t}") for t in TERMS}
+        for t in OPTIONAL_TERMS:
+            model.coef_[t] = _number(coef.get(t, 0.0), f"{cls.name}.{t}")
         model.stats_ = dict(data.get("stats", {}))
         model.range_ = dict(data.get("range", {}))
         return model
@@ -169,6 +257,34 @@ class ContactLengthLoadModel(PolynomialLoadModel):
 
     feature = "contact_length"
     name = "contact_length"
+
+
+class TreadDepthModel(PolynomialLoadModel):
+    """The contact length [m] with a tread depth term, inverted for tread depth.
+
+    Fitted like the others (with ``tread_term=True``); :meth:`invert_tread`
+    gives the tread depth [mm] that explains a contact length at a known load,
+    pressure and speed: what the contact length says that the deflection does
+    not (Table 3: the two features depend on tread depth very differently).
+    """
+
+    feature = "contact_length"
+    name = "tread_depth"
+
+    def __init__(
+        self, center_pressure: float = 220.0, speed_term: bool = False, tread_term: bool = True
+    ) -> None:
+        super().__init__(center_pressure, speed_term, tread_term)
+
+    def invert_tread(
+        self, feature: Any, load: Any, pressure: Any, speed: Any = None
+    ) -> np.ndarray:
+        """Tread depth [mm] giving ``feature`` at ``load`` [N], ``pressure`` [kPa]."""
+        pt = self.coef_.get("pt", 0.0)
+        if pt == 0.0:
+            raise ValueError("tread_depth: the model has no tread depth term to invert")
+        rest = self.predict(load, pressure, speed, tread_depth=0.0)
+        return (np.asarray(feature, dtype=np.float64) - rest) / pt
 
 
 def _require(data: dict[str, Any], key: str, kind: type, where: str) -> Any:

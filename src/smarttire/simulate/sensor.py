@@ -7,8 +7,10 @@ random walk, temperature coefficient), white and 1/f noise, spikes, range
 saturation, quantisation, and dropouts (samples lost, leaving time gaps).
 Every random draw comes from the ``numpy.random.Generator`` passed in.
 
-The defaults describe a high-g tri-axial MEMS part for in-tyre use: ±500 g
-range, 14-bit output, a total noise of 0.2 g rms white plus 0.05 g rms 1/f
+The defaults describe a high-g tri-axial MEMS part for in-tyre use: ±2000 g
+range (the radial edge peaks reach about 3.6 × v²/R, some 900 g at 100 km/h
+and 1500 g at 130 km/h, so a ±500 g part clips on the motorway), 16-bit
+output, a total noise of 0.2 g rms white plus 0.05 g rms 1/f
 (the electronic noise of such parts is far lower; the floor here also stands
 for the tread-texture vibration that real in-tyre signals carry), a static
 offset of about 1 g, offset drift of a few g over temperature, 1 %
@@ -74,9 +76,9 @@ class SensorParameters:
         Mean length of a dropout [s].
     """
 
-    name: str = "high-g tri-axial MEMS accelerometer, ±500 g, 14 bit"
-    range: float | None = 500.0
-    resolution_bits: int | None = 14
+    name: str = "high-g tri-axial MEMS accelerometer, ±2000 g, 16 bit"
+    range: float | None = 2000.0
+    resolution_bits: int | None = 16
     white_noise: float = 0.2
     pink_noise: float = 0.05
     offset: float = 1.0
