@@ -14,12 +14,15 @@ from smarttire.simulate.campaign import campaign_design, write_campaign
 from smarttire.simulate.conditions import simulate_condition
 from smarttire.simulate.scenarios import SCENARIOS, simulate_drive
 from smarttire.simulate.sensor import SensorParameters
+from smarttire.simulate.shoulders import SHOULDER_CHANNELS, ShoulderSensors
 from smarttire.simulate.tire import RevolutionProfile, TireModel, TireParameters, TireState
 
 __all__ = [
     "SCENARIOS",
+    "SHOULDER_CHANNELS",
     "RevolutionProfile",
     "SensorParameters",
+    "ShoulderSensors",
     "TireModel",
     "TireParameters",
     "TireState",

@@ -18,6 +18,7 @@ import pandas as pd
 from smarttire.errors import DataError
 from smarttire.simulate.conditions import simulate_condition
 from smarttire.simulate.sensor import SensorParameters
+from smarttire.simulate.shoulders import ShoulderSensors
 from smarttire.simulate.tire import TireParameters
 
 __all__ = ["DESIGNS", "campaign_design", "write_campaign"]
@@ -87,6 +88,7 @@ def write_campaign(
     tire: TireParameters | None = None,
     sensor: SensorParameters | None = None,
     progress: bool | None = None,
+    shoulders: ShoulderSensors | None = None,
 ) -> list[Path]:
     """Simulate a campaign and write it as a folder of recordings.
 
@@ -105,6 +107,8 @@ def write_campaign(
         Tyre and sensor parameters.
     progress : bool, optional
         Show a progress bar; default: when stderr is a terminal.
+    shoulders : ShoulderSensors, optional
+        Record the shoulder sensors too (at zero camber, as on a rig).
 
     Returns
     -------
@@ -132,6 +136,7 @@ def write_campaign(
             float(row["load"]), float(row["pressure"]), float(row["tread_depth"]),
             float(row["slip_angle"]), float(row["speed"]), int(row["n_revolutions"]),
             sample_rate=sample_rate, tire=tire, sensor=sensor, seed=int(row["seed"]),
+            shoulders=shoulders,
         )
         rec.metadata["campaign"] = {"design": design, "seed": int(seed),
                                     "condition": int(row["condition"])}

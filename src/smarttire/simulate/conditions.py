@@ -8,6 +8,7 @@ from smarttire.recording import Recording
 from smarttire.simulate.engine import simulate_inputs
 from smarttire.simulate.road import roughness
 from smarttire.simulate.sensor import SensorParameters
+from smarttire.simulate.shoulders import ShoulderSensors
 from smarttire.simulate.tire import TireModel, TireParameters
 
 __all__ = ["simulate_condition"]
@@ -27,6 +28,8 @@ def simulate_condition(
     seed: int = 0,
     roughness_rms: float = 0.0,
     temperature: float = 25.0,
+    shoulders: ShoulderSensors | None = None,
+    camber: float = 0.0,
 ) -> Recording:
     """One steady condition: constant load, pressure, tread, slip angle and speed.
 
@@ -58,6 +61,12 @@ def simulate_condition(
         Relative rms load variation from the road (0: a smooth rig drum) [-].
     temperature : float
         Sensor temperature [°C].
+    shoulders : ShoulderSensors, optional
+        Add radial sensors on both shoulders (see
+        :mod:`smarttire.simulate.shoulders`); the other channels do not change.
+    camber : float
+        Camber [deg] (positive: top of the wheel toward +y); only the shoulder
+        sensors feel it.
 
     Returns
     -------
@@ -80,11 +89,13 @@ def simulate_condition(
         "load": load_t, "pressure": pressure, "tread_depth": tread_depth, "speed": speed,
         "slip_angle": slip_angle, "temperature": temperature,
     }
+    if shoulders is not None:
+        inputs["camber"] = camber
     meta = {"scenario": "condition", "seed": int(seed), "pressure": float(pressure),
             "tread_depth": float(tread_depth)}
     return simulate_inputs(
         t, inputs, sample_rate=sample_rate, tire=tire, sensor=sensor, rng=sensor_rng,
-        hub_lateral=False, metadata=meta,
+        hub_lateral=False, metadata=meta, shoulders=shoulders,
         history=(f"simulate_condition(load={load:g}, pressure={pressure:g}, "
                  f"tread_depth={tread_depth:g}, slip_angle={slip_angle:g}, speed={speed:g}, "
                  f"n_revolutions={n_revolutions}, seed={seed})"),

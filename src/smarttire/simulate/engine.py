@@ -15,6 +15,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
 from typing import Any
 
@@ -23,6 +24,7 @@ import numpy as np
 from smarttire.recording import Recording
 from smarttire.simulate.kinematics import antialias_table, profile_table, specific_force
 from smarttire.simulate.sensor import SensorParameters, apply_sensor
+from smarttire.simulate.shoulders import SHOULDER_CHANNELS, ShoulderSensors
 from smarttire.simulate.tire import G, TireModel, TireParameters
 
 __all__ = ["SIMULATOR_VERSION", "simulate_inputs"]
@@ -46,6 +48,7 @@ def simulate_inputs(
     hub_lateral: bool = False,
     metadata: Mapping[str, Any] | None = None,
     history: str = "simulate",
+    shoulders: ShoulderSensors | None = None,
 ) -> Recording:
     """Simulate the sensor's recording for given input profiles.
 
@@ -73,6 +76,12 @@ def simulate_inputs(
         Extra metadata (scenario, seed, ...).
     history : str
         Processing step recorded in the recording's history.
+    shoulders : ShoulderSensors, optional
+        Add two radial accelerometers on the shoulders
+        (:data:`~smarttire.simulate.shoulders.SHOULDER_CHANNELS`, [m/s²]) and a
+        ``camber`` channel [deg] (``inputs["camber"]``, 0 when absent). Their
+        draws come after the centreline sensor's, so the centreline channels
+        are the same bit for bit with or without them.
 
     Returns
     -------
@@ -164,5 +173,35 @@ def simulate_inputs(
         "simulator": {"version": SIMULATOR_VERSION, "theta0": float(theta0),
                       "n_points": model.n_points, "hub_lateral": hub_lateral},
     }
+    if shoulders is not None:
+        camber = np.broadcast_to(
+            np.asarray(inputs.get("camber", 0.0), dtype=np.float64), t.shape
+        )
+        camber_centre = np.interp(t_centre, t, camber)
+        factors = shoulders.load_factors(at_centre[4], camber_centre)
+        side_acc = []
+        for factor in factors:
+            side = np.empty_like(tables)
+            for j in range(n_tables):
+                load, pres, tread, v, _ = (float(x[j]) for x in at_centre)
+                pres = round(pres / _STEP["pressure"]) * _STEP["pressure"]
+                tread = round(tread / _STEP["tread_depth"]) * _STEP["tread_depth"]
+                fl = float(factor[j]) * load / (1.0 + tire.speed_stiffening * v * v)
+                fl /= _STEP["load"]
+                il = int(np.floor(fl))
+                wl = fl - il
+                tab = (1.0 - wl) * table_at(il * _STEP["load"], pres, tread, 0.0, 0.0)
+                tab = tab + wl * table_at((il + 1) * _STEP["load"], pres, tread, 0.0, 0.0)
+                side[j] = tab if filt is None else antialias_table(
+                    tab, float(om_centre[j]), *filt)
+            side_acc.append(specific_force(side, theta, omega, omega_dot, hub_x, hub_y)[0])
+        stack = np.stack([side_acc[0], side_acc[1], np.zeros_like(t)], axis=1)
+        quiet = dataclasses.replace(sensor, dropout_rate=0.0)  # the centreline's gaps rule
+        side_out, _ = apply_sensor(stack, sample_rate, quiet, rng, values["temperature"])
+        for k, name in enumerate(SHOULDER_CHANNELS):
+            channels[name] = side_out[keep, k]
+        channels["camber"] = camber[keep]
+        meta["shoulders"] = shoulders.to_dict()
+        meta["units"] = {**{name: "m/s^2" for name in SHOULDER_CHANNELS}, "camber": "deg"}
     meta.update(metadata or {})
     return Recording(channels, sample_rate, meta, [history])

@@ -31,6 +31,7 @@ from smarttire.recording import Recording
 from smarttire.simulate.engine import simulate_inputs
 from smarttire.simulate.road import ramp, roughness, smooth_steps
 from smarttire.simulate.sensor import SensorParameters
+from smarttire.simulate.shoulders import ShoulderSensors
 from smarttire.simulate.tire import G, TireParameters
 
 __all__ = ["DEFAULT_DURATIONS", "SCENARIOS", "simulate_drive"]
@@ -149,6 +150,8 @@ def simulate_drive(
     sample_rate: float = 10000.0,
     tire: TireParameters | None = None,
     sensor: SensorParameters | None = None,
+    shoulders: ShoulderSensors | None = None,
+    camber: float = 0.0,
     **overrides: float,
 ) -> Recording:
     """Simulate a named drive.
@@ -165,6 +168,12 @@ def simulate_drive(
         [Hz].
     tire, sensor : optional
         Tyre and sensor parameters.
+    shoulders : ShoulderSensors, optional
+        Add radial sensors on both shoulders (see
+        :mod:`smarttire.simulate.shoulders`); the other channels do not change.
+    camber : float
+        Constant camber [deg] (positive: top of the wheel toward +y); only the
+        shoulder sensors feel it.
     **overrides : float
         Base values: ``load`` [N] (5000), ``pressure`` [kPa] (220),
         ``tread_depth`` [mm] (8), ``speed`` [m/s] (16.7; scenarios with a speed
@@ -199,10 +208,13 @@ def simulate_drive(
     t = np.arange(round(T * sample_rate)) / sample_rate
     inputs = _BUILDERS[scenario](t, T, road_rng, base)
     inputs["load"] = np.maximum(inputs["load"], 0.1 * base["load"])
+    if shoulders is not None:
+        inputs["camber"] = np.full(t.size, float(camber))
     meta = {"scenario": scenario, "seed": int(seed), "duration": T,
             "base": base}
     return simulate_inputs(
         t, inputs, sample_rate=sample_rate, tire=tire, sensor=sensor, rng=sensor_rng,
         theta0=float(phase_rng.uniform(0.0, 2.0 * np.pi)), hub_lateral=True, metadata=meta,
+        shoulders=shoulders,
         history=f"simulate_drive({scenario!r}, seed={seed}, duration={T:g})",
     )
