@@ -329,3 +329,60 @@ def evaluate(recording: Path, model_path: Path, as_json: bool) -> None:
 
 
 main.add_lazy_command("simulate", "smarttire.simulate.cli:simulate")
+
+
+# -- report, demo -------------------------------------------------------------------
+
+
+@main.command()
+@click.argument("source", metavar="RECORDING|CAMPAIGN", type=click.Path(path_type=Path))
+@click.option("-m", "--model", "model_path", required=True, type=click.Path(path_type=Path),
+              help="Model file from `smarttire calibrate`.")
+@click.option("-o", "--output", "output", required=True, type=click.Path(path_type=Path),
+              help="HTML file to write (self-contained: images embedded, no network).")
+def report(source: Path, model_path: Path, output: Path) -> None:
+    """Write one self-contained HTML report of RECORDING (summary, estimates
+    against labels, errors, flags, the model's fit) or of CAMPAIGN, a folder
+    (the paper's Figures 5, 6, 9, 10, 12, 13, Table 3 and the model's fit)."""
+    from smarttire.progress import progress_factory
+    from smarttire.report import write_report
+
+    if output.suffix.lower() not in (".html", ".htm"):
+        raise click.BadParameter(f"{output}: the report is written as .html",
+                                 param_hint="'-o'")
+    model = _load_model(model_path)
+    if source.is_dir():
+        write_report(output, model, campaign=source, name=source.name,
+                     progress=progress_factory("report"))
+    else:
+        from smarttire.io import read
+
+        rec = read(source)
+        try:
+            write_report(output, model, recording=rec, name=source.name)
+        except DataError as exc:
+            raise exc.with_source(str(source)) from None
+    click.echo(f"wrote {output}")
+
+
+@main.command()
+@click.argument("outdir", required=False, default=Path("demo-output"),
+                type=click.Path(file_okay=False, path_type=Path))
+@click.option("--quick", is_flag=True,
+              help="Reduced setting (small campaign, 8 s drives), as the tests run it.")
+@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the campaign.")
+def demo(outdir: Path, quick: bool, seed: int) -> None:
+    """The whole story on built-in data: simulate a campaign, calibrate, estimate
+    and evaluate drives the model never saw, print the table "paper vs
+    smarttire", and write the figures and report.html to OUTDIR (default
+    demo-output)."""
+    from smarttire.demo import run_demo
+
+    result = run_demo(outdir, quick=quick, seed=seed, progress=True, log=click.echo)
+    click.echo("")
+    click.echo("paper vs smarttire (drives the model never saw)")
+    click.echo(result.format_table())
+    click.echo("")
+    click.echo(f"report: {result.report}")
+    click.echo(f"figures: {result.outdir / 'figures'}  tables: {result.outdir / 'tables'}")
+    click.echo(f"wall time: {result.timings['total']:.1f} s")
