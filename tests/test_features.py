@@ -4,7 +4,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from smarttire.features import FeatureSettings, extract_features, sample_index
+from smarttire.features import FeatureSettings, extract_features, period_flags, sample_index
 from tests.toy_signal import RADIUS, toy_recording
 
 
@@ -90,3 +90,22 @@ def test_sample_index_equals_searchsorted(n, gaps, side, seed):
     query[:10] = time[rng.integers(0, n, 10)]  # exact hits
     query = np.sort(query)
     assert np.array_equal(sample_index(time, query, side), np.searchsorted(time, query, side))
+
+
+def test_period_flags_catch_a_missed_and_an_invented_patch():
+    period = np.full(30, 0.1)
+    period[10] = 0.2  # a missed patch
+    period[20:22] = 0.05  # an invented one
+    flags = period_flags(period, 0.25)
+    assert np.flatnonzero(flags).tolist() == [10, 20, 21]
+
+
+def test_period_flags_with_history_equal_the_whole_run():
+    rng = np.random.default_rng(0)
+    period = 0.1 + 0.002 * rng.standard_normal(40)
+    period[[7, 25]] = [0.2, 0.04]
+    period[15] = np.nan  # across a gap
+    whole = period_flags(period, 0.25)
+    for split in (1, 5, 13, 30):
+        tail = period_flags(period[split:], 0.25, history=period[:split])
+        assert np.array_equal(tail, whole[split:])

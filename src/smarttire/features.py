@@ -40,7 +40,15 @@ from smarttire.recording import ACCELERATION_CHANNELS, Recording
 from smarttire.revolutions import Revolutions, parabolic_peak, segment_revolutions
 from smarttire.signal import double_integrate_periodic
 
-__all__ = ["FeatureSettings", "compute_features", "extract_features", "profiles"]
+__all__ = [
+    "AngleGrid",
+    "FeatureSettings",
+    "compute_features",
+    "extract_features",
+    "period_flags",
+    "profiles",
+    "sample_index",
+]
 
 #: Channels averaged over each revolution and carried into the table.
 CARRIED_CHANNELS = ("pressure", "load", "slip_angle", "tread_depth", "temperature")
@@ -52,6 +60,9 @@ FLAG_NAN = "nan"
 FLAG_SATURATION = "saturation"
 FLAG_NO_EDGES = "no_edges"
 FLAG_PERIOD = "period"
+
+#: Previous periods the period check compares with.
+PERIOD_HISTORY = 8
 
 #: Half-width of the windows whose means give the drift over a revolution,
 #: as a fraction of the period (see :func:`profiles`).
@@ -161,33 +172,73 @@ def _window_counts(time: np.ndarray, mask: np.ndarray, start: np.ndarray, stop: 
     return np.round(_window_sums(mask.astype(np.float64), lo, hi)).astype(np.int64)
 
 
-def _saturated(x: np.ndarray, limit: float | None) -> np.ndarray:
-    """Samples at the sensor's range.
+def _saturation_counts(
+    time: np.ndarray, x: np.ndarray, limit: float | None, start: np.ndarray, stop: np.ndarray
+) -> np.ndarray:
+    """Samples at the sensor's range in each revolution ``[start, stop)``.
 
-    At ``limit`` [m/s²] when the metadata gives the sensor's range; else
-    samples in runs of three or more consecutive samples at the recording's
-    largest or smallest value: a clipped top is flat, a peak is not.
+    At ``limit`` [m/s²] when the metadata gives the sensor's range. Without
+    it, a clipped top is flat where a peak is not: the samples in runs of
+    three or more equal values at the revolution's own largest or smallest
+    value (a constant revolution is a dead channel, not a clipped one). Both
+    rules look only at the revolution itself, so batch and streaming agree.
     """
-    hi, lo = np.nanmax(x), np.nanmin(x)
-    if not np.isfinite(hi):  # all NaN
-        return np.zeros(x.size, dtype=bool)
+    zeros = np.zeros(start.size, dtype=np.int64)
+    if x.size < 3 or start.size == 0:
+        return zeros
     if limit is not None:
-        if max(hi, -lo) < 0.999 * limit:  # the common case: nothing near the range
-            return np.zeros(x.size, dtype=bool)
-        return np.abs(x) >= 0.999 * limit
-    out = np.zeros(x.size, dtype=bool)
-    if hi == lo:  # a constant channel is dead, not clipped
-        return out
-    for extreme in (hi, lo):
-        at = x == extreme
-        # Samples whose run of equal extremes is at least 3 long.
-        run3 = at[:-2] & at[1:-1] & at[2:]
-        hit = np.zeros(x.size, dtype=bool)
-        hit[:-2] |= run3
-        hit[1:-1] |= run3
-        hit[2:] |= run3
-        out |= hit
+        hi, lo = np.nanmax(x), np.nanmin(x)
+        if not np.isfinite(hi) or max(hi, -lo) < 0.999 * limit:
+            return zeros  # the common case: nothing near the range
+        return _window_counts(time, np.abs(x) >= 0.999 * limit, start, stop)
+    same = x[1:] == x[:-1]
+    run3 = same[:-1] & same[1:]  # x[i] == x[i+1] == x[i+2]
+    if not run3.any():
+        return zeros
+    flat = np.zeros(x.size, dtype=bool)
+    flat[:-2] |= run3
+    flat[1:-1] |= run3
+    flat[2:] |= run3
+    lo_i, hi_i = _window_index(time, start, stop)
+    out = zeros.copy()
+    n_flat = _window_counts(time, flat, start, stop)
+    for k in np.flatnonzero(n_flat):  # few revolutions: a loop is fine
+        seg = x[lo_i[k] : hi_i[k]]
+        top, bottom = np.nanmax(seg), np.nanmin(seg)
+        if top == bottom:
+            continue
+        f = flat[lo_i[k] : hi_i[k]]
+        out[k] = int(np.count_nonzero(f & ((seg == top) | (seg == bottom))))
     return out
+
+
+def period_flags(
+    period: np.ndarray, tolerance: float, history: np.ndarray | None = None
+) -> np.ndarray:
+    """Revolutions whose period is off the median of the previous ones.
+
+    A missed patch doubles a period, an invented one halves two; either is
+    more than ``tolerance`` (a fraction) away from the median of the previous
+    ``PERIOD_HISTORY`` periods (NaN ones, across gaps, are left out; fewer
+    than three known: no flag). Causal, so a streaming estimator can give the
+    flag at once; ``history`` holds the periods before ``period[0]`` [s].
+    """
+    past = np.zeros(0) if history is None else np.asarray(history, dtype=np.float64)
+    h = PERIOD_HISTORY
+    if period.size == 0:
+        return np.zeros(0, dtype=bool)
+    past = past[-h:]
+    allp = np.concatenate([np.full(h - past.size, np.nan), past, period])
+    windows = np.lib.stride_tricks.sliding_window_view(allp[:-1], h)  # row k: before k
+    finite = np.isfinite(windows)
+    reference = np.full(period.size, np.nan)
+    whole = finite.all(axis=1)
+    if whole.any():
+        reference[whole] = np.median(windows[whole], axis=1)
+    for k in np.flatnonzero(~whole & (finite.sum(axis=1) >= 3)):
+        reference[k] = np.median(windows[k][finite[k]])
+    with np.errstate(invalid="ignore"):
+        return np.abs(period / reference - 1.0) > tolerance
 
 
 class AngleGrid:
@@ -274,6 +325,7 @@ def compute_features(
     revs: Revolutions,
     settings: FeatureSettings,
     rolling_circumference: float | None = None,
+    period_history: np.ndarray | None = None,
 ) -> pd.DataFrame:
     """Per-revolution features of ``recording`` for the revolutions ``revs``.
 
@@ -290,6 +342,9 @@ def compute_features(
         the recording has no ``speed`` channel. Without it (and without a
         channel), the tyre's ``outer_radius`` from the metadata is used, and
         failing that speed and contact length are NaN.
+    period_history : ndarray, optional
+        Periods of the revolutions before ``revs`` [s] (streaming), for the
+        period check (:func:`period_flags`).
 
     Returns
     -------
@@ -321,19 +376,16 @@ def compute_features(
         axis = name.removeprefix("acc_")
         n_nan = _window_counts(time, ~np.isfinite(x), revs.start, revs.stop)
         flag(n_nan > 0, f"{FLAG_NAN}_{axis}")
-        sat = _window_counts(time, _saturated(x, limit), revs.start, revs.stop)
+        sat = _saturation_counts(time, x, limit, revs.start, revs.stop)
         flag(sat > 0, f"{FLAG_SATURATION}_{axis}")
         bad[name] = revs.spans_gap | (n_nan > 0) | (sat > 0)
-    # Period check against the median of the neighbourhood.
-    if n_rev >= 3:
-        neighbourhood = pd.Series(period).rolling(9, center=True, min_periods=1).median()
-        ratio = period / neighbourhood.to_numpy()
-        odd_period = np.abs(ratio - 1.0) > settings.period_tolerance
-        flag(odd_period, FLAG_PERIOD)
-        # A patch missed or invented: the revolution's window is wrong, so is
-        # every feature from it.
-        for name in bad:
-            bad[name] = bad[name] | odd_period
+    # A patch missed or invented: the revolution's window is wrong, so is
+    # every feature from it.
+    clean_period = np.where(revs.spans_gap, np.nan, period)
+    odd_period = period_flags(clean_period, settings.period_tolerance, period_history)
+    flag(odd_period, FLAG_PERIOD)
+    for name in bad:
+        bad[name] = bad[name] | odd_period
     duration = revs.contact_duration
     no_edges = ~np.isfinite(duration) | (duration <= 0) | (duration > 0.5 * period)
     flag(no_edges, FLAG_NO_EDGES)

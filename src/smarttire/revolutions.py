@@ -6,7 +6,8 @@ is flat and the radial reading falls from about v²/R to about 0, a dip deeper
 than anything noise, offset or gravity (±1 g) can make at road speeds. The
 patch centre is the midpoint of the two crossings of half the local level,
 interpolated between samples; the level is the median of the radial reading
-over short blocks, so it follows speed changes. Revolution ``k`` runs from the
+over the previous 0.1 s block, so it follows speed changes and needs no look
+ahead. Revolution ``k`` runs from the
 midpoint between patch centres ``k-1`` and ``k`` to the midpoint between ``k``
 and ``k+1``: its patch sits in the middle, and the first and last patch of each
 contiguous stretch (partial revolutions) are dropped.
@@ -27,6 +28,7 @@ __all__ = [
     "contact_edges",
     "contiguous_segments",
     "find_patch_centres",
+    "level_horizon",
     "parabolic_peak",
     "segment_revolutions",
 ]
@@ -35,6 +37,12 @@ __all__ = [
 DIP_THRESHOLD = 0.5
 #: Length of the blocks whose median gives the local radial level [s].
 LEVEL_BLOCK = 0.1
+#: Samples of a block the level's median is taken over.
+LEVEL_SAMPLES = 64
+#: Shortest dip that is a contact patch [s] (shorter ones are spikes).
+MIN_PATCH_DURATION = 0.001
+#: Dips closer than this [s] are one patch split by noise.
+MERGE_GAP = 0.0005
 #: Width of the moving average applied before the dip is searched [s].
 SMOOTHING = 0.0005
 #: A step in time longer than this many sample periods is a gap.
@@ -108,20 +116,75 @@ def _moving_average(x: np.ndarray, width: int) -> np.ndarray:
     return np.convolve(x, kernel, mode="same")
 
 
-def _local_level(x: np.ndarray, block: int) -> np.ndarray:
-    """Median of ``x`` (finite) over blocks of ``block`` samples, interpolated per sample."""
-    n = x.size
-    n_blocks = max(1, n // block)
-    if n_blocks == 1:
-        return np.full(n, np.median(x))
-    used = n_blocks * block
-    # The level is smooth: a median over every few samples of a block is as
-    # good as over all of them, at a fraction of the cost.
-    stride = max(1, block // 64)
-    medians = np.median(x[:used].reshape(n_blocks, block)[:, ::stride], axis=1)
-    # The last partial block joins the last whole one.
-    centres = (np.arange(n_blocks) + 0.5) * block
-    return np.interp(np.arange(n), centres, medians)
+def _blocks(time: np.ndarray, t_ref: float) -> tuple[np.ndarray, np.ndarray]:
+    """First sample index and id of each level block holding samples.
+
+    Block ``j`` covers ``[t_ref + j·LEVEL_BLOCK, t_ref + (j+1)·LEVEL_BLOCK)``;
+    it is found by a search over the block edges, not a pass over every sample.
+    """
+    first = int(np.floor((time[0] - t_ref) / LEVEL_BLOCK))
+    last = int(np.floor((time[-1] - t_ref) / LEVEL_BLOCK))
+    block_ids = np.arange(first - 1, last + 2)
+    edges = np.searchsorted(time, t_ref + block_ids * LEVEL_BLOCK, side="left")
+    # Block j holds samples edges[j] .. edges[j+1]-1; keep the non-empty ones.
+    keep = edges[1:] > edges[:-1]
+    return edges[:-1][keep], block_ids[:-1][keep]
+
+
+def _block_level(
+    time: np.ndarray, x: np.ndarray, t_ref: float, sample_rate: float
+) -> np.ndarray:
+    """Local radial level per sample: the median of the previous time block.
+
+    Blocks are ``LEVEL_BLOCK`` long and aligned on ``t_ref`` (by default
+    time 0 of the recording's clock), so the same sample falls in the same
+    block however the data arrive: whole, in chunks from a file, or streamed.
+    Each block's level is the median of the block before it (causal: a
+    streaming estimator need not wait), or its own where there is no
+    complete block before it (the start of a stretch). The median is taken
+    over ``LEVEL_SAMPLES`` samples spread evenly over the block: the level is
+    smooth, so that is as good as all of them, and much cheaper.
+    """
+    starts, ids = _blocks(time, t_ref)
+    sizes = np.diff(np.r_[starts, time.size])
+    offsets = (np.arange(LEVEL_SAMPLES)[None, :] * sizes[:, None]) // LEVEL_SAMPLES
+    values = x[starts[:, None] + offsets]
+    finite = np.isfinite(values)
+    if finite.all():
+        medians = np.median(values, axis=1)
+    else:
+        medians = np.array([np.median(v[f]) if f.any() else np.nan
+                            for v, f in zip(values, finite, strict=True)])
+    full = 0.5 * LEVEL_BLOCK * sample_rate
+    causal = np.r_[False, (ids[1:] == ids[:-1] + 1) & (sizes[:-1] >= full)]
+    level = np.where(causal, np.r_[medians[:1], medians[:-1]], medians)
+    return np.repeat(level, sizes)
+
+
+def level_horizon(time: np.ndarray, sample_rate: float, t_ref: float = 0.0) -> float:
+    """Time up to which :func:`find_patch_centres` on ``time`` is final.
+
+    The last block's level is final once it starts (it is the median of the
+    block before), unless it is the first of a stretch: then its own median,
+    which changes until the block is complete. Detection also looks
+    ``SMOOTHING`` ahead.
+    """
+    if time.size == 0:
+        return -np.inf
+    starts, ids = _blocks(time, t_ref)
+    first_of_last = int(starts[-1])
+    contiguous = first_of_last > 0 and (
+        time[first_of_last] - time[first_of_last - 1] <= GAP_FACTOR / sample_rate
+    )
+    previous_size = int(starts[-1] - starts[-2]) if starts.size > 1 else 0
+    causal = (
+        contiguous
+        and starts.size > 1
+        and ids[-2] == ids[-1] - 1
+        and previous_size >= 0.5 * LEVEL_BLOCK * sample_rate
+    )
+    end = float(time[-1]) - 2.0 * SMOOTHING
+    return end if causal else min(end, float(time[first_of_last]))
 
 
 def find_patch_centres(
@@ -129,8 +192,14 @@ def find_patch_centres(
     acc_radial: np.ndarray,
     sample_rate: float,
     threshold: float = DIP_THRESHOLD,
+    t_ref: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Contact patch centres in one contiguous stretch of radial acceleration.
+
+    Every decision is local in time (the level of the previous block, a dip's
+    own width, the gap to its neighbour), so the result for a patch depends on
+    the samples around it and not on where a recording or a block starts:
+    the streaming estimator relies on this.
 
     Parameters
     ----------
@@ -142,6 +211,9 @@ def find_patch_centres(
         [Hz].
     threshold : float
         Fraction of the local level that marks the patch (default 0.5).
+    t_ref : float
+        Time the level blocks are aligned on [s] (default 0: the recording's
+        clock, so that chunks and streams of it agree).
 
     Returns
     -------
@@ -153,12 +225,12 @@ def find_patch_centres(
     x = np.asarray(acc_radial, dtype=np.float64)
     if x.size < 3:
         return np.zeros(0), np.zeros(0)
-    # NaN samples (dropouts marked as NaN) are treated as "not in a dip".
+    level = _block_level(time, x, t_ref, sample_rate)
+    # NaN samples (dropouts marked as NaN) are never inside a dip.
     finite = np.isfinite(x)
     if not finite.all():
-        x = np.where(finite, x, np.nanmedian(x) if finite.any() else 0.0)
+        x = np.where(finite, x, 1e30)
     smooth = _moving_average(x, round(SMOOTHING * sample_rate))
-    level = _local_level(x, max(3, round(LEVEL_BLOCK * sample_rate)))
     # A level under about 1 g cannot be told from gravity: no patch to find.
     level = np.where(level > 9.81, level, np.inf)
     rel = smooth - threshold * level
@@ -175,20 +247,14 @@ def find_patch_centres(
         return np.zeros(0), np.zeros(0)
     t_down = _crossing_time(time, rel, downs)
     t_up = _crossing_time(time, rel, ups)
-    widths = t_up - t_down
-    if widths.size == 0:
-        return np.zeros(0), np.zeros(0)
     # Merge dips split by noise: a short bump above threshold inside a patch.
-    typical = float(np.median(widths))
-    gaps_between = t_down[1:] - t_up[:-1]
-    split = np.flatnonzero(gaps_between < 0.3 * typical)
+    split = np.flatnonzero(t_down[1:] - t_up[:-1] < MERGE_GAP)
     if split.size:
         t_up = np.delete(t_up, split)
         t_down = np.delete(t_down, split + 1)
-        widths = t_up - t_down
-        typical = float(np.median(widths))
-    # Drop dips far too short to be a patch (spikes).
-    real = widths >= 0.3 * typical
+    # Drop dips too short to be a patch (spikes): a patch lasts 2 ms or more
+    # up to 200 km/h, a spike after the smoothing well under 1 ms.
+    real = t_up - t_down >= MIN_PATCH_DURATION
     t_down, t_up = t_down[real], t_up[real]
     return 0.5 * (t_down + t_up), t_up - t_down
 
@@ -240,6 +306,7 @@ def contact_edges(
     acc_tangential: np.ndarray,
     centres: np.ndarray,
     half_window: np.ndarray | float,
+    sample_rate: float | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Leading and trailing edge times from the tangential acceleration's peaks.
 
@@ -257,6 +324,8 @@ def contact_edges(
         Patch centre times [s].
     half_window : float or ndarray
         Half-width of the search window [s] (per centre or one for all).
+    sample_rate : float, optional
+        [Hz]; by default from the median step of ``time``.
 
     Returns
     -------
@@ -267,7 +336,10 @@ def contact_edges(
     if n_c == 0:
         return np.zeros(0), np.zeros(0)
     half = np.broadcast_to(np.asarray(half_window, dtype=np.float64), (n_c,))
-    dt = float(np.median(np.diff(time))) if time.size > 1 else 1.0
+    if sample_rate is not None:
+        dt = 1.0 / sample_rate
+    else:
+        dt = float(np.median(np.diff(time))) if time.size > 1 else 1.0
     m = max(3, int(np.ceil(np.max(half) / dt)))
     mid = np.searchsorted(time, centres)
     offsets = np.arange(-m, m + 1)
@@ -304,6 +376,7 @@ def segment_revolutions(
     sample_rate: float,
     threshold: float = DIP_THRESHOLD,
     gap_factor: float = GAP_FACTOR,
+    t_ref: float = 0.0,
 ) -> Revolutions:
     """Cut a recording into revolutions centred on their contact patches.
 
@@ -324,6 +397,8 @@ def segment_revolutions(
         See :func:`find_patch_centres`.
     gap_factor : float
         A time step longer than this many sample periods is a gap.
+    t_ref : float
+        Time the level blocks are aligned on [s] (default 0).
 
     Returns
     -------
@@ -331,7 +406,9 @@ def segment_revolutions(
     """
     centres_list, widths_list = [], []
     for lo, hi in contiguous_segments(time, sample_rate, gap_factor):
-        c, w = find_patch_centres(time[lo:hi], acc_radial[lo:hi], sample_rate, threshold)
+        c, w = find_patch_centres(
+            time[lo:hi], acc_radial[lo:hi], sample_rate, threshold, t_ref
+        )
         centres_list.append(c)
         widths_list.append(w)
     centres = np.concatenate(centres_list) if centres_list else np.zeros(0)
@@ -347,5 +424,7 @@ def segment_revolutions(
     lo_i = np.searchsorted(gap_times, centres[:-2], side="left")
     hi_i = np.searchsorted(gap_times, centres[2:], side="left")
     spans_gap = hi_i > lo_i
-    leading, trailing = contact_edges(time, acc_tangential, inner, 1.0 * widths[1:-1])
+    leading, trailing = contact_edges(
+        time, acc_tangential, inner, 1.0 * widths[1:-1], sample_rate
+    )
     return Revolutions(inner, start, stop, leading, trailing, spans_gap)
