@@ -11,31 +11,30 @@ How the blocks are stitched
 ---------------------------
 Features of a revolution depend only on samples near it: its patch and its
 neighbours' (segmentation, Singh & Taheri section 4), the contact edges around
-it, the radial level (a median over 0.1 s blocks aligned to the start of the
-contiguous stretch, :data:`smarttire.revolutions.LEVEL_BLOCK`), and the period
-check over four revolutions either side. So each new block is appended to the
-tail carried from the previous one, the pipeline's own feature extraction runs
-on the joined buffer, and only the revolutions that have
-:data:`CONTEXT_REVOLUTIONS` complete revolutions after them inside the
-exactly-levelled part of the buffer are kept; the rest are found again, with
-their full context, in the next buffer. The carried tail starts
-:data:`CONTEXT_REVOLUTIONS` revolutions before the first revolution not yet
-kept, moved back to a level-block boundary of its stretch, so the levels (and
-thus patch centres) are those of the whole-file computation. Revolutions are
-numbered over the whole file. The load trackers (RLS, equation 2) then run
-over the concatenated feature table, one row per revolution, in order.
+it, the radial level (medians over 0.1 s blocks,
+:data:`smarttire.revolutions.LEVEL_BLOCK`, aligned on the recording's first
+sample) and the period check over the revolutions before it. So each new block
+is appended to the tail carried from the previous one, the pipeline's own
+segmentation and feature extraction run on the joined buffer (level blocks
+aligned on the file's first sample), and only the revolutions that have
+:data:`CONTEXT_REVOLUTIONS` complete revolutions after them inside the part of
+the buffer whose level is final are kept; the rest are found again, with
+their full context, in the next buffer. The carried tail starts a period
+check's history (plus three level blocks) before the first revolution not yet
+kept. Revolutions are numbered over the whole file. The load trackers (RLS,
+equation 2) and the other model steps then run over the concatenated feature
+table, one row per revolution, in order.
 
-What the in-memory path computes over the whole file and the chunked path over
-a buffer, and which can therefore differ in rare cases: the sensor-saturation
-test without a ``sensor.range`` in the metadata (runs at the recording's
-extreme value), the typical patch width used to merge a patch split by noise,
-and a sample rate that has to be inferred (from the first block). A stretch
-without any contact patch longer than a few blocks (standing still) is not
-carried whole: the revolution that ends it may differ.
+The two paths agree to floating-point rounding (the tests hold them to 1e-9
+relative). What could make them differ is anything the pipeline computes over
+a whole recording rather than locally (a sample rate that has to be inferred
+is taken from the first block), and a stretch without any contact patch longer
+than a minute (standing still), which is not carried whole.
 """
 
 from __future__ import annotations
 
+import inspect
 import os
 from collections.abc import Iterator
 from pathlib import Path
@@ -65,9 +64,8 @@ __all__ = [
 
 #: Samples read at a time by default (about 52 s at 10 kHz).
 DEFAULT_BLOCK_SAMPLES = 1 << 19
-#: Complete revolutions a kept revolution needs after it (and a carried tail
-#: before it) in the buffer: 1 for its own boundaries, 4 for the period check,
-#: 2 to spare.
+#: Complete revolutions a kept revolution needs after it in the buffer: 1 for
+#: its own boundary, the rest to spare (and for a centred period check).
 CONTEXT_REVOLUTIONS = 7
 #: Longest stretch [s] carried while waiting for enough contact patches.
 MAX_CONTEXT = 60.0
@@ -141,10 +139,22 @@ def iter_features(
     block : Recording
         The last block read (its metadata, sample rate and channels).
     """
-    from smarttire.features import FeatureSettings, extract_features
-    from smarttire.revolutions import GAP_FACTOR, LEVEL_BLOCK, contiguous_segments
+    from smarttire import features as features_module
+    from smarttire.features import FeatureSettings, compute_features
+    from smarttire.revolutions import (
+        GAP_FACTOR,
+        LEVEL_BLOCK,
+        contiguous_segments,
+        segment_revolutions,
+    )
 
     settings = settings or FeatureSettings()
+    # Context carried before the first revolution not yet kept: the period
+    # check's history (causal, PERIOD_HISTORY revolutions) and the revolution's
+    # own start, or the older centred check of four either side.
+    before = int(getattr(features_module, "PERIOD_HISTORY", 4)) + 3
+    aligned = "t_ref" in inspect.signature(segment_revolutions).parameters
+    t_ref: float | None = None
     carry: dict[str, np.ndarray] | None = None
     last_centre = -np.inf
     n_done = 0
@@ -155,7 +165,14 @@ def iter_features(
         final = following is None
         buffer = _concat(carry, block.channels)
         rec = Recording(buffer, block.sample_rate, block.metadata, block.history)
-        feats = extract_features(rec, settings, rolling_circumference)
+        if t_ref is None:
+            t_ref = float(rec.time[0])
+        # What extract_features does, with the level blocks aligned on the
+        # recording's first sample rather than the buffer's.
+        extra = {"t_ref": t_ref} if aligned else {}
+        revs = segment_revolutions(rec.time, rec.acc_radial, rec.acc_tangential,
+                                   rec.sample_rate, **extra)
+        feats = compute_features(rec, revs, settings, rolling_circumference)
         centres = feats["time"].to_numpy(dtype=np.float64)
         spacing = float(np.median(np.diff(centres))) if centres.size > 1 else 0.0
         new = centres > last_centre + 0.5 * spacing
@@ -190,8 +207,8 @@ def iter_features(
         # one not kept, back to a level-block boundary of its stretch.
         pending = np.flatnonzero(centres > last_centre + 0.5 * spacing)
         first = int(pending[0]) if pending.size else centres.size
-        if first - CONTEXT_REVOLUTIONS - 1 >= 0:
-            cut = int(np.searchsorted(time, centres[first - CONTEXT_REVOLUTIONS - 1])) - level
+        if first - before - 1 >= 0:
+            cut = int(np.searchsorted(time, centres[first - before - 1])) - 3 * level
         elif time.size > max(4 * int(block_samples), int(MAX_CONTEXT * rec.sample_rate)):
             # No patches to keep context for (standing still): stay bounded.
             cut = time.size - max(int(block_samples), 2 * level)

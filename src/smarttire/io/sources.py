@@ -382,7 +382,7 @@ def read_source(source: Source, channel_map: ChannelMap | None = None) -> Record
 
 
 class ParquetSource(Source):
-    """A Parquet file read by row groups (pyarrow)."""
+    """A Parquet file read one row group at a time (pyarrow)."""
 
     format = "parquet"
 
@@ -431,10 +431,15 @@ class ParquetSource(Source):
                 yield {n: np.asarray(table.column(n).to_numpy(), dtype=np.float64)
                        for n in self.selected}
                 return
-            for batch in self._file.iter_batches(batch_size=block_samples,
-                                                 columns=self.selected):
-                yield {n: np.asarray(batch.column(n).to_numpy(zero_copy_only=False),
-                                     dtype=np.float64) for n in self.selected}
+            # One row group at a time, cut into blocks: iter_batches would
+            # pre-buffer column chunks and grow with the file.
+            for i in range(self._file.num_row_groups):
+                group = self._file.read_row_group(i, columns=self.selected)
+                columns = {n: np.asarray(group.column(n).to_numpy(), dtype=np.float64)
+                           for n in self.selected}
+                del group
+                for start in range(0, len(next(iter(columns.values()), [])), block_samples):
+                    yield {n: c[start : start + block_samples] for n, c in columns.items()}
         except (pa.ArrowException, OSError) as exc:
             raise DataError(f"cannot read the data (truncated or corrupt?): {exc}") from None
 
