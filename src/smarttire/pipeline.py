@@ -26,7 +26,7 @@ import numpy as np
 import pandas as pd
 
 from smarttire.errors import DataError, MissingInputError
-from smarttire.estimators.rls import LoadTracker, TreadAwareLoadEstimator
+from smarttire.estimation import ESTIMATE_COLUMNS, EXTRA_COLUMNS, RevolutionEstimator
 from smarttire.features import FeatureSettings, extract_features
 from smarttire.models.calibrated import CalibratedModel, EstimatorSettings
 from smarttire.models.linear import LinearModel
@@ -35,6 +35,7 @@ from smarttire.recording import Recording
 
 __all__ = [
     "ESTIMATE_COLUMNS",
+    "EXTRA_COLUMNS",
     "CampaignFeatures",
     "Evaluation",
     "calibrate",
@@ -44,26 +45,6 @@ __all__ = [
     "evaluate",
     "load_error_summary",
 ]
-
-#: The per-revolution table of the contract, in order.
-ESTIMATE_COLUMNS = (
-    "revolution",
-    "time",
-    "period",
-    "speed",
-    "contact_length",
-    "radial_deflection",
-    "lateral_deflection",
-    "lateral_slope",
-    "load",
-    "load_std",
-    "load_contact_length",
-    "slip_angle",
-    "tread_depth",
-    "flags",
-)
-#: Columns added after the contract's (add, don't change).
-EXTRA_COLUMNS = ("contact_duration", "pressure", "load_revolution", "speed_from_period")
 
 #: Tolerance of the convergence criterion (the paper's "predict the load within").
 CONVERGENCE_TOLERANCE = 0.05
@@ -284,19 +265,6 @@ class EstimateResult:
     features: pd.DataFrame = field(default_factory=pd.DataFrame)
 
 
-def _track(values: np.ndarray, forgetting: float) -> tuple[np.ndarray, np.ndarray]:
-    return LoadTracker(forgetting=forgetting).track(values)
-
-
-def _out_of_range(values: np.ndarray, rng: list[float] | None, margin: float) -> np.ndarray:
-    if not rng:
-        return np.zeros(values.size, dtype=bool)
-    lo, hi = rng
-    span = max(hi - lo, abs(hi) * 1e-3)
-    with np.errstate(invalid="ignore"):
-        return (values < lo - margin * span) | (values > hi + margin * span)
-
-
 def estimate(recording: Recording, model: CalibratedModel) -> EstimateResult:
     """The per-revolution table of ``recording`` under ``model``.
 
@@ -315,78 +283,18 @@ def estimate(recording: Recording, model: CalibratedModel) -> EstimateResult:
             "no 'pressure' (neither a column nor a metadata constant): the load "
             "models need the inflation pressure [kPa]"
         )
-    warnings: list[str] = []
     feats = extract_features(recording, model.features, model.rolling_circumference)
-    n = len(feats)
-    if n == 0:
-        warnings.append(
+    has_lateral = recording.acc_lateral is not None
+    estimator = RevolutionEstimator(model)
+    warnings = estimator.warnings(has_lateral)
+    if len(feats) == 0:
+        warnings.insert(
+            0,
             "no complete revolution found (a recording needs at least three contact "
-            "patches, about two revolutions)"
+            "patches, about two revolutions)",
         )
-    settings = model.estimator
-    pressure = feats["pressure"].to_numpy(dtype=np.float64) if n else np.zeros(0)
-    speed = feats["speed"].to_numpy(dtype=np.float64) if n else np.zeros(0)
-    tread_range = model.campaign.get("range", {}).get("tread_depth")
-    tracker = TreadAwareLoadEstimator(
-        model.deflection,
-        model.tread_depth,
-        forgetting=settings.forgetting,
-        tread_forgetting=settings.tread_forgetting,
-        initial_tread=float(np.mean(tread_range)) if tread_range else None,
-    )
-    tracked = tracker.run(
-        feats["radial_deflection"].to_numpy(dtype=np.float64),
-        feats["contact_length"].to_numpy(dtype=np.float64),
-        pressure,
-        speed,
-    )
-    pseudo = tracked["load_revolution"]
-    out = feats.copy()
-    out["load_revolution"] = pseudo
-    out["load"] = tracked["load"]
-    out["load_std"] = tracked["load_std"]
-    out["speed_from_period"] = (
-        model.rolling_circumference / feats["period"]
-        if model.rolling_circumference
-        else np.nan
-    )
-    if model.contact_length is not None:
-        cl_pseudo = model.contact_length.invert(
-            feats["contact_length"].to_numpy(), pressure, speed
-        )
-        out["load_contact_length"] = _track(cl_pseudo, settings.forgetting)[0]
-    else:
-        out["load_contact_length"] = np.nan
-        warnings.append("the model has no contact length load model")
-    if recording.acc_lateral is None:
-        out["slip_angle"] = np.nan
-        warnings.append("no acc_lateral channel: slip_angle is not computed")
-    elif model.slip_angle is None:
-        out["slip_angle"] = np.nan
-        warnings.append("the model has no slip angle model (campaign without slip angles)")
-    else:
-        out["slip_angle"] = model.slip_angle.predict(feats)
-    if model.tread_depth is not None:
-        out["tread_depth"] = tracked["tread_depth"]
-    else:
-        out["tread_depth"] = np.nan
-        warnings.append("the model has no tread depth model (campaign at one tread depth)")
-    # Flags: inputs or estimates outside what the campaign saw.
-    rng = model.campaign.get("range", {})
-    margin = settings.range_margin
-    outside = _out_of_range(pressure, rng.get("pressure"), margin)
-    outside |= _out_of_range(pseudo, rng.get("load"), margin)
-    if recording.acc_lateral is not None and model.slip_angle is not None:
-        outside |= _out_of_range(out["slip_angle"].to_numpy(), rng.get("slip_angle"), margin)
-    flags = out["flags"].to_numpy(dtype=object)
-    for k in np.flatnonzero(outside):
-        flags[k] = "out_of_range" if not flags[k] else f"{flags[k]},out_of_range"
-    out["flags"] = flags
-    columns = [*ESTIMATE_COLUMNS, *EXTRA_COLUMNS]
-    for name in columns:
-        if name not in out:
-            out[name] = np.nan
-    return EstimateResult(out[columns].reset_index(drop=True), warnings, feats)
+    table = estimator.process(feats, has_lateral)
+    return EstimateResult(table, warnings, feats)
 
 
 # -- evaluation -------------------------------------------------------------------
