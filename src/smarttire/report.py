@@ -196,6 +196,18 @@ def _nominal_pressure(means: pd.DataFrame) -> float:
     return _nearest(levels, float(np.median(levels)))
 
 
+def _speed_note(ax: Axes, table: pd.DataFrame) -> None:
+    """Say on the axes that the conditions were run at different speeds."""
+    if "speed" not in table:
+        return
+    speed = table["speed"].to_numpy(dtype=float) * 3.6
+    speed = speed[np.isfinite(speed)]
+    if speed.size and np.ptp(speed) > 5.0:
+        ax.text(0.99, 0.02, f"each condition at its own speed, {speed.min():.0f}–"
+                f"{speed.max():.0f} km/h", transform=ax.transAxes, ha="right", va="bottom",
+                fontsize=7, color="0.4")
+
+
 def _lbf_axis(ax: Axes) -> None:
     """A second x axis on top in lbf for an axis in kN (the paper's unit)."""
     def to_lbf(kn: Any) -> Any:
@@ -335,6 +347,7 @@ def figure_contact_length_load(table: pd.DataFrame) -> Figure:
     ax.set_xlabel("load [kN]")
     ax.set_ylabel("contact patch length [mm]")
     ax.legend(title="inflation pressure")
+    _speed_note(ax, table)
     ax.grid(alpha=0.3)
     _lbf_axis(ax)
     fig.suptitle(head + note, fontsize=11)
@@ -371,6 +384,7 @@ def figure_contact_length_tread(table: pd.DataFrame) -> Figure:
     ax.set_xlabel("remaining tread depth [mm]")
     ax.set_ylabel("contact patch length [mm]")
     ax.legend(title="load")
+    _speed_note(ax, table)
     ax.grid(alpha=0.3)
     fig.suptitle(f"{head} at {pressure:g} kPa", fontsize=11)
     return fig
@@ -407,6 +421,7 @@ def figure_deflection_load(table: pd.DataFrame) -> Figure:
     ax.set_xlabel("load [kN]")
     ax.set_ylabel("peak radial deflection [mm]")
     ax.legend(title="inflation pressure")
+    _speed_note(ax, table)
     ax.grid(alpha=0.3)
     _lbf_axis(ax)
     fig.suptitle(head + note, fontsize=11)
@@ -1168,7 +1183,8 @@ def _summary_section(recording: Recording, name: str) -> Section:
 
 
 def error_table(summary: dict[str, dict[str, float]]) -> pd.DataFrame:
-    """The error summary of :func:`smarttire.pipeline.evaluate` as rows."""
+    """The error summary of :func:`smarttire.pipeline.evaluate` as rows
+    (``value`` as text: revolutions whole, the rest to three decimals)."""
     units = {"convergence": "rev", "recovery": "rev", "n": "rev"}
     rows = []
     for quantity, metrics in summary.items():
@@ -1178,8 +1194,9 @@ def error_table(summary: dict[str, dict[str, float]]) -> pd.DataFrame:
             unit = units.get(metric, "%" if quantity.startswith("load") else
                              "deg" if quantity == "slip_angle" else
                              "mm" if quantity == "tread_depth" else "m/s")
-            rows.append({"quantity": quantity, "metric": metric, "value": float(value),
-                         "unit": unit})
+            v = float(value)
+            text = "–" if not math.isfinite(v) else (f"{v:.0f}" if unit == "rev" else f"{v:.3f}")
+            rows.append({"quantity": quantity, "metric": metric, "value": text, "unit": unit})
     return pd.DataFrame(rows, columns=["quantity", "metric", "value", "unit"])
 
 
