@@ -286,6 +286,7 @@ def run_demo(
     -------
     DemoResult
     """
+    from smarttire.io._files import atomic_paths
     from smarttire.io.tables import write_table
     from smarttire.pipeline import calibrate, campaign_features, evaluate
     from smarttire.progress import progress as bar
@@ -431,7 +432,8 @@ def run_demo(
                        f"(seed {seed}{', quick setting' if quick else ''}); figures numbered "
                        "as in the paper.")
     report_path = out / "report.html"
-    report_path.write_text(text, encoding="utf-8")
+    with atomic_paths(report_path) as (tmp,):
+        tmp.write_text(text, encoding="utf-8")
     say(f"figures: {len(fig_paths)} -> {fig_dir}; report -> {report_path} "
         f"[{timings['figures']:.1f} s]")
     return DemoResult(
