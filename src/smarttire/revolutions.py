@@ -19,7 +19,7 @@ sample by fitting a parabola through the peak sample and its neighbours.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -47,6 +47,9 @@ MERGE_GAP = 0.0005
 SMOOTHING = 0.0005
 #: A step in time longer than this many sample periods is a gap.
 GAP_FACTOR = 1.5
+#: Longest revolution [s]: patches further apart (below about 7 km/h, or
+#: across a long gap) make no revolution.
+MAX_PERIOD = 1.0
 
 
 @dataclass(frozen=True)
@@ -66,6 +69,9 @@ class Revolutions:
     spans_gap : ndarray of bool
         True where a gap in time lies inside the revolution: its samples are
         not contiguous and it must not be integrated.
+    next_end : ndarray
+        Time the next patch's dip ends [s]: everything about the revolution is
+        known once the data reach past it (the streaming estimator waits so).
     """
 
     centre: np.ndarray
@@ -74,6 +80,13 @@ class Revolutions:
     leading: np.ndarray
     trailing: np.ndarray
     spans_gap: np.ndarray
+    next_end: np.ndarray
+
+    def subset(self, index: np.ndarray | slice) -> Revolutions:
+        """The revolutions at ``index`` (a mask, indices or a slice)."""
+        return Revolutions(
+            *(np.asarray(getattr(self, f.name))[index] for f in fields(self))
+        )
 
     @property
     def n_revolutions(self) -> int:
@@ -113,7 +126,9 @@ def _moving_average(x: np.ndarray, width: int) -> np.ndarray:
     if width <= 1:
         return x
     kernel = np.full(width, 1.0 / width)
-    return np.convolve(x, kernel, mode="same")
+    # "same" by hand: numpy's gives max(len) samples when x is the shorter.
+    lead = (width - 1) // 2
+    return np.convolve(x, kernel, mode="full")[lead : lead + x.size]
 
 
 def _blocks(time: np.ndarray, t_ref: float) -> tuple[np.ndarray, np.ndarray]:
@@ -124,11 +139,12 @@ def _blocks(time: np.ndarray, t_ref: float) -> tuple[np.ndarray, np.ndarray]:
     """
     first = int(np.floor((time[0] - t_ref) / LEVEL_BLOCK))
     last = int(np.floor((time[-1] - t_ref) / LEVEL_BLOCK))
-    block_ids = np.arange(first - 1, last + 2)
-    edges = np.searchsorted(time, t_ref + block_ids * LEVEL_BLOCK, side="left")
-    # Block j holds samples edges[j] .. edges[j+1]-1; keep the non-empty ones.
+    ids = np.arange(first, last + 1)
+    cuts = np.searchsorted(time, t_ref + ids[1:] * LEVEL_BLOCK, side="left")
+    edges = np.r_[0, cuts, time.size]
+    # Block ids[j] holds samples edges[j] .. edges[j+1]-1; keep the non-empty ones.
     keep = edges[1:] > edges[:-1]
-    return edges[:-1][keep], block_ids[:-1][keep]
+    return edges[:-1][keep], ids[keep]
 
 
 def _block_level(
@@ -413,18 +429,23 @@ def segment_revolutions(
         widths_list.append(w)
     centres = np.concatenate(centres_list) if centres_list else np.zeros(0)
     widths = np.concatenate(widths_list) if widths_list else np.zeros(0)
-    if centres.size < 3:
+    # A revolution needs a patch on either side no more than MAX_PERIOD away:
+    # below walking pace there are no revolutions (and a stream need not keep
+    # more than a few seconds to find the same ones as batch).
+    k = np.arange(1, centres.size - 1)
+    ok = (centres[k] - centres[k - 1] <= MAX_PERIOD) & (centres[k + 1] - centres[k] <= MAX_PERIOD)
+    k = k[ok]
+    if k.size == 0:
         empty = np.zeros(0)
-        return Revolutions(empty, empty, empty, empty, empty, np.zeros(0, dtype=bool))
-    start = 0.5 * (centres[:-2] + centres[1:-1])
-    stop = 0.5 * (centres[1:-1] + centres[2:])
-    inner = centres[1:-1]
+        return Revolutions(empty, empty, empty, empty, empty, np.zeros(0, dtype=bool), empty)
+    start = 0.5 * (centres[k - 1] + centres[k])
+    stop = 0.5 * (centres[k] + centres[k + 1])
+    inner = centres[k]
     gap_times = time[:-1][np.diff(time) > gap_factor / sample_rate]
     # A revolution spans a gap when a gap starts between its outer patch centres.
-    lo_i = np.searchsorted(gap_times, centres[:-2], side="left")
-    hi_i = np.searchsorted(gap_times, centres[2:], side="left")
+    lo_i = np.searchsorted(gap_times, centres[k - 1], side="left")
+    hi_i = np.searchsorted(gap_times, centres[k + 1], side="left")
     spans_gap = hi_i > lo_i
-    leading, trailing = contact_edges(
-        time, acc_tangential, inner, 1.0 * widths[1:-1], sample_rate
-    )
-    return Revolutions(inner, start, stop, leading, trailing, spans_gap)
+    leading, trailing = contact_edges(time, acc_tangential, inner, 1.0 * widths[k], sample_rate)
+    next_end = centres[k + 1] + 0.5 * widths[k + 1]
+    return Revolutions(inner, start, stop, leading, trailing, spans_gap, next_end)

@@ -20,7 +20,10 @@ def _recording() -> Recording:
 
 
 def test_unknown_extension(tmp_path: Path) -> None:
-    pattern = r"unknown file extension '\.xyz'; smarttire reads and writes \.csv, \.parquet"
+    from smarttire.io import FORMATS
+
+    known = ", ".join(sorted(FORMATS)).replace(".", r"\.")
+    pattern = rf"unknown file extension '\.xyz'; smarttire reads and writes {known}"
     with pytest.raises(DataError, match=pattern) as info:
         smarttire.read(tmp_path / "run.xyz")
     assert info.value.source == str(tmp_path / "run.xyz")

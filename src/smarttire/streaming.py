@@ -1,0 +1,393 @@
+"""The estimator as a vehicle runs it: blocks of samples in, revolutions out.
+
+:class:`StreamingEstimator` takes blocks of any size (one frame to minutes),
+keeps what it needs across block boundaries (a revolution may span many
+blocks), and returns each revolution's row of the per-revolution table as
+soon as it is known. It runs the batch code itself —
+:func:`~smarttire.revolutions.segment_revolutions`,
+:func:`~smarttire.features.compute_features` and
+:class:`~smarttire.estimation.RevolutionEstimator` — on a short buffer, and
+those decide everything from the samples around a revolution, so a stream
+gives the batch table (a test checks this on random block splits).
+
+When is a revolution known? Revolution ``k`` runs from the midpoint between
+patch centres ``k-1`` and ``k`` to the midpoint between ``k`` and ``k+1``, so
+it is complete once patch ``k+1`` has been seen whole: about half a
+revolution after its last sample (60 ms at 60 km/h). The buffer holds from a
+little before the last reported patch to now: about one revolution, however
+long the stream. Its state (buffer and trackers) is a JSON object, so an ECU
+can resume after a restart.
+
+Work is done when it can produce something: a block that holds the end of a
+patch (the radial reading climbing back through half its level) triggers the
+processing; otherwise a block is only appended. The cost is then a fixed few
+hundred microseconds per revolution, whatever the block size.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from smarttire.errors import DataError
+from smarttire.estimation import RevolutionEstimator
+from smarttire.features import PERIOD_HISTORY, compute_features
+from smarttire.models.calibrated import CalibratedModel
+from smarttire.recording import CHANNEL_UNITS, Recording
+from smarttire.revolutions import (
+    DIP_THRESHOLD,
+    LEVEL_BLOCK,
+    MAX_PERIOD,
+    SMOOTHING,
+    level_horizon,
+    segment_revolutions,
+)
+
+__all__ = ["STATE_FORMAT", "StreamingEstimator"]
+
+STATE_FORMAT = "smarttire-stream-state"
+#: Channels a block may carry, in the order of a plain 2-D array's columns.
+FRAME_CHANNELS = ("time", "acc_radial", "acc_tangential", "acc_lateral", "pressure")
+#: Process at least this often [s of signal] even without a patch end seen.
+FALLBACK_INTERVAL = 0.25
+#: Buffer kept when no revolution comes [s]: more than two MAX_PERIODs.
+BUFFER_CAP = 3.0 * MAX_PERIOD
+
+
+class StreamingEstimator:
+    """Per-revolution estimates from a stream of samples.
+
+    Parameters
+    ----------
+    model : CalibratedModel
+    sample_rate : float
+        [Hz] of the acceleration channels.
+    metadata : mapping, optional
+        As a recording's: ``tire``, ``sensor`` (its ``range`` [g] for the
+        saturation flag), constants such as ``pressure`` [kPa] when the
+        frames carry none.
+    lateral : bool
+        Whether frames carry ``acc_lateral`` (without it, no slip angle).
+
+    Attributes
+    ----------
+    messages : list of str
+        What was wrong with the input since the last :meth:`pop_messages`
+        (frames back in time, NaN time stamps): the frame is dropped, the
+        stream goes on, and the revolution around it is flagged (a dropped
+        frame leaves a gap).
+    n_revolutions : int
+        Revolutions reported so far.
+    """
+
+    def __init__(
+        self,
+        model: CalibratedModel,
+        sample_rate: float,
+        metadata: Mapping[str, Any] | None = None,
+        lateral: bool = True,
+    ) -> None:
+        if not (isinstance(sample_rate, int | float) and sample_rate > 0):
+            raise ValueError(f"sample_rate must be a positive number, not {sample_rate!r}")
+        self.model = model
+        self.sample_rate = float(sample_rate)
+        self.metadata = dict(metadata or {})
+        self.lateral = lateral
+        self.channels = ["time", "acc_radial", "acc_tangential"]
+        if lateral:
+            self.channels.append("acc_lateral")
+        self._estimator = RevolutionEstimator(model)
+        self.reset()
+
+    # -- state ------------------------------------------------------------------
+    def reset(self) -> StreamingEstimator:
+        """Forget everything: an empty buffer and fresh trackers."""
+        self._estimator.reset()
+        self._buffer: dict[str, list[np.ndarray]] = {}
+        self._n_buffered = 0
+        self._last_time = -math.inf
+        self._last_centre = -math.inf
+        self._periods: list[float] = []
+        self._next_check = -math.inf
+        self._last_processed = -math.inf
+        self._level = math.nan
+        self._prev_radial = math.nan
+        self.n_revolutions = 0
+        self.messages: list[str] = []
+        return self
+
+    def get_state(self) -> dict[str, Any]:
+        """The whole state as a JSON-ready object (buffer, trackers, counters)."""
+        data = self._data()
+
+        def num(x: float) -> float | None:
+            return None if not math.isfinite(x) else x
+
+        return {
+            "format": STATE_FORMAT,
+            "version": 1,
+            "sample_rate": self.sample_rate,
+            "buffer": {k: [None if not np.isfinite(v) else float(v) for v in data[k]]
+                       for k in data},
+            "last_time": num(self._last_time),
+            "last_centre": num(self._last_centre),
+            "periods": [num(p) for p in self._periods],
+            "next_check": num(self._next_check),
+            "last_processed": num(self._last_processed),
+            "level": num(self._level),
+            "prev_radial": num(self._prev_radial),
+            "n_revolutions": self.n_revolutions,
+            "estimator": self._estimator.get_state(),
+        }
+
+    def set_state(self, state: Mapping[str, Any]) -> StreamingEstimator:
+        """Resume from :meth:`get_state` (of an estimator with the same model)."""
+        if state.get("format") != STATE_FORMAT or state.get("version") != 1:
+            raise DataError("not a smarttire stream state (format or version)")
+        if float(state["sample_rate"]) != self.sample_rate:
+            raise DataError(
+                f"the state is of a {state['sample_rate']} Hz stream, this one is "
+                f"{self.sample_rate} Hz"
+            )
+
+        def num(x: Any, default: float) -> float:
+            return default if x is None else float(x)
+
+        self.reset()
+        buffer = state["buffer"]
+        if buffer and len(buffer.get("time", [])):
+            self._buffer = {
+                k: [np.array([np.nan if v is None else v for v in values], dtype=np.float64)]
+                for k, values in buffer.items()
+            }
+            self._n_buffered = len(buffer["time"])
+        self._last_time = num(state["last_time"], -math.inf)
+        self._last_centre = num(state["last_centre"], -math.inf)
+        self._periods = [num(p, math.nan) for p in state["periods"]]
+        self._next_check = num(state["next_check"], -math.inf)
+        self._last_processed = num(state["last_processed"], -math.inf)
+        self._level = num(state["level"], math.nan)
+        self._prev_radial = num(state["prev_radial"], math.nan)
+        self.n_revolutions = int(state["n_revolutions"])
+        self._estimator.set_state(state["estimator"])
+        return self
+
+    def pop_messages(self) -> list[str]:
+        """The input problems noted since the last call (and forget them)."""
+        out, self.messages = self.messages, []
+        return out
+
+    # -- input ------------------------------------------------------------------
+    def _as_columns(self, block: Any) -> dict[str, np.ndarray]:
+        if isinstance(block, Recording):
+            block = block.channels
+        if isinstance(block, Mapping):
+            cols = {str(k): np.atleast_1d(np.asarray(v, dtype=np.float64))
+                    for k, v in block.items()}
+        else:
+            arr = np.asarray(block, dtype=np.float64)
+            if arr.ndim == 1:
+                arr = arr[None, :]
+            if arr.ndim != 2 or arr.shape[1] > len(FRAME_CHANNELS):
+                raise DataError(
+                    f"a block is a mapping of channels or an array of frames with up to "
+                    f"{len(FRAME_CHANNELS)} columns ({', '.join(FRAME_CHANNELS)})"
+                )
+            names = list(self.channels)
+            if arr.shape[1] > len(names):
+                names.append("pressure")
+            if arr.shape[1] != len(names):
+                raise DataError(
+                    f"a frame has {arr.shape[1]} values; this stream expects "
+                    f"{', '.join(self.channels)} (and optionally pressure)"
+                )
+            cols = {name: arr[:, i] for i, name in enumerate(names)}
+        missing = [c for c in self.channels if c not in cols]
+        if missing:
+            raise DataError(f"a block lacks {', '.join(missing)}")
+        n = cols["time"].size
+        for name, col in cols.items():
+            if name not in CHANNEL_UNITS:
+                raise DataError(f"unknown channel {name!r} in a block")
+            if col.size != n:
+                raise DataError(f"channel {name!r} has {col.size} values, time has {n}")
+        if "pressure" not in cols and "pressure" not in self.metadata:
+            raise DataError("no pressure: give it in the frames or as metadata constant")
+        return cols
+
+    def _accept(self, cols: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """Drop frames whose time is NaN or not after the last one, and say so."""
+        t = cols["time"]
+        finite = np.isfinite(t)
+        # The latest time seen before each frame, the stream's last one included.
+        latest = np.maximum.accumulate(np.r_[self._last_time, np.where(finite, t, -np.inf)])
+        ok = finite & (t > latest[:-1])
+        if not ok.all():
+            n_nan = int((~np.isfinite(t)).sum())
+            n_back = int((~ok).sum()) - n_nan
+            if n_nan:
+                self.messages.append(f"dropped {n_nan} frame(s) with a non-finite time")
+            if n_back:
+                first = float(t[~ok & np.isfinite(t)][0])
+                self.messages.append(
+                    f"dropped {n_back} frame(s) whose time does not increase "
+                    f"(first at t={first:.6g} s, after t={self._last_time:.6g} s)"
+                )
+            cols = {k: v[ok] for k, v in cols.items()}
+        return cols
+
+    def push(self, block: Any) -> list[dict[str, Any]]:
+        """Add a block of frames; return the revolutions it completed (maybe none).
+
+        Parameters
+        ----------
+        block : mapping, array or Recording
+            ``{"time": …, "acc_radial": …, "acc_tangential": …,
+            "acc_lateral": …, "pressure": …}`` (arrays or scalars for one
+            frame; any other channel of the contract, such as ``speed``, may
+            come too, in every block alike), or an (n, k) array of frames in
+            the order time, acc_radial, acc_tangential[, acc_lateral][,
+            pressure], or a :class:`~smarttire.recording.Recording`.
+
+        Returns
+        -------
+        list of dict
+            One per completed revolution: the per-revolution table's columns.
+        """
+        cols = self._accept(self._as_columns(block))
+        n = cols["time"].size
+        if n == 0:
+            return []
+        if self._buffer and set(cols) != set(self._buffer):
+            raise DataError(
+                f"a block has channels {', '.join(sorted(cols))}; the stream so far had "
+                f"{', '.join(sorted(self._buffer))}"
+            )
+        for name, column in cols.items():
+            self._buffer.setdefault(name, []).append(column)
+        self._n_buffered += n
+        self._last_time = float(cols["time"][-1])
+        if self._patch_end_in(cols["acc_radial"], cols["time"]):
+            self._next_check = min(self._next_check, self._last_time + 2 * SMOOTHING)
+        due = self._last_time >= self._next_check or (
+            self._last_time - self._last_processed >= FALLBACK_INTERVAL
+        )
+        return self._process(final=False) if due else []
+
+    def flush(self) -> list[dict[str, Any]]:
+        """End of input: report every revolution the buffered samples complete."""
+        return self._process(final=True)
+
+    def _patch_end_in(self, radial: np.ndarray, time: np.ndarray) -> bool:
+        """Does this block hold the radial reading climbing back through half its level?"""
+        if not math.isfinite(self._level):
+            return False
+        threshold = DIP_THRESHOLD * self._level
+        x = np.r_[self._prev_radial, radial]
+        self._prev_radial = float(radial[-1])
+        with np.errstate(invalid="ignore"):
+            return bool(np.any((x[:-1] < threshold) & (x[1:] >= threshold)))
+
+    # -- processing -------------------------------------------------------------
+    def _data(self) -> dict[str, np.ndarray]:
+        out = {}
+        for name, parts in self._buffer.items():
+            if len(parts) > 1:
+                parts[:] = [np.concatenate(parts)]
+            out[name] = parts[0] if parts else np.zeros(0)
+        return out
+
+    def _process(self, final: bool) -> list[dict[str, Any]]:
+        data = self._data()
+        if not data or data["time"].size < 3:
+            return []
+        time = data["time"]
+        self._last_processed = self._last_time
+        self._next_check = math.inf
+        recording = Recording(data, self.sample_rate, self.metadata)
+        revs = segment_revolutions(
+            time, data["acc_radial"], data["acc_tangential"], self.sample_rate
+        )
+        horizon = math.inf if final else level_horizon(time, self.sample_rate)
+        new = (revs.centre > self._last_centre + 0.5 / self.sample_rate) & (
+            revs.next_end < horizon
+        )
+        # A revolution seen but not complete yet: come back the moment it is.
+        pending = (revs.centre > self._last_centre + 0.5 / self.sample_rate) & ~new
+        if pending.any():
+            self._next_check = float(revs.next_end[pending].min()) + 2 * SMOOTHING + (
+                1.0 / self.sample_rate
+            )
+        rows: list[dict[str, Any]] = []
+        if new.any():
+            chosen = revs.subset(new)
+            history = np.array(self._periods[-PERIOD_HISTORY:], dtype=np.float64)
+            features = compute_features(
+                recording, chosen, self.model.features, self.model.rolling_circumference,
+                period_history=history,
+            )
+            table = self._estimator.process(features, self.lateral)
+            table["revolution"] = np.arange(self.n_revolutions, self.n_revolutions + len(table))
+            self.n_revolutions += len(table)
+            self._periods.extend(
+                float(p) for p in np.where(chosen.spans_gap, np.nan, chosen.period)
+            )
+            del self._periods[:-PERIOD_HISTORY]
+            self._last_centre = float(chosen.centre[-1])
+            rows = _records(table)
+        # The radial level for the next trigger: the median of the last block.
+        recent = data["acc_radial"][time >= time[-1] - LEVEL_BLOCK]
+        finite = recent[np.isfinite(recent)]
+        if finite.size:
+            self._level = float(np.median(finite))
+        self._trim(time)
+        if final:
+            self.reset_buffer()
+        return rows
+
+    def reset_buffer(self) -> None:
+        """Empty the buffer (after the end of input), keeping the trackers."""
+        self._buffer = {}
+        self._n_buffered = 0
+
+    def _trim(self, time: np.ndarray) -> None:
+        """Keep two level blocks before the last reported patch, at most BUFFER_CAP."""
+        keep_from = -math.inf
+        if math.isfinite(self._last_centre):
+            keep_from = (math.floor((self._last_centre - LEVEL_BLOCK) / LEVEL_BLOCK) - 1) * (
+                LEVEL_BLOCK
+            )
+        cap = (math.floor((time[-1] - BUFFER_CAP) / LEVEL_BLOCK)) * LEVEL_BLOCK
+        keep_from = max(keep_from, cap)
+        # Cut on a level block boundary (the blocks are aligned on time 0).
+        i = int(np.searchsorted(time, keep_from, side="left"))
+        if i > 0:
+            for parts in self._buffer.values():
+                parts[:] = [parts[0][i:]]
+            self._n_buffered -= i
+
+    @property
+    def n_buffered(self) -> int:
+        """Samples held in the buffer now."""
+        return self._n_buffered
+
+
+def _records(table: pd.DataFrame) -> list[dict[str, Any]]:
+    """Rows as dicts of plain Python values (NaN stays NaN)."""
+    out = []
+    columns = list(table.columns)
+    for values in table.itertuples(index=False, name=None):
+        row: dict[str, Any] = {}
+        for name, value in zip(columns, values, strict=True):
+            if name in ("revolution",):
+                row[name] = int(value)
+            elif name == "flags":
+                row[name] = str(value)
+            else:
+                row[name] = float(value)
+        out.append(row)
+    return out
