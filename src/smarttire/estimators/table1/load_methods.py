@@ -1,0 +1,602 @@
+"""Load methods of Singh & Taheri's Table 1.
+
+Each is calibrated on a campaign's revolutions and gives the load per
+revolution [N]. Every method but the Kalman filter, which is a tracker of its
+own, passes its per-revolution load through the paper's RLS
+(:class:`~smarttire.estimators.base.TrackedLoadEstimator`, forgetting factor
+0.3 as in the pipeline), so that the comparison is between features, not
+filters; ``predict_revolution`` gives the load before it.
+
+=================================  ==========================================
+name                               method
+=================================  ==========================================
+``contact_length_us7404317``       stored function of the contact length,
+                                   with pressure and speed corrections
+``contact_length_wear_us7404317``  the same with a wear (tread depth) term
+``radial_amplitude_us8874386``     radial acceleration amplitude in the patch
+                                   against characteristic curves over speed
+``ekf_shape_teerhuis2015``         EKF on an empirical radial shape model
+``pca_krier2014``                  principal components of the revolution
+=================================  ==========================================
+
+Sources were read as abstracts, claims and bibliographic pages; what had to be
+inferred is said in each class's Notes.
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+import numpy as np
+
+from smarttire.errors import DataError
+from smarttire.estimators.base import (
+    Estimator,
+    RevolutionData,
+    TrackedLoadEstimator,
+    register,
+)
+from smarttire.estimators.table1._linear import LinearFit
+from smarttire.estimators.table1._windows import outside_level, radial_shape, region
+
+__all__ = [
+    "ContactLengthLoad",
+    "ContactLengthWearLoad",
+    "EKFShapeLoad",
+    "PCALoad",
+    "RadialAmplitudeLoad",
+]
+
+#: Reference pressure and scales of the shape model's regressors.
+P_REF = 220.0  # kPa
+P_SCALE = 10.0  # kPa
+LOAD_SCALE = 1000.0  # N
+SPEED_SCALE = 10.0  # m/s
+
+
+# -- 1. contact patch length (US 7404317 family) ------------------------------------
+
+
+@register
+class ContactLengthLoad(TrackedLoadEstimator):
+    """Load as a stored function of the contact patch length.
+
+    ``Fz = a0(P) + a1(P)·CPL + a2(P)·CPL²`` with each coefficient linear in
+    pressure, plus ``b·speed²`` (the rolling speed correction) and, with
+    ``wear_correction``, ``c0·t + c1·t·CPL`` in the tread depth ``t`` [mm].
+    Least squares on the campaign.
+
+    Parameters
+    ----------
+    forgetting : float
+        λ of the RLS that smooths the per-revolution load (the patents'
+        de-noising filter; the same filter as every load method here).
+    speed_correction : bool
+        Include the speed² term.
+    wear_correction : bool
+        Include the tread depth terms; the data must then carry
+        ``tread_depth`` [mm] per revolution (a column or a metadata constant:
+        on a vehicle, another estimator's output).
+
+    Notes
+    -----
+    Found: load is a stored function of the centreline contact length,
+    concave upward (US 7404317); pressure coefficients stored as functions of
+    pressure (WO 2023/028404); speed and wear corrections (Goodyear, US
+    2023/0060281). Inferred: the polynomial form and its least-squares fit.
+    No accuracy is published.
+    """
+
+    name = "contact_length_us7404317"
+    summary = "contact length, quadratic, pressure + speed terms"
+    source = "US 7404317 (Pirelli); WO 2023/028404; US 2023/0060281"
+    inputs: ClassVar[tuple[str, ...]] = ("contact_length", "pressure", "speed")
+
+    def __init__(
+        self,
+        *,
+        forgetting: float = 0.3,
+        speed_correction: bool = True,
+        wear_correction: bool = False,
+    ) -> None:
+        self.forgetting = forgetting
+        self.speed_correction = speed_correction
+        self.wear_correction = wear_correction
+
+    def required_inputs(self) -> tuple[str, ...]:
+        return (*self.inputs, "tread_depth") if self.wear_correction else self.inputs
+
+    def _design(self, data: RevolutionData) -> np.ndarray:
+        cl = data.column("contact_length") * 1e3  # mm: conditioning
+        p = data.column("pressure") - P_REF
+        cols = [cl, cl**2, p, p * cl, p * cl**2]
+        if self.speed_correction:
+            cols.append(data.column("speed") ** 2)
+        if self.wear_correction:
+            t = data.column("tread_depth")
+            cols += [t, t * cl]
+        return np.column_stack(cols)
+
+    def _fit(self, data: RevolutionData, y: np.ndarray) -> None:
+        self.fit_ = LinearFit().fit(self._design(data), y, self.name)
+
+    def _predict_revolution(self, data: RevolutionData) -> np.ndarray:
+        return self.fit_.predict(self._design(data))
+
+    def _fitted_state(self) -> dict[str, Any]:
+        return {"fit": self.fit_.to_dict()}
+
+    def _set_fitted_state(self, state: dict[str, Any]) -> None:
+        self.fit_ = LinearFit.from_dict(state["fit"])
+
+
+@register
+class ContactLengthWearLoad(ContactLengthLoad):
+    """:class:`ContactLengthLoad` with the wear correction on (tread depth input).
+
+    In the comparison the tread depth is the drive's label: the result is
+    the best the wear-corrected model can do, with a perfect wear estimate.
+
+    Parameters
+    ----------
+    forgetting : float
+        λ of the RLS that smooths the per-revolution load.
+    speed_correction : bool
+        Include the speed² term.
+    wear_correction : bool
+        Include the tread depth terms (on by default here).
+    """
+
+    name = "contact_length_wear_us7404317"
+    summary = "contact length, quadratic, pressure + speed + wear terms"
+    inputs = ("contact_length", "pressure", "speed", "tread_depth")
+
+    def __init__(
+        self,
+        *,
+        forgetting: float = 0.3,
+        speed_correction: bool = True,
+        wear_correction: bool = True,
+    ) -> None:
+        super().__init__(
+            forgetting=forgetting,
+            speed_correction=speed_correction,
+            wear_correction=wear_correction,
+        )
+
+    def required_inputs(self) -> tuple[str, ...]:
+        base = ("contact_length", "pressure", "speed")
+        return (*base, "tread_depth") if self.wear_correction else base
+
+
+# -- 2. radial acceleration amplitude (US 8874386) ------------------------------------
+
+
+def _amplitude(data: RevolutionData, fraction: float) -> np.ndarray:
+    """Max − min of the radial acceleration within ``fraction`` of a revolution
+    of the patch centre [m/s²]."""
+    w = data.windows["acc_radial"]
+    mask = region(data.settings, fraction)
+    if w.shape[0] == 0:
+        return np.zeros(0)
+    return np.asarray(w[:, mask].max(axis=1) - w[:, mask].min(axis=1))
+
+
+def _n_speeds(omega: np.ndarray, resolution: float) -> int:
+    """Number of distinct speeds among ``omega`` [rad/s]: clusters more than
+    ``resolution`` apart (a steady condition's ω scatters a little)."""
+    if omega.size == 0:
+        return 0
+    return int(np.sum(np.diff(np.sort(omega)) > resolution)) + 1
+
+
+def _basis(omega: np.ndarray) -> np.ndarray:
+    """``[ω², ω, 1]`` per revolution (ω in rad/s)."""
+    return np.column_stack([omega**2, omega, np.ones_like(omega)])
+
+
+def _inverse_interp(value: np.ndarray, ref: np.ndarray, loads: np.ndarray) -> np.ndarray:
+    """Per row, the load at which the piecewise-linear curve ``ref`` (row, over
+    ``loads``) reaches ``value``; linear extrapolation beyond the ends."""
+    n, k = ref.shape
+    j = np.clip((ref < value[:, None]).sum(axis=1), 1, k - 1)
+    rows = np.arange(n)
+    a0, a1 = ref[rows, j - 1], ref[rows, j]
+    l0, l1 = loads[j - 1], loads[j]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.asarray(l0 + (value - a0) * (l1 - l0) / (a1 - a0))
+
+
+@register
+class RadialAmplitudeLoad(TrackedLoadEstimator):
+    """Load from the radial acceleration amplitude in the contact region.
+
+    Per revolution, the amplitude ``A`` (max − min) of the radial acceleration
+    within ``region`` of a revolution of the patch centre (the patch and its
+    edge peaks). Calibration stores, for each reference pressure and each
+    reference load of the campaign, a characteristic curve ``A(ω)`` over the
+    rotation speed ω = 2π/period. Estimation evaluates the curves at the
+    measured ω, interpolates the load linearly between the two reference loads
+    whose amplitudes bracket the measured one, and then linearly between the
+    two reference pressures that bracket the measured pressure.
+
+    Parameters
+    ----------
+    forgetting : float
+        λ of the RLS that smooths the per-revolution load.
+    region : float
+        Half-width of the contact region, as a fraction of the revolution.
+    load_resolution : float
+        Labels within this [N] are one reference load.
+    pressure_resolution : float
+        Pressures within this [kPa] are one reference pressure.
+    speed_resolution : float
+        Rotation speeds within this [rad/s] are one speed of a reference
+        condition (when counting how many speeds its curve was seen at).
+
+    Notes
+    -----
+    Found (US 8874386, Pirelli): the amplitude of the radial acceleration in
+    the in-contact portion; stored curves of amplitude against rotation speed
+    per reference load and pressure; the pressure set chosen by the measured
+    pressure, the load by comparing amplitudes. Inferred: linear interpolation
+    between loads and pressures, and the curve ``A(ω) = c2·ω² + c1·ω + c0``,
+    reduced to ``c2·ω² + c0`` when a reference condition was seen at two or
+    three speeds and to ``c2·ω²`` at one (a steady-state shape scales with ω²).
+    """
+
+    name = "radial_amplitude_us8874386"
+    summary = "radial acceleration amplitude vs characteristic curves A(ω)"
+    source = "US 8874386 (Pirelli)"
+    inputs = ("acc_radial", "pressure", "period")
+
+    def __init__(
+        self,
+        *,
+        forgetting: float = 0.3,
+        region: float = 0.06,
+        load_resolution: float = 50.0,
+        pressure_resolution: float = 2.0,
+        speed_resolution: float = 2.0,
+    ) -> None:
+        self.forgetting = forgetting
+        self.region = region
+        self.load_resolution = load_resolution
+        self.pressure_resolution = pressure_resolution
+        self.speed_resolution = speed_resolution
+
+    def _fit(self, data: RevolutionData, y: np.ndarray) -> None:
+        amp = _amplitude(data, self.region)
+        omega = data.column("omega")
+        pressure = data.column("pressure")
+        ok = np.isfinite(amp) & np.isfinite(omega) & np.isfinite(pressure)
+        p_level = np.round(pressure / self.pressure_resolution) * self.pressure_resolution
+        l_level = np.round(y / self.load_resolution) * self.load_resolution
+        curves: list[dict[str, Any]] = []
+        for p in np.unique(p_level[ok]):
+            at_p = ok & (p_level == p)
+            loads, coefs = [], []
+            for load in np.unique(l_level[at_p]):
+                sel = at_p & (l_level == load)
+                om = omega[sel]
+                n_speeds = _n_speeds(om, self.speed_resolution)
+                keep = [0, 1, 2] if n_speeds >= 4 else ([0, 2] if n_speeds >= 2 else [0])
+                c = np.zeros(3)
+                c[keep] = np.linalg.lstsq(_basis(om)[:, keep], amp[sel], rcond=None)[0]
+                loads.append(float(np.mean(y[sel])))
+                coefs.append(c.tolist())
+            if len(loads) >= 2:
+                curves.append({"pressure": float(np.mean(pressure[at_p])),
+                               "loads": loads, "coefficients": coefs})
+        if not curves:
+            raise DataError(
+                f"method {self.name!r}: the campaign has no pressure with two or more loads"
+            )
+        self.curves_ = curves
+
+    def _set_loads(self, amp: np.ndarray, omega: np.ndarray) -> list[np.ndarray]:
+        """Load per revolution from each pressure set's curves [N]."""
+        basis = _basis(omega)
+        out = []
+        for curve in self.curves_:
+            ref = basis @ np.asarray(curve["coefficients"]).T  # (n, k) amplitudes
+            out.append(_inverse_interp(amp, ref, np.asarray(curve["loads"])))
+        return out
+
+    def _predict_revolution(self, data: RevolutionData) -> np.ndarray:
+        amp = _amplitude(data, self.region)
+        if amp.size == 0:
+            return np.zeros(0)
+        pressure = data.column("pressure")
+        per_set = np.column_stack(self._set_loads(amp, data.column("omega")))
+        sets = np.array([c["pressure"] for c in self.curves_])
+        if sets.size == 1:
+            return np.asarray(per_set[:, 0])
+        order = np.argsort(sets)
+        sets, per_set = sets[order], per_set[:, order]
+        j = np.clip(np.searchsorted(sets, pressure), 1, sets.size - 1)
+        rows = np.arange(amp.size)
+        w = (pressure - sets[j - 1]) / (sets[j] - sets[j - 1])
+        return np.asarray(per_set[rows, j - 1] + w * (per_set[rows, j] - per_set[rows, j - 1]))
+
+    def _fitted_state(self) -> dict[str, Any]:
+        return {"curves": self.curves_}
+
+    def _set_fitted_state(self, state: dict[str, Any]) -> None:
+        curves = list(state["curves"])
+        for c in curves:
+            if len(c["loads"]) != len(c["coefficients"]):
+                raise ValueError("curves: loads and coefficients differ in length")
+            float(c["pressure"])
+        self.curves_ = curves
+
+
+# -- windows shared by the shape-based methods -------------------------------------------
+
+
+def _shape_rows(
+    data: RevolutionData, fraction: float, stride: int, tangential: bool = False
+) -> np.ndarray:
+    """Normalised radial window (and tangential, on the same scale) in the
+    contact region, every ``stride``-th point; one row per revolution."""
+    shape, scale = radial_shape(data.windows["acc_radial"], data.settings)
+    mask = region(data.settings, fraction)
+    parts = [shape[:, mask][:, ::stride]]
+    if tangential:
+        tan = data.windows["acc_tangential"]
+        tan = (tan - outside_level(tan, data.settings)[:, None]) / scale[:, None]
+        parts.append(tan[:, mask][:, ::stride])
+    return np.concatenate(parts, axis=1)
+
+
+# -- 3. EKF on a radial shape model (Teerhuis et al. 2015) --------------------------------
+
+
+def _shape_basis(load: Any, pressure: Any, speed: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Regressors of the shape model and their derivative in load [1/N].
+
+    ``[1, f, f², p, f·p, p², w]`` with ``f = (F - 5000)/1000``, ``p = (P - 220)/10``,
+    ``w = (v/10)²``.
+    """
+    f = (np.asarray(load, dtype=np.float64) - 5000.0) / LOAD_SCALE
+    p = (np.asarray(pressure, dtype=np.float64) - P_REF) / P_SCALE
+    w = (np.asarray(speed, dtype=np.float64) / SPEED_SCALE) ** 2
+    one = np.ones_like(f)
+    zero = np.zeros_like(f)
+    phi = np.stack(np.broadcast_arrays(one, f, f * f, p, f * p, p * p, w), axis=-1)
+    dphi = np.stack(np.broadcast_arrays(zero, one, 2 * f, zero, p, zero, zero), axis=-1)
+    return phi, dphi / LOAD_SCALE
+
+
+@register
+class EKFShapeLoad(Estimator):
+    """Load as the tracked parameter of an EKF on a radial-acceleration shape model.
+
+    The measurement is the radial acceleration in the contact region, scaled
+    to 0 inside the patch and 1 outside it (so sensor offset, gain and the ω²
+    of speed drop out), every ``stride``-th point of the angle grid. The
+    empirical shape model gives each point as a quadratic in load and
+    pressure with a speed² term, fitted by least squares on the campaign:
+    ``h_j(F, P, v) = Σ_b C_jb·φ_b(F, P, v)``. The state is the load, a random
+    walk with ``process_std`` [N] per revolution; each revolution is one EKF
+    update with the Jacobian ``∂h/∂F`` of the model. The measurement noise is
+    the campaign's residual variance per point, scaled so that the one-shot
+    (Gauss–Newton) load of a campaign revolution has the variance it shows
+    against the labels (neighbouring points' residuals are correlated; treated
+    as independent, they would make the filter overconfident).
+
+    Parameters
+    ----------
+    process_std : float
+        Random-walk standard deviation of the load per revolution [N].
+    region : float
+        Half-width of the measurement window, as a fraction of the revolution.
+    stride : int
+        Use every ``stride``-th grid point.
+    n_iter : int
+        Linearisations per update (1: the EKF; more: the iterated EKF).
+
+    Notes
+    -----
+    Full text of Teerhuis et al. (2015) not found. Inferred from the paper's
+    one-line description: the empirical shape model (here a per-point
+    polynomial rather than fitted edge-peak heights and widths; the contact
+    angle is implicit in the shape), the random-walk state, one update per
+    revolution. The Jacobian is the model's analytic derivative rather than
+    finite differences. Phase and gain are not states: the segmentation
+    centres each window on the patch, and the normalisation removes the gain.
+    ``predict(X, return_std=True)`` gives the filter's standard deviation.
+    """
+
+    name = "ekf_shape_teerhuis2015"
+    quantity = "load"
+    summary = "EKF, load as state, empirical radial shape model"
+    source = "Teerhuis et al. 2015 (Table 1 ref. 27)"
+    inputs = ("acc_radial", "pressure", "speed")
+    recursive = True
+
+    def __init__(
+        self,
+        *,
+        process_std: float = 150.0,
+        region: float = 0.06,
+        stride: int = 2,
+        n_iter: int = 1,
+    ) -> None:
+        self.process_std = process_std
+        self.region = region
+        self.stride = stride
+        self.n_iter = n_iter
+
+    def _model(self, load: Any, pressure: Any, speed: Any) -> tuple[np.ndarray, np.ndarray]:
+        phi, dphi = _shape_basis(load, pressure, speed)
+        return phi @ self.coef_, dphi @ self.coef_
+
+    def _fit(self, data: RevolutionData, y: np.ndarray) -> None:
+        z = _shape_rows(data, self.region, self.stride)
+        pressure, speed = data.column("pressure"), data.column("speed")
+        ok = np.isfinite(z).all(axis=1) & np.isfinite(pressure) & np.isfinite(speed)
+        if ok.sum() < 20 or np.ptp(y[ok]) <= 0:
+            raise DataError(f"method {self.name!r}: needs 20 clean revolutions at two loads")
+        z, y, pressure, speed = z[ok], y[ok], pressure[ok], speed[ok]
+        phi, _ = _shape_basis(y, pressure, speed)
+        self.coef_ = np.linalg.lstsq(phi, z, rcond=None)[0]
+        resid = z - phi @ self.coef_
+        self.noise_ = np.maximum(resid.var(axis=0), 1e-12)
+        self.load_mean_ = float(y.mean())
+        self.load_std_ = float(y.std())
+        # One-shot load per revolution (Gauss-Newton from the mean), to scale R.
+        load = np.full(y.size, self.load_mean_)
+        for _ in range(4):
+            h, dh = self._model(load, pressure, speed)
+            info = (dh * dh / self.noise_).sum(axis=1)
+            load = load + (dh * (z - h) / self.noise_).sum(axis=1) / info
+        info = (self._model(load, pressure, speed)[1] ** 2 / self.noise_).sum(axis=1)
+        self.noise_scale_ = float(np.mean((load - y) ** 2) * np.mean(info))
+
+    def _initial_state(self, data: RevolutionData) -> dict[str, Any]:
+        return {"load": self.load_mean_, "variance": (2.0 * self.load_std_) ** 2 + 1.0,
+                "n_updates": 0}
+
+    def _track(
+        self, data: RevolutionData, state: dict[str, Any]
+    ) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
+        n = len(data)
+        est = np.full(n, np.nan)
+        std = np.full(n, np.nan)
+        load, var, n_up = float(state["load"]), float(state["variance"]), int(state["n_updates"])
+        if n:
+            z_all = _shape_rows(data, self.region, self.stride)
+            pressure, speed = data.column("pressure"), data.column("speed")
+            r = self.noise_ * self.noise_scale_
+            q = self.process_std**2
+            for k in range(n):
+                var += q
+                z = z_all[k]
+                if np.isfinite(z).all() and np.isfinite(pressure[k]) and np.isfinite(speed[k]):
+                    prior, lin = load, load
+                    for _ in range(max(1, self.n_iter)):
+                        h, dh = self._model(lin, pressure[k], speed[k])
+                        info = float((dh * dh / r).sum())
+                        post_var = 1.0 / (1.0 / var + info)
+                        innovation = z - h - dh * (prior - lin)
+                        lin = prior + post_var * float((dh * innovation / r).sum())
+                    load, var = lin, post_var
+                    n_up += 1
+                if n_up:
+                    est[k], std[k] = load, np.sqrt(var)
+        return est, std, {"load": load, "variance": var, "n_updates": n_up}
+
+    def _fitted_state(self) -> dict[str, Any]:
+        return {"coef": self.coef_, "noise": self.noise_, "noise_scale": self.noise_scale_,
+                "load_mean": self.load_mean_, "load_std": self.load_std_}
+
+    def _set_fitted_state(self, state: dict[str, Any]) -> None:
+        self.coef_ = np.asarray(state["coef"], dtype=np.float64)
+        self.noise_ = np.asarray(state["noise"], dtype=np.float64)
+        if self.coef_.ndim != 2 or self.coef_.shape[1] != self.noise_.size:
+            raise ValueError("coef and noise do not match")
+        self.noise_scale_ = float(state["noise_scale"])
+        self.load_mean_ = float(state["load_mean"])
+        self.load_std_ = float(state["load_std"])
+
+
+# -- 4. principal components (Krier et al. 2014) --------------------------------------------
+
+
+@register
+class PCALoad(TrackedLoadEstimator):
+    """Load regressed on the principal components of the revolution's signal.
+
+    Each revolution's radial and tangential acceleration in the contact
+    region, on the angle grid and scaled as in :class:`EKFShapeLoad`, is one
+    vector; the campaign's mean is subtracted, an SVD gives the components,
+    the first ``k`` explaining ``variance`` of it (at most
+    ``max_components``) are kept, and the load is regressed on their scores
+    by least squares (with the pressure and score × pressure terms when
+    ``pressure_terms``).
+
+    Parameters
+    ----------
+    forgetting : float
+        λ of the RLS that smooths the per-revolution load.
+    variance : float
+        Fraction of the variance the kept components explain.
+    max_components : int
+    region : float
+        Half-width of the window, as a fraction of the revolution.
+    stride : int
+        Use every ``stride``-th grid point.
+    pressure_terms : bool
+        Add pressure and score × pressure to the regression (the campaign
+        varies pressure; without them, pressure is confounded with load).
+
+    Notes
+    -----
+    Full text of Krier et al. (2014) not found. Inferred: resampling to a
+    fixed angle grid, normalisation (here by the out-of-patch level instead
+    of ω²R, which also removes the sensor offset), the channels stacked, the
+    variance threshold, and linear least squares on the scores.
+    """
+
+    name = "pca_krier2014"
+    summary = "PCA of the revolution, load regressed on the scores"
+    source = "Krier et al. 2014 (Table 1 ref. 28)"
+    inputs = ("acc_radial", "acc_tangential", "pressure")
+
+    def __init__(
+        self,
+        *,
+        forgetting: float = 0.3,
+        variance: float = 0.99,
+        max_components: int = 10,
+        region: float = 0.06,
+        stride: int = 2,
+        pressure_terms: bool = True,
+    ) -> None:
+        self.forgetting = forgetting
+        self.variance = variance
+        self.max_components = max_components
+        self.region = region
+        self.stride = stride
+        self.pressure_terms = pressure_terms
+
+    def _design(self, scores: np.ndarray, pressure: np.ndarray) -> np.ndarray:
+        if not self.pressure_terms:
+            return scores
+        p = (pressure - P_REF)[:, None]
+        return np.concatenate([scores, p, scores * p], axis=1)
+
+    def _fit(self, data: RevolutionData, y: np.ndarray) -> None:
+        x = _shape_rows(data, self.region, self.stride, tangential=True)
+        pressure = data.column("pressure")
+        ok = np.isfinite(x).all(axis=1) & np.isfinite(pressure)
+        if ok.sum() < 20:
+            raise DataError(f"method {self.name!r}: needs 20 clean revolutions")
+        x, y, pressure = x[ok], y[ok], pressure[ok]
+        self.mean_ = x.mean(axis=0)
+        _, s, vt = np.linalg.svd(x - self.mean_, full_matrices=False)
+        explained = np.cumsum(s**2) / np.sum(s**2)
+        k = int(np.searchsorted(explained, self.variance) + 1)
+        k = max(1, min(k, self.max_components, vt.shape[0]))
+        self.components_ = vt[:k]
+        self.explained_variance_ = float(explained[k - 1])
+        scores = (x - self.mean_) @ self.components_.T
+        self.fit_ = LinearFit().fit(self._design(scores, pressure), y, self.name)
+
+    def _predict_revolution(self, data: RevolutionData) -> np.ndarray:
+        x = _shape_rows(data, self.region, self.stride, tangential=True)
+        scores = (x - self.mean_) @ self.components_.T
+        return self.fit_.predict(self._design(scores, data.column("pressure")))
+
+    def _fitted_state(self) -> dict[str, Any]:
+        return {"mean": self.mean_, "components": self.components_,
+                "explained_variance": self.explained_variance_, "fit": self.fit_.to_dict()}
+
+    def _set_fitted_state(self, state: dict[str, Any]) -> None:
+        self.mean_ = np.asarray(state["mean"], dtype=np.float64)
+        self.components_ = np.atleast_2d(np.asarray(state["components"], dtype=np.float64))
+        if self.components_.shape[1] != self.mean_.size:
+            raise ValueError("components and mean do not match")
+        self.explained_variance_ = float(state["explained_variance"])
+        self.fit_ = LinearFit.from_dict(state["fit"])
