@@ -1,0 +1,64 @@
+"""``smarttire compare CAMPAIGN DRIVE... [-o TABLE]``: every Table 1 method on the same data.
+
+Registered by the main command line as
+``main.add_lazy_command("compare", "smarttire.compare_cli:compare")``; the
+logic is :func:`smarttire.compare.compare`.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+__all__ = ["compare"]
+
+
+@click.command("compare")
+@click.argument("campaign", type=click.Path(exists=True, path_type=Path))
+@click.argument("drives", nargs=-1, required=True, type=click.Path(exists=True, path_type=Path))
+@click.option("-o", "--output", type=click.Path(path_type=Path), default=None,
+              help="Table to write, a row per method and drive (.csv or .parquet).")
+@click.option("--figure", "figure", type=click.Path(path_type=Path), default=None,
+              help="PNG of the errors (default: beside the table, same name, .png).")
+@click.option("--methods", default="all", show_default=True,
+              help="Comma-separated method names, or 'all'.")
+@click.option("--save-methods", type=click.Path(path_type=Path), default=None,
+              help="Also write the fitted methods (JSON) for `estimate --method`.")
+def compare(
+    campaign: Path,
+    drives: tuple[Path, ...],
+    output: Path | None,
+    figure: Path | None,
+    methods: str,
+    save_methods: Path | None,
+) -> None:
+    """Calibrate every load and slip angle method that CAMPAIGN supports, run
+    each on every DRIVE (recordings with labels, not in the campaign), and
+    print one table: error (load %, slip angle deg; mean and worst),
+    convergence [revolutions] and cost [µs per revolution]. Methods the data
+    cannot support are listed with the input they lack."""
+    from smarttire.compare import compare as run
+    from smarttire.estimators import base
+    from smarttire.io.tables import TABLE_EXTENSIONS, write_table
+
+    if output is not None and output.suffix.lower() not in TABLE_EXTENSIONS:
+        raise click.BadParameter(
+            f"{output}: the table is written as .csv or .parquet", param_hint="'-o'"
+        )
+    try:
+        names = base.parse_methods(methods)
+    except KeyError as exc:
+        raise click.BadParameter(str(exc.args[0]), param_hint="'--methods'") from None
+    result = run([campaign], list(drives), names)
+    click.echo(result.format())
+    if save_methods is not None:
+        result.methods.save(save_methods)
+        click.echo(f"wrote {save_methods}")
+    if output is not None:
+        write_table(result.table, output)
+        click.echo(f"wrote {output}")
+        figure = figure or output.with_suffix(".png")
+    if figure is not None and len(result.table):
+        result.save_figure(figure)
+        click.echo(f"wrote {figure}")
