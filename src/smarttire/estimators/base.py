@@ -35,7 +35,7 @@ Registry::
     >>> from smarttire.estimators import base
     >>> "deflection_rls" in base.names("load")
     True
-    >>> base.create("lateral_slope").quantity
+    >>> base.create("lateral_slope_erdogan2009").quantity
     'slip_angle'
 """
 
