@@ -4,8 +4,12 @@ Run: ``.venv/bin/python benchmarks/accuracy.py [--seeds 5] [--out DIR]``
 
 Calibrates on the simulator's default campaign (seed 0), then evaluates on
 drives the model was not fitted on: every scenario, with other seeds (so other
-road roughness, sensor noise and offsets, load sequences), plus a straight
-drive on a worn tyre. Prints, per scenario, mean over seeds:
+road roughness, sensor noise and offset drift, load sequences), a straight
+drive on a worn tyre, a drive with another sensor part (its own sensitivity
+and misalignment errors, which the campaign's part did not have) and one with
+a five times noisier sensor. The campaign and the other drives share one
+sensor part, as a rig campaign and the drives after it share one instrumented
+tyre in the paper. Prints, per scenario, mean over seeds:
 
 - load error [%] of the deflection–RLS model and of the contact-length model
   (mean absolute over revolutions after convergence, transients included, and
@@ -29,7 +33,7 @@ import pandas as pd
 
 from smarttire.estimators import LoadTracker
 from smarttire.pipeline import calibrate, evaluate, load_error_summary
-from smarttire.simulate import SCENARIOS, simulate_drive, write_campaign
+from smarttire.simulate import SCENARIOS, SensorParameters, simulate_drive, write_campaign
 
 PAPER = {"load": 2.6, "load_contact_length": 5.3, "convergence": 20, "slip_angle": 0.2}
 
@@ -40,6 +44,12 @@ def drives(seeds: list[int]):
             yield scenario, seed, simulate_drive(scenario, seed=seed)
         yield "worn (3 mm)", seed, simulate_drive("straight", seed=seed, tread_depth=3.0)
         yield "new (8 mm)", seed, simulate_drive("straight", seed=seed, tread_depth=8.0)
+        # Another part than the campaign's (its own sensitivity and axis errors):
+        # what a model fitted on one instrumented tyre does on the next one.
+        other = SensorParameters(unit_seed=1000 + seed)
+        yield "other sensor unit", seed, simulate_drive("mixed", seed=seed, sensor=other)
+        noisy = SensorParameters(white_noise=1.0, pink_noise=0.3)
+        yield "noisy sensor (1 g rms)", seed, simulate_drive("mixed", seed=seed, sensor=noisy)
 
 
 def main() -> None:

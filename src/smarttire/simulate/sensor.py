@@ -74,6 +74,12 @@ class SensorParameters:
         Mean number of dropouts per second [1/s].
     dropout_duration : float
         Mean length of a dropout [s].
+    unit_seed : int or None
+        Which physical part this is: its static errors (sensitivity, axis
+        misalignment, offsets, temperature coefficients) are drawn from this
+        seed, so every recording made with the same ``unit_seed`` has the same
+        part, as a rig campaign and the drives after it share one instrumented
+        tyre. None draws a new part for every recording (a fleet of sensors).
     """
 
     name: str = "high-g tri-axial MEMS accelerometer, ±2000 g, 16 bit"
@@ -93,6 +99,7 @@ class SensorParameters:
     spike_amplitude: float = 100.0
     dropout_rate: float = 0.0
     dropout_duration: float = 0.005
+    unit_seed: int | None = 0
 
     @classmethod
     def ideal(cls) -> SensorParameters:
@@ -160,11 +167,13 @@ def apply_sensor(
     n = acc.shape[0]
     s = sensor
     dt = 1.0 / sample_rate
-    gain = np.eye(3) + s.cross_axis * rng.standard_normal((3, 3)) * (1.0 - np.eye(3))
-    gain *= (1.0 + s.sensitivity_error * rng.standard_normal(3))[:, None]
+    # The part's static errors: its own draws when it is a known unit.
+    part = rng if s.unit_seed is None else np.random.default_rng([s.unit_seed, 0x5E5])
+    gain = np.eye(3) + s.cross_axis * part.standard_normal((3, 3)) * (1.0 - np.eye(3))
+    gain *= (1.0 + s.sensitivity_error * part.standard_normal(3))[:, None]
     out = acc @ gain.T
-    offsets = s.offset * G * rng.standard_normal(3)
-    temp_coef = s.offset_temperature * G * rng.standard_normal(3)
+    offsets = s.offset * G * part.standard_normal(3)
+    temp_coef = s.offset_temperature * G * part.standard_normal(3)
     for axis in range(3):
         column = out[:, axis]
         column += offsets[axis]
