@@ -27,6 +27,16 @@ settles it on one campaign and the same drives:
 Inferred details: where a method's source did not publish its algorithm, the
 implementation follows ``shared/reference/table1-methods.md``, and each class's
 docstring says what was inferred (:mod:`smarttire.estimators.table1`).
+
+The normal commands use the same pieces:
+
+- ``calibrate --methods NAME,...|all``: ``calibrate_methods(campaign, spec)``
+  gives a :class:`~smarttire.estimators.base.MethodSet`; its ``to_dict()`` is
+  the value of a ``"methods"`` key added to the model file (or ``save(path)``
+  writes it alone);
+- ``estimate --method NAME``: ``MethodSet.load(model_file).estimate(recording,
+  [NAME])`` gives the per-revolution column ``NAME`` (and ``NAME_std``), of
+  quantity ``base.get(NAME).quantity`` (``load`` [N] or ``slip_angle`` [deg]).
 """
 
 from __future__ import annotations
