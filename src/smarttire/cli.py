@@ -33,6 +33,7 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 import click
+import numpy as np
 
 from smarttire import __version__
 from smarttire.errors import DataError
@@ -242,7 +243,8 @@ def format_model(model: Any) -> str:
 @click.option("-o", "--output", "output", required=True, type=click.Path(path_type=Path),
               help="Model file to write (JSON).")
 @click.option("--forgetting", type=click.FloatRange(0.0, 1.0, min_open=True), default=None,
-              help="RLS forgetting factor of the load trackers (default 0.8).")
+              help="RLS forgetting factor of the load trackers (default: "
+                   "EstimatorSettings.forgetting, 0.3).")
 def calibrate(campaign: tuple[Path, ...], output: Path, forgetting: float | None) -> None:
     """Fit the load, slip angle and tread depth models on CAMPAIGN (folders or
     recording files) and write MODEL.json; prints the fit statistics."""
@@ -329,6 +331,7 @@ def evaluate(recording: Path, model_path: Path, as_json: bool) -> None:
 
 
 main.add_lazy_command("simulate", "smarttire.simulate.cli:simulate")
+main.add_lazy_command("convert", "smarttire.io.cli:convert")
 
 
 # -- report, demo -------------------------------------------------------------------
@@ -386,3 +389,86 @@ def demo(outdir: Path, quick: bool, seed: int) -> None:
     click.echo(f"report: {result.report}")
     click.echo(f"figures: {result.outdir / 'figures'}  tables: {result.outdir / 'tables'}")
     click.echo(f"wall time: {result.timings['total']:.1f} s")
+
+
+# -- stream --------------------------------------------------------------------------
+
+
+@main.command()
+@click.option("-m", "--model", "model_path", required=True, type=click.Path(path_type=Path),
+              help="Model file from `smarttire calibrate`.")
+@click.option("--binary", is_flag=True,
+              help="Raw little-endian float32 frames (accelerations [, pressure]) "
+                   "instead of CSV lines; time is frame index / --sample-rate.")
+@click.option("--sample-rate", type=click.FloatRange(0.0, min_open=True), default=None,
+              help="Sample rate [Hz]; needed with --binary, else inferred from the "
+                   "first frames' time stamps.")
+@click.option("--pressure", type=float, default=None,
+              help="Inflation pressure [kPa] when the frames carry none.")
+@click.option("--no-lateral", is_flag=True, help="Frames have no acc_lateral.")
+@click.option("--with-pressure", is_flag=True,
+              help="With --binary: each frame ends with the pressure [kPa].")
+def stream(model_path: Path, binary: bool, sample_rate: float | None, pressure: float | None,
+           no_lateral: bool, with_pressure: bool) -> None:
+    """Blocks in, revolutions out: read frames from standard input and write one
+    JSON line per revolution to standard output the moment it is complete.
+
+    CSV lines are ``time,acc_radial,acc_tangential,acc_lateral[,pressure]``
+    (SI units, kPa); bad lines and frames are reported on standard error and
+    skipped, and the stream goes on.
+    """
+    import itertools
+    import sys
+
+    from smarttire.streaming import StreamingEstimator, binary_frames, csv_frames, json_line
+
+    if binary and sample_rate is None:
+        raise click.UsageError("--binary needs --sample-rate")
+    model = _load_model(model_path)
+    n_acc = 2 if no_lateral else 3
+    metadata = {} if pressure is None else {"pressure": pressure}
+    messages: list[str] = []
+    if binary:
+        assert sample_rate is not None
+        frames = binary_frames(sys.stdin.buffer, n_acc + (1 if with_pressure else 0),
+                               sample_rate, messages)
+    else:
+        frames = csv_frames(sys.stdin, (1 + n_acc, 2 + n_acc), messages)
+    out = sys.stdout
+
+    def report_messages(found: list[str]) -> None:
+        for message in found:
+            click.echo(f"smarttire: warning: stdin: {message}", err=True)
+        found.clear()
+
+    def emit(rows: list[dict[str, Any]]) -> None:
+        for row in rows:
+            out.write(json_line(row) + "\n")
+        if rows:
+            out.flush()
+
+    # The first frames: they tell the sample rate (unless given) and whether
+    # the frames carry the pressure.
+    head: list[list[float]] = []
+    for values in frames:
+        head.append(values)
+        if len(head) == 32:
+            break
+    if len(head) < 2:
+        report_messages(messages)
+        raise DataError("fewer than two frames on standard input", "stdin")
+    if sample_rate is None:
+        sample_rate = 1.0 / float(np.median(np.diff([v[0] for v in head])))
+    if pressure is None and len(head[0]) != 2 + n_acc:
+        raise click.UsageError(
+            "the frames carry no pressure: give --pressure KPA"
+            + (" or --with-pressure" if binary else "")
+        )
+    estimator = StreamingEstimator(model, sample_rate, metadata, lateral=not no_lateral)
+    for values in itertools.chain(head, frames):
+        emit(estimator.push_frame(values))
+        if messages or estimator.messages:
+            report_messages([*messages, *estimator.pop_messages()])
+            messages.clear()
+    emit(estimator.flush())
+    report_messages([*messages, *estimator.pop_messages()])

@@ -108,6 +108,8 @@ class StreamingEstimator:
         """Forget everything: an empty buffer and fresh trackers."""
         self._estimator.reset()
         self._buffer: dict[str, list[np.ndarray]] = {}
+        self._frames: list[tuple[float, ...]] = []  # push_frame's, not yet in _buffer
+        self._frame_names: tuple[str, ...] = ()
         self._n_buffered = 0
         self._last_time = -math.inf
         self._last_centre = -math.inf
@@ -258,6 +260,7 @@ class StreamingEstimator:
         list of dict
             One per completed revolution: the per-revolution table's columns.
         """
+        self._move_frames()
         cols = self._accept(self._as_columns(block))
         n = cols["time"].size
         if n == 0:
@@ -278,6 +281,70 @@ class StreamingEstimator:
         )
         return self._process(final=False) if due else []
 
+    def push_frame(self, values: Any, names: tuple[str, ...] | None = None) -> list[dict[str, Any]]:
+        """One frame, the cheap way: what :meth:`push` does, without numpy per frame.
+
+        Parameters
+        ----------
+        values : sequence of float
+            One frame in the order ``names`` (default: time, acc_radial,
+            acc_tangential[, acc_lateral][, pressure], as for an array block).
+        names : tuple of str, optional
+            The channel of each value.
+        """
+        if names is None:
+            names = tuple(self.channels)
+            if len(values) == len(names) + 1:
+                names = (*names, "pressure")
+        if len(values) != len(names):
+            raise DataError(
+                f"a frame has {len(values)} values; this stream expects "
+                f"{', '.join(self.channels)} (and optionally pressure)"
+            )
+        if self._frames and names != self._frame_names:
+            self._move_frames()
+        t = float(values[0])
+        if not math.isfinite(t):
+            self.messages.append("dropped 1 frame(s) with a non-finite time")
+            return []
+        if t <= self._last_time:
+            self.messages.append(
+                f"dropped 1 frame(s) whose time does not increase "
+                f"(first at t={t:.6g} s, after t={self._last_time:.6g} s)"
+            )
+            return []
+        self._frame_names = names
+        self._frames.append(tuple(float(v) for v in values))
+        self._n_buffered += 1
+        self._last_time = t
+        radial = float(values[1])
+        if math.isfinite(self._level):
+            threshold = DIP_THRESHOLD * self._level
+            if self._prev_radial < threshold <= radial:
+                self._next_check = min(self._next_check, t + 2 * SMOOTHING)
+        self._prev_radial = radial
+        due = t >= self._next_check or t - self._last_processed >= FALLBACK_INTERVAL
+        return self._process(final=False) if due else []
+
+    def _move_frames(self) -> None:
+        """Put the frames of :meth:`push_frame` into the buffer as arrays."""
+        if not self._frames:
+            return
+        names = self._frame_names
+        if self._buffer and set(names) != set(self._buffer):
+            self._frames = []
+            raise DataError(
+                f"frames have channels {', '.join(sorted(names))}; the stream so far had "
+                f"{', '.join(sorted(self._buffer))}"
+            )
+        if "pressure" not in names and "pressure" not in self.metadata:
+            self._frames = []
+            raise DataError("no pressure: give it in the frames or as metadata constant")
+        columns = np.array(self._frames, dtype=np.float64).T
+        for name, column in zip(names, columns, strict=True):
+            self._buffer.setdefault(name, []).append(column)
+        self._frames = []
+
     def flush(self) -> list[dict[str, Any]]:
         """End of input: report every revolution the buffered samples complete."""
         return self._process(final=True)
@@ -294,6 +361,7 @@ class StreamingEstimator:
 
     # -- processing -------------------------------------------------------------
     def _data(self) -> dict[str, np.ndarray]:
+        self._move_frames()
         out = {}
         for name, parts in self._buffer.items():
             if len(parts) > 1:
@@ -352,6 +420,7 @@ class StreamingEstimator:
     def reset_buffer(self) -> None:
         """Empty the buffer (after the end of input), keeping the trackers."""
         self._buffer = {}
+        self._frames = []
         self._n_buffered = 0
 
     def _trim(self, time: np.ndarray) -> None:
@@ -391,3 +460,84 @@ def _records(table: pd.DataFrame) -> list[dict[str, Any]]:
                 row[name] = float(value)
         out.append(row)
     return out
+
+
+# -- the `smarttire stream` loop ---------------------------------------------------
+
+
+def csv_frames(lines: Any, n_values: tuple[int, ...], messages: list[str]) -> Any:
+    """Frames from CSV text lines: ``time,acc_radial,acc_tangential[,acc_lateral][,pressure]``.
+
+    A first line that is not numbers is a header and is skipped. A line that
+    does not parse (or has another number of values than ``n_values``
+    allows) is reported in ``messages`` and skipped; the stream goes on.
+
+    Yields
+    ------
+    list of float
+    """
+    for number, line in enumerate(lines, start=1):
+        text = line.strip()
+        if not text or text.startswith("#"):
+            continue
+        parts = text.split(",")
+        try:
+            values = [float(p) for p in parts]
+        except ValueError:
+            if number == 1:
+                continue  # a header
+            messages.append(f"line {number}: not a frame of numbers: {text[:60]!r}")
+            continue
+        if len(values) not in n_values:
+            messages.append(
+                f"line {number}: {len(values)} values, expected "
+                f"{' or '.join(map(str, n_values))}"
+            )
+            continue
+        yield values
+
+
+def binary_frames(
+    stream: Any, n_values: int, sample_rate: float, messages: list[str]
+) -> Any:
+    """Frames from raw little-endian float32 values, ``n_values`` per frame.
+
+    The values are the accelerations (radial, tangential[, lateral]) and
+    optionally pressure, without time: frame ``i`` is at ``i / sample_rate``
+    (a sensor's sample counter). A stream that ends mid-frame is reported in
+    ``messages`` and the partial frame dropped.
+
+    Yields
+    ------
+    list of float
+        time, then the values.
+    """
+    size = 4 * n_values
+    index = 0
+    pending = b""
+    dt = 1.0 / sample_rate
+    while True:
+        chunk = stream.read1(65536) if hasattr(stream, "read1") else stream.read(65536)
+        if not chunk:
+            break
+        data = pending + chunk
+        n = len(data) // size
+        frames = np.frombuffer(data[: n * size], dtype="<f4").reshape(n, n_values)
+        pending = data[n * size :]
+        for row in frames.astype(np.float64).tolist():
+            yield [index * dt, *row]
+            index += 1
+    if pending:
+        messages.append(
+            f"the input ended in the middle of a frame ({len(pending)} of {size} bytes): "
+            "dropped"
+        )
+
+
+def json_line(row: Mapping[str, Any]) -> str:
+    """One revolution as a JSON line (NaN as null)."""
+    import json
+
+    clean = {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+             for k, v in row.items()}
+    return json.dumps(clean, separators=(",", ":"))
