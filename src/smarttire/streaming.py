@@ -58,12 +58,15 @@ FALLBACK_INTERVAL = 0.25
 BUFFER_CAP = 3.0 * MAX_PERIOD
 
 
-class StreamingEstimator:
-    """Per-revolution estimates from a stream of samples.
+class RevolutionStream:
+    """Revolutions from a stream of samples: the buffering and segmentation.
+
+    What is done with each complete revolution is :meth:`_emit`'s:
+    :class:`StreamingEstimator` turns it into a row of estimates,
+    :class:`smarttire.packet.SensorNode` into a radio packet.
 
     Parameters
     ----------
-    model : CalibratedModel
     sample_rate : float
         [Hz] of the acceleration channels.
     metadata : mapping, optional
@@ -86,27 +89,23 @@ class StreamingEstimator:
 
     def __init__(
         self,
-        model: CalibratedModel,
         sample_rate: float,
         metadata: Mapping[str, Any] | None = None,
         lateral: bool = True,
     ) -> None:
         if not (isinstance(sample_rate, int | float) and sample_rate > 0):
             raise ValueError(f"sample_rate must be a positive number, not {sample_rate!r}")
-        self.model = model
         self.sample_rate = float(sample_rate)
         self.metadata = dict(metadata or {})
         self.lateral = lateral
         self.channels = ["time", "acc_radial", "acc_tangential"]
         if lateral:
             self.channels.append("acc_lateral")
-        self._estimator = RevolutionEstimator(model)
         self.reset()
 
     # -- state ------------------------------------------------------------------
-    def reset(self) -> StreamingEstimator:
-        """Forget everything: an empty buffer and fresh trackers."""
-        self._estimator.reset()
+    def reset(self) -> RevolutionStream:
+        """Forget everything: an empty buffer (and, in subclasses, fresh trackers)."""
         self._buffer: dict[str, list[np.ndarray]] = {}
         self._frames: list[tuple[float, ...]] = []  # push_frame's, not yet in _buffer
         self._frame_names: tuple[str, ...] = ()
@@ -143,10 +142,9 @@ class StreamingEstimator:
             "level": num(self._level),
             "prev_radial": num(self._prev_radial),
             "n_revolutions": self.n_revolutions,
-            "estimator": self._estimator.get_state(),
         }
 
-    def set_state(self, state: Mapping[str, Any]) -> StreamingEstimator:
+    def set_state(self, state: Mapping[str, Any]) -> RevolutionStream:
         """Resume from :meth:`get_state` (of an estimator with the same model)."""
         if state.get("format") != STATE_FORMAT or state.get("version") != 1:
             raise DataError("not a smarttire stream state (format or version)")
@@ -175,7 +173,6 @@ class StreamingEstimator:
         self._level = num(state["level"], math.nan)
         self._prev_radial = num(state["prev_radial"], math.nan)
         self.n_revolutions = int(state["n_revolutions"])
-        self._estimator.set_state(state["estimator"])
         return self
 
     def pop_messages(self) -> list[str]:
@@ -390,23 +387,17 @@ class StreamingEstimator:
             self._next_check = float(revs.next_end[pending].min()) + 2 * SMOOTHING + (
                 1.0 / self.sample_rate
             )
-        rows: list[dict[str, Any]] = []
+        rows: list[Any] = []
         if new.any():
             chosen = revs.subset(new)
             history = np.array(self._periods[-PERIOD_HISTORY:], dtype=np.float64)
-            features = compute_features(
-                recording, chosen, self.model.features, self.model.rolling_circumference,
-                period_history=history,
-            )
-            table = self._estimator.process(features, self.lateral)
-            table["revolution"] = np.arange(self.n_revolutions, self.n_revolutions + len(table))
-            self.n_revolutions += len(table)
+            rows = self._emit(recording, chosen, history)
+            self.n_revolutions += chosen.n_revolutions
             self._periods.extend(
                 float(p) for p in np.where(chosen.spans_gap, np.nan, chosen.period)
             )
             del self._periods[:-PERIOD_HISTORY]
             self._last_centre = float(chosen.centre[-1])
-            rows = _records(table)
         # The radial level for the next trigger: the median of the last block.
         recent = data["acc_radial"][time >= time[-1] - LEVEL_BLOCK]
         finite = recent[np.isfinite(recent)]
@@ -416,6 +407,10 @@ class StreamingEstimator:
         if final:
             self.reset_buffer()
         return rows
+
+    def _emit(self, recording: Recording, revs: Any, period_history: np.ndarray) -> list[Any]:
+        """What to give for the complete revolutions ``revs`` of the buffer."""
+        raise NotImplementedError
 
     def reset_buffer(self) -> None:
         """Empty the buffer (after the end of input), keeping the trackers."""
@@ -443,6 +438,66 @@ class StreamingEstimator:
     def n_buffered(self) -> int:
         """Samples held in the buffer now."""
         return self._n_buffered
+
+
+class StreamingEstimator(RevolutionStream):
+    """Per-revolution estimates from a stream of samples.
+
+    Parameters
+    ----------
+    model : CalibratedModel
+    sample_rate : float
+        [Hz] of the acceleration channels.
+    metadata : mapping, optional
+        As a recording's: ``tire``, ``sensor`` (its ``range`` [g] for the
+        saturation flag), constants such as ``pressure`` [kPa] when the
+        frames carry none.
+    lateral : bool
+        Whether frames carry ``acc_lateral`` (without it, no slip angle).
+
+    Examples
+    --------
+    ``rows = estimator.push(block)`` as blocks arrive, ``estimator.flush()``
+    at the end; each row has the per-revolution table's columns.
+    """
+
+    def __init__(
+        self,
+        model: CalibratedModel,
+        sample_rate: float,
+        metadata: Mapping[str, Any] | None = None,
+        lateral: bool = True,
+    ) -> None:
+        self.model = model
+        self._estimator = RevolutionEstimator(model)
+        super().__init__(sample_rate, metadata, lateral)
+
+    def reset(self) -> StreamingEstimator:
+        """Forget everything: an empty buffer and fresh trackers."""
+        self._estimator.reset()
+        super().reset()
+        return self
+
+    def get_state(self) -> dict[str, Any]:
+        """The whole state as a JSON-ready object (buffer, trackers, counters)."""
+        return {**super().get_state(), "estimator": self._estimator.get_state()}
+
+    def set_state(self, state: Mapping[str, Any]) -> StreamingEstimator:
+        """Resume from :meth:`get_state` (of an estimator with the same model)."""
+        super().set_state(state)
+        self._estimator.set_state(state["estimator"])
+        return self
+
+    def _emit(
+        self, recording: Recording, revs: Any, period_history: np.ndarray
+    ) -> list[dict[str, Any]]:
+        features = compute_features(
+            recording, revs, self.model.features, self.model.rolling_circumference,
+            period_history=period_history,
+        )
+        table = self._estimator.process(features, self.lateral)
+        table["revolution"] = np.arange(self.n_revolutions, self.n_revolutions + len(table))
+        return _records(table)
 
 
 def _records(table: pd.DataFrame) -> list[dict[str, Any]]:
