@@ -44,6 +44,7 @@ __all__ = [
     "AngleGrid",
     "FeatureSettings",
     "compute_features",
+    "compute_flags",
     "extract_features",
     "period_flags",
     "profiles",
@@ -320,37 +321,32 @@ def _peak_value(profile: np.ndarray, lo: np.ndarray, hi: np.ndarray, signed: boo
     return y0 + 0.25 * (yp - ym) * off
 
 
-def compute_features(
+def compute_flags(
     recording: Recording,
     revs: Revolutions,
     settings: FeatureSettings,
-    rolling_circumference: float | None = None,
     period_history: np.ndarray | None = None,
-) -> pd.DataFrame:
-    """Per-revolution features of ``recording`` for the revolutions ``revs``.
-
-    Parameters
-    ----------
-    recording : Recording
-        The recording the revolutions were found in.
-    revs : Revolutions
-        From :func:`smarttire.revolutions.segment_revolutions`.
-    settings : FeatureSettings
-        Processing settings.
-    rolling_circumference : float, optional
-        Distance rolled per revolution [m], to get speed from the period when
-        the recording has no ``speed`` channel. Without it (and without a
-        channel), the tyre's ``outer_radius`` from the metadata is used, and
-        failing that speed and contact length are NaN.
-    period_history : ndarray, optional
-        Periods of the revolutions before ``revs`` [s] (streaming), for the
-        period check (:func:`period_flags`).
+) -> tuple[list[str], dict[str, np.ndarray]]:
+    """The flags of each revolution, and which axes' features it loses.
 
     Returns
     -------
-    pandas.DataFrame
-        One row per revolution (see the module docstring for the columns).
+    flags : list of str
+        Comma-separated flags per revolution (empty when clean).
+    bad : dict of str to ndarray of bool
+        Per acceleration channel: True where that axis's features must not be
+        used (a gap, NaN or clipped samples on it, or an odd period).
     """
+    flags, bad, _ = _flags(recording, revs, settings, period_history)
+    return flags, bad
+
+
+def _flags(
+    recording: Recording,
+    revs: Revolutions,
+    settings: FeatureSettings,
+    period_history: np.ndarray | None,
+) -> tuple[list[str], dict[str, np.ndarray], np.ndarray]:
     time = recording.time
     n_rev = revs.n_revolutions
     period = revs.period
@@ -387,8 +383,48 @@ def compute_features(
     for name in bad:
         bad[name] = bad[name] | odd_period
     duration = revs.contact_duration
-    no_edges = ~np.isfinite(duration) | (duration <= 0) | (duration > 0.5 * period)
+    with np.errstate(invalid="ignore"):
+        no_edges = ~np.isfinite(duration) | (duration <= 0) | (duration > 0.5 * period)
     flag(no_edges, FLAG_NO_EDGES)
+    return [",".join(f) for f in flags], bad, no_edges
+
+
+def compute_features(
+    recording: Recording,
+    revs: Revolutions,
+    settings: FeatureSettings,
+    rolling_circumference: float | None = None,
+    period_history: np.ndarray | None = None,
+) -> pd.DataFrame:
+    """Per-revolution features of ``recording`` for the revolutions ``revs``.
+
+    Parameters
+    ----------
+    recording : Recording
+        The recording the revolutions were found in.
+    revs : Revolutions
+        From :func:`smarttire.revolutions.segment_revolutions`.
+    settings : FeatureSettings
+        Processing settings.
+    rolling_circumference : float, optional
+        Distance rolled per revolution [m], to get speed from the period when
+        the recording has no ``speed`` channel. Without it (and without a
+        channel), the tyre's ``outer_radius`` from the metadata is used, and
+        failing that speed and contact length are NaN.
+    period_history : ndarray, optional
+        Periods of the revolutions before ``revs`` [s] (streaming), for the
+        period check (:func:`period_flags`).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per revolution (see the module docstring for the columns).
+    """
+    time = recording.time
+    n_rev = revs.n_revolutions
+    period = revs.period
+    flag_text, bad, no_edges = _flags(recording, revs, settings, period_history)
+    duration = revs.contact_duration
     duration = np.where(no_edges | bad["acc_tangential"], np.nan, duration)
 
     # Speed: the wheel speed channel when there is one, else circumference / period.
@@ -449,7 +485,7 @@ def compute_features(
             table[name] = np.full(n_rev, recording.constant(name))
     if "speed" in recording:
         table["speed_channel"] = speed
-    table["flags"] = [",".join(f) for f in flags]
+    table["flags"] = flag_text
     return pd.DataFrame(table)
 
 
