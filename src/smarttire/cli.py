@@ -178,15 +178,22 @@ def format_summary(path: Path, summary: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+CHANNELS_OPTION = click.option(
+    "--channels", "channel_map", type=click.Path(path_type=Path), default=None,
+    help="Channel map (TOML) for a logger's own channel names and units.",
+)
+
+
 @main.command()
 @click.argument("recording", type=RECORDING)
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as one JSON object.")
-def info(recording: Path, as_json: bool) -> None:
+@CHANNELS_OPTION
+def info(recording: Path, as_json: bool, channel_map: Path | None) -> None:
     """Summarise RECORDING: channels with units, NaN counts, duration, sample
     rate, gaps, ranges of the inputs and labels, metadata and processing history."""
     from smarttire.io import read
 
-    summary = read(recording).summary()
+    summary = read(recording, channel_map).summary()
     if as_json:
         click.echo(json.dumps({"file": str(recording), **summary}, indent=2))
     else:
@@ -245,7 +252,12 @@ def format_model(model: Any) -> str:
 @click.option("--forgetting", type=click.FloatRange(0.0, 1.0, min_open=True), default=None,
               help="RLS forgetting factor of the load trackers (default: "
                    "EstimatorSettings.forgetting, 0.3).")
-def calibrate(campaign: tuple[Path, ...], output: Path, forgetting: float | None) -> None:
+@click.option("--methods", default=None,
+              help="Also fit these Table 1 methods (comma-separated names, or 'all'; "
+                   "see `smarttire compare`) into the model file.")
+@CHANNELS_OPTION
+def calibrate(campaign: tuple[Path, ...], output: Path, forgetting: float | None,
+              methods: str | None, channel_map: Path | None) -> None:
     """Fit the load, slip angle and tread depth models on CAMPAIGN (folders or
     recording files) and write MODEL.json; prints the fit statistics."""
     from smarttire.models import EstimatorSettings
@@ -253,7 +265,19 @@ def calibrate(campaign: tuple[Path, ...], output: Path, forgetting: float | None
     from smarttire.progress import progress_factory
 
     estimator = EstimatorSettings() if forgetting is None else EstimatorSettings(forgetting)
-    model = run(list(campaign), estimator=estimator, progress=progress_factory("calibrate"))
+    model = run(list(campaign), estimator=estimator, progress=progress_factory("calibrate"),
+                channels=channel_map)
+    if methods:
+        from smarttire.compare import calibrate_methods
+
+        try:
+            method_set = calibrate_methods(list(campaign), methods, features=model.features)
+        except KeyError as exc:
+            raise click.BadParameter(str(exc.args[0]), param_hint="'--methods'") from None
+        model.methods = method_set.to_dict()
+        for name, why in method_set.skipped.items():
+            click.echo(f"smarttire: warning: method {name} not fitted: {why}", err=True)
+        click.echo(f"methods fitted: {', '.join(method_set.estimators) or 'none'}")
     model.save(output)
     click.echo(format_model(model))
     click.echo(f"wrote {output}")
@@ -265,7 +289,12 @@ def calibrate(campaign: tuple[Path, ...], output: Path, forgetting: float | None
               help="Model file from `smarttire calibrate`.")
 @click.option("-o", "--output", "output", required=True, type=click.Path(path_type=Path),
               help="Per-revolution table to write (.csv or .parquet).")
-def estimate(recording: Path, model_path: Path, output: Path) -> None:
+@click.option("--method", default=None,
+              help="A Table 1 method fitted into the model (calibrate --methods) to "
+                   "give the load or slip angle column instead of the paper's.")
+@CHANNELS_OPTION
+def estimate(recording: Path, model_path: Path, output: Path, method: str | None,
+             channel_map: Path | None) -> None:
     """Estimate load, slip angle, contact length, tread depth and speed per
     revolution of RECORDING, and write the per-revolution table."""
     from smarttire.io import read
@@ -277,9 +306,17 @@ def estimate(recording: Path, model_path: Path, output: Path) -> None:
             f"{output}: the table is written as .csv or .parquet", param_hint="'-o'"
         )
     model = _load_model(model_path)
-    rec = read(recording)
+    if method is not None:
+        from smarttire.estimators import base
+
+        if method not in base.names():
+            raise click.BadParameter(
+                f"unknown method {method!r}; known: {', '.join(base.names())}",
+                param_hint="'--method'",
+            )
+    rec = read(recording, channel_map)
     try:
-        result = run(rec, model)
+        result = run(rec, model, method)
     except DataError as exc:
         raise exc.with_source(str(recording)) from None
     _warn(result.warnings, recording)
@@ -308,7 +345,9 @@ def format_evaluation(evaluation: Any) -> str:
 @click.option("-m", "--model", "model_path", required=True, type=click.Path(path_type=Path),
               help="Model file from `smarttire calibrate`.")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
-def evaluate(recording: Path, model_path: Path, as_json: bool) -> None:
+@CHANNELS_OPTION
+def evaluate(recording: Path, model_path: Path, as_json: bool,
+             channel_map: Path | None) -> None:
     """Estimate RECORDING and print the errors against its labels: load error
     [%] and convergence [revolutions] of both load models, slip angle error
     [deg], tread depth error [mm]."""
@@ -316,7 +355,7 @@ def evaluate(recording: Path, model_path: Path, as_json: bool) -> None:
     from smarttire.pipeline import evaluate as run
 
     model = _load_model(model_path)
-    rec = read(recording)
+    rec = read(recording, channel_map)
     try:
         evaluation = run(rec, model)
     except DataError as exc:
@@ -332,6 +371,7 @@ def evaluate(recording: Path, model_path: Path, as_json: bool) -> None:
 
 main.add_lazy_command("simulate", "smarttire.simulate.cli:simulate")
 main.add_lazy_command("convert", "smarttire.io.cli:convert")
+main.add_lazy_command("compare", "smarttire.compare_cli:compare")
 
 
 # -- report, demo -------------------------------------------------------------------

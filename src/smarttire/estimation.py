@@ -98,61 +98,68 @@ class RevolutionEstimator:
             out.append("the model has no tread depth model (campaign at one tread depth)")
         return out
 
-    def process(self, features: pd.DataFrame, has_lateral: bool = True) -> pd.DataFrame:
+    def process(self, features: Any, has_lateral: bool = True) -> pd.DataFrame:
         """Estimates for the revolutions in ``features`` (in order), trackers updated.
 
         Returns the contract's columns then :data:`EXTRA_COLUMNS`; a column the
         model or the data cannot give is NaN.
         """
+        return pd.DataFrame(self.process_columns(features, has_lateral))
+
+    def process_columns(self, features: Any, has_lateral: bool = True) -> dict[str, Any]:
+        """:meth:`process` on and to plain columns (a mapping of name to array).
+
+        The streaming path uses this: a few revolutions at a time, where a
+        DataFrame's overhead would cost more than the arithmetic.
+        """
         model = self.model
         settings = model.estimator
-        n = len(features)
-        pressure = features["pressure"].to_numpy(dtype=np.float64)
-        speed = features["speed"].to_numpy(dtype=np.float64)
-        contact_length = features["contact_length"].to_numpy(dtype=np.float64)
-        tracked = self.load_tracker.run(
-            features["radial_deflection"].to_numpy(dtype=np.float64),
-            contact_length,
-            pressure,
-            speed,
-        )
+
+        def column(name: str) -> np.ndarray:
+            return np.asarray(features[name], dtype=np.float64)
+
+        pressure = column("pressure")
+        speed = column("speed")
+        contact_length = column("contact_length")
+        n = pressure.size
+        tracked = self.load_tracker.run(column("radial_deflection"), contact_length,
+                                        pressure, speed)
         pseudo = tracked["load_revolution"]
-        out = features.copy()
+        nan = np.full(n, np.nan)
+        # The features pass through; the estimates start as NaN (the feature
+        # table also holds the labels' means under the estimates' names: they
+        # must never leak into the estimates).
+        passed = {"time", "period", "speed", "contact_length", "radial_deflection",
+                  "lateral_deflection", "lateral_slope", "contact_duration", "pressure"}
+        out: dict[str, Any] = {
+            name: column(name) if name in passed and name in features else nan
+            for name in (*ESTIMATE_COLUMNS, *EXTRA_COLUMNS)
+            if name != "flags"
+        }
+        out["revolution"] = np.asarray(features["revolution"], dtype=np.int64)
         out["load_revolution"] = pseudo
         out["load"] = tracked["load"]
         out["load_std"] = tracked["load_std"]
-        out["speed_from_period"] = (
-            model.rolling_circumference / features["period"].to_numpy(dtype=np.float64)
-            if model.rolling_circumference
-            else np.full(n, np.nan)
-        )
+        if model.rolling_circumference:
+            out["speed_from_period"] = model.rolling_circumference / column("period")
         if model.contact_length is not None:
             cl_pseudo = model.contact_length.invert(contact_length, pressure, speed)
             out["load_contact_length"] = self.contact_tracker.track(cl_pseudo)[0]
-        else:
-            out["load_contact_length"] = np.nan
         if has_lateral and model.slip_angle is not None and n:
             out["slip_angle"] = model.slip_angle.predict(features)
-        else:
-            out["slip_angle"] = np.nan
-        out["tread_depth"] = tracked["tread_depth"] if model.tread_depth is not None else np.nan
+        out["tread_depth"] = tracked["tread_depth"] if model.tread_depth is not None else nan
         # Flags: inputs or estimates outside what the campaign saw.
         rng = model.campaign.get("range", {})
         margin = settings.range_margin
         outside = _out_of_range(pressure, rng.get("pressure"), margin)
         outside |= _out_of_range(pseudo, rng.get("load"), margin)
         if has_lateral and model.slip_angle is not None:
-            slip = out["slip_angle"].to_numpy(dtype=np.float64)
-            outside |= _out_of_range(slip, rng.get("slip_angle"), margin)
-        flags = out["flags"].to_numpy(dtype=object)
+            outside |= _out_of_range(out["slip_angle"], rng.get("slip_angle"), margin)
+        flags = [str(f) for f in features["flags"]]
         for k in np.flatnonzero(outside):
             flags[k] = "out_of_range" if not flags[k] else f"{flags[k]},out_of_range"
         out["flags"] = flags
-        columns = [*ESTIMATE_COLUMNS, *EXTRA_COLUMNS]
-        for name in columns:
-            if name not in out:
-                out[name] = np.nan
-        return out[columns].reset_index(drop=True)
+        return {name: out[name] for name in (*ESTIMATE_COLUMNS, *EXTRA_COLUMNS)}
 
     def get_state(self) -> dict[str, Any]:
         """JSON-ready state of the trackers."""

@@ -46,6 +46,7 @@ __all__ = [
     "compute_features",
     "compute_flags",
     "extract_features",
+    "feature_columns",
     "period_flags",
     "profiles",
     "sample_index",
@@ -420,6 +421,19 @@ def compute_features(
     pandas.DataFrame
         One row per revolution (see the module docstring for the columns).
     """
+    return pd.DataFrame(
+        feature_columns(recording, revs, settings, rolling_circumference, period_history)
+    )
+
+
+def feature_columns(
+    recording: Recording,
+    revs: Revolutions,
+    settings: FeatureSettings,
+    rolling_circumference: float | None = None,
+    period_history: np.ndarray | None = None,
+) -> dict[str, Any]:
+    """:func:`compute_features` as plain columns (name → array), no DataFrame."""
     time = recording.time
     n_rev = revs.n_revolutions
     period = revs.period
@@ -486,7 +500,7 @@ def compute_features(
     if "speed" in recording:
         table["speed_channel"] = speed
     table["flags"] = flag_text
-    return pd.DataFrame(table)
+    return table
 
 
 def _initial_slope(

@@ -101,11 +101,13 @@ def campaign_features(
     campaign: Sequence[Recording | str | os.PathLike[str]],
     settings: FeatureSettings | None = None,
     progress: ProgressFactory | None = None,
+    channels: Any = None,
 ) -> CampaignFeatures:
     """Features of every revolution of every recording in ``campaign``.
 
-    ``campaign`` holds recordings, files or folders. The table gets a
-    ``recording`` column (index of the recording).
+    ``campaign`` holds recordings, files or folders (read through the
+    channel map ``channels`` when given, see :func:`smarttire.io.read`). The
+    table gets a ``recording`` column (index of the recording).
     """
     from smarttire.io import read
 
@@ -121,7 +123,7 @@ def campaign_features(
         iterator = progress(items, len(items))
     tables, names = [], []
     for i, item in enumerate(iterator):
-        recording = item if isinstance(item, Recording) else read(item)
+        recording = item if isinstance(item, Recording) else read(item, channels)
         names.append(str(item) if not isinstance(item, Recording) else f"recording {i}")
         table = extract_features(recording, settings)
         table.insert(0, "recording", i)
@@ -164,6 +166,7 @@ def calibrate(
     features: FeatureSettings | None = None,
     estimator: EstimatorSettings | None = None,
     progress: ProgressFactory | None = None,
+    channels: Any = None,
 ) -> CalibratedModel:
     """Fit a :class:`CalibratedModel` on a campaign.
 
@@ -177,6 +180,8 @@ def calibrate(
         Processing settings (stored in the model).
     progress : callable, optional
         ``progress(iterable, total)`` wrapping the loop over recordings.
+    channels : channel map or its TOML path, optional
+        For campaign files in a logger's own channel names and units.
 
     Raises
     ------
@@ -186,7 +191,7 @@ def calibrate(
     """
     features = features or FeatureSettings()
     estimator = estimator or EstimatorSettings()
-    data = campaign_features(campaign, features, progress)
+    data = campaign_features(campaign, features, progress, channels)
     table = data.table
     for name in ("load", "pressure"):
         if name not in table or not np.isfinite(table[name].to_numpy(dtype=float)).any():
@@ -265,12 +270,19 @@ class EstimateResult:
     features: pd.DataFrame = field(default_factory=pd.DataFrame)
 
 
-def estimate(recording: Recording, model: CalibratedModel) -> EstimateResult:
+def estimate(
+    recording: Recording, model: CalibratedModel, method: str | None = None
+) -> EstimateResult:
     """The per-revolution table of ``recording`` under ``model``.
 
     Returns the contract's columns (:data:`ESTIMATE_COLUMNS`) and a few more
     (:data:`EXTRA_COLUMNS`); a column the data cannot give is present and NaN,
     and a warning says why.
+
+    ``method`` names one of the Table 1 methods fitted into the model file
+    (``calibrate --methods``): its estimate then fills the ``load`` (and
+    ``load_std``) or the ``slip_angle`` column, by the quantity it estimates,
+    instead of the paper's method.
 
     Raises
     ------
@@ -294,7 +306,38 @@ def estimate(recording: Recording, model: CalibratedModel) -> EstimateResult:
             "patches, about two revolutions)",
         )
     table = estimator.process(feats, has_lateral)
+    if method is not None:
+        _use_method(table, recording, model, method)
+        warnings.append(f"the {_method_quantity(method)} column is from method {method}")
     return EstimateResult(table, warnings, feats)
+
+
+def _method_quantity(name: str) -> str:
+    from smarttire.estimators import base
+
+    return str(base.get(name).quantity)
+
+
+def _use_method(table: pd.DataFrame, recording: Recording, model: CalibratedModel,
+                name: str) -> None:
+    """Put the estimate of the fitted Table 1 method ``name`` into ``table``."""
+    from smarttire.estimators.base import MethodSet
+
+    if model.methods is None:
+        raise MissingInputError(
+            "the model file holds no Table 1 methods: calibrate with --methods"
+        )
+    methods = MethodSet.from_dict(model.methods)
+    out = methods.estimate(recording, [name]).set_index("revolution")
+    quantity = _method_quantity(name)
+    values = out[name].reindex(table["revolution"]).to_numpy(dtype=np.float64)
+    table[quantity] = values
+    if quantity == "load":
+        std = out.get(f"{name}_std")
+        table["load_std"] = (
+            std.reindex(table["revolution"]).to_numpy(dtype=np.float64)
+            if std is not None else np.nan
+        )
 
 
 # -- evaluation -------------------------------------------------------------------

@@ -35,7 +35,7 @@ import pandas as pd
 
 from smarttire.errors import DataError
 from smarttire.estimation import RevolutionEstimator
-from smarttire.features import PERIOD_HISTORY, compute_features
+from smarttire.features import PERIOD_HISTORY, feature_columns
 from smarttire.models.calibrated import CalibratedModel
 from smarttire.recording import CHANNEL_UNITS, Recording
 from smarttire.revolutions import (
@@ -491,30 +491,34 @@ class StreamingEstimator(RevolutionStream):
     def _emit(
         self, recording: Recording, revs: Any, period_history: np.ndarray
     ) -> list[dict[str, Any]]:
-        features = compute_features(
+        features = feature_columns(
             recording, revs, self.model.features, self.model.rolling_circumference,
             period_history=period_history,
         )
-        table = self._estimator.process(features, self.lateral)
-        table["revolution"] = np.arange(self.n_revolutions, self.n_revolutions + len(table))
-        return _records(table)
+        columns = self._estimator.process_columns(features, self.lateral)
+        columns["revolution"] = np.arange(self.n_revolutions,
+                                          self.n_revolutions + revs.n_revolutions)
+        return _rows(columns)
+
+
+def _rows(columns: Mapping[str, Any]) -> list[dict[str, Any]]:
+    """Columns as a list of row dicts of plain Python values (NaN stays NaN)."""
+    names = list(columns)
+    values: list[list[Any]] = []
+    for name in names:
+        col = columns[name]
+        if name == "revolution":
+            values.append([int(v) for v in col])
+        elif name == "flags":
+            values.append([str(v) for v in col])
+        else:
+            values.append(np.asarray(col, dtype=np.float64).tolist())
+    return [dict(zip(names, row, strict=True)) for row in zip(*values, strict=True)]
 
 
 def _records(table: pd.DataFrame) -> list[dict[str, Any]]:
-    """Rows as dicts of plain Python values (NaN stays NaN)."""
-    out = []
-    columns = list(table.columns)
-    for values in table.itertuples(index=False, name=None):
-        row: dict[str, Any] = {}
-        for name, value in zip(columns, values, strict=True):
-            if name in ("revolution",):
-                row[name] = int(value)
-            elif name == "flags":
-                row[name] = str(value)
-            else:
-                row[name] = float(value)
-        out.append(row)
-    return out
+    """Rows of a DataFrame as dicts of plain Python values."""
+    return _rows({name: table[name].to_numpy() for name in table.columns})
 
 
 # -- the `smarttire stream` loop ---------------------------------------------------

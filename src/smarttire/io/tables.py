@@ -43,8 +43,8 @@ def read_table(path: str | os.PathLike[str]) -> pd.DataFrame:
     path = Path(path)
     suffix = _check(path)
     if suffix == ".csv":
-        table = pd.read_csv(path, keep_default_na=False, na_values=[""])
-        if "flags" in table:
-            table["flags"] = table["flags"].fillna("").astype(str)
+        table = pd.read_csv(path, converters={"flags": str})
+        if "flags" in table:  # an empty field is no flag, not a missing value
+            table["flags"] = table["flags"].astype(str)
         return table
     return pd.read_parquet(path)

@@ -91,6 +91,10 @@ class CalibratedModel:
     estimator : EstimatorSettings
     campaign : dict
         What the model saw: number of recordings and revolutions, ranges.
+    methods : dict or None
+        The Table 1 methods fitted on the same campaign
+        (:meth:`smarttire.estimators.base.MethodSet.to_dict`), kept as they
+        are under the file's ``methods`` key; None when none were asked for.
     """
 
     deflection: DeflectionLoadModel
@@ -101,6 +105,7 @@ class CalibratedModel:
     features: FeatureSettings = field(default_factory=FeatureSettings)
     estimator: EstimatorSettings = field(default_factory=EstimatorSettings)
     campaign: dict[str, Any] = field(default_factory=dict)
+    methods: dict[str, Any] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """The model file's JSON object."""
@@ -120,6 +125,7 @@ class CalibratedModel:
                 "tread_depth": self.tread_depth.to_dict() if self.tread_depth else None,
             },
             "campaign": self.campaign,
+            **({"methods": self.methods} if self.methods is not None else {}),
         }
 
     @classmethod
@@ -167,6 +173,7 @@ class CalibratedModel:
             features=features,
             estimator=estimator,
             campaign=dict(data.get("campaign", {})),
+            methods=data.get("methods") if isinstance(data.get("methods"), dict) else None,
         )
 
     def save(self, path: str | os.PathLike[str]) -> Path:

@@ -1,0 +1,88 @@
+"""calibrate / estimate / evaluate on the command line, Table 1 methods included."""
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+from click.testing import CliRunner
+
+from smarttire.cli import main
+from smarttire.io import write
+from smarttire.simulate import simulate_drive
+
+
+@pytest.fixture(scope="module")
+def drive_file(tmp_path_factory):
+    path = tmp_path_factory.mktemp("drive") / "drive.parquet"
+    write(simulate_drive("load-steps", seed=44, duration=8.0), path)
+    return path
+
+
+@pytest.fixture(scope="module")
+def methods_model(small_campaign, tmp_path_factory):
+    path = tmp_path_factory.mktemp("m") / "model.json"
+    result = CliRunner().invoke(main, ["calibrate", str(small_campaign), "-o", str(path),
+                                       "--methods", "pca_krier2014,ridge_slip_angle"])
+    assert result.exit_code == 0, result.output
+    return path
+
+
+def test_calibrate_prints_the_fit_and_writes_the_model(small_campaign, tmp_path):
+    path = tmp_path / "m.json"
+    result = CliRunner().invoke(main, ["calibrate", str(small_campaign), "-o", str(path)])
+    assert result.exit_code == 0, result.output
+    assert "deflection (eq. 1)" in result.output and "R²" in result.output
+    assert json.loads(path.read_text())["format"] == "smarttire-model"
+    assert "methods" not in json.loads(path.read_text())
+
+
+def test_estimate_writes_the_contract_table(drive_file, small_model_file, tmp_path):
+    out = tmp_path / "t.csv"
+    result = CliRunner().invoke(main, ["estimate", str(drive_file), "-m",
+                                       str(small_model_file), "-o", str(out)])
+    assert result.exit_code == 0, result.output
+    from smarttire.io.tables import read_table
+    from smarttire.pipeline import ESTIMATE_COLUMNS
+
+    table = read_table(out)
+    assert list(table.columns[: len(ESTIMATE_COLUMNS)]) == list(ESTIMATE_COLUMNS)
+    assert len(table) > 40
+
+
+def test_evaluate_prints_the_error_table(drive_file, small_model_file):
+    result = CliRunner().invoke(main, ["evaluate", str(drive_file), "-m",
+                                       str(small_model_file), "--json"])
+    assert result.exit_code == 0, result.output
+    summary = json.loads(result.output)
+    assert summary["load"]["error_mean"] < 3.0
+    assert summary["load"]["convergence"] <= 10
+
+
+def test_a_table1_method_fills_the_load_column(drive_file, methods_model, tmp_path):
+    assert set(json.loads(methods_model.read_text())["methods"]["methods"]) >= {
+        "pca_krier2014"}
+    paper, pca = tmp_path / "paper.parquet", tmp_path / "pca.parquet"
+    runner = CliRunner()
+    assert runner.invoke(main, ["estimate", str(drive_file), "-m", str(methods_model),
+                                "-o", str(paper)]).exit_code == 0
+    result = runner.invoke(main, ["estimate", str(drive_file), "-m", str(methods_model),
+                                  "-o", str(pca), "--method", "pca_krier2014"])
+    assert result.exit_code == 0, result.output
+    a, b = pd.read_parquet(paper), pd.read_parquet(pca)
+    assert not np.allclose(a["load"], b["load"])
+    # Both estimate the same drive's load, in newtons (PCA on the small campaign: ~6 %).
+    assert np.median(np.abs(b["load"] - a["load"]) / a["load"]) < 0.15
+
+
+def test_method_errors(drive_file, small_model_file, methods_model, tmp_path):
+    runner = CliRunner()
+    out = str(tmp_path / "t.csv")
+    unknown = runner.invoke(main, ["estimate", str(drive_file), "-m", str(methods_model),
+                                   "-o", out, "--method", "nope"])
+    assert unknown.exit_code == 2 and "unknown method" in unknown.output
+    none = runner.invoke(main, ["estimate", str(drive_file), "-m", str(small_model_file),
+                                "-o", out, "--method", "pca_krier2014"])
+    assert none.exit_code == 1 and "--methods" in none.output
+    bad = runner.invoke(main, ["calibrate", "x", "-o", out, "--methods", "nope"])
+    assert bad.exit_code in (1, 2)
