@@ -512,3 +512,41 @@ def stream(model_path: Path, binary: bool, sample_rate: float | None, pressure: 
             messages.clear()
     emit(estimator.flush())
     report_messages([*messages, *estimator.pop_messages()])
+
+
+# -- batch ---------------------------------------------------------------------------
+
+
+@main.command()
+@click.argument("inputs", nargs=-1, required=True, type=click.Path(path_type=Path))
+@click.option("-m", "--model", "model_path", required=True, type=click.Path(path_type=Path),
+              help="Model file from `smarttire calibrate`.")
+@click.option("-o", "--output", "outdir", required=True, type=click.Path(path_type=Path),
+              help="Folder for the tables, the index batch.csv and revolutions.parquet.")
+@click.option("--scheduler", default=None, metavar="ADDRESS",
+              help="Dask scheduler (tcp://host:8786) to run on; default: local processes.")
+@click.option("--workers", type=click.IntRange(1), default=None,
+              help="Local worker processes (default: the CPU count).")
+@CHANNELS_OPTION
+def batch(inputs: tuple[Path, ...], model_path: Path, outdir: Path, scheduler: str | None,
+          workers: int | None, channel_map: Path | None) -> None:
+    """Estimate every recording in INPUTS (files or folders) with one model:
+    a per-revolution table each, an index and one table of all revolutions.
+    A recording that fails is listed with its error; the others go on."""
+    from smarttire.batch import run_batch
+    from smarttire.progress import progress_factory
+
+    _load_model(model_path)  # a bad model file fails before any work
+    result = run_batch(list(inputs), model_path, outdir, scheduler=scheduler,
+                       workers=workers, channels=channel_map,
+                       progress=progress_factory("batch"))
+    index = result.index
+    ok = int((index["status"] == "ok").sum())
+    click.echo(
+        f"{ok} of {len(index)} recordings, {result.n_revolutions} revolutions -> "
+        f"{outdir}/batch.csv, {outdir}/revolutions.parquet"
+    )
+    for line in result.failed:
+        click.echo(f"smarttire: error: {line}", err=True)
+    if result.failed:
+        raise click.exceptions.Exit(1)

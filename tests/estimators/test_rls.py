@@ -126,3 +126,22 @@ def test_tread_aware_estimator_recovers_load_and_tread_from_exact_features():
     )
     assert abs(biased["load"][-1] - 5200.0) > 1.0
     assert np.isnan(biased["tread_depth"]).all()
+
+
+def test_tread_aware_update_one_at_a_time_equals_run():
+    from smarttire.estimators import TreadAwareLoadEstimator
+    from smarttire.models import DeflectionLoadModel, TreadDepthModel
+
+    rng = np.random.default_rng(9)
+    L, P = rng.uniform(3600, 6700, 200), rng.uniform(200, 241, 200)
+    V, T = rng.uniform(11, 28, 200), rng.uniform(2, 8, 200)
+    d = 0.004 + 3e-6 * L - 2e-5 * P - 3e-7 * V**2 - 3e-5 * T + 1e-5 * rng.normal(size=200)
+    c = 0.05 + 1.5e-5 * L - 1e-4 * P + 3e-3 * T + 1e-4 * rng.normal(size=200)
+    defl = DeflectionLoadModel(speed_term=True, tread_term=True).fit(L, P, d, V, T)
+    tread = TreadDepthModel(speed_term=True).fit(L, P, c, V, T)
+    args = (d[:50], c[:50], P[:50], V[:50])
+    whole = TreadAwareLoadEstimator(defl, tread, initial_tread=5.0).run(*args)
+    one = TreadAwareLoadEstimator(defl, tread, initial_tread=5.0)
+    rows = np.array([one.update(*map(float, x)) for x in zip(*args, strict=True)])
+    np.testing.assert_allclose(rows[:, 0], whole["load"], rtol=1e-12)
+    np.testing.assert_allclose(rows[:, 2], whole["tread_depth"], rtol=1e-12)

@@ -324,24 +324,49 @@ class TreadAwareLoadEstimator:
             return self.tread_tracker.theta
         return float("nan") if self.initial_tread is None else self.initial_tread
 
+    def _coefficients(
+        self, radial: Any, contact_length: Any, pressure: Any, speed: Any
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Both inversions as linear functions, vectorised over revolutions.
+
+        Equation (1) is linear in load and (with the tread term) in tread
+        depth, so ``pseudo_load = a - b·tread`` and ``raw_tread = c - d·load``
+        with ``a, b, c, d`` known before the revolution-by-revolution loop,
+        which is then plain float arithmetic.
+        """
+        radial, cl, p, v = (np.atleast_1d(np.asarray(x, dtype=np.float64))
+                            for x in (radial, contact_length, pressure, speed))
+        defl = self.deflection
+        pt = defl.coef_.get("pt", 0.0)
+        a = defl.invert(radial, p, v, 0.0 if pt else None)
+        b = pt / defl.sensitivity(p) if pt else np.zeros_like(a)
+        if self.tread is not None:
+            tread_pt = self.tread.coef_["pt"]
+            c = (cl - self.tread.predict(0.0, p, v, 0.0)) / tread_pt
+            d = self.tread.sensitivity(p) / tread_pt
+        else:
+            c = d = np.full_like(a, np.nan)
+        return a, np.asarray(b), np.asarray(c), np.asarray(d)
+
+    def _step(self, a: float, b: float, c: float, d: float) -> tuple[float, float, float, float]:
+        tread = self.tread_depth
+        if b != 0.0 and tread != tread:
+            raise ValueError("the deflection model has a tread term: give initial_tread")
+        pseudo = a - b * tread if b != 0.0 else a
+        load, load_std = self.load_tracker.update(pseudo)
+        tread_out = float("nan")
+        if self.tread is not None:
+            tread_out, _ = self.tread_tracker.update(c - d * load)
+            if tread_out != tread_out:  # nothing yet: keep the prior
+                tread_out = self.tread_depth
+        return load, load_std, tread_out, pseudo
+
     def update(
         self, radial_deflection: float, contact_length: float, pressure: float, speed: float
     ) -> tuple[float, float, float, float]:
         """One revolution → (load [N], load_std [N], tread_depth [mm], pseudo-load [N])."""
-        tread = self.tread_depth
-        # No prior and no estimate yet: only valid for a model without a tread term.
-        tread_now = None if tread != tread else tread
-        pseudo = float(
-            self.deflection.invert(radial_deflection, pressure, speed, tread_now)
-        )
-        load, load_std = self.load_tracker.update(pseudo)
-        tread_out = float("nan")
-        if self.tread is not None:
-            raw = float(self.tread.invert_tread(contact_length, load, pressure, speed))
-            tread_out, _ = self.tread_tracker.update(raw)
-            if tread_out != tread_out:  # nothing yet: keep the prior
-                tread_out = self.tread_depth
-        return load, load_std, tread_out, pseudo
+        a, b, c, d = self._coefficients(radial_deflection, contact_length, pressure, speed)
+        return self._step(float(a[0]), float(b[0]), float(c[0]), float(d[0]))
 
     def run(
         self,
@@ -352,11 +377,10 @@ class TreadAwareLoadEstimator:
     ) -> dict[str, np.ndarray]:
         """:meth:`update` over arrays; returns ``load``, ``load_std``,
         ``tread_depth`` and ``load_revolution`` arrays."""
-        rows = [
-            self.update(float(d), float(c), float(p), float(v))
-            for d, c, p, v in zip(radial_deflection, contact_length, pressure, speed,
-                                  strict=True)
-        ]
+        coefficients = self._coefficients(radial_deflection, contact_length, pressure, speed)
+        step = self._step
+        rows = [step(a, b, c, d) for a, b, c, d in zip(*(x.tolist() for x in coefficients),
+                                                        strict=True)]
         out = np.array(rows, dtype=np.float64).reshape(-1, 4)
         return {
             "load": out[:, 0],
