@@ -25,7 +25,7 @@ __all__ = ["DESIGNS", "campaign_design", "write_campaign"]
 
 KMH = 1.0 / 3.6
 DESIGNS = ("default", "small")
-FORMATS = ("parquet", "csv")
+FORMATS = ("parquet", "csv", "mf4", "tdms", "mat")
 
 
 def campaign_design(design: str = "default", seed: int = 0) -> pd.DataFrame:
@@ -97,7 +97,7 @@ def write_campaign(
     outdir : path
         Folder to write (created if needed).
     seed : int
-    fmt : {"parquet", "csv"}
+    fmt : {"parquet", "csv", "mf4", "tdms", "mat"}
         File format of the recordings.
     design : {"default", "small"}
         See :func:`campaign_design`.

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from smarttire.simulate.campaign import DESIGNS, write_campaign
+from smarttire.simulate.campaign import DESIGNS, FORMATS, write_campaign
 from smarttire.simulate.scenarios import SCENARIOS, simulate_drive
 
 __all__ = ["simulate"]
@@ -26,7 +26,7 @@ def simulate() -> None:
 @simulate.command()
 @click.argument("outdir", type=click.Path(file_okay=False, path_type=Path))
 @click.option("--seed", type=int, default=0, show_default=True, help="Seed of every draw.")
-@click.option("--format", "fmt", type=click.Choice(["parquet", "csv"]), default="parquet",
+@click.option("--format", "fmt", type=click.Choice(list(FORMATS)), default="parquet",
               show_default=True, help="File format of the recordings.")
 @click.option("--design", type=click.Choice(list(DESIGNS)), default="default",
               show_default=True, help="Design of experiments.")
@@ -49,11 +49,13 @@ def campaign(outdir: Path, seed: int, fmt: str, design: str, sample_rate: float)
               callback=_positive, help="Samples per second [Hz].")
 def drive(outfile: Path, scenario: str, seed: int, duration: float | None,
           sample_rate: float) -> None:
-    """Write one simulated drive to OUTFILE (.parquet or .csv)."""
+    """Write one simulated drive to OUTFILE (.parquet, .csv, .mf4, .tdms or .mat)."""
     from smarttire import io
 
-    if outfile.suffix.lower() not in (".parquet", ".csv"):
-        raise click.BadParameter("OUTFILE must end in .parquet or .csv", param_hint="OUTFILE")
+    if outfile.suffix.lower().lstrip(".") not in FORMATS:
+        raise click.BadParameter(
+            f"OUTFILE must end in {', '.join('.' + f for f in FORMATS)}", param_hint="OUTFILE"
+        )
     rec = simulate_drive(scenario, seed=seed, duration=duration, sample_rate=sample_rate)
     path = io.write(rec, outfile)
     click.echo(f"wrote {rec.n_samples} samples ({rec.duration:.1f} s, {scenario}) to {path}")
