@@ -44,7 +44,6 @@ from __future__ import annotations
 import copy
 import importlib
 import inspect
-import json
 import os
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import asdict, dataclass, field, fields, replace
@@ -797,24 +796,17 @@ class MethodSet:
 
     def save(self, path: str | os.PathLike[str]) -> Path:
         """Write the set as JSON (to a temporary name, then renamed)."""
-        from smarttire.io._files import atomic_paths
+        from smarttire.io._files import write_json
 
-        path = Path(path)
-        text = json.dumps(self.to_dict(), indent=1, allow_nan=False)
-        with atomic_paths(path) as (tmp,):
-            tmp.write_text(text + "\n")
-        return path
+        return write_json(Path(path), self.to_dict(), indent=1)
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> MethodSet:
         """Read a file of :meth:`save`, or a model file holding a ``"methods"`` set."""
+        from smarttire.io._files import read_json
+
         path = Path(path)
-        try:
-            data = json.loads(path.read_text())
-        except FileNotFoundError:
-            raise ModelFileError("no such file", str(path)) from None
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-            raise ModelFileError(f"cannot read the methods ({exc})", str(path)) from None
+        data = read_json(path, "methods file")
         if isinstance(data, Mapping) and data.get("format") != METHODS_FORMAT:
             data = data.get("methods")
             if data is None:

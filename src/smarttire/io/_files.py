@@ -73,3 +73,36 @@ def check_not_empty(path: Path) -> None:
     """Raise a DataError if ``path`` is an empty file."""
     if path.stat().st_size == 0:
         raise DataError("the file is empty")
+
+
+def write_json(path: Path, data: object, indent: int = 2) -> Path:
+    """Write ``data`` as JSON (NaN refused) under a temporary name, then rename."""
+    import json
+
+    text = json.dumps(data, indent=indent, allow_nan=False)
+    with atomic_paths(path) as (tmp,):
+        tmp.write_text(text + "\n")
+    return path
+
+
+def read_json(path: Path, what: str) -> object:
+    """Parse the JSON file ``path``; a :class:`ModelFileError` naming it otherwise.
+
+    ``what`` names the kind of file in the messages ("model file").
+    """
+    import json
+
+    from smarttire.errors import ModelFileError
+
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise ModelFileError(f"no such {what}", str(path)) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ModelFileError(f"cannot read the {what} ({exc})", str(path)) from None
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ModelFileError(
+            f"not a JSON {what} ({exc.msg} at line {exc.lineno})", str(path)
+        ) from None

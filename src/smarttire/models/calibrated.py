@@ -9,7 +9,6 @@ anywhere.
 
 from __future__ import annotations
 
-import json
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -178,30 +177,17 @@ class CalibratedModel:
 
     def save(self, path: str | os.PathLike[str]) -> Path:
         """Write the model file (to a temporary name, then renamed)."""
-        from smarttire.io._files import atomic_paths
+        from smarttire.io._files import write_json
 
-        path = Path(path)
-        text = json.dumps(self.to_dict(), indent=2, allow_nan=False)
-        with atomic_paths(path) as (tmp,):
-            tmp.write_text(text + "\n")
-        return path
+        return write_json(Path(path), self.to_dict())
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> CalibratedModel:
         """Read and validate a model file; errors name the file and the reason."""
+        from smarttire.io._files import read_json
+
         path = Path(path)
-        try:
-            text = path.read_text()
-        except FileNotFoundError:
-            raise ModelFileError("no such model file", str(path)) from None
-        except (OSError, UnicodeDecodeError) as exc:
-            raise ModelFileError(f"cannot read the model file ({exc})", str(path)) from None
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise ModelFileError(
-                f"not a JSON model file ({exc.msg} at line {exc.lineno})", str(path)
-            ) from None
+        data = read_json(path, "model file")
         try:
             return cls.from_dict(data)
         except ModelFileError as exc:
