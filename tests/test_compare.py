@@ -92,7 +92,7 @@ def test_method_set_round_trip_and_estimate(methods, tmp_path):
     model.write_text(json.dumps({"format": "smarttire-model", "version": 1}))
     with pytest.raises(ModelFileError, match="no fitted methods"):
         MethodSet.load(model)
-    with pytest.raises(ModelFileError, match="no such file"):
+    with pytest.raises(ModelFileError, match="no such methods file"):
         MethodSet.load(tmp_path / "nope.json")
     with pytest.raises(MissingInputError, match="not in the fitted set"):
         MethodSet().estimate(RevolutionData(pd.DataFrame()), ["lateral_mlr"])
