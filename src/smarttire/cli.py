@@ -250,8 +250,8 @@ def format_model(model: Any) -> str:
 @click.option("-o", "--output", "output", required=True, type=click.Path(path_type=Path),
               help="Model file to write (JSON).")
 @click.option("--forgetting", type=click.FloatRange(0.0, 1.0, min_open=True), default=None,
-              help="RLS forgetting factor of the load trackers (default: "
-                   "EstimatorSettings.forgetting, 0.3).")
+              help="RLS forgetting factor of the load trackers (default 0.2, "
+                   "from benchmarks/accuracy.py).")
 @click.option("--methods", default=None,
               help="Also fit these Table 1 methods (comma-separated names, or 'all'; "
                    "see `smarttire compare`) into the model file.")

@@ -35,6 +35,7 @@ from smarttire.estimators.base import (
     TrackedLoadEstimator,
     register,
 )
+from smarttire.estimators.rls import DEFAULT_FORGETTING
 from smarttire.models.linear import LinearModel
 from smarttire.models.load import ContactLengthLoadModel, DeflectionLoadModel, PolynomialLoadModel
 
@@ -52,7 +53,9 @@ class _PolynomialRLS(TrackedLoadEstimator):
     model_class: ClassVar[type[PolynomialLoadModel]]
     feature: ClassVar[str]
 
-    def __init__(self, *, forgetting: float = 0.3, speed_term: bool | None = None) -> None:
+    def __init__(
+        self, *, forgetting: float = DEFAULT_FORGETTING, speed_term: bool | None = None
+    ) -> None:
         self.forgetting = forgetting
         self.speed_term = speed_term
 
@@ -88,7 +91,7 @@ class DeflectionRLS(_PolynomialRLS):
     Parameters
     ----------
     forgetting : float
-        RLS forgetting factor λ (0.3, the pipeline's default).
+        RLS forgetting factor λ (the pipeline's default, DEFAULT_FORGETTING).
     speed_term : bool or None
         Add the speed² term of :class:`~smarttire.models.load.DeflectionLoadModel`;
         None: when the campaign's speeds span more than 5 m/s.
@@ -149,7 +152,9 @@ class DeflectionTreadRLS(TrackedLoadEstimator):
     source = f"{PAPER}, section 4.1, eq. 1-2; tread correction: smarttire"
     inputs = ("radial_deflection", "contact_length", "pressure", "speed")
 
-    def __init__(self, *, forgetting: float = 0.3, tread_forgetting: float = 0.98) -> None:
+    def __init__(
+        self, *, forgetting: float = DEFAULT_FORGETTING, tread_forgetting: float = 0.98
+    ) -> None:
         self.forgetting = forgetting
         self.tread_forgetting = tread_forgetting
 

@@ -13,7 +13,11 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["LoadTracker", "RecursiveLeastSquares"]
+#: Forgetting factor λ of the load trackers, from the trade-off of
+#: ``benchmarks/accuracy.py`` (see :class:`smarttire.models.EstimatorSettings`).
+DEFAULT_FORGETTING = 0.2
+
+__all__ = ["DEFAULT_FORGETTING", "LoadTracker", "RecursiveLeastSquares"]
 
 
 class RecursiveLeastSquares:
@@ -191,7 +195,10 @@ class LoadTracker:
     """
 
     def __init__(
-        self, forgetting: float = 0.3, min_std_updates: int = 3, initial_covariance: float = 1e9
+        self,
+        forgetting: float = DEFAULT_FORGETTING,
+        min_std_updates: int = 3,
+        initial_covariance: float = 1e9,
     ) -> None:
         if not 0.0 < forgetting <= 1.0:
             raise ValueError(f"forgetting must lie in (0, 1], not {forgetting}")
@@ -301,7 +308,7 @@ class TreadAwareLoadEstimator:
         self,
         deflection: Any,
         tread: Any = None,
-        forgetting: float = 0.3,
+        forgetting: float = DEFAULT_FORGETTING,
         tread_forgetting: float = 0.98,
         initial_tread: float | None = None,
     ) -> None:

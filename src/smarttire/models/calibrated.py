@@ -16,6 +16,7 @@ from typing import Any
 
 from smarttire import __version__
 from smarttire.errors import ModelFileError
+from smarttire.estimators.rls import DEFAULT_FORGETTING
 from smarttire.features import FeatureSettings
 from smarttire.models.linear import LinearModel
 from smarttire.models.load import ContactLengthLoadModel, DeflectionLoadModel, TreadDepthModel
@@ -34,13 +35,17 @@ class EstimatorSettings:
     ----------
     forgetting : float
         RLS forgetting factor λ of the load trackers (both load models). The
-        default, 0.3, comes from ``benchmarks/accuracy.py``: on the simulator
-        each revolution's pseudo-measurement is within about 1 % of that
+        default, 0.2 (:data:`smarttire.estimators.rls.DEFAULT_FORGETTING`),
+        comes from ``benchmarks/accuracy.py``: on the simulator each
+        revolution's pseudo-measurement is within about 1 % of that
         revolution's load, while road roughness moves the load itself by about
         3 % from one revolution to the next, so heavy smoothing (λ → 1) lags
-        the truth: the steady error grows from 0.8 % at λ = 0.3 to 1.7 % at
-        0.8, and the recovery after a load step from 8 to 16 revolutions. A
-        noisier sensor or road calls for a larger λ.
+        the truth. Over three seeds the steady error is 0.55 % at λ = 0.2,
+        0.69 % at 0.3 and 1.6 % at 0.8, and the longest recovery after a load
+        step 0, 12 and 21 revolutions; with a sensor five or ten times noisier
+        (1–2 g rms) 0.2 is still the best of 0.2–0.7. A noisier road or a
+        sensor with more texture noise than the simulator's calls for a
+        larger λ.
     tread_forgetting : float
         RLS forgetting factor of the tread depth tracker (wear is slow).
     range_margin : float
@@ -48,7 +53,7 @@ class EstimatorSettings:
         before the revolution is flagged ``out_of_range``.
     """
 
-    forgetting: float = 0.3
+    forgetting: float = DEFAULT_FORGETTING
     tread_forgetting: float = 0.98
     range_margin: float = 0.05
 

@@ -24,6 +24,7 @@ import numpy as np
 
 from smarttire.errors import DataError
 from smarttire.estimators.base import Estimator, RevolutionData, TrackedLoadEstimator, register
+from smarttire.estimators.rls import DEFAULT_FORGETTING
 from smarttire.estimators.table1._windows import outside_level, region
 from smarttire.estimators.table1.load_methods import P_REF, P_SCALE, _shape_rows
 
@@ -93,7 +94,7 @@ class RidgeLoad(_Ridge, TrackedLoadEstimator):
     def __init__(
         self,
         *,
-        forgetting: float = 0.3,
+        forgetting: float = DEFAULT_FORGETTING,
         region: float = 0.06,
         stride: int = 2,
         alphas: tuple[float, ...] = (1e-3, 1e-2, 0.1, 1.0, 10.0, 100.0, 1000.0),

@@ -36,6 +36,7 @@ from smarttire.estimators.base import (
     TrackedLoadEstimator,
     register,
 )
+from smarttire.estimators.rls import DEFAULT_FORGETTING
 from smarttire.estimators.table1._linear import LinearFit
 from smarttire.estimators.table1._windows import outside_level, radial_shape, region
 
@@ -95,7 +96,7 @@ class ContactLengthLoad(TrackedLoadEstimator):
     def __init__(
         self,
         *,
-        forgetting: float = 0.3,
+        forgetting: float = DEFAULT_FORGETTING,
         speed_correction: bool = True,
         wear_correction: bool = False,
     ) -> None:
@@ -154,7 +155,7 @@ class ContactLengthWearLoad(ContactLengthLoad):
     def __init__(
         self,
         *,
-        forgetting: float = 0.3,
+        forgetting: float = DEFAULT_FORGETTING,
         speed_correction: bool = True,
         wear_correction: bool = True,
     ) -> None:
@@ -253,7 +254,7 @@ class RadialAmplitudeLoad(TrackedLoadEstimator):
     def __init__(
         self,
         *,
-        forgetting: float = 0.3,
+        forgetting: float = DEFAULT_FORGETTING,
         region: float = 0.06,
         load_resolution: float = 50.0,
         pressure_resolution: float = 2.0,
@@ -547,7 +548,7 @@ class PCALoad(TrackedLoadEstimator):
     def __init__(
         self,
         *,
-        forgetting: float = 0.3,
+        forgetting: float = DEFAULT_FORGETTING,
         variance: float = 0.99,
         max_components: int = 10,
         region: float = 0.06,
