@@ -229,3 +229,11 @@ def test_equals() -> None:
     assert rec.equals(rec.with_history("anything"))
     assert not rec.equals(other)
     assert not rec.equals(Recording(_channels(), 2000.0))
+
+
+def test_a_version_of_true_is_not_version_1():
+    from smarttire.recording import check_metadata_header
+
+    with pytest.raises(DataError, match="version"):
+        check_metadata_header({"format": "smarttire-recording", "version": True,
+                               "sample_rate": 100.0})

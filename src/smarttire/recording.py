@@ -115,7 +115,7 @@ class Recording:
     ) -> None:
         self._channels = _validate_channels(channels)
         self.sample_rate = _validate_sample_rate(sample_rate)
-        self.metadata = _validate_metadata(metadata or {}, self._channels)
+        self.metadata = _validate_metadata(metadata or {})
         self.history: list[str] = list(history)
 
     # -- access ---------------------------------------------------------------
@@ -397,7 +397,8 @@ def check_metadata_header(meta: Mapping[str, Any]) -> None:
         raise DataError(
             f"metadata 'format' is {meta.get('format')!r}, expected {FORMAT_NAME!r}"
         )
-    if meta.get("version") != FORMAT_VERSION:
+    version = meta.get("version")
+    if isinstance(version, bool) or version != FORMAT_VERSION:  # True == 1 in Python
         raise DataError(
             f"metadata 'version' is {meta.get('version')!r}; this smarttire reads "
             f"version {FORMAT_VERSION}"
@@ -487,9 +488,7 @@ def _validate_sample_rate(sample_rate: Any) -> float:
     return rate
 
 
-def _validate_metadata(
-    metadata: Mapping[str, Any], channels: Mapping[str, np.ndarray]
-) -> dict[str, Any]:
+def _validate_metadata(metadata: Mapping[str, Any]) -> dict[str, Any]:
     if not isinstance(metadata, Mapping):
         raise DataError("metadata must be a mapping (a JSON object)")
     if "processing" in metadata:
