@@ -242,8 +242,7 @@ def test_lazy_command(monkeypatch: pytest.MonkeyPatch) -> None:
 
 def test_installed_command(tmp_path: Path) -> None:
     executable = Path(sys.executable).parent / "smarttire"
-    if not executable.exists():
-        pytest.skip(f"the smarttire command is not installed beside {sys.executable}")
+    assert executable.exists(), f"the smarttire command is not installed beside {sys.executable}"
     good = tmp_path / "hand.csv"
     good.write_text(HAND_CSV)
     ok = subprocess.run([executable, "info", good], capture_output=True, text=True, timeout=60)

@@ -50,7 +50,7 @@ def test_v5_struct(tmp_path: Path) -> None:
 def _v73(path: Path, data: dict[str, np.ndarray], meta: str | None = None) -> None:
     """A v7.3 file as MATLAB writes it: HDF5 behind a 512-byte header, column
     vectors stored transposed, texts as uint16 with MATLAB_class 'char'."""
-    h5py = pytest.importorskip("h5py")
+    import h5py
     with h5py.File(path, "w", userblock_size=512) as f:
         group = f.create_group("rec")
         group.attrs["MATLAB_class"] = np.bytes_("struct")

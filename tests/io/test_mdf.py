@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import asammdf
 import numpy as np
 import pytest
 
@@ -13,7 +14,6 @@ import smarttire
 from smarttire import DataError, Recording
 from smarttire.io.chunked import iter_blocks
 
-asammdf = pytest.importorskip("asammdf")
 Signal = asammdf.Signal
 
 FS = 1000.0

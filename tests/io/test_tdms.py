@@ -7,12 +7,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from nptdms import ChannelObject, GroupObject, RootObject, TdmsFile, TdmsWriter
 
 import smarttire
 from smarttire import DataError, Recording
-
-nptdms = pytest.importorskip("nptdms")
-from nptdms import ChannelObject, GroupObject, RootObject, TdmsFile, TdmsWriter  # noqa: E402
 
 N = 3000
 INC = 2e-4
