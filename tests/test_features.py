@@ -109,3 +109,28 @@ def test_period_flags_with_history_equal_the_whole_run():
     for split in (1, 5, 13, 30):
         tail = period_flags(period[split:], 0.25, history=period[:split])
         assert np.array_equal(tail, whole[split:])
+
+
+def test_spikes_are_repaired_flagged_and_do_not_move_the_features():
+    from smarttire.features import despike_recording
+    from smarttire.simulate import SensorParameters, simulate_drive
+
+    clean = simulate_drive("cornering", seed=5, duration=3.0)
+    spiky = simulate_drive("cornering", seed=5, duration=3.0,
+                           sensor=SensorParameters(spike_rate=30.0, spike_amplitude=100.0))
+    repaired, spikes = despike_recording(spiky)
+    assert "despike" in repaired.history[-1]
+    injected = {name: np.abs(spiky[name] - clean[name]) > 9.81 for name in spikes}
+    for name, where in spikes.items():
+        caught = (where & injected[name]).sum() / injected[name].sum()
+        # Radial spikes on the edge peaks hide in the signal's own swing (about
+        # one in seven); elsewhere almost every one is caught.
+        assert caught > (0.8 if name == "acc_radial" else 0.95), (name, caught)
+        assert not (where & ~injected[name]).any(), name  # no clean sample touched
+    assert despike_recording(clean)[1] == {}
+    a, b = extract_features(clean), extract_features(spiky)
+    assert len(a) == len(b)
+    assert b["flags"].str.contains("spike").sum() > len(b) // 2
+    rel = np.abs(b["radial_deflection"] - a["radial_deflection"]) / a["radial_deflection"]
+    assert np.median(rel) < 1e-3
+    assert np.nanmax(np.abs(b["lateral_slope"] - a["lateral_slope"])) < 0.01

@@ -158,3 +158,14 @@ def test_array_frames_in_the_documented_column_order(small_model):
     assert len(rows) >= 8
     with pytest.raises(DataError, match="values"):
         se.push(frames[:, :2])
+
+
+def test_spikes_and_dropouts_stream_as_in_batch(small_model):
+    from smarttire.simulate import SensorParameters
+
+    sensor = SensorParameters(spike_rate=20.0, spike_amplitude=100.0, dropout_rate=0.5)
+    rec = simulate_drive("mixed", seed=23, duration=3.0, sensor=sensor)
+    batch = estimate(rec, small_model).table
+    assert batch["flags"].str.contains("spike").any()
+    stream, _ = _stream(rec, small_model, [333] * 200)
+    _assert_same(stream, batch)

@@ -30,6 +30,7 @@ revolution or a million, so streaming and batch share it.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
@@ -38,13 +39,14 @@ import pandas as pd
 
 from smarttire.recording import ACCELERATION_CHANNELS, Recording
 from smarttire.revolutions import Revolutions, parabolic_peak, segment_revolutions
-from smarttire.signal import double_integrate_periodic
+from smarttire.signal import despike, double_integrate_periodic
 
 __all__ = [
     "AngleGrid",
     "FeatureSettings",
     "compute_features",
     "compute_flags",
+    "despike_recording",
     "extract_features",
     "feature_columns",
     "period_flags",
@@ -60,6 +62,7 @@ CARRIED_CHANNELS = ("pressure", "load", "slip_angle", "tread_depth", "temperatur
 FLAG_GAP = "gap"
 FLAG_NAN = "nan"
 FLAG_SATURATION = "saturation"
+FLAG_SPIKE = "spike"
 FLAG_NO_EDGES = "no_edges"
 FLAG_PERIOD = "period"
 
@@ -327,6 +330,7 @@ def compute_flags(
     revs: Revolutions,
     settings: FeatureSettings,
     period_history: np.ndarray | None = None,
+    spikes: Mapping[str, np.ndarray] | None = None,
 ) -> tuple[list[str], dict[str, np.ndarray]]:
     """The flags of each revolution, and which axes' features it loses.
 
@@ -338,8 +342,36 @@ def compute_flags(
         Per acceleration channel: True where that axis's features must not be
         used (a gap, NaN or clipped samples on it, or an odd period).
     """
-    flags, bad, _ = _flags(recording, revs, settings, period_history)
+    flags, bad, _ = _flags(recording, revs, settings, period_history, spikes)
     return flags, bad
+
+
+def despike_recording(recording: Recording) -> tuple[Recording, dict[str, np.ndarray]]:
+    """The recording with single-sample spikes repaired on every acceleration axis.
+
+    :func:`smarttire.signal.despike` on each axis; a spike of 100 g moves a
+    revolution's deflection by about 2 % and a tangential one can take the
+    place of a contact edge, so they are repaired before segmentation and
+    integration, and counted for the ``spike_<axis>`` flags.
+
+    Returns
+    -------
+    Recording
+        With the repaired channels (the same object when there were none).
+    dict of str to ndarray of bool
+        Where the spikes were, per acceleration channel that had any.
+    """
+    repaired: dict[str, np.ndarray] = {}
+    spikes: dict[str, np.ndarray] = {}
+    for name in ACCELERATION_CHANNELS:
+        if name in recording:
+            clean, where = despike(recording[name])
+            if where.any():
+                repaired[name], spikes[name] = clean, where
+    if not repaired:
+        return recording, spikes
+    step = f"despike: {sum(int(m.sum()) for m in spikes.values())} samples repaired"
+    return recording.with_channels(step, **repaired), spikes
 
 
 def _flags(
@@ -347,6 +379,7 @@ def _flags(
     revs: Revolutions,
     settings: FeatureSettings,
     period_history: np.ndarray | None,
+    spikes: Mapping[str, np.ndarray] | None = None,
 ) -> tuple[list[str], dict[str, np.ndarray], np.ndarray]:
     time = recording.time
     n_rev = revs.n_revolutions
@@ -375,6 +408,9 @@ def _flags(
         flag(n_nan > 0, f"{FLAG_NAN}_{axis}")
         sat = _saturation_counts(time, x, limit, revs.start, revs.stop)
         flag(sat > 0, f"{FLAG_SATURATION}_{axis}")
+        if spikes and name in spikes:  # repaired, so the features stand
+            n_spikes = _window_counts(time, spikes[name], revs.start, revs.stop)
+            flag(n_spikes > 0, f"{FLAG_SPIKE}_{axis}")
         bad[name] = revs.spans_gap | (n_nan > 0) | (sat > 0)
     # A patch missed or invented: the revolution's window is wrong, so is
     # every feature from it.
@@ -396,6 +432,7 @@ def compute_features(
     settings: FeatureSettings,
     rolling_circumference: float | None = None,
     period_history: np.ndarray | None = None,
+    spikes: Mapping[str, np.ndarray] | None = None,
 ) -> pd.DataFrame:
     """Per-revolution features of ``recording`` for the revolutions ``revs``.
 
@@ -415,6 +452,8 @@ def compute_features(
     period_history : ndarray, optional
         Periods of the revolutions before ``revs`` [s] (streaming), for the
         period check (:func:`period_flags`).
+    spikes : mapping, optional
+        Where :func:`despike_recording` repaired spikes, for the flags.
 
     Returns
     -------
@@ -422,7 +461,8 @@ def compute_features(
         One row per revolution (see the module docstring for the columns).
     """
     return pd.DataFrame(
-        feature_columns(recording, revs, settings, rolling_circumference, period_history)
+        feature_columns(recording, revs, settings, rolling_circumference, period_history,
+                        spikes)
     )
 
 
@@ -432,12 +472,13 @@ def feature_columns(
     settings: FeatureSettings,
     rolling_circumference: float | None = None,
     period_history: np.ndarray | None = None,
+    spikes: Mapping[str, np.ndarray] | None = None,
 ) -> dict[str, Any]:
     """:func:`compute_features` as plain columns (name → array), no DataFrame."""
     time = recording.time
     n_rev = revs.n_revolutions
     period = revs.period
-    flag_text, bad, no_edges = _flags(recording, revs, settings, period_history)
+    flag_text, bad, no_edges = _flags(recording, revs, settings, period_history, spikes)
     duration = revs.contact_duration
     duration = np.where(no_edges | bad["acc_tangential"], np.nan, duration)
 
@@ -540,12 +581,13 @@ def extract_features(
 ) -> pd.DataFrame:
     """Segment ``recording`` into revolutions and compute their features.
 
-    Convenience for :func:`segment_revolutions` followed by
-    :func:`compute_features`.
+    Convenience for :func:`despike_recording`, :func:`segment_revolutions`
+    and :func:`compute_features`.
     """
     settings = settings or FeatureSettings()
+    recording, spikes = despike_recording(recording)
     acc_t = recording.acc_tangential
     revs = segment_revolutions(
         recording.time, recording.acc_radial, acc_t, recording.sample_rate
     )
-    return compute_features(recording, revs, settings, rolling_circumference)
+    return compute_features(recording, revs, settings, rolling_circumference, spikes=spikes)

@@ -62,6 +62,7 @@ from smarttire.features import (
     FLAG_NO_EDGES,
     FLAG_PERIOD,
     FLAG_SATURATION,
+    FLAG_SPIKE,
     FeatureSettings,
     compute_flags,
 )
@@ -95,6 +96,9 @@ FLAG_BITS: dict[str, int] = {
     f"{FLAG_SATURATION}_radial": 1 << 6,
     f"{FLAG_SATURATION}_tangential": 1 << 7,
     f"{FLAG_SATURATION}_lateral": 1 << 8,
+    f"{FLAG_SPIKE}_radial": 1 << 9,
+    f"{FLAG_SPIKE}_tangential": 1 << 10,
+    f"{FLAG_SPIKE}_lateral": 1 << 11,
 }
 _NO_PRESSURE = 0xFFFF
 _NO_TEMPERATURE = -32768
@@ -308,14 +312,18 @@ class SensorNode(RevolutionStream):
         super().__init__(sample_rate, metadata, lateral)
 
     def _emit(
-        self, recording: Recording, revs: Revolutions, period_history: np.ndarray
+        self,
+        recording: Recording,
+        revs: Revolutions,
+        period_history: np.ndarray,
+        spikes: Mapping[str, np.ndarray],
     ) -> list[bytes]:
         s = self.settings
         feats = sensor_features(
             recording.time, recording.acc_radial, recording.acc_lateral, revs,
             s.n_points, s.n_drop, s.slope_fraction,
         )
-        flags, bad = compute_flags(recording, revs, s, period_history)
+        flags, bad = compute_flags(recording, revs, s, period_history, spikes)
         # The slope per metre rolled needs the speed along the road: the
         # vehicle knows it (circumference / period), so the sensor sends the
         # slope per second and the vehicle divides (see VehicleEstimator).

@@ -199,7 +199,8 @@ def level_horizon(time: np.ndarray, sample_rate: float, t_ref: float = 0.0) -> f
         and ids[-2] == ids[-1] - 1
         and previous_size >= 0.5 * LEVEL_BLOCK * sample_rate
     )
-    end = float(time[-1]) - 2.0 * SMOOTHING
+    # Look-ahead: the smoothing, and the spike filter's few samples.
+    end = float(time[-1]) - max(2.0 * SMOOTHING, 4.0 / sample_rate)
     return end if causal else min(end, float(time[first_of_last]))
 
 

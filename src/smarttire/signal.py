@@ -22,6 +22,7 @@ import numpy as np
 import scipy.signal
 
 __all__ = [
+    "despike",
     "double_integrate_highpass",
     "double_integrate_periodic",
     "highpass",
@@ -216,3 +217,80 @@ def double_integrate_highpass(
 
     acc = np.asarray(acc, dtype=np.float64)
     return filt(integrate(filt(integrate(filt(acc)))))
+
+
+def despike(
+    x: np.ndarray,
+    half_window: int = 3,
+    n_sigmas: float = 6.0,
+    floor: float = 5.0 * 9.80665,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Replace single-sample spikes by the median of their neighbourhood (Hampel filter).
+
+    A sample is a spike when it is further from the median of the
+    ``2·half_window + 1`` samples around it than ``n_sigmas`` robust standard
+    deviations of that window (1.4826 × its median absolute deviation), and
+    further than ``floor``. On the smooth stretches of a revolution the window
+    is quiet and a spike of a few g stands out; at the contact patch edges the
+    signal itself moves fast, the window's spread is large, and the edges are
+    left alone. Only samples with a jump of more than ``floor`` in and one
+    back out are examined, so the cost is two passes over the signal and a
+    little more.
+
+    Parameters
+    ----------
+    x : ndarray
+        Samples [m/s²] (NaN allowed: never a spike, never used as a median).
+    half_window : int
+        Samples on each side.
+    n_sigmas : float
+        Threshold in robust standard deviations.
+    floor : float
+        Smallest deviation that is a spike [m/s²] (default 5 g: a smaller one moves
+        the deflection by under 0.1 %).
+
+    Returns
+    -------
+    cleaned : ndarray
+        ``x`` with spikes replaced (a copy when any were found, else ``x``).
+    spikes : ndarray of bool
+        Where the spikes were.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> x = np.sin(np.arange(100) / 10.0)
+    >>> x[40] += 50.0
+    >>> clean, spikes = despike(x)
+    >>> np.flatnonzero(spikes).tolist(), bool(abs(clean[40] - np.sin(4.0)) < 0.05)
+    ([40], True)
+    """
+    x = np.asarray(x, dtype=np.float64)
+    n = x.size
+    spikes = np.zeros(n, dtype=bool)
+    if n < 2 * half_window + 1:
+        return x, spikes
+    # Candidates: a jump of more than ``floor`` into the sample and one back out
+    # of it, the shape of a one-sample spike (two cheap passes over the signal).
+    step = np.diff(x)
+    with np.errstate(invalid="ignore"):
+        up, down = step > floor, step < -floor
+    candidates = np.flatnonzero((up[:-1] & down[1:]) | (down[:-1] & up[1:])) + 1
+    candidates = candidates[(candidates >= half_window) & (candidates < n - half_window)]
+    if candidates.size == 0:
+        return x, spikes
+    offsets = np.r_[np.arange(-half_window, 0), np.arange(1, half_window + 1)]
+    around = x[candidates[:, None] + offsets[None, :]]  # the neighbours, not the sample
+    with np.errstate(invalid="ignore"):
+        median = np.nanmedian(around, axis=1) if np.isnan(around).any() else np.median(
+            around, axis=1
+        )
+        mad = np.median(np.abs(around - median[:, None]), axis=1)
+        deviation = np.abs(x[candidates] - median)
+        hit = (deviation > n_sigmas * 1.4826 * mad) & (deviation > floor)
+    if not hit.any():
+        return x, spikes
+    cleaned = x.copy()
+    cleaned[candidates[hit]] = median[hit]
+    spikes[candidates[hit]] = True
+    return cleaned, spikes

@@ -35,7 +35,7 @@ import pandas as pd
 
 from smarttire.errors import DataError
 from smarttire.estimation import RevolutionEstimator
-from smarttire.features import PERIOD_HISTORY, feature_columns
+from smarttire.features import PERIOD_HISTORY, despike_recording, feature_columns
 from smarttire.models.calibrated import CalibratedModel
 from smarttire.recording import CHANNEL_UNITS, Recording
 from smarttire.revolutions import (
@@ -373,9 +373,9 @@ class RevolutionStream:
         time = data["time"]
         self._last_processed = self._last_time
         self._next_check = math.inf
-        recording = Recording(data, self.sample_rate, self.metadata)
+        recording, spikes = despike_recording(Recording(data, self.sample_rate, self.metadata))
         revs = segment_revolutions(
-            time, data["acc_radial"], data["acc_tangential"], self.sample_rate
+            time, recording.acc_radial, recording.acc_tangential, self.sample_rate
         )
         horizon = math.inf if final else level_horizon(time, self.sample_rate)
         new = (revs.centre > self._last_centre + 0.5 / self.sample_rate) & (
@@ -391,7 +391,7 @@ class RevolutionStream:
         if new.any():
             chosen = revs.subset(new)
             history = np.array(self._periods[-PERIOD_HISTORY:], dtype=np.float64)
-            rows = self._emit(recording, chosen, history)
+            rows = self._emit(recording, chosen, history, spikes)
             self.n_revolutions += chosen.n_revolutions
             self._periods.extend(
                 float(p) for p in np.where(chosen.spans_gap, np.nan, chosen.period)
@@ -408,8 +408,14 @@ class RevolutionStream:
             self.reset_buffer()
         return rows
 
-    def _emit(self, recording: Recording, revs: Any, period_history: np.ndarray) -> list[Any]:
-        """What to give for the complete revolutions ``revs`` of the buffer."""
+    def _emit(
+        self,
+        recording: Recording,
+        revs: Any,
+        period_history: np.ndarray,
+        spikes: Mapping[str, np.ndarray],
+    ) -> list[Any]:
+        """What to give for the complete revolutions ``revs`` of the (despiked) buffer."""
         raise NotImplementedError
 
     def reset_buffer(self) -> None:
@@ -489,11 +495,15 @@ class StreamingEstimator(RevolutionStream):
         return self
 
     def _emit(
-        self, recording: Recording, revs: Any, period_history: np.ndarray
+        self,
+        recording: Recording,
+        revs: Any,
+        period_history: np.ndarray,
+        spikes: Mapping[str, np.ndarray],
     ) -> list[dict[str, Any]]:
         features = feature_columns(
             recording, revs, self.model.features, self.model.rolling_circumference,
-            period_history=period_history,
+            period_history=period_history, spikes=spikes,
         )
         columns = self._estimator.process_columns(features, self.lateral)
         columns["revolution"] = np.arange(self.n_revolutions,
