@@ -163,10 +163,20 @@ def _window_index(time: np.ndarray, start: np.ndarray, stop: np.ndarray):
 def _window_means(time: np.ndarray, x: np.ndarray, start: np.ndarray, stop: np.ndarray):
     """Mean of ``x`` over the samples in each ``[start, stop)`` [s] (NaN where
     empty, or where the window holds a NaN)."""
-    lo, hi = _window_index(time, start, stop)
+    return _means_at(x, *_window_index(time, start, stop))
+
+
+def _means_at(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Mean of ``x[lo[k]:hi[k]]`` for each k (NaN where empty)."""
     n = hi - lo
     with np.errstate(invalid="ignore", divide="ignore"):
         return np.where(n > 0, _window_sums(x, lo, hi) / n, np.nan)
+
+
+def _finite_or_zero(a: np.ndarray) -> np.ndarray:
+    """``a`` with NaN and ±inf as 0 (no copy when all are finite)."""
+    finite = np.isfinite(a)
+    return a if finite.all() else np.where(finite, a, 0.0)
 
 
 def _window_counts(time: np.ndarray, mask: np.ndarray, start: np.ndarray, stop: np.ndarray):
@@ -265,6 +275,13 @@ class AngleGrid:
         dt = time[i + 1] - time[i] if time.size > 1 else np.ones_like(flat)
         self._i = i
         self._w = np.clip((flat - time[i]) / dt, 0.0, 1.0)
+        # The drift windows around each start and stop (see profiles), found
+        # once for every channel.
+        w = DRIFT_WINDOW * revs.period
+        self._drift_windows = (
+            _window_index(time, revs.start - w, revs.start + w),
+            _window_index(time, revs.stop - w, revs.stop + w),
+        )
 
     def resample(self, x: np.ndarray) -> np.ndarray:
         """``x`` linearly interpolated onto the grid, one row per revolution."""
@@ -274,12 +291,10 @@ class AngleGrid:
 
     def displacement(self, acc: np.ndarray, n_drop: int) -> np.ndarray:
         """Displacement profile [m] of every revolution (see :func:`profiles`)."""
-        revs, time = self.revs, self.time
+        revs = self.revs
         acc_grid = self.resample(acc)
-        w = DRIFT_WINDOW * revs.period
-        at_start = _window_means(time, acc, revs.start - w, revs.start + w)
-        at_stop = _window_means(time, acc, revs.stop - w, revs.stop + w)
-        slope = np.nan_to_num((at_stop - at_start) / revs.period)
+        at_start, at_stop = (_means_at(acc, lo, hi) for lo, hi in self._drift_windows)
+        slope = _finite_or_zero((at_stop - at_start) / revs.period)
         acc_grid -= slope[:, None] * (self.t - revs.start[:, None])
         return double_integrate_periodic(acc_grid, revs.period, n_drop)
 
@@ -505,12 +520,12 @@ def feature_columns(
     radial_deflection = np.full(n_rev, np.nan)
     if grid is not None:
         radial_profile = grid.displacement(recording.acc_radial, settings.n_drop)
-        radial_deflection = _peak_value(np.nan_to_num(radial_profile), lo, hi, signed=False)
+        radial_deflection = _peak_value(_finite_or_zero(radial_profile), lo, hi, signed=False)
 
     lateral_deflection = np.full(n_rev, np.nan)
     lateral_slope = np.full(n_rev, np.nan)
     if recording.acc_lateral is not None and grid is not None:
-        lat = np.nan_to_num(grid.displacement(recording.acc_lateral, settings.n_drop))
+        lat = _finite_or_zero(grid.displacement(recording.acc_lateral, settings.n_drop))
         lateral_deflection = _peak_value(lat, lo, hi, signed=True)
         lateral_slope = _initial_slope(lat, revs, duration, speed, settings)
 
@@ -566,9 +581,10 @@ def _initial_slope(
     w = mask.astype(np.float64)
     nw = w.sum(axis=1)
     with np.errstate(invalid="ignore", divide="ignore"):
-        xm = (w * np.nan_to_num(x)).sum(axis=1) / nw
+        x = _finite_or_zero(x)
+        xm = (w * x).sum(axis=1) / nw
         ym = (w * lat).sum(axis=1) / nw
-        dx = np.nan_to_num(x) - xm[:, None]
+        dx = x - xm[:, None]
         dy = lat - ym[:, None]
         slope = (w * dx * dy).sum(axis=1) / (w * dx * dx).sum(axis=1)
     return np.where((nw >= 3) & np.isfinite(v[:, 0]), slope, np.nan)
