@@ -63,7 +63,8 @@ def drives(seed: int) -> dict[str, object]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seed", type=int, default=100, help="seed of the drives")
-    parser.add_argument("--out", type=Path, default=Path("."), help="folder of the outputs")
+    parser.add_argument("--out", type=Path, default=Path(__file__).parent / "results",
+                        help="folder of the outputs (default benchmarks/results, git-ignored)")
     args = parser.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
