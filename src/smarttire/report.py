@@ -314,6 +314,32 @@ def figure_revolution(recording: Recording, revolution: int | None = None,
 # -- Figures 5, 6, 9: campaign features against the conditions --------------------------
 
 
+def _against_load_and_pressure(table: pd.DataFrame, feature: str, head: str,
+                               ylabel: str) -> Figure:
+    """A feature [m, drawn in mm] against load, one line per pressure (Figures 5 and 9)."""
+    fig = _figure()
+    problem = _check_columns(table, [feature, "load", "pressure"])
+    if problem:
+        return _no_data(fig, head, problem)
+    means = _steady(condition_means(table, [feature]))
+    note = ""
+    if "tread_depth" in means:
+        tread = float(means["tread_depth"].max())
+        means = means[means["tread_depth"] == tread]
+        note = f" at tread depth {tread:g} mm"
+    ax = fig.add_subplot()
+    _lines_by(ax, means, "load", feature, "pressure", 1e-3, 1e3,
+              lambda p: f"{p:g} kPa ({p / PSI:.0f} psi)")
+    ax.set_xlabel("load [kN]")
+    ax.set_ylabel(ylabel)
+    ax.legend(title="inflation pressure")
+    _speed_note(ax, table)
+    ax.grid(alpha=0.3)
+    _lbf_axis(ax)
+    fig.suptitle(head + note, fontsize=11)
+    return fig
+
+
 def figure_contact_length_load(table: pd.DataFrame) -> Figure:
     """Contact patch length against load, one line per pressure (the paper's Figure 5).
 
@@ -330,28 +356,11 @@ def figure_contact_length_load(table: pd.DataFrame) -> Figure:
     matplotlib.figure.Figure
         Mean ± standard deviation over each condition's revolutions.
     """
-    fig = _figure()
-    head = "Figure 5 — contact patch length against load and inflation pressure"
-    problem = _check_columns(table, ["contact_length", "load", "pressure"])
-    if problem:
-        return _no_data(fig, head, problem)
-    means = _steady(condition_means(table, ["contact_length"]))
-    note = ""
-    if "tread_depth" in means:
-        tread = float(means["tread_depth"].max())
-        means = means[means["tread_depth"] == tread]
-        note = f" at tread depth {tread:g} mm"
-    ax = fig.add_subplot()
-    _lines_by(ax, means, "load", "contact_length", "pressure", 1e-3, 1e3,
-              lambda p: f"{p:g} kPa ({p / PSI:.0f} psi)")
-    ax.set_xlabel("load [kN]")
-    ax.set_ylabel("contact patch length [mm]")
-    ax.legend(title="inflation pressure")
-    _speed_note(ax, table)
-    ax.grid(alpha=0.3)
-    _lbf_axis(ax)
-    fig.suptitle(head + note, fontsize=11)
-    return fig
+    return _against_load_and_pressure(
+        table, "contact_length",
+        "Figure 5 — contact patch length against load and inflation pressure",
+        "contact patch length [mm]",
+    )
 
 
 def figure_contact_length_tread(table: pd.DataFrame) -> Figure:
@@ -404,28 +413,11 @@ def figure_deflection_load(table: pd.DataFrame) -> Figure:
     -------
     matplotlib.figure.Figure
     """
-    fig = _figure()
-    head = "Figure 9 — peak radial deflection against load and inflation pressure"
-    problem = _check_columns(table, ["radial_deflection", "load", "pressure"])
-    if problem:
-        return _no_data(fig, head, problem)
-    means = _steady(condition_means(table, ["radial_deflection"]))
-    note = ""
-    if "tread_depth" in means:
-        tread = float(means["tread_depth"].max())
-        means = means[means["tread_depth"] == tread]
-        note = f" at tread depth {tread:g} mm"
-    ax = fig.add_subplot()
-    _lines_by(ax, means, "load", "radial_deflection", "pressure", 1e-3, 1e3,
-              lambda p: f"{p:g} kPa ({p / PSI:.0f} psi)")
-    ax.set_xlabel("load [kN]")
-    ax.set_ylabel("peak radial deflection [mm]")
-    ax.legend(title="inflation pressure")
-    _speed_note(ax, table)
-    ax.grid(alpha=0.3)
-    _lbf_axis(ax)
-    fig.suptitle(head + note, fontsize=11)
-    return fig
+    return _against_load_and_pressure(
+        table, "radial_deflection",
+        "Figure 9 — peak radial deflection against load and inflation pressure",
+        "peak radial deflection [mm]",
+    )
 
 
 # -- Figure 10: the fitted model ------------------------------------------------------
