@@ -94,6 +94,24 @@ def format_module(path: str | os.PathLike[str]) -> FormatModule:
     return cast(FormatModule, importlib.import_module(name))
 
 
+def readable_format(path: Path) -> FormatModule:
+    """The format module for ``path``, once it is known to be a file that exists.
+
+    Raises
+    ------
+    DataError
+        If no format is registered for the extension.
+    FileNotFoundError, IsADirectoryError
+        If there is no such file, or it is a folder.
+    """
+    module = format_module(path)
+    if not path.exists():
+        raise FileNotFoundError(errno.ENOENT, "no such file", str(path))
+    if path.is_dir():
+        raise IsADirectoryError(errno.EISDIR, "is a directory, not a recording file", str(path))
+    return module
+
+
 def read(
     path: str | os.PathLike[str],
     channels: ChannelMap | str | os.PathLike[str] | None = None,
@@ -123,11 +141,7 @@ def read(
         If the file does not exist (other ``OSError`` if it cannot be read).
     """
     path = Path(path)
-    module = format_module(path)
-    if not path.exists():
-        raise FileNotFoundError(errno.ENOENT, "no such file", str(path))
-    if path.is_dir():
-        raise IsADirectoryError(errno.EISDIR, "is a directory, not a recording file", str(path))
+    module = readable_format(path)
     try:
         if channels is None:
             return module.read(path)

@@ -528,16 +528,10 @@ def open_source(path: str | os.PathLike[str]) -> Source:
     FileNotFoundError
         If it does not exist.
     """
-    import errno
-
-    from smarttire.io import format_module
+    from smarttire.io import readable_format
 
     path = Path(path)
-    module = format_module(path)
-    if not path.exists():
-        raise FileNotFoundError(errno.ENOENT, "no such file", str(path))
-    if path.is_dir():
-        raise IsADirectoryError(errno.EISDIR, "is a directory, not a recording file", str(path))
+    module = readable_format(path)
     try:
         opener = getattr(module, "open_source", None)
         if opener is not None:
