@@ -76,6 +76,16 @@ CONVERGENCE_TOLERANCE = 0.05
 #: slower tracker averages the road better on a straight road and lags more at
 #: load steps and transfers.
 LOAD_WALK = 0.02
+#: The bandwidths of the load tracker's multiple models [fraction of the mean
+#: load per √s]: random walks from a wheel whose load hardly moves (0.1 %/√s)
+#: to one whose load changes by tens of percent within a second (17 %/√s),
+#: a factor of about 5.5 apart. The data choose among them, revolution by
+#: revolution (:class:`~smarttire.estimators.multiple_model.MultipleModelTracker`);
+#: an empty tuple gives the single random walk :data:`LOAD_WALK`. The figures
+#: hardly depend on the grid (``benchmarks/worlds.py``): 3 models a decade
+#: apart or 6 models half a decade apart change the median load error by
+#: less than 0.05 percentage points.
+LOAD_BANDWIDTHS = (0.001, 0.0055, 0.03, 0.17)
 #: The tread depth's random walk [mm per √s]: wear is about 1 mm per 10 000 km.
 TREAD_WALK = 0.005
 
@@ -230,6 +240,7 @@ def calibrate(
     data: CampaignData | None = None,
     require_load: bool = True,
     load_walk: float = LOAD_WALK,
+    load_bandwidths: Iterable[float] = LOAD_BANDWIDTHS,
 ) -> CalibratedModel:
     """Fit every method a campaign supports and choose per quantity by cross-validation.
 
@@ -261,7 +272,11 @@ def calibrate(
         a model for ``estimate``; ``compare`` runs whatever fits).
     load_walk : float
         The quasi-static load's random walk [fraction of the mean load per
-        √s], the load tracker's process noise (:data:`LOAD_WALK`).
+        √s], the single-model load tracker's process noise (:data:`LOAD_WALK`),
+        used when ``load_bandwidths`` is empty.
+    load_bandwidths : iterable of float
+        The multiple-model load tracker's random walks [fraction of the mean
+        load per √s] (:data:`LOAD_BANDWIDTHS`); empty: one random walk.
 
     Returns
     -------
@@ -305,7 +320,10 @@ def calibrate(
     mean_load = float(np.nanmean(rd.column("load"))) if rd.has("load") else 1.0
     tread_range = _range(rd, "tread_depth")
     tracking = TrackingSettings(
-        load=TrackerSettings(process_noise=(load_walk * mean_load) ** 2),
+        load=TrackerSettings(
+            process_noise=(load_walk * mean_load) ** 2,
+            process_noises=tuple((float(b) * mean_load) ** 2 for b in load_bandwidths),
+        ),
         tread_depth=TrackerSettings(
             process_noise=TREAD_WALK**2, lower=0.0,
             upper=tread_range[1] if tread_range else float("inf"),

@@ -6,7 +6,10 @@ revolutions (a whole recording, or the few a stream has just completed) from
 
 1. asks each quantity's chosen method (the model file's ``chosen``) for this
    revolution's own measurement (:meth:`~smarttire.estimators.base.Estimator.measure`);
-2. tracks the load and the tread depth with the Kalman tracker
+2. tracks the load with the multiple-model tracker, whose bandwidth the
+   data choose (:class:`~smarttire.estimators.multiple_model.MultipleModelTracker`,
+   when the model's load settings list ``process_noises``, as ``calibrate``
+   writes them), and the tread depth with the Kalman tracker
    (:class:`~smarttire.estimators.tracking.KalmanTracker`), revolution by
    revolution: a revolution with a sensor fault never updates a tracker, an
    innovation outside the χ² gate is refused and flagged ``outlier_load``,
@@ -36,6 +39,7 @@ import numpy as np
 from smarttire.errors import MissingInputError
 from smarttire.estimators.base import Estimator, Measurement
 from smarttire.estimators.model import CalibratedModel
+from smarttire.estimators.multiple_model import make_tracker
 from smarttire.estimators.tracking import KalmanTracker
 from smarttire.features import WINDOW_CHANNELS, RevolutionData
 
@@ -141,10 +145,10 @@ class ModelRunner:
     def reset(self) -> ModelRunner:
         """Forget the trackers' history."""
         tracking = self.model.tracking
-        self.load_tracker = KalmanTracker(tracking.load)
+        self.load_tracker = make_tracker(tracking.load)
         # The load's noise prior is the chosen method's; the contact length's
         # load is far noisier, so its tracker learns its own.
-        self.contact_tracker = KalmanTracker(replace(tracking.load, measurement_noise=None))
+        self.contact_tracker = make_tracker(replace(tracking.load, measurement_noise=None))
         self.tread_tracker = KalmanTracker(self._tread_settings)
         self._last_time = math.nan
         self.n_outliers = 0

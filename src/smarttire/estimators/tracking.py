@@ -205,6 +205,14 @@ class TrackerSettings:
         σ of the state before the first measurement [unit]; needs an
         ``initial_value``. None: the first valid measurement initialises the
         state (no lag from a guessed start).
+    process_noises : tuple of float
+        Given (two or more), the quantity is tracked by a bank of random walks
+        with these spectral densities [unit²/s] whose mixture the data choose
+        (:class:`~smarttire.estimators.multiple_model.MultipleModelTracker`);
+        ``process_noise`` and ``rate`` are then not used. Empty: one model.
+    switch_rate : float
+        How often the multiple models' modes switch [1/s]: the expected time
+        in one bandwidth is about ``1/switch_rate``.
 
     Examples
     --------
@@ -226,6 +234,8 @@ class TrackerSettings:
     lower: float = -_INF
     upper: float = _INF
     initial_std: float | None = None
+    process_noises: tuple[float, ...] = ()
+    switch_rate: float = 0.5
 
     def __post_init__(self) -> None:
         def number(name: str, value: Any) -> float:
@@ -273,9 +283,26 @@ class TrackerSettings:
             if not 0.0 <= s0 < _INF:
                 raise ValueError(f"initial_std must be finite and >= 0 [unit] (or None), not {s0}")
 
+        if isinstance(self.process_noises, (str, bytes)) or not isinstance(
+                self.process_noises, (list, tuple)):
+            raise ValueError(
+                f"process_noises must be a list of numbers, not {self.process_noises!r}")
+        if any(isinstance(v, bool) or not isinstance(v, (int, float, np.number))
+               for v in self.process_noises):
+            raise ValueError(f"process_noises must be numbers, not {list(self.process_noises)!r}")
+        qs = tuple(float(v) for v in self.process_noises)
+        if len(qs) == 1 or len(qs) > 16 or not all(0.0 < v < _INF for v in qs):
+            raise ValueError("process_noises must be empty or 2 to 16 finite numbers > 0 "
+                             f"[unit²/s], not {list(qs)}")
+        object.__setattr__(self, "process_noises", qs)
+        rate = number("switch_rate", self.switch_rate)
+        if not 0.0 < rate < _INF:
+            raise ValueError(f"switch_rate must be finite and > 0 [1/s], not {rate}")
+
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict; infinite bounds, gate and threshold become None."""
         out = asdict(self)
+        out["process_noises"] = list(self.process_noises)
         for name in _SETTINGS_BOUNDS:
             if math.isinf(out[name]):
                 out[name] = None

@@ -1,0 +1,468 @@
+"""A tracker whose bandwidth the data choose: interacting multiple models.
+
+A fixed process noise is a fixed bandwidth, and no one bandwidth suits every
+drive: on a straight road the quasi-static load hardly moves and a long
+average is best; in a slalom or at a load step it moves within a second and
+any long average lags. :class:`MultipleModelTracker` runs a bank of random
+walks at bandwidths spread over two and a half decades (the model file's
+``process_noises``) and mixes them by how well each predicted the recent
+measurements: the interacting multiple-model (IMM) filter of Blom and
+Bar-Shalom [1]_. Nothing in it is fitted to a road: the bank spans from a
+wheel whose load is constant to one whose load changes by tens of percent
+within a second, and the data pick.
+
+* **Models.** Model ``j`` is ``x_k = x_{k-1} + w``, ``var w = q_j·dt``. Between
+  revolutions the modes switch as a Markov chain with rate ``switch_rate``
+  [1/s] (a switch probability ``1 - exp(-rate·dt)``, shared equally among the
+  other models), and the IMM mixes the states before each prediction.
+* **Measurement noise from differences** [2]_. The variance ``R`` is learned from
+  the measurements themselves, not from the filter's innovations (which
+  confound ``R`` with the process noise of whichever model is used): the
+  second difference ``d = z_k - 2 z_{k-1} + z_{k-2}`` of a random walk seen
+  through white noise has ``E d² ≈ R_k + 4 R_{k-1} + R_{k-2}`` when the walk
+  moves little between three revolutions (Gasser, Sroka and
+  Jennen-Steinmetz's estimator, exponentially forgotten with
+  ``noise_forgetting``). The noise is ``R_k = λ + r_k``: ``r_k`` the
+  estimator's own variance of the revolution when it has one (0 else), ``λ``
+  what the data add to it (a road's dynamic load, above all), learned as
+  ``(d² - r_k - 4 r_{k-1} - r_{k-2}) / 6``. Each ``d²`` is winsorised at
+  :data:`DIFFERENCE_CAP` times its expected value, so a step or an outlier
+  moves ``R`` little. The calibration's prior ``measurement_noise`` (without
+  own variances; with them, the prior is ``λ = 0``: they are right) counts as
+  ``noise_weight`` terms and is forgotten as the drive goes on; without one,
+  the first three measurements start it.
+* **Outliers** are refused by a χ² gate on the mixture's innovation, ``ν² >
+  gate²·S``, ``S`` the mixture's predicted variance plus ``R``: the state stays
+  as predicted. :data:`~smarttire.estimators.tracking.GATED_RUN` refusals in a
+  row on one side that agree with one another are a step larger than the
+  gate: every model restarts from their mean with variance ``R/n``, and the
+  revolution is marked ``step``. When refusals are sustained on both sides
+  (``R`` too small for these data: a rig's prior on a rough road), the
+  refused measurements enter the noise estimate, winsorised, so ``R`` grows
+  until they pass.
+* **Bounds.** Each model's value is clipped to ``[lower, upper]``.
+
+The reported ``std`` is the mixture's: ``√(Σ μ_j (P_j + (x_j - x̄)²))``.
+
+References
+----------
+.. [1] H. A. P. Blom, Y. Bar-Shalom, "The interacting multiple model algorithm
+   for systems with Markovian switching coefficients", *IEEE Trans. Automatic
+   Control* 33(8):780–783, 1988, doi:10.1109/9.1299.
+.. [2] T. Gasser, L. Sroka, C. Jennen-Steinmetz, "Residual variance and
+   residual pattern in nonlinear regression", *Biometrika* 73(3):625–633, 1986,
+   doi:10.1093/biomet/73.3.625.
+
+Examples
+--------
+A constant load, then a 20 % step: the tracker smooths the first stretch far
+more than a single fast random walk would, and follows the step:
+
+>>> import numpy as np
+>>> from smarttire.estimators.tracking import TrackerSettings
+>>> rng = np.random.default_rng(0)
+>>> truth = np.where(np.arange(400) < 200, 5000.0, 6000.0)
+>>> z = truth + 100.0 * rng.standard_normal(400)
+>>> s = TrackerSettings(process_noise=0.0, measurement_noise=100.0**2,
+...                     process_noises=(5.0**2, 30.0**2, 170.0**2, 1000.0**2))
+>>> out = MultipleModelTracker(s).run(z, dt=0.1)
+>>> bool(np.std(out.value[100:200] - 5000.0) < 30.0)
+True
+>>> bool(np.all(np.abs(out.value[206:] - 6000.0) < 300.0))
+True
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from smarttire.estimators.tracking import (
+    GATED_RUN,
+    KalmanTracker,
+    TrackerRun,
+    TrackerSettings,
+    TrackerStep,
+)
+
+__all__ = ["DIFFERENCE_CAP", "MultipleModelTracker", "make_tracker"]
+
+#: A second difference's square is winsorised at this multiple of its expected
+#: value (3σ: a bias below 1 % on Gaussian noise, a bounded pull from a step).
+DIFFERENCE_CAP = 9.0
+#: Forgetting of the short record of refusals (memory about 5 measurements) and
+#: the share above which refusals count as sustained (R too small).
+_RECENT = 0.8
+_SUSTAINED = 0.3
+#: Forgetting of the innovation statistics (memory about 100 measurements).
+_STAT_FORGETTING = 0.99
+_NAN = math.nan
+_TINY = 1e-300
+
+_STATE_KEYS = (
+    "x", "p", "mu", "lam_sum", "lam_weight", "noise_started", "hist", "run", "run_side",
+    "recent", "nis_sum", "nis_weight", "gate_sum", "gate_weight", "last_r",
+    "warm", "n_updates", "n_gated", "n_steps",
+)
+
+
+def make_tracker(settings: TrackerSettings) -> KalmanTracker | MultipleModelTracker:
+    """The tracker the settings describe: multiple models when they list
+    ``process_noises``, else the single adaptive :class:`KalmanTracker`."""
+    if settings.process_noises:
+        return MultipleModelTracker(settings)
+    return KalmanTracker(settings)
+
+
+class MultipleModelTracker:
+    """Interacting multiple-model tracker of one quantity (see the module docstring).
+
+    Parameters
+    ----------
+    settings : TrackerSettings
+        ``process_noises`` (at least two) gives the models; ``measurement_noise``,
+        ``noise_weight``, ``noise_forgetting``, ``gate``, ``lower``, ``upper`` and
+        ``switch_rate`` are used as their docstrings say. ``process_noise``,
+        ``rate``, the CUSUM settings and ``initial_std`` are not used.
+
+    Attributes
+    ----------
+    n_updates, n_gated, n_steps : int
+        Measurements taken, refused, and steps found.
+    """
+
+    def __init__(self, settings: TrackerSettings) -> None:
+        if not isinstance(settings, TrackerSettings):
+            raise ValueError(f"settings must be TrackerSettings, not {type(settings).__name__}")
+        if len(settings.process_noises) < 2:
+            raise ValueError("a multiple-model tracker needs at least two process_noises")
+        self.settings = settings
+        self._q = tuple(float(q) for q in settings.process_noises)
+        self._m = len(self._q)
+        self._rho = settings.noise_forgetting
+        self._gate2 = settings.gate * settings.gate
+        self._lo, self._hi = settings.lower, settings.upper
+        self._switch = settings.switch_rate
+        self.reset()
+
+    def reset(self) -> MultipleModelTracker:
+        """Forget everything but the settings (the noise prior included)."""
+        m = self._m
+        self._x = [_NAN] * m
+        self._p = [0.0] * m
+        self._mu = [1.0 / m] * m
+        # λ: R itself without per-revolution variances; with them, the factor
+        # on them. Its prior is set by the first measurement (_start_noise).
+        self._lam_sum = self._lam_weight = 0.0
+        self._noise_started = False
+        #: The last two measurements taken: (z, r) pairs, r = 0 without own variances.
+        self._hist: list[list[float]] = []
+        self._run: list[float] = []  # the latest refused measurements, on one side
+        self._run_side = 0
+        self._recent = 0.0
+        self._nis_sum = self._nis_weight = 0.0
+        self._gate_sum = self._gate_weight = 0.0
+        self._last_r = _NAN
+        #: Measurements before R is known (no prior): held as a running mean.
+        self._warm: list[float] = []
+        self.n_updates = self.n_gated = self.n_steps = 0
+        return self
+
+    # -- state ---------------------------------------------------------------------------
+    def get_state(self) -> dict[str, Any]:
+        """JSON-ready state; :meth:`set_state` resumes bit for bit."""
+
+        def clean(x: Any) -> Any:
+            if isinstance(x, float) and not math.isfinite(x):
+                return None
+            if isinstance(x, (list, tuple)):
+                return [clean(v) for v in x]
+            return x
+
+        state = {key: clean(getattr(self, key if key.startswith("n_") else "_" + key))
+                 for key in _STATE_KEYS}
+        state["kind"] = "multiple_model"
+        state["models"] = self._m
+        return state
+
+    def set_state(self, state: Mapping[str, Any]) -> MultipleModelTracker:
+        """Restore :meth:`get_state` (of a tracker with the same settings)."""
+        missing = [key for key in (*_STATE_KEYS, "models") if key not in state]
+        if missing or state.get("kind") != "multiple_model":
+            raise ValueError("not the state of a multiple-model tracker"
+                             + (f" (lacks {', '.join(missing)})" if missing else ""))
+        if int(state["models"]) != self._m:
+            raise ValueError(f"tracker state has {state['models']} models, the settings {self._m}")
+
+        def num(x: Any) -> float:
+            return _NAN if x is None else float(x)
+
+        def vector(key: str) -> list[float]:
+            values = [num(v) for v in state[key]]
+            if len(values) != self._m:
+                raise ValueError(f"tracker state: {key} must hold {self._m} numbers")
+            return values
+
+        self._x, self._p, self._mu = vector("x"), vector("p"), vector("mu")
+        self._hist = [[num(z), num(r)] for z, r in state["hist"]][-2:]
+        self._run = [num(v) for v in state["run"]][-GATED_RUN:]
+        for key in ("lam_sum", "lam_weight", "recent", "nis_sum", "nis_weight",
+                    "gate_sum", "gate_weight", "last_r"):
+            setattr(self, "_" + key, num(state[key]))
+        self._run_side = int(state["run_side"])
+        self._noise_started = bool(state["noise_started"])
+        self._warm = [num(v) for v in state["warm"]]
+        self.n_updates = int(state["n_updates"])
+        self.n_gated = int(state["n_gated"])
+        self.n_steps = int(state["n_steps"])
+        return self
+
+    # -- properties ----------------------------------------------------------------------
+    @property
+    def value(self) -> float:
+        """The mixture's value [unit] (NaN before any measurement)."""
+        if self._warm:
+            return sum(self._warm) / len(self._warm)
+        if self._x[0] != self._x[0]:
+            return _NAN
+        return sum(m * x for m, x in zip(self._mu, self._x, strict=True))
+
+    @property
+    def std(self) -> float:
+        """The mixture's σ [unit] (NaN while unknown)."""
+        if self._warm or self._x[0] != self._x[0]:
+            return _NAN
+        return math.sqrt(self._variance(self.value))
+
+    @property
+    def mode_probabilities(self) -> tuple[float, ...]:
+        """Each model's probability, in the order of ``process_noises``."""
+        return tuple(self._mu)
+
+    @property
+    def measurement_std(self) -> float:
+        """``√R`` of the latest measurement [unit] (NaN while unknown)."""
+        return math.sqrt(self._last_r) if self._last_r == self._last_r else _NAN
+
+    @property
+    def gated_fraction(self) -> float:
+        """Fraction of the valid measurements refused since the start (0 before any)."""
+        n = self.n_updates + self.n_gated
+        return self.n_gated / n if n else 0.0
+
+    @property
+    def recent_gated_fraction(self) -> float:
+        """Fraction refused of about the last 100 valid measurements (NaN before any)."""
+        return self._gate_sum / self._gate_weight if self._gate_weight else _NAN
+
+    @property
+    def nis_mean(self) -> float:
+        """Mean ``ν²/S`` of about the last 100 accepted measurements (1 when the model fits)."""
+        return self._nis_sum / self._nis_weight if self._nis_weight else _NAN
+
+    # -- update --------------------------------------------------------------------------
+    def update(self, z: float, dt: float, r: float | None = None,
+               valid: bool = True) -> TrackerStep:
+        """One revolution: mix, predict over ``dt``, then take ``z`` unless refused.
+
+        ``r``, the measurement's own variance [unit²] if the estimator has one
+        (give it on every revolution or on none); ``valid`` False for a
+        revolution with a sensor fault (predict only). As
+        :meth:`KalmanTracker.update`.
+        """
+        return TrackerStep(*self._update(float(z), float(dt), r, bool(valid)))
+
+    def run(self, z: Any, dt: Any, r: Any = None, valid: Any = None) -> TrackerRun:
+        """:meth:`update` over arrays, continuing the state."""
+        zs = np.asarray(z, dtype=np.float64)
+        if zs.ndim != 1:
+            raise ValueError(f"z must be one-dimensional, not of shape {zs.shape}")
+        n = zs.shape[0]
+        dts = np.broadcast_to(np.asarray(dt, dtype=np.float64), (n,))
+        if n and not (np.all(dts > 0.0) and np.all(np.isfinite(dts))):
+            raise ValueError("dt must be finite and > 0 [s] on every revolution")
+        rs: list[Any] = [None] * n
+        if r is not None:
+            rs = np.broadcast_to(np.asarray(r, dtype=np.float64), (n,)).tolist()
+        vs: list[Any] = [True] * n
+        if valid is not None:
+            vs = np.broadcast_to(np.asarray(valid, dtype=bool), (n,)).tolist()
+        rows = [self._update(zi, di, ri, vi)
+                for zi, di, ri, vi in zip(zs.tolist(), dts.tolist(), rs, vs, strict=True)]
+        out = np.array(rows, dtype=np.float64).reshape(-1, 6)
+        return TrackerRun(value=out[:, 0], std=out[:, 1], measurement_std=out[:, 2],
+                          innovation=out[:, 3], gated=out[:, 4] != 0.0, step=out[:, 5] != 0.0)
+
+    # -- internals -----------------------------------------------------------------------
+    def _variance(self, mean: float) -> float:
+        return sum(m * (p + (x - mean) ** 2)
+                   for m, p, x in zip(self._mu, self._p, self._x, strict=True))
+
+    def _bound(self, x: float) -> float:
+        return min(max(x, self._lo), self._hi)
+
+    def _start_noise(self, has_own: bool) -> None:
+        """The noise prior, at the first measurement: with the estimator's own
+        variances, that they are right (λ = 0); else the calibration's R₀, if any."""
+        self._noise_started = True
+        w0 = self.settings.noise_weight
+        prior = 0.0 if has_own else self.settings.measurement_noise
+        if prior is not None:
+            self._lam_sum, self._lam_weight = w0 * prior, w0
+
+    def _noise(self, r: float) -> float:
+        """R of a measurement with own variance r (0 without one); NaN while unknown."""
+        if self._lam_weight <= 0.0:
+            return _NAN
+        return max(max(self._lam_sum / self._lam_weight, 0.0) + r, _TINY)
+
+    def _learn_noise(self, z: float, r: float, cap: bool = True) -> None:
+        """Add the measurement to the difference estimate of R (or λ)."""
+        hist = self._hist
+        if len(hist) == 2:
+            (z0, r0), (z1, r1) = hist
+            d = z - 2.0 * z1 + z0
+            own = r + 4.0 * r1 + r0
+            d2 = d * d
+            if cap and self._lam_weight > 0.0:
+                lam = max(self._lam_sum / self._lam_weight, 0.0)
+                d2 = min(d2, DIFFERENCE_CAP * (6.0 * lam + own))
+            term = (d2 - own) / 6.0
+            rho = self._rho
+            self._lam_sum = rho * self._lam_sum + term
+            self._lam_weight = rho * self._lam_weight + 1.0
+            hist.pop(0)
+        hist.append([z, r])
+
+    def _mix_predict(self, dt: float) -> None:
+        m, mu, x, p = self._m, self._mu, self._x, self._p
+        switch = 1.0 - math.exp(-self._switch * dt) if m > 1 else 0.0
+        stay, move = 1.0 - switch, switch / (m - 1)
+        total = sum(mu)
+        new_mu, new_x, new_p = [], [], []
+        for j in range(m):
+            c = sum(mu[i] * (stay if i == j else move) for i in range(m)) / total
+            c = max(c, _TINY)
+            w = [mu[i] * (stay if i == j else move) / total / c for i in range(m)]
+            xj = sum(w[i] * x[i] for i in range(m))
+            pj = sum(w[i] * (p[i] + (x[i] - xj) ** 2) for i in range(m))
+            new_mu.append(c)
+            new_x.append(xj)
+            new_p.append(pj + self._q[j] * dt)
+        self._mu, self._x, self._p = new_mu, new_x, new_p
+
+    def _start(self, value: float, variance: float) -> None:
+        m = self._m
+        self._x = [self._bound(value)] * m
+        self._p = [variance] * m
+        self._mu = [1.0 / m] * m
+
+    def _update(self, z: float, dt: float, r: float | None,
+                valid: bool) -> tuple[float, float, float, float, bool, bool]:
+        own = 0.0
+        if r is not None:
+            own = float(r)
+            if not (own > 0.0 and math.isfinite(own)):
+                valid = False
+        measured = valid and math.isfinite(z)
+        if measured and not self._noise_started:
+            self._start_noise(r is not None)
+        if self._x[0] != self._x[0]:
+            return self._before_start(z, own, measured)
+        self._mix_predict(dt)
+        if not measured:
+            return self._output(_NAN, False, False)
+        rr = self._noise(own)
+        self._last_r = rr
+        mean = sum(m * x for m, x in zip(self._mu, self._x, strict=True))
+        nu = z - mean
+        nis = nu * nu / (self._variance(mean) + rr)
+        # An outlier is a measurement that no model finds plausible: a step
+        # that the fastest model can follow is not refused.
+        gated = nis > self._gate2 and all(
+            (z - x) ** 2 > self._gate2 * (p + rr)
+            for x, p in zip(self._x, self._p, strict=True))
+        self._gate_sum = _STAT_FORGETTING * self._gate_sum + float(gated)
+        self._gate_weight = _STAT_FORGETTING * self._gate_weight + 1.0
+        self._recent = _RECENT * self._recent + (1.0 - _RECENT) * float(gated)
+        if gated:
+            return self._refused(z, own, nu, rr)
+        self._run, self._run_side = [], 0
+        self._nis_sum = _STAT_FORGETTING * self._nis_sum + nis
+        self._nis_weight = _STAT_FORGETTING * self._nis_weight + 1.0
+        self._take(z, rr)
+        self._learn_noise(z, own)
+        self.n_updates += 1
+        return self._output(nu, False, False)
+
+    def _take(self, z: float, rr: float) -> None:
+        """Each model's Kalman update and the modes' likelihoods."""
+        logs = []
+        for j in range(self._m):
+            sj = self._p[j] + rr
+            nu = z - self._x[j]
+            logs.append(-0.5 * (nu * nu / sj + math.log(sj)))
+            k = self._p[j] / sj
+            self._x[j] = self._bound(self._x[j] + k * nu)
+            self._p[j] = max(self._p[j] * (1.0 - k), _TINY)
+        top = max(logs)
+        weights = [mu * math.exp(lg - top) for mu, lg in zip(self._mu, logs, strict=True)]
+        total = sum(weights)
+        self._mu = [w / total for w in weights]
+
+    def _refused(self, z: float, own: float, nu: float,
+                 rr: float) -> tuple[float, float, float, float, bool, bool]:
+        self.n_gated += 1
+        side = 1 if nu > 0 else -1
+        if side != self._run_side:
+            self._run, self._run_side = [], side
+        self._run = [*self._run, z][-GATED_RUN:]
+        if self._recent > _SUSTAINED:
+            # Refusals on both sides, sustained: R is too small for these data.
+            self._learn_noise(z, own)
+        run = self._run
+        if len(run) >= GATED_RUN:
+            n = len(run)
+            mean = sum(run) / n
+            spread = sum((v - mean) ** 2 for v in run) / n
+            if spread <= self._gate2 * rr:  # the run agrees with itself: a step
+                self._start(mean, rr / n)
+                self._hist = []
+                self._run, self._run_side = [], 0
+                self.n_steps += 1
+                return self._output(nu, True, True)
+        return self._output(nu, True, False)
+
+    def _before_start(self, z: float, own: float,
+                      measured: bool) -> tuple[float, float, float, float, bool, bool]:
+        """Until the state starts: with a noise prior, the first measurement
+        starts it; without, the first three (which also give R)."""
+        if not measured:
+            if self._warm:
+                return (self.value, _NAN, _NAN, _NAN, False, False)
+            return (_NAN, _NAN, _NAN, _NAN, False, False)
+        self.n_updates += 1
+        if self._lam_weight > 0.0:
+            rr = self._noise(own)
+            self._last_r = rr
+            self._start(z, rr)
+            self._learn_noise(z, own)
+            return self._output(_NAN, False, False)
+        self._warm.append(z)
+        self._learn_noise(z, own, cap=False)
+        if len(self._warm) < 3:
+            return (self.value, _NAN, _NAN, _NAN, False, False)
+        rr = self._noise(own)
+        self._last_r = rr
+        mean = sum(self._warm) / len(self._warm)
+        self._warm = []
+        self._start(mean, rr / 3.0)
+        return self._output(_NAN, False, False)
+
+    def _output(self, nu: float, gated: bool,
+                step: bool) -> tuple[float, float, float, float, bool, bool]:
+        mean = sum(m * x for m, x in zip(self._mu, self._x, strict=True))
+        return (mean, math.sqrt(self._variance(mean)), self.measurement_std, nu, gated, step)
