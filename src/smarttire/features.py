@@ -725,8 +725,9 @@ def sound_revolutions(flags: Any) -> np.ndarray:
 
 
 def faulty_revolutions(flags: Any) -> np.ndarray:
-    """True per revolution with a sensor fault (:data:`FAULT_FLAGS`): such a
-    revolution never updates a tracker.
+    """True per revolution with a sensor fault (:data:`FAULT_FLAGS`). An
+    unsound or spiked one never updates a tracker; a NaN or saturated axis
+    withholds the measurements read from it.
 
     >>> faulty_revolutions(["", "spike_radial", "out_of_range"]).tolist()
     [False, True, False]

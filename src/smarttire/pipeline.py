@@ -412,6 +412,8 @@ _FLAG_CAUSES = {
                     "angle)",
     "outlier": "the load tracker refused most measurements: the model may not fit this "
                "tyre or sensor",
+    "fallback": "the chosen load method's sensor axis was lost on them (NaN or saturated), "
+                "and a method on another axis measured the load",
 }
 
 
@@ -428,7 +430,10 @@ def flag_warning(flags: Sequence[str], recording: Recording) -> str | None:
             counts[item] = counts.get(item, 0) + 1
     if not counts:
         return None
-    flag, count = max(counts.items(), key=lambda kv: kv[1])
+    # On a tie the cause comes before its consequence (saturation before fallback).
+    order = list(_FLAG_CAUSES)
+    flag, count = max(counts.items(), key=lambda kv: (
+        kv[1], -order.index(kv[0]) if kv[0] in order else -len(order)))
     if count <= n / 2:
         return None
     cause = _FLAG_CAUSES.get(flag, "")

@@ -83,3 +83,46 @@ def small_model_faults(small_model):
     rec = simulate_drive("straight", seed=32, duration=8.0)
     return small_model, front_end(rec, small_model.features, small_model.window,
                                   small_model.rolling_circumference)
+
+
+def test_fallbacks_read_none_of_the_axis_they_stand_in_for(small_model):
+    from smarttire.estimators.runner import method_axes
+
+    runner = ModelRunner(small_model)
+    chosen = small_model.methods[runner.chosen["load"]]
+    assert runner.fallbacks, "a campaign with three axes has a load method on each"
+    cv = {n: s["cv_error_mean"] for n, s in small_model.selection.items()}
+    for axis in method_axes(chosen):
+        others = [n for n, m in small_model.methods.items()
+                  if m.quantity == "load" and n != runner.chosen["load"]
+                  and axis not in method_axes(m) and m.depends_on in (None, "tread_depth")]
+        best = min(others, key=cv.__getitem__)
+        assert best in runner.fallbacks
+        assert axis not in method_axes(small_model.methods[best])
+
+
+def test_a_clipping_radial_axis_falls_back_instead_of_holding(small_model):
+    # A sensor part whose range is below the patch-edge peaks at speed: the
+    # radial axis clips in the fast middle of a speed ramp, where braking moves
+    # the load. The chosen load method reads the radial axis, so a fallback
+    # measures there and the load follows instead of holding.
+    rec = simulate_drive("speed-ramp", seed=12, duration=10.0)
+    limit = 450.0 * 9.80665
+    channels = dict(rec.channels)
+    channels["acc_radial"] = np.clip(channels["acc_radial"], -limit, limit)
+    meta = {**rec.metadata, "sensor": {**rec.metadata["sensor"], "range": 450.0}}
+    table = estimate(Recording(channels, rec.sample_rate, meta), small_model).table
+    flags = table["flags"].astype(str)
+    clipped = flags.str.contains("saturation_radial").to_numpy()
+    assert 10 < clipped.sum() < len(table) - 10
+    fell_back = flags.str.contains("fallback_load").to_numpy()
+    assert fell_back[clipped].mean() > 0.9 and not fell_back[~clipped].any()
+    truth = np.interp(table["time"], rec.time, rec["load"])
+    load = table["load"].to_numpy()
+    first = int(np.flatnonzero(clipped)[0])
+    held = np.abs(load[first - 1] / truth[clipped] - 1.0).mean()
+    assert np.abs(load[clipped] / truth[clipped] - 1.0).mean() < held
+    # The tread depth, a slow state, learns nothing from the fallback's load.
+    tread = table["tread_depth"].to_numpy()
+    stretch = slice(first, first + int(clipped[first:].argmin() or clipped[first:].size))
+    assert np.allclose(tread[stretch], tread[first], equal_nan=True)

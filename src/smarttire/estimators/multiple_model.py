@@ -28,9 +28,10 @@ within a second, and the data pick.
   ``(d² - r_k - 4 r_{k-1} - r_{k-2}) / 6``. Each ``d²`` is winsorised at
   :data:`DIFFERENCE_CAP` times its expected value, so a step or an outlier
   moves ``R`` little. The calibration's prior ``measurement_noise`` (without
-  own variances; with them, the prior is ``λ = 0``: they are right) counts as
-  ``noise_weight`` terms and is forgotten as the drive goes on; without one,
-  the first three measurements start it.
+  one, and with own variances, the prior is ``λ = 0``: they are right) counts
+  as ``noise_weight`` terms and is forgotten as the drive goes on; with
+  neither, the first three measurements start it. A revolution may come
+  without ``r`` when others have one: its ``r`` is 0.
 * **Outliers** are refused by a χ² gate on the mixture's innovation, ``ν² >
   gate²·S``, ``S`` the mixture's predicted variance plus ``R``: the state stays
   as predicted. :data:`~smarttire.estimators.tracking.GATED_RUN` refusals in a
@@ -305,11 +306,14 @@ class MultipleModelTracker:
         return min(max(x, self._lo), self._hi)
 
     def _start_noise(self, has_own: bool) -> None:
-        """The noise prior, at the first measurement: with the estimator's own
-        variances, that they are right (λ = 0); else the calibration's R₀, if any."""
+        """The noise prior, at the first measurement: the calibration's R₀ if
+        there is one; else, with the estimator's own variances, that they are
+        right (λ = 0); else none (the first three measurements start it)."""
         self._noise_started = True
         w0 = self.settings.noise_weight
-        prior = 0.0 if has_own else self.settings.measurement_noise
+        prior = self.settings.measurement_noise
+        if prior is None and has_own:
+            prior = 0.0
         if prior is not None:
             self._lam_sum, self._lam_weight = w0 * prior, w0
 

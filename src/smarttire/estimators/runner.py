@@ -11,8 +11,11 @@ revolutions (a whole recording, or the few a stream has just completed) from
    when the model's load settings list ``process_noises``, as ``calibrate``
    writes them), and the tread depth with the Kalman tracker
    (:class:`~smarttire.estimators.tracking.KalmanTracker`), revolution by
-   revolution: a revolution with a sensor fault never updates a tracker, an
-   innovation outside the χ² gate is refused and flagged ``outlier_load``,
+   revolution: an unsound or spiked revolution never updates a tracker, a
+   NaN or saturated axis withholds the measurements read from it (the load
+   then comes from the best fallback method on the other axes, flagged
+   ``fallback_load``), an innovation outside the χ² gate is refused and
+   flagged ``outlier_load``,
    and the tread depth is bounded to [0, new depth]. Where a method's
    measurement depends on another tracked quantity (the tread depth on the
    load, a wear-corrected load on the tread depth), the tracked value is fed
@@ -39,9 +42,9 @@ import numpy as np
 from smarttire.errors import MissingInputError
 from smarttire.estimators.base import Estimator, Measurement
 from smarttire.estimators.model import CalibratedModel
-from smarttire.estimators.multiple_model import make_tracker
+from smarttire.estimators.multiple_model import MultipleModelTracker, make_tracker
 from smarttire.estimators.tracking import KalmanTracker
-from smarttire.features import WINDOW_CHANNELS, RevolutionData
+from smarttire.features import FLAG_SPIKE, WINDOW_CHANNELS, RevolutionData, sound_revolutions
 
 __all__ = ["ESTIMATE_COLUMNS", "EXTRA_COLUMNS", "ModelRunner"]
 
@@ -83,6 +86,32 @@ MAX_CORRELATION = 0.95
 FLAG_OUTLIER = "outlier"
 #: Flag of a revolution whose input or estimate is outside the campaign's range.
 FLAG_OUT_OF_RANGE = "out_of_range"
+#: Flag of a revolution measured by a fallback method (``fallback_load``): the
+#: chosen method's axis was lost (NaN or saturated) on it.
+FLAG_FALLBACK = "fallback"
+#: The sensor axis each method input comes from. The contact edges, hence the
+#: contact duration and length, are found on the tangential axis.
+INPUT_AXES = {
+    "acc_radial": "radial", "radial_deflection": "radial",
+    "acc_tangential": "tangential", "contact_length": "tangential",
+    "contact_duration": "tangential", "contact_fraction": "tangential",
+    "acc_lateral": "lateral", "lateral_deflection": "lateral", "lateral_slope": "lateral",
+    "acc_radial_shoulder_left": "radial_shoulder_left",
+    "acc_radial_shoulder_right": "radial_shoulder_right",
+}
+#: A method's mean absolute error [%] to its σ (Gaussian errors: √(π/2)).
+_MEAN_ABS_TO_STD = math.sqrt(math.pi / 2.0)
+
+
+def method_axes(method: Estimator) -> set[str]:
+    """The sensor axes ``method`` reads (:data:`INPUT_AXES`)."""
+    return {INPUT_AXES[name] for name in method.required_inputs() if name in INPUT_AXES}
+
+
+def _spiked(flags: list[str]) -> np.ndarray:
+    prefix = FLAG_SPIKE + "_"
+    return np.array([bool(f) and any(item.startswith(prefix) for item in f.split(","))
+                     for f in flags], dtype=bool)
 
 
 def _out_of_range(values: np.ndarray, rng: Any, margin: float) -> np.ndarray:
@@ -133,6 +162,10 @@ class ModelRunner:
         self._tread_settings = replace(tracking.tread_depth, upper=upper)
         needed = {i for name in set(self.chosen.values())
                   for i in model.methods[name].required_inputs()}
+        #: Load methods that take over, in this order, on a revolution where the
+        #: chosen one's axis was lost (:meth:`load_fallbacks`).
+        self.fallbacks = self.load_fallbacks()
+        needed |= {i for name in self.fallbacks for i in model.methods[name].required_inputs()}
         #: The windows of signal the chosen methods read (for the front end).
         self.window_channels = tuple(c for c in WINDOW_CHANNELS if c in needed)
         self.reset()
@@ -141,6 +174,72 @@ class ModelRunner:
     def _method(self, output: str) -> Any:
         name = self.chosen.get(output)
         return self.model.methods.get(name) if name else None
+
+    def _cv_error(self, name: str) -> float:
+        score = self.model.selection.get(name, {}) if isinstance(self.model.selection,
+                                                                 dict) else {}
+        value = score.get("cv_error_mean") if isinstance(score, dict) else None
+        return float(value) if isinstance(value, (int, float)) and value == value else math.inf
+
+    def load_fallbacks(self) -> tuple[str, ...]:
+        """For each sensor axis the chosen load method reads, the fitted load
+        method with the smallest cross-validated error that does not read it.
+
+        A sensor whose radial axis clips at speed (its range below the
+        patch-edge peaks) loses every radial feature on those revolutions; a
+        method on the tangential axis still measures there, and the tracker
+        takes its measurement with the larger noise its cross-validation
+        showed, rather than holding the load for as long as the clipping lasts.
+        """
+        chosen = self._method("load")
+        if chosen is None:
+            return ()
+        name = self.chosen["load"]
+        tread = "tread_depth" in self.chosen
+        candidates = sorted(
+            (n for n, m in self.model.methods.items()
+             if n != name and m.quantity == "load"
+             and (m.depends_on is None or (m.depends_on == "tread_depth" and tread))
+             and math.isfinite(self._cv_error(n))),
+            key=self._cv_error)
+        out: list[str] = []
+        for axis in sorted(method_axes(chosen)):
+            for n in candidates:
+                if axis not in method_axes(self.model.methods[n]):
+                    if n not in out:
+                        out.append(n)
+                    break
+        return tuple(out)
+
+    def _with_fallbacks(self, load_m: Any, data: RevolutionData,
+                        sound: np.ndarray) -> tuple[Any, np.ndarray, np.ndarray]:
+        """The load measurement with the fallbacks' where the chosen one is
+        missing on a sound revolution; the mask of those, and their extra
+        variance [relative²] over the chosen method's (from the CV errors)."""
+        n = len(data)
+        used = np.zeros(n, dtype=bool)
+        extra = np.zeros(n)
+        if load_m is None or not self.fallbacks:
+            return load_m, used, extra
+        missing = sound & ~np.isfinite(load_m.value)
+        if not missing.any():
+            return load_m, used, extra
+        value, slope, std = load_m.value.copy(), load_m.slope.copy(), load_m.std.copy()
+        base_cv = self._cv_error(self.chosen["load"])
+        for name in self.fallbacks:
+            method = self.model.methods[name]
+            try:
+                fb = method.measure(data)
+            except MissingInputError:
+                continue
+            take = missing & ~used & np.isfinite(fb.value)
+            value[take], slope[take], std[take] = fb.value[take], fb.slope[take], fb.std[take]
+            cv = self._cv_error(name)
+            base = base_cv if math.isfinite(base_cv) else 0.0
+            extra[take] = max((_MEAN_ABS_TO_STD * cv / 100.0) ** 2
+                              - (_MEAN_ABS_TO_STD * base / 100.0) ** 2, 0.0)
+            used |= take
+        return Measurement(value, slope, std), used, extra
 
     def reset(self) -> ModelRunner:
         """Forget the trackers' history."""
@@ -219,14 +318,20 @@ class ModelRunner:
             return {name: out[name] for name in (*ESTIMATE_COLUMNS, *EXTRA_COLUMNS)}
         time, period = data.column("time"), data.column("period")
         dt = self._dt(time, period)
-        valid = ~data.faulty()
+        # A revolution whose window is wrong, or whose signal was repaired,
+        # updates no tracker. A NaN or saturated axis withholds only the
+        # measurements that read it (their features are NaN): the others stand.
+        sound = sound_revolutions(flags)
+        valid = sound & ~_spiked(flags)
         if model.rolling_circumference:
             out["speed_from_period"] = model.rolling_circumference / period
 
         load_m = self._measure("load", data)
+        load_m, fallback, extra = self._with_fallbacks(load_m, data, valid)
         tread_m = self._measure("tread_depth", data)  # affine in the load, given below
-        tracked = self._track_load_tread(load_m, tread_m, dt, valid)
+        tracked = self._track_load_tread(load_m, tread_m, dt, valid, extra, fallback)
         out.update(tracked["columns"])
+        _add_flag(flags, fallback, f"{FLAG_FALLBACK}_load")
         _add_flag(flags, tracked["gated"], f"{FLAG_OUTLIER}_load")
 
         cl_m = self._measure("load_contact_length", data)
@@ -255,9 +360,12 @@ class ModelRunner:
         return {name: out[name] for name in (*ESTIMATE_COLUMNS, *EXTRA_COLUMNS)}
 
     def _track_load_tread(self, load_m: Any, tread_m: Any, dt: np.ndarray,
-                          valid: np.ndarray) -> dict[str, Any]:
+                          valid: np.ndarray, extra: np.ndarray | None = None,
+                          fallback: np.ndarray | None = None) -> dict[str, Any]:
         """The load and tread depth trackers, revolution by revolution, coupled
-        where a measurement depends on the other's tracked value."""
+        where a measurement depends on the other's tracked value. The tread
+        depth, a slow state, learns only from clean revolutions: not from one
+        whose load came from a fallback method."""
         n = dt.size
         cols = {name: np.full(n, np.nan) for name in
                 ("load", "load_std", "load_revolution", "load_revolution_std",
@@ -271,6 +379,9 @@ class ModelRunner:
         # are better; a constant calibration residual would not, and on the
         # road it is too small (the rig has no road): the tracker learns R.
         lr = (load_m.std**2).tolist() if self._own_std("load") else [math.nan] * n
+        # A fallback's larger noise, for the multiple-model tracker (R = λ + r).
+        add = (extra.tolist() if extra is not None and extra.any()
+               and isinstance(self.load_tracker, MultipleModelTracker) else None)
         use_tread = tread_m is not None
         ta = tread_m.value.tolist() if use_tread else []
         tb = tread_m.slope.tolist() if use_tread else []
@@ -284,6 +395,7 @@ class ModelRunner:
             tread_init = math.nan
         load_tracker, tread_tracker = self.load_tracker, self.tread_tracker
         dts, ok = dt.tolist(), valid.tolist()
+        clean = (valid & ~fallback).tolist() if fallback is not None else ok
         load, load_std = cols["load"], cols["load_std"]
         meas, meas_std = cols["load_revolution"], cols["load_revolution_std"]
         tread, tread_std = cols["tread_depth"], cols["tread_depth_std"]
@@ -299,6 +411,8 @@ class ModelRunner:
             else:
                 z = la[k]
             r = lr[k] if lr[k] == lr[k] and lr[k] > 0 else None
+            if add is not None and add[k] > 0.0:
+                r = (r or 0.0) + add[k] * z * z
             step = load_tracker.update(z, dts[k], r, ok[k])
             meas[k] = z
             meas_std[k] = step.measurement_std
@@ -328,7 +442,7 @@ class ModelRunner:
                 known = step.value == step.value
                 zt = ta[k] + tb[k] * step.value if known else math.nan
                 rt = tr[k] if tr[k] == tr[k] and tr[k] > 0 else None
-                ts = tread_tracker.update(zt, dts[k], rt, ok[k] and known and not step.gated)
+                ts = tread_tracker.update(zt, dts[k], rt, clean[k] and known and not step.gated)
                 # Nothing before the first measurement: a start value is not an estimate.
                 tread[k], tread_std[k] = ts.value, ts.std
         self._corr = [sxx, sxy, e_prev]

@@ -11,6 +11,9 @@ trip need no pickle.
 - ``ridge_load``: the radial and tangential acceleration around the patch
   (scaled as in :class:`~smarttire.estimators.table1.load_methods.EKFShapeLoad`),
   those times the pressure, the pressure, its square and speed²;
+- ``ridge_load_tangential``: the tangential acceleration around the patch
+  alone, over ω², with the same pressure and speed terms: a load that needs
+  no radial axis, for revolutions whose radial axis clipped or dropped out;
 - ``ridge_slip_angle``: the lateral acceleration around the patch, less its
   out-of-contact level, over ω²;
 - ``fused_load`` and ``fused_slip_angle``: the fused candidates, a ridge
@@ -31,7 +34,7 @@ from smarttire.estimators.base import Estimator, RevolutionData, register
 from smarttire.estimators.table1._windows import outside_level, region
 from smarttire.estimators.table1.load_methods import P_REF, P_SCALE, _shape_rows
 
-__all__ = ["FusedLoad", "FusedSlip", "RidgeLoad", "RidgeSlip"]
+__all__ = ["FusedLoad", "FusedSlip", "RidgeLoad", "RidgeLoadTangential", "RidgeSlip"]
 
 SOURCE = "baseline: scikit-learn RidgeCV (Pedregosa et al. 2011, JMLR 12:2825)"
 
@@ -123,6 +126,36 @@ class RidgeLoad(_Ridge, Estimator):
 
     def _predict(self, data: RevolutionData) -> np.ndarray:
         return self._apply(self._design(data))
+
+
+@register
+class RidgeLoadTangential(RidgeLoad):
+    """Ridge regression of the load on the tangential acceleration around the patch.
+
+    The tangential window less its out-of-contact level, over ω² [m], times
+    the pressure too, with the pressure, its square and speed²: the patch's
+    entry and exit as the tangential axis sees them. It reads no radial
+    signal, so it still measures where the radial axis is saturated or lost
+    (the runner's fallback, :class:`~smarttire.estimators.runner.ModelRunner`).
+
+    Parameters
+    ----------
+    region, stride, alphas
+        As :class:`RidgeLoad`.
+    """
+
+    name = "ridge_load_tangential"
+    summary = "RidgeCV on the resampled tangential acceleration alone (no radial axis)"
+    inputs = ("acc_tangential", "pressure", "speed")
+
+    def _design(self, data: RevolutionData) -> np.ndarray:
+        tan = data.windows["acc_tangential"]
+        omega2 = data.column("omega")[:, None] ** 2
+        tan = (tan - outside_level(tan, data.settings)[:, None]) / omega2
+        w = tan[:, region(data.settings, self.region)][:, ::self.stride]
+        p = ((data.column("pressure") - P_REF) / P_SCALE)[:, None]
+        v2 = (data.column("speed")[:, None] / 10.0) ** 2
+        return np.concatenate([w, w * p, p, p * p, v2], axis=1)
 
 
 @register
