@@ -209,10 +209,22 @@ def _window_means(time: np.ndarray, x: np.ndarray, start: np.ndarray, stop: np.n
 
 
 def _means_at(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """Mean of ``x[lo[k]:hi[k]]`` for each k (NaN where empty)."""
+    """Mean of ``x[lo[k]:hi[k]]`` for each k (NaN where empty).
+
+    Short windows that cover a small part of ``x`` (the drift windows, a
+    patch) are gathered into one 2-D block instead of a pass over all of ``x``.
+    """
     n = hi - lo
+    width = int(n.max()) if n.size else 0
+    if 0 < width and n.size * width <= x.size // 4:
+        offsets = np.arange(width)
+        inside = offsets[None, :] < n[:, None]
+        idx = np.minimum(lo[:, None] + offsets[None, :], max(x.size - 1, 0))
+        sums = np.where(inside, np.take(x, idx), 0.0).sum(axis=1)
+    else:
+        sums = _window_sums(x, lo, hi)
     with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(n > 0, _window_sums(x, lo, hi) / n, np.nan)
+        return np.where(n > 0, sums / n, np.nan)
 
 
 def _finite_or_zero(a: np.ndarray) -> np.ndarray:
@@ -302,34 +314,50 @@ class AngleGrid:
     """Where each revolution's angle grid falls among the samples.
 
     Point ``j`` of revolution ``k`` lies at ``start[k] + period[k]·j/n``; it is
-    found once (one binary search) and shared by every channel resampled on
-    it, each then costing one gather and one multiply-add.
+    found once and shared by every channel resampled on it, each then costing
+    two gathers and one multiply-add. The sample before each point is guessed
+    from the mean sample step and checked against ``time`` itself; only the
+    points where the guess is off (after a gap, say) take a binary search, so
+    the result is that of ``numpy.searchsorted`` (and of
+    :func:`numpy.interp`) exactly.
     """
 
     def __init__(self, time: np.ndarray, revs: Revolutions, n_points: int) -> None:
-        frac = np.arange(n_points) / n_points
         self.revs = revs
         self.time = time
         self.n_points = n_points
-        self.t = revs.start[:, None] + revs.period[:, None] * frac[None, :]
-        flat = self.t.ravel()
-        i = np.clip(sample_index(time, flat, side="right") - 1, 0, max(time.size - 2, 0))
-        dt = time[i + 1] - time[i] if time.size > 1 else np.ones_like(flat)
+        self._frac = np.arange(n_points) / n_points
+        self._t: np.ndarray | None = None
+        shape = (revs.n_revolutions, n_points)
+        flat = (revs.start[:, None] + revs.period[:, None] * self._frac[None, :]).ravel()
+        i, w = _bracket(time, flat)
+        self._shape = shape
         self._i = i
-        self._w = np.clip((flat - time[i]) / dt, 0.0, 1.0)
+        self._i1 = i + 1 if time.size > 1 else i
+        self._w = w
         # The drift windows around each start and stop (see profiles), found
         # once for every channel.
-        w = DRIFT_WINDOW * revs.period
+        dw = DRIFT_WINDOW * revs.period
         self._drift_windows = (
-            _window_index(time, revs.start - w, revs.start + w),
-            _window_index(time, revs.stop - w, revs.stop + w),
+            _window_index(time, revs.start - dw, revs.start + dw),
+            _window_index(time, revs.stop - dw, revs.stop + dw),
         )
+
+    @property
+    def t(self) -> np.ndarray:
+        """Time of every grid point [s], one row per revolution."""
+        if self._t is None:
+            self._t = self.revs.start[:, None] + self.revs.period[:, None] * self._frac[None, :]
+        return self._t
 
     def resample(self, x: np.ndarray) -> np.ndarray:
         """``x`` linearly interpolated onto the grid, one row per revolution."""
-        i, w = self._i, self._w
-        x0 = x[i]
-        return (x0 + w * (x[i + 1] - x0)).reshape(self.t.shape)
+        x0 = np.take(x, self._i)
+        out = np.take(x, self._i1)
+        out -= x0
+        out *= self._w
+        out += x0
+        return out.reshape(self._shape)
 
     def displacement(self, acc: np.ndarray, n_drop: int) -> np.ndarray:
         """Displacement profile [m] of every revolution (see :func:`profiles`)."""
@@ -337,8 +365,44 @@ class AngleGrid:
         acc_grid = self.resample(acc)
         at_start, at_stop = (_means_at(acc, lo, hi) for lo, hi in self._drift_windows)
         slope = _finite_or_zero((at_stop - at_start) / revs.period)
-        acc_grid -= slope[:, None] * (self.t - revs.start[:, None])
+        acc_grid -= (slope * revs.period)[:, None] * self._frac[None, :]
         return double_integrate_periodic(acc_grid, revs.period, n_drop)
+
+
+def _bracket(time: np.ndarray, query: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Sample index ``i`` before each query time and its interpolation weight.
+
+    ``i = clip(searchsorted(time, query, 'right') - 1, 0, n - 2)`` and
+    ``w = clip((query - time[i]) / (time[i + 1] - time[i]), 0, 1)``, exactly:
+    the index is guessed from the mean step and checked against ``time``; a
+    binary search is run only where the guess is off. ``query`` is consumed
+    (its buffer becomes ``w``).
+    """
+    n = time.size
+    if n < 2:
+        return np.zeros(query.size, dtype=np.intp), np.zeros(query.size)
+    step = (time[-1] - time[0]) / (n - 1)
+    with np.errstate(invalid="ignore", over="ignore"):
+        scaled = (query - time[0]) * (1.0 / step) if step > 0 else np.zeros(query.size)
+        np.clip(scaled, 0.0, n - 2.0, out=scaled)  # NaN stays NaN: checked below
+        guess = scaled.astype(np.intp)
+    np.clip(guess, 0, n - 2, out=guess)
+    t0 = np.take(time, guess)
+    t1 = np.take(time, guess + 1)
+    with np.errstate(invalid="ignore"):
+        ok = (t0 <= query) & (query < t1)
+    if not ok.all():
+        bad = np.flatnonzero(~ok)
+        fixed = np.clip(np.searchsorted(time, query[bad], side="right") - 1, 0, n - 2)
+        guess[bad] = fixed
+        t0[bad] = time[fixed]
+        t1[bad] = time[fixed + 1]
+    query -= t0
+    t1 -= t0
+    with np.errstate(invalid="ignore", divide="ignore"):
+        query /= t1
+    np.clip(query, 0.0, 1.0, out=query)
+    return guess, query
 
 
 def profiles(
@@ -366,16 +430,40 @@ def profiles(
     return AngleGrid(time, revs, n_points).displacement(acc, n_drop)
 
 
+def _column_windows(
+    n: int, lo: np.ndarray, hi: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Columns ``first[k] + m`` for ``m < width``, covering [lo[k], hi[k]] of each row.
+
+    Returns ``cols`` (n_rows, width), clipped to the row, and ``valid``: which
+    entries lie in [lo, hi] (a NaN bound gives an empty window). A row's
+    feature then needs only these few columns, not the whole revolution.
+    """
+    with np.errstate(invalid="ignore"):
+        known = np.isfinite(lo) & np.isfinite(hi)
+        first = np.where(known, np.ceil(np.where(known, lo, 0.0)), 0.0).astype(np.intp)
+        last = np.where(known, np.floor(np.where(known, hi, -1.0)), -1.0).astype(np.intp)
+    first = np.clip(first, 0, n)
+    last = np.clip(last, -1, n - 1)
+    count = np.maximum(last - first + 1, 0)
+    width = max(int(count.max()) if count.size else 0, 1)
+    offsets = np.arange(width)
+    cols = np.minimum(first[:, None] + offsets[None, :], n - 1)
+    return cols, offsets[None, :] < count[:, None]
+
+
 def _peak_value(profile: np.ndarray, lo: np.ndarray, hi: np.ndarray, signed: bool):
     """Value of each row's largest (or largest absolute) point in columns [lo, hi]."""
     n_rev, n = profile.shape
-    cols = np.arange(n)[None, :]
-    inside = (cols >= lo[:, None]) & (cols <= hi[:, None])
-    key = np.abs(profile) if signed else profile
-    key = np.where(inside, key, -np.inf)
-    i = np.argmax(key, axis=1)
-    i = np.clip(i, 1, n - 2)
     rows = np.arange(n_rev)
+    cols, valid = _column_windows(n, lo, hi)
+    inside = np.take_along_axis(profile, cols, axis=1)
+    key = np.abs(inside) if signed else inside
+    key = np.where(valid, key, -np.inf)
+    # The first largest in the window, as argmax over the masked row gives.
+    pick = np.argmax(key, axis=1)
+    i = np.where(valid[:, 0], cols[rows, pick], 0)
+    i = np.clip(i, 1, n - 2)
     # Parabolic refinement of the peak's value.
     off = parabolic_peak(profile, i)
     ym, y0, yp = profile[rows, i - 1], profile[rows, i], profile[rows, i + 1]
@@ -441,12 +529,11 @@ def _flags(
     time = recording.time
     n_rev = revs.n_revolutions
     period = revs.period
-    flags: list[list[str]] = [[] for _ in range(n_rev)]
+    raised: list[tuple[str, np.ndarray]] = []  # (flag, mask), in the order written
 
     def flag(mask: np.ndarray, name: str) -> None:
-        for k in np.flatnonzero(mask):
-            if name not in flags[k]:
-                flags[k].append(name)
+        if mask.any():
+            raised.append((name, np.asarray(mask, dtype=bool)))
 
     flag(revs.spans_gap, FLAG_GAP)
     sensor = recording.metadata.get("sensor", {}) or {}
@@ -481,7 +568,13 @@ def _flags(
         no_edges = ~np.isfinite(duration) | (duration <= 0) | (duration > 0.5 * period)
     flag(no_edges, FLAG_NO_EDGES)
     sound = ~(revs.spans_gap | odd_period | no_edges)
-    return [",".join(f) for f in flags], bad, no_edges, sound
+    text = [""] * n_rev
+    if raised:
+        masks = np.stack([m for _, m in raised])
+        for k in np.flatnonzero(masks.any(axis=0)).tolist():
+            names = [raised[j][0] for j in np.flatnonzero(masks[:, k]).tolist()]
+            text[k] = ",".join(dict.fromkeys(names))
+    return text, bad, no_edges, sound
 
 
 def compute_features(
@@ -632,26 +725,39 @@ def _initial_slope(
     speed: np.ndarray,
     settings: FeatureSettings,
 ) -> np.ndarray:
-    """Least-squares slope of the lateral profile against rolled distance [m/m]."""
+    """Least-squares slope of the lateral profile against rolled distance [m/m].
+
+    Over the grid points whose time lies from the leading edge to
+    ``slope_fraction`` of the patch after it; only the columns around that
+    stretch are touched (a margin of two each side, then the exact test on
+    each point's time).
+    """
     n = lat.shape[1]
     frac = np.arange(n) / n
-    t = revs.start[:, None] + revs.period[:, None] * frac[None, :]
-    t0 = revs.leading[:, None]
-    t1 = t0 + settings.slope_fraction * duration[:, None]
+    start, period = revs.start, revs.period
+    t0 = revs.leading
+    t1 = t0 + settings.slope_fraction * duration
+    with np.errstate(invalid="ignore", divide="ignore"):
+        lo = np.floor((t0 - start) / period * n) - 2.0
+        hi = np.ceil((t1 - start) / period * n) + 2.0
+    cols, valid = _column_windows(n, lo, hi)
+    rows = np.arange(lat.shape[0])[:, None]
+    t = start[:, None] + period[:, None] * frac[cols]
     with np.errstate(invalid="ignore"):
-        mask = (t >= t0) & (t <= t1)
+        mask = valid & (t >= t0[:, None]) & (t <= t1[:, None])
     # Distance rolled from the leading edge; the speed cancels out of the
     # slope's sign but sets its unit (m of deflection per m rolled).
     v = np.where(np.isfinite(speed), speed, np.nan)[:, None]
-    x = (t - revs.start[:, None]) * v
+    x = (t - start[:, None]) * v
+    y = lat[rows, cols]
     w = mask.astype(np.float64)
     nw = w.sum(axis=1)
     with np.errstate(invalid="ignore", divide="ignore"):
         x = _finite_or_zero(x)
         xm = (w * x).sum(axis=1) / nw
-        ym = (w * lat).sum(axis=1) / nw
+        ym = (w * y).sum(axis=1) / nw
         dx = x - xm[:, None]
-        dy = lat - ym[:, None]
+        dy = y - ym[:, None]
         slope = (w * dx * dy).sum(axis=1) / (w * dx * dx).sum(axis=1)
     return np.where((nw >= 3) & np.isfinite(v[:, 0]), slope, np.nan)
 

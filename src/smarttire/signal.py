@@ -205,10 +205,12 @@ def double_integrate_periodic(
     period_arr = np.asarray(period, dtype=np.float64)
     if period_arr.ndim:
         period_arr = period_arr[..., np.newaxis]
-    omega = 2.0 * np.pi * k / period_arr
-    with np.errstate(divide="ignore", invalid="ignore"):
-        gain = np.where(k > n_drop, -1.0 / omega**2, 0.0)
-    return np.fft.irfft(spectrum * gain, n=n, axis=-1)
+    # -1/ω² = -(period / 2πk)²: the harmonic's factor times the row's period².
+    with np.errstate(divide="ignore"):
+        per_harmonic = np.where(k > n_drop, -1.0 / (2.0 * np.pi * k) ** 2, 0.0)
+    with np.errstate(invalid="ignore"):
+        spectrum *= period_arr**2 * per_harmonic
+    return np.fft.irfft(spectrum, n=n, axis=-1)
 
 
 def double_integrate_highpass(
