@@ -19,6 +19,7 @@ sample by fitting a parabola through the peak sample and its neighbours.
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -131,7 +132,9 @@ def _moving_average(x: np.ndarray, width: int) -> np.ndarray:
     return np.convolve(x, kernel, mode="full")[lead : lead + x.size]
 
 
-def _blocks(time: np.ndarray, t_ref: float) -> tuple[np.ndarray, np.ndarray]:
+def _blocks(
+    time: np.ndarray, t_ref: float, contiguous: bool = False
+) -> tuple[np.ndarray, np.ndarray]:
     """First sample index and id of each level block holding samples.
 
     Block ``j`` covers ``[t_ref + j·LEVEL_BLOCK, t_ref + (j+1)·LEVEL_BLOCK)``;
@@ -141,7 +144,10 @@ def _blocks(time: np.ndarray, t_ref: float) -> tuple[np.ndarray, np.ndarray]:
     the length of a jump (one time stamp off by 1e9 s would otherwise ask for
     1e10 block edges).
     """
-    jumps = np.flatnonzero(np.diff(time) > MAX_PERIOD) + 1
+    # ``contiguous``: the caller knows no step exceeds MAX_PERIOD (a stretch
+    # without gaps), which saves a pass over the times.
+    jumps = np.zeros(0, dtype=np.intp) if contiguous else (
+        np.flatnonzero(np.diff(time) > MAX_PERIOD) + 1)
     bounds = [0, *jumps.tolist(), int(time.size)]
     starts: list[np.ndarray] = []
     block_ids: list[np.ndarray] = []
@@ -165,18 +171,28 @@ def _blocks(time: np.ndarray, t_ref: float) -> tuple[np.ndarray, np.ndarray]:
 def _block_level(
     time: np.ndarray, x: np.ndarray, t_ref: float, sample_rate: float
 ) -> np.ndarray:
-    """Local radial level per sample: the median of the previous time block.
+    """Local radial level per sample (see :func:`_block_levels`)."""
+    level, sizes = _block_levels(time, x, t_ref, sample_rate)
+    return np.repeat(level, sizes)
 
-    Blocks are ``LEVEL_BLOCK`` long and aligned on ``t_ref`` (by default
-    time 0 of the recording's clock), so the same sample falls in the same
-    block however the data arrive: whole, in chunks from a file, or streamed.
+
+def _block_levels(
+    time: np.ndarray, x: np.ndarray, t_ref: float, sample_rate: float,
+    contiguous: bool = False,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Local radial level per time block, and the blocks' sizes in samples.
+
+    The level of a block is the median of the previous block. Blocks are
+    ``LEVEL_BLOCK`` long and aligned on ``t_ref`` (by default time 0 of the
+    recording's clock), so the same sample falls in the same block however
+    the data arrive: whole, in chunks from a file, or streamed.
     Each block's level is the median of the block before it (causal: a
     streaming estimator need not wait), or its own where there is no
     complete block before it (the start of a stretch). The median is taken
     over ``LEVEL_SAMPLES`` samples spread evenly over the block: the level is
     smooth, so that is as good as all of them, and much cheaper.
     """
-    starts, ids = _blocks(time, t_ref)
+    starts, ids = _blocks(time, t_ref, contiguous)
     sizes = np.diff(np.r_[starts, time.size])
     offsets = (np.arange(LEVEL_SAMPLES)[None, :] * sizes[:, None]) // LEVEL_SAMPLES
     values = x[starts[:, None] + offsets]
@@ -189,7 +205,7 @@ def _block_level(
     full = 0.5 * LEVEL_BLOCK * sample_rate
     causal = np.r_[False, (ids[1:] == ids[:-1] + 1) & (sizes[:-1] >= full)]
     level = np.where(causal, np.r_[medians[:1], medians[:-1]], medians)
-    return np.repeat(level, sizes)
+    return level, sizes
 
 
 def level_horizon(time: np.ndarray, sample_rate: float, t_ref: float = 0.0) -> float:
@@ -254,22 +270,38 @@ def find_patch_centres(
     widths : ndarray
         Time between the two threshold crossings of each patch [s].
     """
+    return _find_patch_centres(time, acc_radial, sample_rate, threshold, t_ref)
+
+
+def _find_patch_centres(
+    time: np.ndarray,
+    acc_radial: np.ndarray,
+    sample_rate: float,
+    threshold: float,
+    t_ref: float,
+    contiguous: bool = False,
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`find_patch_centres`; ``contiguous``: no step of ``time`` is longer
+    than :data:`MAX_PERIOD` (the caller has checked), which saves a pass."""
     x = np.asarray(acc_radial, dtype=np.float64)
     if x.size < 3:
         return np.zeros(0), np.zeros(0)
-    level = _block_level(time, x, t_ref, sample_rate)
+    block_level, sizes = _block_levels(time, x, t_ref, sample_rate, contiguous)
     # NaN samples (dropouts marked as NaN) are never inside a dip.
     finite = np.isfinite(x)
     if not finite.all():
         x = np.where(finite, x, 1e30)
     smooth = _moving_average(x, round(SMOOTHING * sample_rate))
     # A level under about 1 g cannot be told from gravity: no patch to find.
-    level = np.where(level > 9.81, level, np.inf)
-    rel = smooth - threshold * level
-    below = rel < 0
-    change = np.diff(below.astype(np.int8))
-    downs = np.flatnonzero(change == 1)  # rel[i] >= 0, rel[i+1] < 0
-    ups = np.flatnonzero(change == -1)  # rel[i] < 0, rel[i+1] >= 0
+    # The mark (threshold × level) is made per block, then spread to the samples.
+    mark = np.repeat(threshold * np.where(block_level > 9.81, block_level, np.inf), sizes)
+    # rel = smooth - mark < 0 exactly when smooth < mark (IEEE subtraction is
+    # 0 only for equal values), so rel is needed only at the crossings.
+    below = smooth < mark
+    edges = np.flatnonzero(below[1:] != below[:-1])
+    entering = below[edges + 1]
+    downs = edges[entering]  # rel[i] >= 0, rel[i+1] < 0
+    ups = edges[~entering]  # rel[i] < 0, rel[i+1] >= 0
     # Crossings alternate; drop an up before the first down and a down after
     # the last up, so that each dip is one (down, up) pair.
     if ups.size and downs.size and ups[0] < downs[0]:
@@ -277,8 +309,8 @@ def find_patch_centres(
     downs = downs[: ups.size]
     if downs.size == 0:
         return np.zeros(0), np.zeros(0)
-    t_down = _crossing_time(time, rel, downs)
-    t_up = _crossing_time(time, rel, ups)
+    t_down = _crossing_time(time, smooth, mark, downs)
+    t_up = _crossing_time(time, smooth, mark, ups)
     # Merge dips split by noise: a short bump above threshold inside a patch.
     split = np.flatnonzero(t_down[1:] - t_up[:-1] < MERGE_GAP)
     if split.size:
@@ -291,9 +323,12 @@ def find_patch_centres(
     return 0.5 * (t_down + t_up), t_up - t_down
 
 
-def _crossing_time(time: np.ndarray, rel: np.ndarray, i: np.ndarray) -> np.ndarray:
-    """Time where ``rel`` crosses zero between samples ``i`` and ``i + 1``."""
-    r0, r1 = rel[i], rel[i + 1]
+def _crossing_time(
+    time: np.ndarray, smooth: np.ndarray, mark: np.ndarray, i: np.ndarray
+) -> np.ndarray:
+    """Time where ``smooth - mark`` crosses zero between samples ``i`` and ``i + 1``."""
+    r0 = smooth[i] - mark[i]
+    r1 = smooth[i + 1] - mark[i + 1]
     frac = np.clip(r0 / (r0 - r1), 0.0, 1.0)
     return time[i] + frac * (time[i + 1] - time[i])
 
@@ -437,9 +472,15 @@ def segment_revolutions(
     Revolutions
     """
     centres_list, widths_list = [], []
-    for lo, hi in contiguous_segments(time, sample_rate, gap_factor):
-        c, w = find_patch_centres(
-            time[lo:hi], acc_radial[lo:hi], sample_rate, threshold, t_ref
+    # The gaps, found once: they cut the stretches and mark the revolutions.
+    gap_after = np.flatnonzero(np.diff(time) > gap_factor / sample_rate)
+    edges = [0, *(gap_after + 1).tolist(), int(time.size)] if time.size else [0]
+    # Inside a stretch no step is longer than a gap, so none than MAX_PERIOD
+    # when a gap is shorter than that.
+    contiguous = gap_factor / sample_rate <= MAX_PERIOD
+    for lo, hi in itertools.pairwise(edges):
+        c, w = _find_patch_centres(
+            time[lo:hi], acc_radial[lo:hi], sample_rate, threshold, t_ref, contiguous
         )
         centres_list.append(c)
         widths_list.append(w)
@@ -457,7 +498,7 @@ def segment_revolutions(
     start = 0.5 * (centres[k - 1] + centres[k])
     stop = 0.5 * (centres[k] + centres[k + 1])
     inner = centres[k]
-    gap_times = time[:-1][np.diff(time) > gap_factor / sample_rate]
+    gap_times = time[gap_after]
     # A revolution spans a gap when a gap starts between its outer patch centres.
     lo_i = np.searchsorted(gap_times, centres[k - 1], side="left")
     hi_i = np.searchsorted(gap_times, centres[k + 1], side="left")
