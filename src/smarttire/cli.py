@@ -512,6 +512,7 @@ def estimate(recording: Path, model_path: Path, output: Path, method: str | None
     from smarttire.io import read
     from smarttire.io.tables import TABLE_EXTENSIONS, write_table
     from smarttire.pipeline import estimate as run
+    from smarttire.pipeline import estimate_channels
 
     if output.suffix.lower() not in TABLE_EXTENSIONS:
         raise click.BadParameter(
@@ -525,7 +526,7 @@ def estimate(recording: Path, model_path: Path, output: Path, method: str | None
             f"method {method!r} is not in {model_path}; fitted: {', '.join(model.methods)}",
             param_hint="'--method'",
         )
-    rec = read(recording, channel_map)
+    rec = read(recording, channel_map, columns=estimate_channels(model, method))
     try:
         result = run(rec, model, method)
     except DataError as exc:

@@ -41,7 +41,13 @@ from smarttire.estimators.selection import (
     with_noise_priors,
 )
 from smarttire.estimators.tracking import TrackerSettings
-from smarttire.features import FeatureSettings, RevolutionData, WindowSettings, front_end
+from smarttire.features import (
+    WINDOW_CHANNELS,
+    FeatureSettings,
+    RevolutionData,
+    WindowSettings,
+    front_end,
+)
 from smarttire.io.chunked import DEFAULT_BLOCK_SAMPLES, iter_blocks
 from smarttire.recording import Recording
 from smarttire.streaming import StreamingEstimator
@@ -56,6 +62,7 @@ __all__ = [
     "campaign_features",
     "campaign_files",
     "estimate",
+    "estimate_channels",
     "estimate_chunked",
     "estimate_chunked_result",
     "evaluate",
@@ -452,6 +459,26 @@ def world_warnings(recording: Recording, model: CalibratedModel,
                 out.append(f"{name} {values.min():.4g}..{values.max():.4g} {unit} leaves the "
                            f"campaign's {lo:.4g}..{hi:.4g} {unit}")
     return out
+
+
+#: Channels :func:`estimate` reads from a recording besides the required ones:
+#: the acceleration axes, and the inputs (the labels are not read).
+ESTIMATE_INPUT_CHANNELS = (*WINDOW_CHANNELS, "pressure", "speed", "temperature")
+
+
+def estimate_channels(model: CalibratedModel, method: str | None = None) -> tuple[str, ...]:
+    """The channels a recording needs to be read with for :func:`estimate`.
+
+    :data:`ESTIMATE_INPUT_CHANNELS` and every input the chosen methods (and
+    ``method``) name, except the quantity each is fed by the trackers: the
+    labels (``load``, ``slip_angle``, ``tread_depth``, ...) are left in the
+    file, which saves reading them and averaging them per revolution.
+    """
+    names = set(model.chosen.values()) | ({method} if method else set())
+    inputs = [i for name in sorted(names) if name in model.methods
+              for i in model.methods[name].required_inputs()
+              if i != model.methods[name].depends_on]
+    return tuple(dict.fromkeys([*ESTIMATE_INPUT_CHANNELS, *inputs]))
 
 
 @dataclass

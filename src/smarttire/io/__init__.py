@@ -26,12 +26,14 @@ from __future__ import annotations
 import contextlib
 import errno
 import importlib
+import inspect
 import os
+from collections.abc import Iterable
 from pathlib import Path
 from typing import TYPE_CHECKING, Protocol, cast
 
 from smarttire.errors import DataError
-from smarttire.recording import Recording
+from smarttire.recording import REQUIRED_CHANNELS, Recording
 
 if TYPE_CHECKING:
     from smarttire.io.channel_map import ChannelMap
@@ -116,6 +118,8 @@ def readable_format(path: Path) -> FormatModule:
 def read(
     path: str | os.PathLike[str],
     channels: ChannelMap | str | os.PathLike[str] | None = None,
+    *,
+    columns: Iterable[str] | None = None,
 ) -> Recording:
     """Read a recording file (format by extension: ``.parquet``, ``.csv``, ``.mf4``,
     ``.mdf``, ``.tdms``, ``.mat``).
@@ -128,6 +132,10 @@ def read(
         A channel map (:mod:`smarttire.io.channel_map`), or the path of its
         TOML file, for a file whose channel names or units are not the
         contract's.
+    columns : iterable of str, optional
+        Only these channels (the required ones are always read; a name the
+        file lacks is skipped). Parquet and MDF4 then decode only those
+        columns from the file; other formats read all and keep these.
 
     Returns
     -------
@@ -145,7 +153,16 @@ def read(
     module = readable_format(path)
     try:
         if channels is None:
-            return module.read(path)
+            if columns is None:
+                return module.read(path)
+            wanted = [*REQUIRED_CHANNELS, *columns]
+            if "columns" in inspect.signature(module.read).parameters:
+                return module.read(path, columns=wanted)  # type: ignore[call-arg]
+            whole = module.read(path)
+            if set(whole) <= set(wanted):
+                return whole
+            return Recording({n: whole[n] for n in whole if n in wanted}, whole.sample_rate,
+                             whole.metadata, history=whole.history)
         from smarttire.io.channel_map import as_channel_map
         from smarttire.io.sources import open_source, read_source
 
