@@ -275,7 +275,18 @@ def stages_child(path: Path, model_path: Path, out: Path) -> None:
         print(json.dumps(result))
         return
     io, pipeline = modules
-    rec = stage("read (with importing pyarrow)", lambda: io.read(path))
+
+    def read() -> Any:
+        # As the CLI reads: only the channels the estimate uses, where the
+        # code under test can say which.
+        names = getattr(pipeline, "estimate_channels", None)
+        if names is None:
+            return io.read(path)
+        from smarttire.cli import _load_model
+
+        return io.read(path, columns=names(_load_model(model_path)))
+
+    rec = stage("read (with importing pyarrow)", read)
 
     def segmentation() -> Any:
         from smarttire.revolutions import segment_revolutions
