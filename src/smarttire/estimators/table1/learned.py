@@ -102,7 +102,7 @@ class RidgeLoad(_Ridge, Estimator):
     quantity = "load"
     summary = "RidgeCV on the resampled radial + tangential revolution"
     source = SOURCE
-    inputs = ("acc_radial", "acc_tangential", "pressure", "speed")
+    inputs: tuple[str, ...] = ("acc_radial", "acc_tangential", "pressure", "speed")
 
     def __init__(
         self,
