@@ -161,7 +161,8 @@ def check_outputs(
         What each input is and its path (a CSV's sidecar counts too).
     kind : str
         What is written: ``"recording"`` (a CSV also writes its sidecar),
-        ``"table"`` (a per-revolution table) or ``"model"`` (JSON).
+        ``"table"`` (a per-revolution table), ``"model"`` (JSON) or another
+        word (``"html"``: only the inputs are protected).
     force : bool
         ``--force``: replace a foreign sidecar, a CSV recording by a table,
         a recording's sidecar by a model. Never an input.
@@ -620,6 +621,38 @@ def report(source: Path, model_path: Path, output: Path) -> None:
 
 
 @main.command()
+@click.argument("table", type=click.Path(path_type=Path))
+@click.argument("recording", required=False, default=None, type=RECORDING)
+@click.option("-o", "--output", "output", required=True, type=click.Path(path_type=Path),
+              help="HTML file to write (plotly.js embedded: opens offline).")
+@CHANNELS_OPTION
+def plot(table: Path, recording: Path | None, output: Path,
+         channel_map: Path | None) -> None:
+    """Draw the per-revolution TABLE of `smarttire estimate` as an interactive
+    HTML page: every estimate against time and against the distance rolled,
+    with its ±2σ band, the flagged revolutions marked, and zoom and hover.
+    With RECORDING (the drive the table came from), its labels are overlaid."""
+    from smarttire.io.tables import read_table
+    from smarttire.report.interactive import label_columns, write_interactive
+
+    if output.suffix.lower() not in (".html", ".htm"):
+        raise click.BadParameter(f"{output}: the plot is written as .html", param_hint="'-o'")
+    check_outputs(output, [("the table", table), ("the recording", recording),
+                           ("the channel map", channel_map)], "html", False)
+    frame = read_table(table)
+    labels = None
+    if recording is not None:
+        from smarttire.io import read
+
+        labels = label_columns(read(recording, channel_map), frame)
+        if labels.empty:
+            click.echo(f"smarttire: warning: {recording}: no labels (load, slip_angle, "
+                       "tread_depth) to overlay", err=True)
+    write_interactive(output, frame, table.name, labels)
+    click.echo(f"wrote {output}")
+
+
+@main.command()
 @click.argument("outdir", required=False, default=Path("demo-output"),
                 type=click.Path(file_okay=False, path_type=Path))
 @click.option("--quick", is_flag=True,
@@ -891,6 +924,8 @@ def vehicle(fl: Path, fr: Path, rl: Path, rr: Path, wheelbase: float, track: flo
     for wheel, path in (("FL", fl), ("FR", fr), ("RL", rl), ("RR", rr)):
         try:
             tables[wheel] = read_table(path)
+        except DataError:
+            raise
         except (ValueError, KeyError) as exc:
             raise DataError(f"not a per-revolution table ({exc})", str(path)) from None
         if "acc_radial" in tables[wheel]:  # its load column would be the label

@@ -175,17 +175,45 @@ def write_table(
 
 
 def read_table(path: str | os.PathLike[str]) -> pd.DataFrame:
-    """Read a per-revolution table written by :func:`write_table`."""
+    """Read a per-revolution table written by :func:`write_table`.
+
+    Raises
+    ------
+    DataError
+        Naming ``path``: missing, a folder, empty, unreadable in its format,
+        or without the ``revolution`` and ``time`` columns of a table.
+    """
     path = Path(path)
+    if path.is_dir():
+        raise DataError("is a folder, not a per-revolution table (give the table file "
+                        "that smarttire estimate wrote)", str(path))
     suffix = _check(path)
-    if suffix == ".mf4":
-        return _read_mdf_table(path)
-    if suffix == ".csv":
-        table = pd.read_csv(path, converters={"flags": str})
-        if "flags" in table:  # an empty field is no flag, not a missing value
-            table["flags"] = table["flags"].astype(str)
-        return table
-    return pd.read_parquet(path)
+    if not path.exists():
+        raise DataError("no such file", str(path))
+    if path.stat().st_size == 0:
+        raise DataError("the file is empty (not a per-revolution table)", str(path))
+    try:
+        if suffix == ".mf4":
+            table = _read_mdf_table(path)
+        elif suffix == ".csv":
+            table = pd.read_csv(path, converters={"flags": str})
+        else:
+            table = pd.read_parquet(path)
+    except DataError:
+        raise
+    except Exception as exc:  # each reader's own error: the file is not a table
+        detail = " ".join(str(exc).split())[:200]
+        raise DataError(f"cannot be read as a {suffix[1:]} per-revolution table ({detail})",
+                        str(path)) from None
+    missing = [c for c in ("revolution", "time") if c not in table]
+    if missing:
+        raise DataError(
+            f"has no {' or '.join(repr(c) for c in missing)} column: not a per-revolution "
+            "table of `smarttire estimate` (a recording? run `smarttire estimate` on it "
+            "first)", str(path))
+    if "flags" in table:  # an empty field is no flag, not a missing value
+        table["flags"] = table["flags"].fillna("").astype(str)
+    return table
 
 
 def _read_mdf_table(path: Path) -> pd.DataFrame:

@@ -1,8 +1,10 @@
 """The self-contained HTML document of the report.
 
 A report is a list of :class:`Section` (a title and HTML fragments: text,
-tables, figures embedded as base64 PNG); :func:`render_html` makes them one
-document with no script and no reference to anything outside it.
+tables, figures embedded as base64 PNG, interactive Plotly figures);
+:func:`render_html` makes them one document with no reference to anything
+outside it: when a section holds a Plotly figure, plotly.js is embedded once,
+inline, so the file opens offline and requests nothing.
 """
 
 from __future__ import annotations
@@ -21,9 +23,11 @@ import numpy as np
 import pandas as pd
 
 if TYPE_CHECKING:
+    import plotly.graph_objects as go
     from matplotlib.figure import Figure
 
-__all__ = ["Section", "figure_png", "html_table", "render_html", "save_figure"]
+__all__ = ["Section", "figure_png", "html_table", "plotly_div", "plotly_script", "render_html",
+           "save_figure"]
 
 
 def figure_png(fig: Figure) -> bytes:
@@ -62,6 +66,8 @@ class Section:
     title: str
     parts: list[str] = field(default_factory=list)
     level: int = 2
+    #: True when a part is a Plotly figure (the document then embeds plotly.js).
+    plotly: bool = False
 
     def add_text(self, text: str, css: str | None = None) -> Section:
         """Add a paragraph of plain text."""
@@ -74,6 +80,13 @@ class Section:
         png = fig if isinstance(fig, bytes) else figure_png(fig)
         data = base64.b64encode(png).decode("ascii")
         self.parts.append(f'<img alt="{html.escape(alt)}" src="data:image/png;base64,{data}">')
+        return self
+
+    def add_plotly(self, fig: go.Figure, div_id: str) -> Section:
+        """Add an interactive Plotly figure (``div_id``: its element's id, unique
+        in the document); :func:`render_html` embeds plotly.js for it."""
+        self.parts.append(plotly_div(fig, div_id))
+        self.plotly = True
         return self
 
     def add_table(self, df: pd.DataFrame, float_format: str = "{:.4g}", index: bool = False,
@@ -105,12 +118,31 @@ def html_table(df: pd.DataFrame, float_format: str = "{:.4g}", index: bool = Fal
     return f"<table>{cap}<thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
 
 
+def plotly_script() -> str:
+    """plotly.js as one inline ``<script>`` element (the library itself, embedded)."""
+    from plotly.offline import get_plotlyjs
+
+    return f'<script type="text/javascript">{get_plotlyjs()}</script>'
+
+
+def plotly_div(fig: go.Figure, div_id: str) -> str:
+    """The figure as an HTML ``<div>`` and the script that draws it; plotly.js
+    itself is not included (:func:`plotly_script`, once, before it)."""
+    return str(fig.to_html(full_html=False, include_plotlyjs=False, div_id=div_id,
+                           config={"displaylogo": False, "responsive": True}))
+
+
 def render_html(title: str, sections: Sequence[Section], intro: str | None = None) -> str:
-    """The whole report as one HTML document (no script, no external resource)."""
+    """The whole report as one HTML document with no external resource.
+
+    No script either, unless a section holds a Plotly figure
+    (:meth:`Section.add_plotly`): then plotly.js is embedded once, in the head.
+    """
+    library = plotly_script() if any(s.plotly for s in sections) else ""
     out = [
         "<!DOCTYPE html>",
         '<html lang="en"><head><meta charset="utf-8">',
-        f"<title>{html.escape(title)}</title><style>{_CSS}</style></head><body>",
+        f"<title>{html.escape(title)}</title><style>{_CSS}</style>{library}</head><body>",
         f"<h1>{html.escape(title)}</h1>",
     ]
     if intro:
