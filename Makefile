@@ -12,7 +12,7 @@ BENCH_ARGS ?=
 # The documentation (Sphinx, docs/conf.py): a fresh build (-E), warnings are errors.
 DOCS_BUILD = $(BIN)/sphinx-build -E -W --keep-going -q -b html docs docs/_build/html
 
-.PHONY: demo test test-fast lint typecheck pytest bench clean docs
+.PHONY: demo test test-fast lint typecheck pytest bench clean docs browser
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -25,7 +25,7 @@ $(STAMP): pyproject.toml | $(BIN)/python
 demo: $(STAMP)
 	$(BIN)/smarttire demo $(DEMO_DIR)
 
-test: $(STAMP)
+test: $(STAMP) browser
 	$(BIN)/ruff check src tests $(wildcard benchmarks)
 	$(BIN)/mypy
 	$(BIN)/python -m pytest
@@ -35,6 +35,22 @@ test: $(STAMP)
 test-fast: $(STAMP)
 	$(BIN)/ruff check src tests $(wildcard benchmarks)
 	$(BIN)/python -m pytest -m "not slow"
+
+# The browser test (tests/test_report_browser.py) opens the HTML report in Debian's
+# headless chromium through chromedriver: installed here with apt-get when missing and
+# running as root (CI is); otherwise the test skips and says why (on CI it fails).
+BROWSER_PACKAGES := chromium chromium-driver
+browser:
+	@if ! command -v chromium >/dev/null || ! command -v chromedriver >/dev/null; then \
+	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	    echo "browser: installing $(BROWSER_PACKAGES) with apt-get"; \
+	    apt-get update -q >/dev/null && \
+	    DEBIAN_FRONTEND=noninteractive apt-get install -y -q $(BROWSER_PACKAGES) >/dev/null \
+	      || echo "browser: apt-get could not install $(BROWSER_PACKAGES)"; \
+	  else \
+	    echo "browser: no chromium or chromedriver and not root: the browser test will skip"; \
+	  fi; \
+	fi
 
 docs: $(STAMP)
 	$(DOCS_BUILD)

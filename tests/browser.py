@@ -87,15 +87,22 @@ def chromium_driver() -> Iterator[Any]:
         shutil.rmtree(profile, ignore_errors=True)
 
 
-def requests_made(performance_log: list[dict[str, Any]]) -> list[str]:
-    """URLs of every request Chromium sent, from its ``performance`` log."""
+def requests_made(performance_log: list[dict[str, Any]], page: str) -> list[str]:
+    """URLs of the requests, from Chromium's ``performance`` log, that the page
+    ``page`` made (its own load included) or that left the machine
+    (any http, https or ws request, whatever made it)."""
     import json
 
     urls = []
     for entry in performance_log:
         message = json.loads(entry["message"])["message"]
-        if message.get("method") == "Network.requestWillBeSent":
-            urls.append(message["params"]["request"]["url"])
+        if message.get("method") != "Network.requestWillBeSent":
+            continue
+        params = message["params"]
+        url = params["request"]["url"]
+        if params.get("documentURL") == page or url.split(":")[0] in ("http", "https", "ws",
+                                                                       "wss"):
+            urls.append(url)
     return urls
 
 

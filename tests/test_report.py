@@ -19,10 +19,20 @@ from smarttire.simulate import simulate_condition, simulate_drive
 EXTERNAL = re.compile(r"""(?:src|href)\s*=\s*["']?\s*(?:https?:|//|file:)""", re.IGNORECASE)
 
 
-def assert_self_contained(text: str) -> None:
-    assert not EXTERNAL.search(text)
-    assert "<script" not in text.lower()
-    assert "<link" not in text.lower()
+#: A script element with its content (plotly.js and the figures' calls, inline).
+SCRIPT = re.compile(r"<script\b([^>]*)>.*?</script>", re.IGNORECASE | re.DOTALL)
+
+
+def assert_self_contained(text: str, scripts: bool = False) -> None:
+    """No reference outside the file; scripts only inline, and only when ``scripts``
+    (the interactive figures: plotly.js is embedded, not fetched)."""
+    attributes = SCRIPT.findall(text)
+    assert bool(attributes) == scripts
+    assert not any("src" in a.lower() for a in attributes)
+    outside = SCRIPT.sub("", text)
+    assert not EXTERNAL.search(outside)
+    assert "<script" not in outside.lower()
+    assert "<link" not in outside.lower()
     srcs = re.findall(r"""<img[^>]*\ssrc="([^"]*)\"""", text)
     assert srcs, "no image"
     assert all(s.startswith("data:image/png;base64,") for s in srcs)
@@ -166,6 +176,9 @@ def test_figure_rls_and_estimates(drive_evaluation):
     labels = [ln.get_label() for ln in fig.axes[0].lines]
     assert "truth" in labels and "RLS, deflection model" in labels
     est = R.figure_estimates(table, "x")
+    assert "against the labels" in suptitle(est)
+    bare = table.drop(columns=[c for c in table if c.startswith("true_")])
+    assert "against the labels" not in suptitle(R.figure_estimates(bare, "x"))
     names = [ax.get_ylabel() for ax in est.axes]
     assert names[:2] == ["load [kN]", "slip angle [deg]"]
     assert "contact length [mm]" in names
@@ -191,12 +204,14 @@ def test_flag_summary_counts_and_ranges():
 def test_report_of_a_recording_is_self_contained(tmp_path, drive, small_model):
     path = R.write_report(tmp_path / "r.html", small_model, recording=drive, name="steps")
     text = path.read_text(encoding="utf-8")
-    assert_self_contained(text)
+    assert_self_contained(text, scripts=True)
     for heading in ("Recording: steps", "Estimates: steps", "Errors against the labels",
                     "Flags raised", "Model fit statistics"):
         assert heading in text
     assert "error_mean" in text and "acc_radial" in text
-    assert len(re.findall(r"<img ", text)) == 4  # Figures 4, 8, 11 and the estimates
+    assert len(re.findall(r"<img ", text)) == 3  # Figures 4, 8, 11; the estimates are Plotly
+    assert 'id="estimates-time-' in text and 'id="estimates-distance-' in text
+    assert "Estimates per revolution against the labels, against time" in text
     assert not list(tmp_path.glob(".*.tmp"))
 
 
@@ -209,7 +224,9 @@ def test_report_of_an_unlabelled_recording_has_no_error_table(tmp_path, drive, s
     text = R.write_report(tmp_path / "r.html", small_model, recording=bare).read_text()
     assert "Errors against the labels" not in text
     assert "Estimates: recording" in text
-    assert_self_contained(text)
+    assert "against the labels" not in text
+    assert "Estimates per revolution, against time" in text
+    assert_self_contained(text, scripts=True)
 
 
 def test_report_of_a_campaign(tmp_path, small_campaign, small_model):
@@ -241,7 +258,7 @@ def test_cli_report_recording_and_campaign(tmp_path, small_campaign, small_model
                                "-o", str(out)])
     assert res.exit_code == 0, res.output
     assert f"wrote {out}" in res.output
-    assert_self_contained(out.read_text())
+    assert_self_contained(out.read_text(), scripts=True)
     out = tmp_path / "campaign.html"
     res = runner.invoke(main, ["report", str(small_campaign), "-m", str(small_model_file),
                                "-o", str(out)])

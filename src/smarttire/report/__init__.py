@@ -10,6 +10,11 @@ The package, by what each part does:
                                           of tables, arrays and recordings
 :mod:`smarttire.report.html`              :class:`Section`, :func:`render_html`,
                                           :func:`figure_png`: the document
+:mod:`smarttire.report.interactive`       the per-revolution estimates against
+                                          time and distance, interactive
+                                          (Plotly): :func:`figure_interactive`,
+                                          :func:`write_interactive` (for
+                                          ``smarttire plot``)
 :mod:`smarttire.report.sections`          the sections of a recording's or a
                                           campaign's report, from results
                                           already computed
@@ -25,9 +30,10 @@ arguments. Every name is re-exported here, so ``from smarttire.report import
 figure_rls`` and ``smarttire.report.sensitivity_table`` work as they did.
 
 :func:`write_report` writes one HTML file with every image embedded (base64
-PNG), no script and no network access, for a recording (summary, estimates,
-errors, flags, the model's fit) or a campaign (the campaign figures, Table 3
-and the model's fit).
+PNG) and, for a recording, its estimates as interactive Plotly figures with
+plotly.js embedded inline: no network access, it opens offline. It reports a
+recording (summary, estimates, errors, flags, the model's fit) or a campaign
+(the campaign figures, Table 3 and the model's fit; PNG only, no script).
 """
 
 from __future__ import annotations
@@ -79,6 +85,12 @@ from smarttire.report.figures import (
     figure_sensitivity,
 )
 from smarttire.report.html import Section, figure_png, html_table, render_html, save_figure
+from smarttire.report.interactive import (
+    distance_rolled,
+    figure_interactive,
+    label_columns,
+    write_interactive,
+)
 from smarttire.report.sections import (
     campaign_sections,
     error_table,
@@ -102,6 +114,7 @@ __all__ = [
     "campaign_recordings",
     "campaign_sections",
     "condition_means",
+    "distance_rolled",
     "error_table",
     "evaluate_recording",
     "figure_contact_length_load",
@@ -109,6 +122,7 @@ __all__ = [
     "figure_deflection_load",
     "figure_estimates",
     "figure_integration",
+    "figure_interactive",
     "figure_lateral_features",
     "figure_lateral_profiles",
     "figure_model_surface",
@@ -118,6 +132,7 @@ __all__ = [
     "figure_sensitivity",
     "flag_summary",
     "html_table",
+    "label_columns",
     "model_section",
     "model_table",
     "recording_sections",
@@ -125,6 +140,7 @@ __all__ = [
     "save_figure",
     "selection_table",
     "sensitivity_table",
+    "write_interactive",
     "write_report",
 ]
 
@@ -202,8 +218,9 @@ def write_report(
     Returns
     -------
     pathlib.Path
-        ``path``. The file holds every image as a base64 PNG, no script and
-        no reference to anything outside it. It is written to a temporary name
+        ``path``. The file holds every image as a base64 PNG, the
+        interactive figures with plotly.js inline, and no reference to
+        anything outside it. It is written to a temporary name
         and renamed.
     """
     out: list[Section] = list(sections)

@@ -750,7 +750,8 @@ def figure_estimates(table: pd.DataFrame, title: str | None = None) -> Figure:
         panels.append(("contact length [mm]", [
             ("contact_length", "measured (no label)", 1e3, {"color": "C6"}),
         ]))
-    head = "Estimates per revolution against the labels"
+    labelled = any(finite(n) for n in ("true_load", "true_slip_angle", "true_tread_depth"))
+    head = "Estimates per revolution" + (" against the labels" if labelled else "")
     if title:
         head += " ({})".format(title.replace("$", r"\$"))  # a name is no mathtext
     fig = _figure(8.5, 1.9 * max(len(panels), 1) + 0.8)

@@ -244,12 +244,12 @@ def figure_interactive(table: pd.DataFrame, x: str = "time", name: str | None = 
         table = table.drop(columns=[c for c in labels.columns if c in table]).join(labels)
     if x == "time":
         xs = pd.to_numeric(table["time"], errors="coerce").to_numpy(dtype=np.float64)
-        x_title, against = "time [s]", "time"
+        x_title, against, x_format = "time [s]", "time", ".2f"
     elif x == "distance":
         dist = distance_rolled(table)
         if dist is None:
             raise ValueError("the table has no speed: no distance rolled to draw against")
-        xs, x_title, against = dist, "distance rolled [m]", "distance"
+        xs, x_title, against, x_format = dist, "distance rolled [m]", "distance", ".1f"
     else:
         raise ValueError(f"x is 'time' or 'distance', not {x!r}")
     panels = [p for p in PANELS if _values(table, p.lines[0].column) is not None
@@ -302,6 +302,7 @@ def figure_interactive(table: pd.DataFrame, x: str = "time", name: str | None = 
                 hovertemplate="flagged revolution %{customdata[0]}: "
                               "%{customdata[1]}<extra></extra>",
             ), row=row, col=1)
+    fig.update_xaxes(hoverformat=x_format)
     fig.update_xaxes(title_text=x_title, row=rows, col=1)
     if not panels:
         fig.add_annotation(text="no estimate in the table", showarrow=False,

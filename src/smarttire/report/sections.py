@@ -11,6 +11,7 @@ estimation and read no file (:func:`smarttire.report.write_report` does).
 from __future__ import annotations
 
 import html
+import itertools
 import json
 import math
 from collections.abc import Sequence
@@ -41,6 +42,10 @@ from smarttire.report.figures import (
     figure_sensitivity,
 )
 from smarttire.report.html import Section, figure_png
+from smarttire.report.interactive import figure_interactive
+
+#: Numbers the interactive figures, so their elements' ids are unique in a document.
+_FIGURE_IDS = itertools.count()
 
 __all__ = [
     "RecordingResult",
@@ -189,7 +194,10 @@ def recording_sections(
     """The report of one recording under ``model``.
 
     Its summary; Figure 4 and Figure 8 of its signal; every per-revolution
-    estimate against its label; Figure 11 when it has a load label; the error
+    estimate (against its label, where it has one) against time and against
+    distance, interactive (Plotly: zoom, hover, ±2σ bands, flags marked;
+    ``figures["estimates"]`` gets the PNG counterpart); Figure 11 when it has a
+    load label; the error
     table (when labelled); the flags raised (counts and where); the warnings.
 
     Parameters
@@ -227,7 +235,14 @@ def recording_sections(
     est.add_text(f"{len(table)} revolutions; "
                  f"{int((table['flags'] != '').sum()) if len(table) else 0} flagged.")
     figures["estimates"] = figure_png(figure_estimates(table, name))
-    est.add_figure(figures["estimates"], "estimates per revolution")
+    n = next(_FIGURE_IDS)
+    for x in ("time", "distance"):
+        try:
+            fig = figure_interactive(table, x, name)
+        except ValueError as exc:  # no speed: no distance
+            est.add_text(f"not drawn against {x}: {exc}", "note")
+        else:
+            est.add_plotly(fig, f"estimates-{x}-{n}")
     if "load" in table and len(table):
         figures["rls"] = figure_png(figure_rls(table, name))
         est.add_figure(figures["rls"], "Figure 11: RLS load")
