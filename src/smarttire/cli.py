@@ -178,7 +178,7 @@ def check_outputs(
 
     outputs = [output]
     csv_output = output.suffix.lower() == ".csv"
-    if kind == "recording" and csv_output:
+    if kind in ("recording", "table") and csv_output:  # a CSV table has a sidecar too
         outputs.append(csv_format.sidecar_path(output))
     check_not_an_input(outputs, inputs)
     if kind == "recording" and csv_output:

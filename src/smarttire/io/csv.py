@@ -137,10 +137,10 @@ def _is_table_csv(path: Path) -> bool:
 
 
 def check_not_a_sidecar(path: Path, force: bool | None = None) -> None:
-    """Refuse to write a JSON file (a model) over a CSV recording's sidecar.
+    """Refuse to write a JSON file (a model) over a CSV recording's or table's sidecar.
 
     ``NAME.json`` is the sidecar of ``NAME.csv``. It is refused, unless
-    ``force``, when it is a recording's sidecar, or when it does not exist
+    ``force``, when it is a recording's or a per-revolution table's sidecar, or when it does not exist
     yet and a ``NAME.csv`` that is not a per-revolution table lies beside
     it (the recording would then be read with a model for its metadata).
 
@@ -153,10 +153,14 @@ def check_not_a_sidecar(path: Path, force: bool | None = None) -> None:
         return
     if path.suffix.lower() != ".json":
         return
+    from smarttire.io.tables import is_table_sidecar
+
     csv_file = path.with_suffix(".csv")
     if is_recording_sidecar(path):
         what = f"the CSV recording {csv_file.name}" if os.path.lexists(csv_file) else (
             "a CSV recording")
+    elif is_table_sidecar(path):
+        what = f"the per-revolution table {csv_file.name} (its column units)"
     elif not os.path.lexists(path) and csv_file.is_file() and not _is_table_csv(csv_file):
         what = f"the CSV recording {csv_file.name} (it would be)"
     else:

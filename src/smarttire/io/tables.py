@@ -1,19 +1,33 @@
-"""Per-revolution tables (the contract's per-revolution table): CSV or Parquet by extension."""
+"""Per-revolution tables (the contract's per-revolution table): CSV, Parquet or MDF 4.
+
+Each format carries every column's unit and description (:data:`TABLE_COLUMNS`):
+Parquet in the field metadata, MDF 4 as each channel's unit and comment, CSV
+in a sidecar ``NAME.json`` beside ``NAME.csv`` (:func:`table_sidecar`,
+``"format": "smarttire-table"``). A ``NAME.json`` that is not a table's
+sidecar (a recording's, a model file, another tool's) is not replaced
+unless forced, and the CSV and its sidecar are replaced together.
+"""
 
 from __future__ import annotations
 
+import json
 import os
 from pathlib import Path
 
 import pandas as pd
 
 from smarttire.errors import DataError
-from smarttire.io._files import atomic_paths
+from smarttire.io._files import atomic_paths, foreign_files_allowed
+from smarttire.io.csv import sidecar_path
 
-__all__ = ["TABLE_COLUMNS", "TABLE_EXTENSIONS", "check_table_path", "read_table",
-           "write_table"]
+__all__ = ["TABLE_COLUMNS", "TABLE_EXTENSIONS", "TABLE_FORMAT", "check_table_path",
+           "is_table_sidecar", "read_table", "table_sidecar", "write_table"]
 
 TABLE_EXTENSIONS = (".csv", ".parquet", ".mf4")
+#: The ``format`` of a CSV table's sidecar ``NAME.json``.
+TABLE_FORMAT = "smarttire-table"
+#: A JSON file larger than this [bytes] is not taken for a table's sidecar.
+_SIDECAR_MAX_BYTES = 16 << 20
 
 #: Unit and meaning of each column of the per-revolution table. Parquet output
 #: carries them in each field's metadata (``unit``, ``description``), so a
@@ -54,6 +68,64 @@ def _describe(name: str) -> tuple[str, str]:
     if name == "true_load_dynamic":
         return "N", "the recording's dynamic load label, averaged over the revolution"
     return "", ""
+
+
+def table_sidecar(table: pd.DataFrame) -> dict[str, object]:
+    """The sidecar of a CSV table: each column's unit and description, in order.
+
+    Returns
+    -------
+    dict
+        ``{"format": "smarttire-table", "version": 1, "n_revolutions": n,
+        "columns": {name: {"unit": ..., "description": ...}}}``; a column of
+        unknown meaning has both empty.
+    """
+    columns = {}
+    for name in table.columns:
+        unit, description = _describe(str(name))
+        columns[str(name)] = {"unit": unit, "description": description}
+    return {"format": TABLE_FORMAT, "version": 1, "n_revolutions": len(table),
+            "columns": columns}
+
+
+def _json_format(path: Path) -> str | None:
+    """The ``format`` of the JSON object in ``path`` ("" when it has none), None if
+    ``path`` is not a readable JSON object (a folder, a large or binary file)."""
+    try:
+        if path.is_dir() or path.stat().st_size > _SIDECAR_MAX_BYTES:
+            return None
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError):
+        return None
+    kind = data.get("format") if isinstance(data, dict) else None
+    return kind if isinstance(kind, str) else ""
+
+
+def is_table_sidecar(path: str | os.PathLike[str]) -> bool:
+    """Whether ``path`` is a JSON file of ``"format": "smarttire-table"``."""
+    return _json_format(Path(path)) == TABLE_FORMAT
+
+
+def _check_table_sidecar(path: Path, force: bool | None) -> None:
+    """Refuse to replace the ``NAME.json`` beside the CSV table ``path`` unless it
+    is a table's sidecar (or ``force``)."""
+    if force or (force is None and foreign_files_allowed()):
+        return
+    sidecar = sidecar_path(path)
+    if not os.path.lexists(sidecar):
+        return
+    kind = _json_format(sidecar)
+    if kind == TABLE_FORMAT:
+        return
+    what = ("a folder" if sidecar.is_dir() else "not a JSON file" if kind is None
+            else "a smarttire model file" if kind == "smarttire-model"
+            else "a CSV recording's sidecar" if kind == "smarttire-recording"
+            else f"a {kind!r} file" if kind else "JSON that is not a table's sidecar")
+    raise DataError(
+        f"exists and is {what}; writing the table {path.name} would replace it with the "
+        "table's column units (choose another name, move it away, or give --force)",
+        str(sidecar),
+    )
 
 
 def _mdf_with_units(table: pd.DataFrame, path: Path) -> None:
@@ -136,6 +208,7 @@ def check_table_path(path: str | os.PathLike[str], force: bool | None = None) ->
         from smarttire.io.csv import check_csv_recording
 
         check_csv_recording(path, force)
+        _check_table_sidecar(path, force)
     return path
 
 
@@ -149,25 +222,33 @@ def write_table(
     table : pandas.DataFrame
     path : str or path-like
         ``.csv``, ``.parquet`` or ``.mf4``; written under a temporary name and
-        renamed (a replaced file keeps its permissions). Parquet fields carry
+        renamed (a replaced file keeps its permissions). A CSV gets the
+        sidecar ``NAME.json`` with each column's unit and description
+        (:func:`table_sidecar`), renamed together with it. Parquet fields carry
         each column's ``unit`` and ``description`` (:data:`TABLE_COLUMNS`);
         MDF 4 (asammdf) writes each column as a channel with its unit and its
         description as the comment, on the revolutions' ``time`` [s], so an
         MDF viewer overlays the estimates on the raw signals of the same
         drive.
     force : bool, optional
-        Replace a CSV recording at ``path`` (see :func:`check_table_path`).
+        Replace a CSV recording at ``path``, or a ``NAME.json`` beside it
+        that is not a table's sidecar (see :func:`check_table_path`).
 
     Returns
     -------
     pathlib.Path
     """
     path = check_table_path(path, force)
-    with atomic_paths(path) as (tmp,):
-        suffix = path.suffix.lower()
-        if suffix == ".csv":
+    suffix = path.suffix.lower()
+    if suffix == ".csv":
+        with atomic_paths(path, sidecar_path(path)) as (tmp, tmp_meta):
             table.to_csv(tmp, index=False, float_format="%.17g")
-        elif suffix == ".mf4":
+            tmp_meta.write_text(json.dumps(table_sidecar(table), indent=2) + "\n",
+                                encoding="utf-8")
+            check_table_path(path, force)  # just before the renames: what is there now
+        return path
+    with atomic_paths(path) as (tmp,):
+        if suffix == ".mf4":
             _mdf_with_units(table, tmp)
         else:
             _parquet_with_units(table, tmp)
