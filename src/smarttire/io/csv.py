@@ -140,9 +140,10 @@ def check_not_a_sidecar(path: Path, force: bool | None = None) -> None:
     """Refuse to write a JSON file (a model) over a CSV recording's or table's sidecar.
 
     ``NAME.json`` is the sidecar of ``NAME.csv``. It is refused, unless
-    ``force``, when it is a recording's or a per-revolution table's sidecar, or when it does not exist
-    yet and a ``NAME.csv`` that is not a per-revolution table lies beside
-    it (the recording would then be read with a model for its metadata).
+    ``force``, when it is a recording's or a per-revolution table's sidecar,
+    or when it does not exist yet and a ``NAME.csv`` that is not a
+    per-revolution table lies beside it (the recording would then be read
+    with a model for its metadata).
 
     Raises
     ------
