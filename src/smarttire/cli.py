@@ -506,18 +506,24 @@ def calibrate(campaign: tuple[Path, ...], output: Path, methods: str, use: str |
                    "the cross-validated choice.")
 @CHANNELS_OPTION
 @click.option("--force", is_flag=True, help=FORCE_TABLE_HELP)
+@click.option("--attach", is_flag=True,
+              help="RECORDING is MDF 4: write -o OUT.mf4 as a copy of it with the estimates "
+                   "added as channels smarttire.NAME (units, descriptions) on its time "
+                   "base, for an MDF viewer to overlay on the raw signals.")
 def estimate(recording: Path, model_path: Path, output: Path, method: str | None,
-             channel_map: Path | None, force: bool) -> None:
+             channel_map: Path | None, force: bool, attach: bool) -> None:
     """Estimate load, slip angle, contact length, tread depth and speed per
     revolution of RECORDING, and write the per-revolution table."""
     from smarttire.io import read
-    from smarttire.io.tables import TABLE_EXTENSIONS, write_table
+    from smarttire.io.tables import TABLE_EXTENSIONS, attach_table, check_attach, write_table
     from smarttire.pipeline import estimate as run
 
     if output.suffix.lower() not in TABLE_EXTENSIONS:
         raise click.BadParameter(
             f"{output}: the table is written as .csv, .parquet or .mf4", param_hint="'-o'"
         )
+    if attach:
+        check_attach(recording, output)
     check_outputs(output, [("the recording", recording), ("the model file", model_path),
                            ("the channel map", channel_map)], "table", force)
     model = _load_model(model_path)
@@ -532,7 +538,10 @@ def estimate(recording: Path, model_path: Path, output: Path, method: str | None
     except DataError as exc:
         raise exc.with_source(str(recording)) from None
     _warn(result.warnings, recording)
-    write_table(result.table, output, force=force)
+    if attach:
+        attach_table(result.table, recording, output)
+    else:
+        write_table(result.table, output, force=force)
     n_flagged = int((result.table["flags"] != "").sum())
     click.echo(
         f"wrote {output}: {len(result.table)} revolutions, {n_flagged} flagged"

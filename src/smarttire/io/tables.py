@@ -20,8 +20,9 @@ from smarttire.errors import DataError
 from smarttire.io._files import atomic_paths, foreign_files_allowed
 from smarttire.io.csv import sidecar_path
 
-__all__ = ["TABLE_COLUMNS", "TABLE_EXTENSIONS", "TABLE_FORMAT", "check_table_path",
-           "is_table_sidecar", "read_table", "table_sidecar", "write_table"]
+__all__ = ["ATTACH_PREFIX", "TABLE_COLUMNS", "TABLE_EXTENSIONS", "TABLE_FORMAT", "attach_table",
+           "check_attach", "check_table_path", "is_table_sidecar", "read_table",
+           "table_sidecar", "write_table"]
 
 TABLE_EXTENSIONS = (".csv", ".parquet", ".mf4")
 #: The ``format`` of a CSV table's sidecar ``NAME.json``.
@@ -128,12 +129,13 @@ def _check_table_sidecar(path: Path, force: bool | None) -> None:
     )
 
 
-def _mdf_with_units(table: pd.DataFrame, path: Path) -> None:
-    """The table as MDF 4 channels on its ``time`` column (the patch centres [s]),
-    each with its unit and its description as the comment; ``flags`` as text."""
+def _table_signals(table: pd.DataFrame, prefix: str = "") -> list[object]:
+    """The table's columns as asammdf signals on its ``time`` column (the patch
+    centres [s]), each with its unit and its description as the comment;
+    ``flags`` as text; names prefixed with ``prefix``."""
     import numpy as np
 
-    from smarttire.io.mdf import MDF_VERSION, _asammdf, _quiet
+    from smarttire.io.mdf import _asammdf
 
     asammdf = _asammdf()
     time = table["time"].to_numpy(dtype=np.float64)
@@ -151,17 +153,103 @@ def _mdf_with_units(table: pd.DataFrame, path: Path) -> None:
             extra["encoding"] = "utf-8"
         else:
             values = values.astype(np.float64)
-        signals.append(asammdf.Signal(values, time, name=str(name), unit=unit,
+        signals.append(asammdf.Signal(values, time, name=f"{prefix}{name}", unit=unit,
                                       comment=description, **extra))
+    return signals
+
+
+def _mdf_with_units(table: pd.DataFrame, path: Path) -> None:
+    """The table as MDF 4 channels (:func:`_table_signals`)."""
+    from smarttire.io.mdf import MDF_VERSION, _asammdf, _quiet
+
+    asammdf = _asammdf()
     mdf = asammdf.MDF(version=MDF_VERSION)
     try:
         with _quiet():
-            mdf.append(signals, acq_name="smarttire", comment="smarttire per-revolution table",
-                       common_timebase=True)
+            mdf.append(_table_signals(table), acq_name="smarttire",
+                       comment="smarttire per-revolution table", common_timebase=True)
         with open(path, "wb") as out, _quiet():
             mdf.save(out, overwrite=True)
     finally:
         mdf.close()
+
+
+#: Prefix of the estimates' channel names in a copy of the source MDF
+#: (:func:`attach_table`), so that ``smarttire.load`` lies beside a ``load`` label.
+ATTACH_PREFIX = "smarttire."
+#: Extensions of an MDF source that :func:`attach_table` can copy.
+MDF_EXTENSIONS = (".mf4", ".mdf")
+
+
+def check_attach(source: str | os.PathLike[str], path: str | os.PathLike[str]) -> None:
+    """Refuse an ``--attach`` whose source is not MDF 4 or whose output is not ``.mf4``.
+
+    Raises
+    ------
+    DataError
+        Naming the source (or the output).
+    """
+    source, path = Path(source), Path(path)
+    if source.suffix.lower() not in MDF_EXTENSIONS:
+        raise DataError(
+            f"--attach writes the estimates into a copy of an MDF 4 recording, and this is "
+            f"{source.suffix or 'a file without extension'!r} (drop --attach, or give "
+            "-o TABLE.mf4 for the estimates alone)", str(source))
+    if path.suffix.lower() != ".mf4":
+        raise DataError("with --attach the output is the copy of the MDF recording: name "
+                        "it .mf4", str(path))
+
+
+def attach_table(table: pd.DataFrame, source: str | os.PathLike[str],
+                 path: str | os.PathLike[str]) -> Path:
+    """Write a copy of the MDF 4 recording ``source`` with the table in it.
+
+    The copy holds every group of ``source`` as it was, and one more group,
+    ``smarttire estimates``: each column of ``table`` as a channel named
+    ``smarttire.NAME`` (:data:`ATTACH_PREFIX`) with its unit and description,
+    on the revolutions' ``time`` [s], the source's own time base. An MDF
+    viewer (asammdf's GUI, say) then overlays the estimates on the raw
+    signals; :func:`smarttire.read` of the copy reads the same recording as
+    of the source.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        The per-revolution table of ``source``.
+    source : path
+        The MDF 4 recording (``.mf4``) it was estimated from; not changed.
+    path : path
+        The copy (``.mf4``), written under a temporary name and renamed.
+
+    Returns
+    -------
+    pathlib.Path
+
+    Raises
+    ------
+    DataError
+        If ``source`` is not MDF (:func:`check_attach`) or cannot be read.
+    """
+    from smarttire.io.mdf import _asammdf, _quiet
+
+    check_attach(source, path)
+    source, path = Path(source), Path(path)
+    asammdf = _asammdf()
+    try:
+        with _quiet():
+            mdf = asammdf.MDF(str(source))
+    except Exception as exc:  # asammdf's own error: not a readable MDF file
+        raise DataError(f"cannot be read as MDF ({' '.join(str(exc).split())[:200]})",
+                        str(source)) from None
+    try:
+        with _quiet():
+            mdf.append(_table_signals(table, ATTACH_PREFIX), acq_name="smarttire estimates",
+                       comment="smarttire per-revolution estimates", common_timebase=True)
+        with atomic_paths(path) as (tmp,), open(tmp, "wb") as out, _quiet():
+            mdf.save(out, overwrite=True)
+    finally:
+        mdf.close()
+    return path
 
 
 def _parquet_with_units(table: pd.DataFrame, path: Path) -> None:
