@@ -532,16 +532,22 @@ def estimate(recording: Path, model_path: Path, output: Path, method: str | None
             f"method {method!r} is not in {model_path}; fitted: {', '.join(model.methods)}",
             param_hint="'--method'",
         )
-    rec = read(recording, channel_map)
-    try:
-        result = run(rec, model, method)
-    except DataError as exc:
-        raise exc.with_source(str(recording)) from None
+    from smarttire.progress import stages
+
+    with stages(["read", "estimate", "write"], "estimate") as step:
+        step("read")
+        rec = read(recording, channel_map)
+        step("estimate")
+        try:
+            result = run(rec, model, method)
+        except DataError as exc:
+            raise exc.with_source(str(recording)) from None
+        step("write")
+        if attach:
+            attach_table(result.table, recording, output)
+        else:
+            write_table(result.table, output, force=force)
     _warn(result.warnings, recording)
-    if attach:
-        attach_table(result.table, recording, output)
-    else:
-        write_table(result.table, output, force=force)
     n_flagged = int((result.table["flags"] != "").sum())
     click.echo(
         f"wrote {output}: {len(result.table)} revolutions, {n_flagged} flagged"
@@ -574,13 +580,17 @@ def evaluate(recording: Path, model_path: Path, as_json: bool,
     [deg], tread depth error [mm]."""
     from smarttire.io import read
     from smarttire.pipeline import evaluate as run
+    from smarttire.progress import stages
 
     model = _load_model(model_path)
-    rec = read(recording, channel_map)
-    try:
-        evaluation = run(rec, model)
-    except DataError as exc:
-        raise exc.with_source(str(recording)) from None
+    with stages(["read", "estimate and evaluate"], "evaluate") as step:
+        step("read")
+        rec = read(recording, channel_map)
+        step("estimate and evaluate")
+        try:
+            evaluation = run(rec, model)
+        except DataError as exc:
+            raise exc.with_source(str(recording)) from None
     _warn(evaluation.warnings, recording)
     if not evaluation.summary:
         raise DataError("the recording has no labels to evaluate against", str(recording))

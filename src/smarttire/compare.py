@@ -218,6 +218,7 @@ def compare(
     methods: str | Iterable[str] = "all",
     repeat: int = 3,
     params: Mapping[str, Mapping[str, Any]] | None = None,
+    progress: Any = None,
 ) -> Comparison:
     """Calibrate every method the campaign supports and run each on each drive.
 
@@ -233,6 +234,9 @@ def compare(
         Timing runs per method and drive (the best is kept).
     params : mapping, optional
         Options per method name.
+    progress : callable, optional
+        ``progress(iterable, total)`` wrapping the loops over the campaign's
+        recordings and over the drives (:func:`smarttire.progress.progress_factory`).
 
     Returns
     -------
@@ -246,12 +250,15 @@ def compare(
         model = calibrate([], methods=methods, params=params, data=campaign,
                           require_load=False)
     else:
-        model = calibrate(campaign, methods=methods, params=params, require_load=False)
+        model = calibrate(campaign, methods=methods, params=params, require_load=False,
+                          progress=progress)
     items: Iterable[tuple[str | None, Source]]
     if isinstance(drives, Mapping):
         items = list(drives.items())
     else:
         items = [(None, d) for d in drives]
+    if progress is not None:
+        items = progress(items, len(items))
     rows: list[dict[str, Any]] = []
     missing: list[tuple[str, str, str]] = []
     chosen_names = set(model.chosen.values())

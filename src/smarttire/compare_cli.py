@@ -52,7 +52,9 @@ def compare(
         names = base.parse_methods(methods)
     except KeyError as exc:
         raise click.BadParameter(str(exc.args[0]), param_hint="'--methods'") from None
-    result = run([campaign], list(drives), names)
+    from smarttire.progress import progress_factory
+
+    result = run([campaign], list(drives), names, progress=progress_factory("compare"))
     click.echo(result.format())
     if save_model is not None:
         result.model.save(save_model)

@@ -1,12 +1,23 @@
-"""Progress bars: tqdm on a terminal, nothing when stderr is piped."""
+"""Progress bars: tqdm on a terminal, nothing when stderr is piped.
+
+:func:`progress` wraps a loop (the recordings of a campaign, the drives of a
+comparison); :func:`stages` counts the steps of one command (read, estimate,
+write) and names the one running, for the commands whose work is one call.
+"""
 
 from __future__ import annotations
 
+import contextlib
 import sys
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from typing import Any, TypeVar
 
 T = TypeVar("T")
+
+
+def on_terminal() -> bool:
+    """Whether standard error is a terminal (where the bars are shown by default)."""
+    return sys.stderr.isatty()
 
 
 def progress(iterable: Iterable[T], total: int | None = None, desc: str | None = None,
@@ -24,7 +35,7 @@ def progress(iterable: Iterable[T], total: int | None = None, desc: str | None =
         Force the bar on or off; by default it is shown only on a terminal.
     """
     if enabled is None:
-        enabled = sys.stderr.isatty()
+        enabled = on_terminal()
     if not enabled:
         return iterable
     from tqdm import tqdm
@@ -39,3 +50,52 @@ def progress_factory(desc: str, enabled: bool | None = None) -> Any:
         return progress(iterable, total, desc, enabled)
 
     return make
+
+
+@contextlib.contextmanager
+def stages(names: Sequence[str], desc: str | None = None,
+           enabled: bool | None = None) -> Iterator[Callable[[str], None]]:
+    """A bar over the steps ``names`` of one command; yields ``step(name)``.
+
+    Call ``step(name)`` as each step starts: the bar shows ``name`` and how
+    many steps are done. The bar is closed (and erased) when the block ends.
+
+    Parameters
+    ----------
+    names : sequence of str
+        The steps, in order.
+    desc : str, optional
+        Label in front of the bar (the command).
+    enabled : bool, optional
+        Force the bar on or off; by default it is shown only on a terminal.
+
+    Examples
+    --------
+    >>> with stages(["read", "estimate", "write"], "estimate", enabled=False) as step:
+    ...     step("read")
+    ...     step("estimate")
+    ...     step("write")
+    """
+    if enabled is None:
+        enabled = on_terminal()
+    if not enabled:
+        yield lambda name: None
+        return
+    from tqdm import tqdm
+
+    bar = tqdm(total=len(names), desc=desc, leave=False, file=sys.stderr,
+               bar_format="{desc}: step {n_fmt}/{total_fmt} |{bar}| [{elapsed}]")
+    started = [False]
+
+    def step(name: str) -> None:
+        if started[0]:
+            bar.update(1)
+        started[0] = True
+        bar.set_description_str(f"{desc} ({name})" if desc else name)
+
+    try:
+        yield step
+        if started[0]:
+            bar.update(1)
+    finally:
+        bar.close()

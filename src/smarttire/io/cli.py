@@ -29,10 +29,14 @@ def convert(source: Path, destination: Path, channel_map: Path | None) -> None:
     """Convert the recording IN to OUT; the formats follow the extensions
     (.parquet, .csv, .mf4, .mdf, .tdms, .mat)."""
     from smarttire.io import format_module, read, write
+    from smarttire.progress import stages
 
     format_module(destination)  # an unknown output extension fails before reading
-    recording = read(source, channels=channel_map)
-    write(recording, destination)
+    with stages(["read", "write"], "convert") as step:
+        step("read")
+        recording = read(source, channels=channel_map)
+        step("write")
+        write(recording, destination)
     click.echo(
         f"{destination}: {recording.n_samples} samples, "
         f"{len(recording.channel_names)} channels ({', '.join(recording.channel_names)})"
