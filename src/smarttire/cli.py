@@ -397,6 +397,13 @@ def _fmt(value: Any) -> str:
     return f"{value:.3g}"
 
 
+def model_notes(model: Any) -> list[str]:
+    """What each fitted method's calibration could not identify (terms left out)."""
+    from smarttire.report.sections import model_notes as notes
+
+    return notes(model)
+
+
 def format_model(model: Any) -> str:
     """What a model file holds: per output its method and expected error, the
     cross-validation table, the paper's fits, and the campaign."""
@@ -429,6 +436,7 @@ def format_model(model: Any) -> str:
         fits.append([name, target, f"{stats['r2']:.4f}", f"{stats['rmse'] * scale:.4g}",
                      unit, str(stats["n"])])
     lines += ["", *_table(fits, right={2, 3, 5})]
+    lines += [f"note: {note}" for note in model_notes(model)]
     campaign = model.campaign
     lines.append("")
     lines.append(

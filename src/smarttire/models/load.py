@@ -45,6 +45,8 @@ __all__ = [
     "PolynomialLoadModel",
     "TreadDepthModel",
     "fit_stats",
+    "n_levels",
+    "unidentified_terms",
 ]
 
 TERMS = ("p00", "p10", "p01", "p11", "p02")
@@ -62,6 +64,69 @@ def fit_stats(y: np.ndarray, y_fit: np.ndarray) -> dict[str, float]:
         "rmse": float(np.sqrt(np.mean(resid**2))),
         "n": int(y.size),
     }
+
+
+#: Values closer than this count as one level when a campaign's levels are counted
+#: (pressure [kPa], speed [m/s], tread depth [mm], load [N]).
+LEVEL_TOLERANCE = {"pressure": 0.5, "speed": 0.05, "tread_depth": 0.05, "load": 1.0}
+
+
+def n_levels(values: np.ndarray, tolerance: float) -> int:
+    """How many distinct levels ``values`` hold, those within ``tolerance`` as one."""
+    finite = np.sort(np.asarray(values, dtype=np.float64)[np.isfinite(values)])
+    if finite.size == 0:
+        return 0
+    return int(1 + np.count_nonzero(np.diff(finite) > tolerance))
+
+
+def unidentified_terms(load: np.ndarray, pressure: np.ndarray, speed: np.ndarray | None = None,
+                       tread_depth: np.ndarray | None = None) -> dict[str, str]:
+    """The terms of equation (1) a campaign cannot identify, and why.
+
+    Parameters
+    ----------
+    load : array
+        Campaign load [N].
+    pressure : array
+        Campaign pressure [kPa].
+    speed : array, optional
+        Speed [m/s], when the model has the speed² term.
+    tread_depth : array, optional
+        Tread depth [mm], when the model has the tread term.
+
+    Returns
+    -------
+    dict of str to str
+        ``p01``, ``p11``, ``p02`` at one pressure (the pressure terms);
+        ``p02`` at two pressures (a square through two points is any
+        square); ``p10`` (and ``p11``) at one load; ``pv2`` at one speed;
+        ``pt`` at one tread depth.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> L = np.array([4000.0, 5000.0, 6000.0])
+    >>> sorted(unidentified_terms(L, np.full(3, 220.0)))
+    ['p01', 'p02', 'p11']
+    >>> unidentified_terms(L, np.array([200.0, 220.0, 240.0]))
+    {}
+    """
+    out: dict[str, str] = {}
+    n_p = n_levels(pressure, LEVEL_TOLERANCE["pressure"])
+    if n_p <= 1:
+        level = float(np.nanmean(pressure)) if np.isfinite(pressure).any() else float("nan")
+        why = f"one pressure in the campaign ({level:.4g} kPa)"
+        out.update({"p01": why, "p11": why, "p02": why})
+    elif n_p == 2:
+        out["p02"] = "two pressures in the campaign: the pressure² term needs three"
+    if n_levels(load, LEVEL_TOLERANCE["load"]) <= 1:
+        why = "one load in the campaign"
+        out.update({"p10": why, "p11": out.get("p11", why)})
+    if speed is not None and n_levels(speed, LEVEL_TOLERANCE["speed"]) <= 1:
+        out["pv2"] = "one speed in the campaign"
+    if tread_depth is not None and n_levels(tread_depth, LEVEL_TOLERANCE["tread_depth"]) <= 1:
+        out["pt"] = "one tread depth in the campaign"
+    return out
 
 
 class PolynomialLoadModel:
@@ -83,6 +148,9 @@ class PolynomialLoadModel:
         ``r2``, ``rmse`` [feature unit], ``n``.
     range_ : dict
         Campaign range seen: ``load`` and ``pressure`` [min, max].
+    unidentified_ : dict of str to str
+        The terms the campaign cannot identify (:func:`unidentified_terms`),
+        left out of the fit (coefficient 0), and why; :meth:`notes` says so.
 
     Examples
     --------
@@ -131,16 +199,29 @@ class PolynomialLoadModel:
                 f"{self.name}: need at least 7 finite revolutions to fit, got {int(ok.sum())}"
             )
         L, P, y, V, T = load[ok], pressure[ok], feature[ok], v[ok], t[ok]
+        self.unidentified_ = unidentified_terms(L, P, V if self.speed_term else None,
+                                                T if self.tread_term else None)
+        if "p10" in self.unidentified_:
+            raise ValueError(f"{self.name}: {self.unidentified_['p10']}: the load term "
+                             "cannot be fitted")
         # Fit in scaled variables (kN, centred kPa, (10 m/s)², mm) for
-        # conditioning, then map the coefficients back to raw units.
+        # conditioning, then map the coefficients back to raw units. A term
+        # the campaign cannot identify (one pressure: p01, p11, p02) is left
+        # out of the fit, its coefficient 0, and named in ``unidentified_``.
         c = self.center_pressure
         lk, pc = L / 1000.0, P - c
+        names = ["p00", "p10", "p01", "p11", "p02"]
         columns = [np.ones_like(lk), lk, pc, lk * pc, pc**2]
         if self.speed_term:
+            names.append("pv2")
             columns.append((V / 10.0) ** 2)
         if self.tread_term:
+            names.append("pt")
             columns.append(T)
-        a = np.linalg.lstsq(np.column_stack(columns), y, rcond=None)[0]
+        keep = [i for i, n in enumerate(names) if n not in self.unidentified_]
+        solved = np.linalg.lstsq(np.column_stack([columns[i] for i in keep]), y, rcond=None)[0]
+        a = np.zeros(len(names))
+        a[keep] = solved
         a00, a10, a01, a11, a02 = a[:5]
         extra = list(a[5:])
         # y = a00 + a10 L/1000 + a01 (P-c) + a11 (L/1000)(P-c) + a02 (P-c)^2 + ...
@@ -163,6 +244,14 @@ class PolynomialLoadModel:
         if self.tread_term:
             self.range_["tread_depth"] = [float(T.min()), float(T.max())]
         return self
+
+    def notes(self) -> list[str]:
+        """One line per term the campaign could not identify (empty when all were)."""
+        by_reason: dict[str, list[str]] = {}
+        for term, why in getattr(self, "unidentified_", {}).items():
+            by_reason.setdefault(why, []).append(term)
+        return [f"{self.name}: {', '.join(terms)} not fitted ({why}; set to 0: the fit "
+                "holds at the campaign's value only)" for why, terms in by_reason.items()]
 
     def _optional(self, used: bool, values: Any, what: str, like: np.ndarray) -> np.ndarray:
         if not used:
@@ -223,6 +312,7 @@ class PolynomialLoadModel:
             "coefficients": dict(self.coef_),
             "stats": dict(self.stats_),
             "range": dict(self.range_),
+            "unidentified": dict(getattr(self, "unidentified_", {})),
         }
 
     @classmethod
@@ -242,6 +332,10 @@ class PolynomialLoadModel:
             model.coef_[t] = _number(coef.get(t, 0.0), f"{cls.name}.{t}")
         model.stats_ = dict(data.get("stats", {}))
         model.range_ = dict(data.get("range", {}))
+        unidentified = data.get("unidentified", {})
+        if not isinstance(unidentified, dict):
+            raise ModelFileError(f"{cls.name}: 'unidentified' is not an object")
+        model.unidentified_ = {str(k): str(v) for k, v in unidentified.items()}
         return model
 
 

@@ -51,6 +51,7 @@ __all__ = [
     "RecordingResult",
     "campaign_sections",
     "error_table",
+    "model_notes",
     "model_section",
     "model_table",
     "recording_sections",
@@ -91,6 +92,19 @@ def model_table(model: CalibratedModel) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def model_notes(model: CalibratedModel) -> list[str]:
+    """One line per method whose fit left out a term the campaign cannot
+    identify (one pressure: the pressure terms; :func:`smarttire.models.load.
+    unidentified_terms`), naming the method, the terms and why."""
+    out = []
+    for name, est in model.methods.items():
+        fitted = getattr(est, "model_", None)
+        notes = getattr(fitted, "notes", None)
+        if callable(notes):
+            out += [f"method {name}: {note}" for note in notes()]
+    return out
+
+
 def selection_table(model: CalibratedModel) -> pd.DataFrame:
     """Every method's cross-validated error on held-out campaign conditions, and the choice."""
     chosen_by = {name: output for output, name in model.chosen.items()}
@@ -116,6 +130,8 @@ def model_section(model: CalibratedModel, title: str = "Model fit statistics") -
                       "held out): load error in %, slip angle in deg, tread depth in mm; "
                       "the lowest mean is chosen for each quantity")
     sec.add_table(model_table(model))
+    for note in model_notes(model):
+        sec.add_text(f"note: {note}", "warn")
     coef = pd.DataFrame([{"term": k, "value": v} for k, v in model.deflection.coef_.items()])
     sec.add_table(coef, "{:.6e}", caption="equation (1) on the peak radial deflection [m]; "
                   "load in N, pressure in kPa")
