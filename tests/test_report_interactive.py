@@ -160,7 +160,7 @@ def test_cli_plot_bad_table_is_one_line(tmp_path, drive_and_table, case):
     assert res.output.startswith(f"smarttire: error: {path}: ")
     assert res.output.count("\n") == 1
     assert {"folder": "is a folder", "missing": "no such file",
-            "recording": "not a per-revolution table", "empty": "empty",
+            "recording": "is a recording", "empty": "empty",
             "garbage": "cannot be read"}[case] in res.output
     assert not (tmp_path / "p.html").exists()
 

@@ -130,10 +130,13 @@ def test_a_method_that_fails_while_fitting_is_skipped_and_the_others_run():
     data = campaign()
     one_load = data.take(np.isclose(data.column("load"), 5150.0))
     model = calibrate([], data=_campaign_data(one_load),
-                      methods="deflection_rls,radial_amplitude_us8874386,lateral_mlr")
+                      methods="deflection_rls,radial_amplitude_us8874386,lateral_mlr",
+                      require_load=False)
     assert "radial_amplitude_us8874386" in model.skipped
     assert "two or more loads" in model.skipped["radial_amplitude_us8874386"]
-    assert "deflection_rls" in model.methods
+    # equation (1) cannot identify its load term at one load: refused, not fitted blind
+    assert "one load" in model.skipped["deflection_rls"]
+    assert "lateral_mlr" in model.methods
 
 
 def test_an_overridden_choice_brings_its_own_noise_prior():

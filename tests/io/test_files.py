@@ -203,12 +203,12 @@ def test_a_model_is_not_written_where_a_csv_recording_wants_its_sidecar(tmp_path
     write_table(pd.DataFrame({"revolution": [0], "flags": [""]}), tmp_path / "table.csv")
     (tmp_path / "old.csv").write_text("time,acc_radial,acc_tangential\n0,1,2\n0.1,1,2\n")
     (tmp_path / "old.json").write_text(MODEL_JSON)  # already a model: replaced as usual
-    for name in ("rec.json", "hand.json"):
+    for name in ("rec.json", "hand.json", "table.json"):  # table.json: the table's units
         with pytest.raises(DataError, match="sidecar") as info:
             check_not_a_sidecar(tmp_path / name)
         assert info.value.source == str(tmp_path / name)
         check_not_a_sidecar(tmp_path / name, force=True)
-    for name in ("table.json", "old.json", "free.json", "rec.toml"):
+    for name in ("old.json", "free.json", "rec.toml"):
         check_not_a_sidecar(tmp_path / name)
 
 

@@ -83,11 +83,14 @@ def format_module(path: str | os.PathLike[str]) -> FormatModule:
     Raises
     ------
     DataError
-        If no format is registered for the extension.
+        If no format is registered for the extension (a folder: saying so).
     """
     path = Path(path)
     extension = path.suffix.lower()
     name = FORMATS.get(extension)
+    if name is None and path.is_dir():
+        raise DataError("is a folder, not a recording file (give one of its files; a "
+                        "campaign folder is for calibrate, report or batch)", str(path))
     if name is None:
         known = ", ".join(sorted(FORMATS))
         what = f"unknown file extension {extension!r}" if extension else "no file extension"

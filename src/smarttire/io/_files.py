@@ -380,6 +380,8 @@ def read_json(path: Path, what: str) -> object:
         text = path.read_text()
     except FileNotFoundError:
         raise ModelFileError(f"no such {what}", str(path)) from None
+    except IsADirectoryError:
+        raise ModelFileError(f"is a folder, not a {what}", str(path)) from None
     except (OSError, UnicodeDecodeError) as exc:
         raise ModelFileError(f"cannot read the {what} ({exc})", str(path)) from None
     try:

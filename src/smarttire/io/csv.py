@@ -44,6 +44,9 @@ __all__ = [
     "write",
 ]
 
+#: The ``format`` of a per-revolution table's sidecar (written by
+#: :func:`smarttire.io.tables.write_table`), which a model must not replace.
+TABLE_SIDECAR_FORMAT = "smarttire-table"
 #: Rows formatted and written at a time.
 _CHUNK = 65536
 #: A JSON file larger than this [bytes] is not taken for a recording's sidecar.
@@ -154,13 +157,11 @@ def check_not_a_sidecar(path: Path, force: bool | None = None) -> None:
         return
     if path.suffix.lower() != ".json":
         return
-    from smarttire.io.tables import is_table_sidecar
-
     csv_file = path.with_suffix(".csv")
     if is_recording_sidecar(path):
         what = f"the CSV recording {csv_file.name}" if os.path.lexists(csv_file) else (
             "a CSV recording")
-    elif is_table_sidecar(path):
+    elif os.path.lexists(path) and _sidecar_kind(path) == f"a {TABLE_SIDECAR_FORMAT!r} file":
         what = f"the per-revolution table {csv_file.name} (its column units)"
     elif not os.path.lexists(path) and csv_file.is_file() and not _is_table_csv(csv_file):
         what = f"the CSV recording {csv_file.name} (it would be)"

@@ -18,7 +18,7 @@ import pandas as pd
 
 from smarttire.errors import DataError
 from smarttire.io._files import atomic_paths, foreign_files_allowed
-from smarttire.io.csv import sidecar_path
+from smarttire.io.csv import TABLE_SIDECAR_FORMAT, sidecar_path
 
 __all__ = ["ATTACH_PREFIX", "TABLE_COLUMNS", "TABLE_EXTENSIONS", "TABLE_FORMAT", "attach_table",
            "check_attach", "check_table_path", "is_table_sidecar", "read_table",
@@ -26,7 +26,7 @@ __all__ = ["ATTACH_PREFIX", "TABLE_COLUMNS", "TABLE_EXTENSIONS", "TABLE_FORMAT",
 
 TABLE_EXTENSIONS = (".csv", ".parquet", ".mf4")
 #: The ``format`` of a CSV table's sidecar ``NAME.json``.
-TABLE_FORMAT = "smarttire-table"
+TABLE_FORMAT = TABLE_SIDECAR_FORMAT
 #: A JSON file larger than this [bytes] is not taken for a table's sidecar.
 _SIDECAR_MAX_BYTES = 16 << 20
 
@@ -350,7 +350,7 @@ def read_table(path: str | os.PathLike[str]) -> pd.DataFrame:
     ------
     DataError
         Naming ``path``: missing, a folder, empty, unreadable in its format,
-        or without the ``revolution`` and ``time`` columns of a table.
+        a recording (acceleration channels), or without a ``time`` column.
     """
     path = Path(path)
     if path.is_dir():
@@ -374,12 +374,14 @@ def read_table(path: str | os.PathLike[str]) -> pd.DataFrame:
         detail = " ".join(str(exc).split())[:200]
         raise DataError(f"cannot be read as a {suffix[1:]} per-revolution table ({detail})",
                         str(path)) from None
-    missing = [c for c in ("revolution", "time") if c not in table]
-    if missing:
+    if "acc_radial" in table or "acc_tangential" in table:
         raise DataError(
-            f"has no {' or '.join(repr(c) for c in missing)} column: not a per-revolution "
-            "table of `smarttire estimate` (a recording? run `smarttire estimate` on it "
-            "first)", str(path))
+            "is a recording (it has acceleration channels), not a per-revolution table "
+            "of `smarttire estimate` (run `smarttire estimate` on it first)", str(path))
+    if "time" not in table:
+        raise DataError(
+            "has no 'time' column: not a per-revolution table of `smarttire estimate`",
+            str(path))
     if "flags" in table:  # an empty field is no flag, not a missing value
         table["flags"] = table["flags"].fillna("").astype(str)
     return table
