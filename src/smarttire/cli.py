@@ -161,7 +161,8 @@ def check_outputs(
         What each input is and its path (a CSV's sidecar counts too).
     kind : str
         What is written: ``"recording"`` (a CSV also writes its sidecar),
-        ``"table"`` (a per-revolution table) or ``"model"`` (JSON).
+        ``"table"`` (a per-revolution table), ``"model"`` (JSON) or another
+        word (``"html"``: only the inputs are protected).
     force : bool
         ``--force``: replace a foreign sidecar, a CSV recording by a table,
         a recording's sidecar by a model. Never an input.
@@ -177,7 +178,7 @@ def check_outputs(
 
     outputs = [output]
     csv_output = output.suffix.lower() == ".csv"
-    if kind == "recording" and csv_output:
+    if kind in ("recording", "table") and csv_output:  # a CSV table has a sidecar too
         outputs.append(csv_format.sidecar_path(output))
     check_not_an_input(outputs, inputs)
     if kind == "recording" and csv_output:
@@ -396,6 +397,13 @@ def _fmt(value: Any) -> str:
     return f"{value:.3g}"
 
 
+def model_notes(model: Any) -> list[str]:
+    """What each fitted method's calibration could not identify (terms left out)."""
+    from smarttire.report.sections import model_notes as notes
+
+    return notes(model)
+
+
 def format_model(model: Any) -> str:
     """What a model file holds: per output its method and expected error, the
     cross-validation table, the paper's fits, and the campaign."""
@@ -428,6 +436,7 @@ def format_model(model: Any) -> str:
         fits.append([name, target, f"{stats['r2']:.4f}", f"{stats['rmse'] * scale:.4g}",
                      unit, str(stats["n"])])
     lines += ["", *_table(fits, right={2, 3, 5})]
+    lines += [f"note: {note}" for note in model_notes(model)]
     campaign = model.campaign
     lines.append("")
     lines.append(
@@ -505,12 +514,16 @@ def calibrate(campaign: tuple[Path, ...], output: Path, methods: str, use: str |
                    "the cross-validated choice.")
 @CHANNELS_OPTION
 @click.option("--force", is_flag=True, help=FORCE_TABLE_HELP)
+@click.option("--attach", is_flag=True,
+              help="RECORDING is MDF 4: write -o OUT.mf4 as a copy of it with the estimates "
+                   "added as channels smarttire.NAME (units, descriptions) on its time "
+                   "base, for an MDF viewer to overlay on the raw signals.")
 def estimate(recording: Path, model_path: Path, output: Path, method: str | None,
-             channel_map: Path | None, force: bool) -> None:
+             channel_map: Path | None, force: bool, attach: bool) -> None:
     """Estimate load, slip angle, contact length, tread depth and speed per
     revolution of RECORDING, and write the per-revolution table."""
     from smarttire.io import read
-    from smarttire.io.tables import TABLE_EXTENSIONS, write_table
+    from smarttire.io.tables import TABLE_EXTENSIONS, attach_table, check_attach, write_table
     from smarttire.pipeline import estimate as run
     from smarttire.pipeline import estimate_channels
 
@@ -518,6 +531,8 @@ def estimate(recording: Path, model_path: Path, output: Path, method: str | None
         raise click.BadParameter(
             f"{output}: the table is written as .csv, .parquet or .mf4", param_hint="'-o'"
         )
+    if attach:
+        check_attach(recording, output)
     check_outputs(output, [("the recording", recording), ("the model file", model_path),
                            ("the channel map", channel_map)], "table", force)
     model = _load_model(model_path)
@@ -526,13 +541,22 @@ def estimate(recording: Path, model_path: Path, output: Path, method: str | None
             f"method {method!r} is not in {model_path}; fitted: {', '.join(model.methods)}",
             param_hint="'--method'",
         )
-    rec = read(recording, channel_map, columns=estimate_channels(model, method))
-    try:
-        result = run(rec, model, method)
-    except DataError as exc:
-        raise exc.with_source(str(recording)) from None
+    from smarttire.progress import stages
+
+    with stages(["read", "estimate", "write"], "estimate") as step:
+        step("read")
+        rec = read(recording, channel_map, columns=estimate_channels(model, method))
+        step("estimate")
+        try:
+            result = run(rec, model, method)
+        except DataError as exc:
+            raise exc.with_source(str(recording)) from None
+        step("write")
+        if attach:
+            attach_table(result.table, recording, output)
+        else:
+            write_table(result.table, output, force=force)
     _warn(result.warnings, recording)
-    write_table(result.table, output, force=force)
     n_flagged = int((result.table["flags"] != "").sum())
     click.echo(
         f"wrote {output}: {len(result.table)} revolutions, {n_flagged} flagged"
@@ -565,13 +589,17 @@ def evaluate(recording: Path, model_path: Path, as_json: bool,
     [deg], tread depth error [mm]."""
     from smarttire.io import read
     from smarttire.pipeline import evaluate as run
+    from smarttire.progress import stages
 
     model = _load_model(model_path)
-    rec = read(recording, channel_map)
-    try:
-        evaluation = run(rec, model)
-    except DataError as exc:
-        raise exc.with_source(str(recording)) from None
+    with stages(["read", "estimate and evaluate"], "evaluate") as step:
+        step("read")
+        rec = read(recording, channel_map)
+        step("estimate and evaluate")
+        try:
+            evaluation = run(rec, model)
+        except DataError as exc:
+            raise exc.with_source(str(recording)) from None
     _warn(evaluation.warnings, recording)
     if not evaluation.summary:
         raise DataError("the recording has no labels to evaluate against", str(recording))
@@ -617,6 +645,38 @@ def report(source: Path, model_path: Path, output: Path) -> None:
             write_report(output, model, recording=rec, name=source.name)
         except DataError as exc:
             raise exc.with_source(str(source)) from None
+    click.echo(f"wrote {output}")
+
+
+@main.command()
+@click.argument("table", type=click.Path(path_type=Path))
+@click.argument("recording", required=False, default=None, type=RECORDING)
+@click.option("-o", "--output", "output", required=True, type=click.Path(path_type=Path),
+              help="HTML file to write (plotly.js embedded: opens offline).")
+@CHANNELS_OPTION
+def plot(table: Path, recording: Path | None, output: Path,
+         channel_map: Path | None) -> None:
+    """Draw the per-revolution TABLE of `smarttire estimate` as an interactive
+    HTML page: every estimate against time and against the distance rolled,
+    with its ±2σ band, the flagged revolutions marked, and zoom and hover.
+    With RECORDING (the drive the table came from), its labels are overlaid."""
+    from smarttire.io.tables import read_table
+    from smarttire.report.interactive import label_columns, write_interactive
+
+    if output.suffix.lower() not in (".html", ".htm"):
+        raise click.BadParameter(f"{output}: the plot is written as .html", param_hint="'-o'")
+    check_outputs(output, [("the table", table), ("the recording", recording),
+                           ("the channel map", channel_map)], "html", False)
+    frame = read_table(table)
+    labels = None
+    if recording is not None:
+        from smarttire.io import read
+
+        labels = label_columns(read(recording, channel_map), frame)
+        if labels.empty:
+            click.echo(f"smarttire: warning: {recording}: no labels (load, slip_angle, "
+                       "tread_depth) to overlay", err=True)
+    write_interactive(output, frame, table.name, labels)
     click.echo(f"wrote {output}")
 
 
@@ -892,6 +952,8 @@ def vehicle(fl: Path, fr: Path, rl: Path, rr: Path, wheelbase: float, track: flo
     for wheel, path in (("FL", fl), ("FR", fr), ("RL", rl), ("RR", rr)):
         try:
             tables[wheel] = read_table(path)
+        except DataError:
+            raise
         except (ValueError, KeyError) as exc:
             raise DataError(f"not a per-revolution table ({exc})", str(path)) from None
         if "acc_radial" in tables[wheel]:  # its load column would be the label

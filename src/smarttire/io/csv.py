@@ -44,6 +44,9 @@ __all__ = [
     "write",
 ]
 
+#: The ``format`` of a per-revolution table's sidecar (written by
+#: :func:`smarttire.io.tables.write_table`), which a model must not replace.
+TABLE_SIDECAR_FORMAT = "smarttire-table"
 #: Rows formatted and written at a time.
 _CHUNK = 65536
 #: A JSON file larger than this [bytes] is not taken for a recording's sidecar.
@@ -137,12 +140,13 @@ def _is_table_csv(path: Path) -> bool:
 
 
 def check_not_a_sidecar(path: Path, force: bool | None = None) -> None:
-    """Refuse to write a JSON file (a model) over a CSV recording's sidecar.
+    """Refuse to write a JSON file (a model) over a CSV recording's or table's sidecar.
 
     ``NAME.json`` is the sidecar of ``NAME.csv``. It is refused, unless
-    ``force``, when it is a recording's sidecar, or when it does not exist
-    yet and a ``NAME.csv`` that is not a per-revolution table lies beside
-    it (the recording would then be read with a model for its metadata).
+    ``force``, when it is a recording's or a per-revolution table's sidecar,
+    or when it does not exist yet and a ``NAME.csv`` that is not a
+    per-revolution table lies beside it (the recording would then be read
+    with a model for its metadata).
 
     Raises
     ------
@@ -157,6 +161,8 @@ def check_not_a_sidecar(path: Path, force: bool | None = None) -> None:
     if is_recording_sidecar(path):
         what = f"the CSV recording {csv_file.name}" if os.path.lexists(csv_file) else (
             "a CSV recording")
+    elif os.path.lexists(path) and _sidecar_kind(path) == f"a {TABLE_SIDECAR_FORMAT!r} file":
+        what = f"the per-revolution table {csv_file.name} (its column units)"
     elif not os.path.lexists(path) and csv_file.is_file() and not _is_table_csv(csv_file):
         what = f"the CSV recording {csv_file.name} (it would be)"
     else:

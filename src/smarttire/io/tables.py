@@ -1,19 +1,34 @@
-"""Per-revolution tables (the contract's per-revolution table): CSV or Parquet by extension."""
+"""Per-revolution tables (the contract's per-revolution table): CSV, Parquet or MDF 4.
+
+Each format carries every column's unit and description (:data:`TABLE_COLUMNS`):
+Parquet in the field metadata, MDF 4 as each channel's unit and comment, CSV
+in a sidecar ``NAME.json`` beside ``NAME.csv`` (:func:`table_sidecar`,
+``"format": "smarttire-table"``). A ``NAME.json`` that is not a table's
+sidecar (a recording's, a model file, another tool's) is not replaced
+unless forced, and the CSV and its sidecar are replaced together.
+"""
 
 from __future__ import annotations
 
+import json
 import os
 from pathlib import Path
 
 import pandas as pd
 
 from smarttire.errors import DataError
-from smarttire.io._files import atomic_paths
+from smarttire.io._files import atomic_paths, foreign_files_allowed
+from smarttire.io.csv import TABLE_SIDECAR_FORMAT, sidecar_path
 
-__all__ = ["TABLE_COLUMNS", "TABLE_EXTENSIONS", "check_table_path", "read_table",
-           "write_table"]
+__all__ = ["ATTACH_PREFIX", "TABLE_COLUMNS", "TABLE_EXTENSIONS", "TABLE_FORMAT", "attach_table",
+           "check_attach", "check_table_path", "is_table_sidecar", "read_table",
+           "table_sidecar", "write_table"]
 
 TABLE_EXTENSIONS = (".csv", ".parquet", ".mf4")
+#: The ``format`` of a CSV table's sidecar ``NAME.json``.
+TABLE_FORMAT = TABLE_SIDECAR_FORMAT
+#: A JSON file larger than this [bytes] is not taken for a table's sidecar.
+_SIDECAR_MAX_BYTES = 16 << 20
 
 #: Unit and meaning of each column of the per-revolution table. Parquet output
 #: carries them in each field's metadata (``unit``, ``description``), so a
@@ -56,12 +71,71 @@ def _describe(name: str) -> tuple[str, str]:
     return "", ""
 
 
-def _mdf_with_units(table: pd.DataFrame, path: Path) -> None:
-    """The table as MDF 4 channels on its ``time`` column (the patch centres [s]),
-    each with its unit and its description as the comment; ``flags`` as text."""
+def table_sidecar(table: pd.DataFrame) -> dict[str, object]:
+    """The sidecar of a CSV table: each column's unit and description, in order.
+
+    Returns
+    -------
+    dict
+        ``{"format": "smarttire-table", "version": 1, "n_revolutions": n,
+        "columns": {name: {"unit": ..., "description": ...}}}``; a column of
+        unknown meaning has both empty.
+    """
+    columns = {}
+    for name in table.columns:
+        unit, description = _describe(str(name))
+        columns[str(name)] = {"unit": unit, "description": description}
+    return {"format": TABLE_FORMAT, "version": 1, "n_revolutions": len(table),
+            "columns": columns}
+
+
+def _json_format(path: Path) -> str | None:
+    """The ``format`` of the JSON object in ``path`` ("" when it has none), None if
+    ``path`` is not a readable JSON object (a folder, a large or binary file)."""
+    try:
+        if path.is_dir() or path.stat().st_size > _SIDECAR_MAX_BYTES:
+            return None
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError):
+        return None
+    kind = data.get("format") if isinstance(data, dict) else None
+    return kind if isinstance(kind, str) else ""
+
+
+def is_table_sidecar(path: str | os.PathLike[str]) -> bool:
+    """Whether ``path`` is a JSON file of ``"format": "smarttire-table"``."""
+    return _json_format(Path(path)) == TABLE_FORMAT
+
+
+def _check_table_sidecar(path: Path, force: bool | None) -> None:
+    """Refuse to replace the ``NAME.json`` beside the CSV table ``path`` unless it
+    is a table's sidecar (or ``force``)."""
+    if force or (force is None and foreign_files_allowed()):
+        return
+    sidecar = sidecar_path(path)
+    if not os.path.lexists(sidecar):
+        return
+    kind = _json_format(sidecar)
+    if kind == TABLE_FORMAT:
+        return
+    what = ("a folder" if sidecar.is_dir() else "not a JSON file" if kind is None
+            else "a smarttire model file" if kind == "smarttire-model"
+            else "a CSV recording's sidecar" if kind == "smarttire-recording"
+            else f"a {kind!r} file" if kind else "JSON that is not a table's sidecar")
+    raise DataError(
+        f"exists and is {what}; writing the table {path.name} would replace it with the "
+        "table's column units (choose another name, move it away, or give --force)",
+        str(sidecar),
+    )
+
+
+def _table_signals(table: pd.DataFrame, prefix: str = "") -> list[object]:
+    """The table's columns as asammdf signals on its ``time`` column (the patch
+    centres [s]), each with its unit and its description as the comment;
+    ``flags`` as text; names prefixed with ``prefix``."""
     import numpy as np
 
-    from smarttire.io.mdf import MDF_VERSION, _asammdf, _quiet
+    from smarttire.io.mdf import _asammdf
 
     asammdf = _asammdf()
     time = table["time"].to_numpy(dtype=np.float64)
@@ -79,17 +153,103 @@ def _mdf_with_units(table: pd.DataFrame, path: Path) -> None:
             extra["encoding"] = "utf-8"
         else:
             values = values.astype(np.float64)
-        signals.append(asammdf.Signal(values, time, name=str(name), unit=unit,
+        signals.append(asammdf.Signal(values, time, name=f"{prefix}{name}", unit=unit,
                                       comment=description, **extra))
+    return signals
+
+
+def _mdf_with_units(table: pd.DataFrame, path: Path) -> None:
+    """The table as MDF 4 channels (:func:`_table_signals`)."""
+    from smarttire.io.mdf import MDF_VERSION, _asammdf, _quiet
+
+    asammdf = _asammdf()
     mdf = asammdf.MDF(version=MDF_VERSION)
     try:
         with _quiet():
-            mdf.append(signals, acq_name="smarttire", comment="smarttire per-revolution table",
-                       common_timebase=True)
+            mdf.append(_table_signals(table), acq_name="smarttire",
+                       comment="smarttire per-revolution table", common_timebase=True)
         with open(path, "wb") as out, _quiet():
             mdf.save(out, overwrite=True)
     finally:
         mdf.close()
+
+
+#: Prefix of the estimates' channel names in a copy of the source MDF
+#: (:func:`attach_table`), so that ``smarttire.load`` lies beside a ``load`` label.
+ATTACH_PREFIX = "smarttire."
+#: Extensions of an MDF source that :func:`attach_table` can copy.
+MDF_EXTENSIONS = (".mf4", ".mdf")
+
+
+def check_attach(source: str | os.PathLike[str], path: str | os.PathLike[str]) -> None:
+    """Refuse an ``--attach`` whose source is not MDF 4 or whose output is not ``.mf4``.
+
+    Raises
+    ------
+    DataError
+        Naming the source (or the output).
+    """
+    source, path = Path(source), Path(path)
+    if source.suffix.lower() not in MDF_EXTENSIONS:
+        raise DataError(
+            f"--attach writes the estimates into a copy of an MDF 4 recording, and this is "
+            f"{source.suffix or 'a file without extension'!r} (drop --attach, or give "
+            "-o TABLE.mf4 for the estimates alone)", str(source))
+    if path.suffix.lower() != ".mf4":
+        raise DataError("with --attach the output is the copy of the MDF recording: name "
+                        "it .mf4", str(path))
+
+
+def attach_table(table: pd.DataFrame, source: str | os.PathLike[str],
+                 path: str | os.PathLike[str]) -> Path:
+    """Write a copy of the MDF 4 recording ``source`` with the table in it.
+
+    The copy holds every group of ``source`` as it was, and one more group,
+    ``smarttire estimates``: each column of ``table`` as a channel named
+    ``smarttire.NAME`` (:data:`ATTACH_PREFIX`) with its unit and description,
+    on the revolutions' ``time`` [s], the source's own time base. An MDF
+    viewer (asammdf's GUI, say) then overlays the estimates on the raw
+    signals; :func:`smarttire.read` of the copy reads the same recording as
+    of the source.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        The per-revolution table of ``source``.
+    source : path
+        The MDF 4 recording (``.mf4``) it was estimated from; not changed.
+    path : path
+        The copy (``.mf4``), written under a temporary name and renamed.
+
+    Returns
+    -------
+    pathlib.Path
+
+    Raises
+    ------
+    DataError
+        If ``source`` is not MDF (:func:`check_attach`) or cannot be read.
+    """
+    from smarttire.io.mdf import _asammdf, _quiet
+
+    check_attach(source, path)
+    source, path = Path(source), Path(path)
+    asammdf = _asammdf()
+    try:
+        with _quiet():
+            mdf = asammdf.MDF(str(source))
+    except Exception as exc:  # asammdf's own error: not a readable MDF file
+        raise DataError(f"cannot be read as MDF ({' '.join(str(exc).split())[:200]})",
+                        str(source)) from None
+    try:
+        with _quiet():
+            mdf.append(_table_signals(table, ATTACH_PREFIX), acq_name="smarttire estimates",
+                       comment="smarttire per-revolution estimates", common_timebase=True)
+        with atomic_paths(path) as (tmp,), open(tmp, "wb") as out, _quiet():
+            mdf.save(out, overwrite=True)
+    finally:
+        mdf.close()
+    return path
 
 
 def _parquet_with_units(table: pd.DataFrame, path: Path) -> None:
@@ -136,6 +296,7 @@ def check_table_path(path: str | os.PathLike[str], force: bool | None = None) ->
         from smarttire.io.csv import check_csv_recording
 
         check_csv_recording(path, force)
+        _check_table_sidecar(path, force)
     return path
 
 
@@ -149,25 +310,33 @@ def write_table(
     table : pandas.DataFrame
     path : str or path-like
         ``.csv``, ``.parquet`` or ``.mf4``; written under a temporary name and
-        renamed (a replaced file keeps its permissions). Parquet fields carry
+        renamed (a replaced file keeps its permissions). A CSV gets the
+        sidecar ``NAME.json`` with each column's unit and description
+        (:func:`table_sidecar`), renamed together with it. Parquet fields carry
         each column's ``unit`` and ``description`` (:data:`TABLE_COLUMNS`);
         MDF 4 (asammdf) writes each column as a channel with its unit and its
         description as the comment, on the revolutions' ``time`` [s], so an
         MDF viewer overlays the estimates on the raw signals of the same
         drive.
     force : bool, optional
-        Replace a CSV recording at ``path`` (see :func:`check_table_path`).
+        Replace a CSV recording at ``path``, or a ``NAME.json`` beside it
+        that is not a table's sidecar (see :func:`check_table_path`).
 
     Returns
     -------
     pathlib.Path
     """
     path = check_table_path(path, force)
-    with atomic_paths(path) as (tmp,):
-        suffix = path.suffix.lower()
-        if suffix == ".csv":
+    suffix = path.suffix.lower()
+    if suffix == ".csv":
+        with atomic_paths(path, sidecar_path(path)) as (tmp, tmp_meta):
             table.to_csv(tmp, index=False, float_format="%.17g")
-        elif suffix == ".mf4":
+            tmp_meta.write_text(json.dumps(table_sidecar(table), indent=2) + "\n",
+                                encoding="utf-8")
+            check_table_path(path, force)  # just before the renames: what is there now
+        return path
+    with atomic_paths(path) as (tmp,):
+        if suffix == ".mf4":
             _mdf_with_units(table, tmp)
         else:
             _parquet_with_units(table, tmp)
@@ -175,17 +344,47 @@ def write_table(
 
 
 def read_table(path: str | os.PathLike[str]) -> pd.DataFrame:
-    """Read a per-revolution table written by :func:`write_table`."""
+    """Read a per-revolution table written by :func:`write_table`.
+
+    Raises
+    ------
+    DataError
+        Naming ``path``: missing, a folder, empty, unreadable in its format,
+        a recording (acceleration channels), or without a ``time`` column.
+    """
     path = Path(path)
+    if path.is_dir():
+        raise DataError("is a folder, not a per-revolution table (give the table file "
+                        "that smarttire estimate wrote)", str(path))
     suffix = _check(path)
-    if suffix == ".mf4":
-        return _read_mdf_table(path)
-    if suffix == ".csv":
-        table = pd.read_csv(path, converters={"flags": str})
-        if "flags" in table:  # an empty field is no flag, not a missing value
-            table["flags"] = table["flags"].astype(str)
-        return table
-    return pd.read_parquet(path)
+    if not path.exists():
+        raise DataError("no such file", str(path))
+    if path.stat().st_size == 0:
+        raise DataError("the file is empty (not a per-revolution table)", str(path))
+    try:
+        if suffix == ".mf4":
+            table = _read_mdf_table(path)
+        elif suffix == ".csv":
+            table = pd.read_csv(path, converters={"flags": str})
+        else:
+            table = pd.read_parquet(path)
+    except DataError:
+        raise
+    except Exception as exc:  # each reader's own error: the file is not a table
+        detail = " ".join(str(exc).split())[:200]
+        raise DataError(f"cannot be read as a {suffix[1:]} per-revolution table ({detail})",
+                        str(path)) from None
+    if "acc_radial" in table or "acc_tangential" in table:
+        raise DataError(
+            "is a recording (it has acceleration channels), not a per-revolution table "
+            "of `smarttire estimate` (run `smarttire estimate` on it first)", str(path))
+    if "time" not in table:
+        raise DataError(
+            "has no 'time' column: not a per-revolution table of `smarttire estimate`",
+            str(path))
+    if "flags" in table:  # an empty field is no flag, not a missing value
+        table["flags"] = table["flags"].fillna("").astype(str)
+    return table
 
 
 def _read_mdf_table(path: Path) -> pd.DataFrame:

@@ -11,6 +11,7 @@ estimation and read no file (:func:`smarttire.report.write_report` does).
 from __future__ import annotations
 
 import html
+import itertools
 import json
 import math
 from collections.abc import Sequence
@@ -41,11 +42,16 @@ from smarttire.report.figures import (
     figure_sensitivity,
 )
 from smarttire.report.html import Section, figure_png
+from smarttire.report.interactive import figure_interactive
+
+#: Numbers the interactive figures, so their elements' ids are unique in a document.
+_FIGURE_IDS = itertools.count()
 
 __all__ = [
     "RecordingResult",
     "campaign_sections",
     "error_table",
+    "model_notes",
     "model_section",
     "model_table",
     "recording_sections",
@@ -86,6 +92,19 @@ def model_table(model: CalibratedModel) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def model_notes(model: CalibratedModel) -> list[str]:
+    """One line per method whose fit left out a term the campaign cannot
+    identify (one pressure: the pressure terms; :func:`smarttire.models.load.
+    unidentified_terms`), naming the method, the terms and why."""
+    out = []
+    for name, est in model.methods.items():
+        fitted = getattr(est, "model_", None)
+        notes = getattr(fitted, "notes", None)
+        if callable(notes):
+            out += [f"method {name}: {note}" for note in notes()]
+    return out
+
+
 def selection_table(model: CalibratedModel) -> pd.DataFrame:
     """Every method's cross-validated error on held-out campaign conditions, and the choice."""
     chosen_by = {name: output for output, name in model.chosen.items()}
@@ -111,6 +130,8 @@ def model_section(model: CalibratedModel, title: str = "Model fit statistics") -
                       "held out): load error in %, slip angle in deg, tread depth in mm; "
                       "the lowest mean is chosen for each quantity")
     sec.add_table(model_table(model))
+    for note in model_notes(model):
+        sec.add_text(f"note: {note}", "warn")
     coef = pd.DataFrame([{"term": k, "value": v} for k, v in model.deflection.coef_.items()])
     sec.add_table(coef, "{:.6e}", caption="equation (1) on the peak radial deflection [m]; "
                   "load in N, pressure in kPa")
@@ -189,7 +210,10 @@ def recording_sections(
     """The report of one recording under ``model``.
 
     Its summary; Figure 4 and Figure 8 of its signal; every per-revolution
-    estimate against its label; Figure 11 when it has a load label; the error
+    estimate (against its label, where it has one) against time and against
+    distance, interactive (Plotly: zoom, hover, ±2σ bands, flags marked;
+    ``figures["estimates"]`` gets the PNG counterpart); Figure 11 when it has a
+    load label; the error
     table (when labelled); the flags raised (counts and where); the warnings.
 
     Parameters
@@ -227,7 +251,14 @@ def recording_sections(
     est.add_text(f"{len(table)} revolutions; "
                  f"{int((table['flags'] != '').sum()) if len(table) else 0} flagged.")
     figures["estimates"] = figure_png(figure_estimates(table, name))
-    est.add_figure(figures["estimates"], "estimates per revolution")
+    n = next(_FIGURE_IDS)
+    for x in ("time", "distance"):
+        try:
+            fig = figure_interactive(table, x, name)
+        except ValueError as exc:  # no speed: no distance
+            est.add_text(f"not drawn against {x}: {exc}", "note")
+        else:
+            est.add_plotly(fig, f"estimates-{x}-{n}")
     if "load" in table and len(table):
         figures["rls"] = figure_png(figure_rls(table, name))
         est.add_figure(figures["rls"], "Figure 11: RLS load")
