@@ -229,7 +229,7 @@ class MultipleModelTracker:
             return sum(self._warm) / len(self._warm)
         if self._x[0] != self._x[0]:
             return _NAN
-        return sum(m * x for m, x in zip(self._mu, self._x, strict=True))
+        return self._mean()
 
     @property
     def std(self) -> float:
@@ -298,6 +298,11 @@ class MultipleModelTracker:
                           innovation=out[:, 3], gated=out[:, 4] != 0.0, step=out[:, 5] != 0.0)
 
     # -- internals -----------------------------------------------------------------------
+    def _mean(self) -> float:
+        """The mixture's mean, inside the bounds (each model's is; the sum of
+        the mode probabilities may miss 1 by a rounding)."""
+        return self._bound(sum(m * x for m, x in zip(self._mu, self._x, strict=True)))
+
     def _variance(self, mean: float) -> float:
         return sum(m * (p + (x - mean) ** 2)
                    for m, p, x in zip(self._mu, self._p, self._x, strict=True))
@@ -381,7 +386,7 @@ class MultipleModelTracker:
             return self._output(_NAN, False, False)
         rr = self._noise(own)
         self._last_r = rr
-        mean = sum(m * x for m, x in zip(self._mu, self._x, strict=True))
+        mean = self._mean()
         nu = z - mean
         nis = nu * nu / (self._variance(mean) + rr)
         # An outlier is a measurement that no model finds plausible: a step
@@ -468,5 +473,5 @@ class MultipleModelTracker:
 
     def _output(self, nu: float, gated: bool,
                 step: bool) -> tuple[float, float, float, float, bool, bool]:
-        mean = sum(m * x for m, x in zip(self._mu, self._x, strict=True))
+        mean = self._mean()
         return (mean, math.sqrt(self._variance(mean)), self.measurement_std, nu, gated, step)

@@ -99,6 +99,13 @@ INPUT_AXES = {
     "acc_radial_shoulder_left": "radial_shoulder_left",
     "acc_radial_shoulder_right": "radial_shoulder_right",
 }
+#: Forgetting of a fallback's learned offset from the chosen method (memory
+#: about 20 revolutions where both measured): its bias on the road depends on
+#: speed and load, so the latest revolutions before the chosen one's axis is
+#: lost say most about the ones after.
+OFFSET_FORGETTING = 0.95
+#: Revolutions (weight) before the learned spread replaces the CV-based noise.
+OFFSET_MIN_WEIGHT = 5.0
 #: A method's mean absolute error [%] to its σ (Gaussian errors: √(π/2)).
 _MEAN_ABS_TO_STD = math.sqrt(math.pi / 2.0)
 
@@ -211,35 +218,23 @@ class ModelRunner:
                     break
         return tuple(out)
 
-    def _with_fallbacks(self, load_m: Any, data: RevolutionData,
-                        sound: np.ndarray) -> tuple[Any, np.ndarray, np.ndarray]:
-        """The load measurement with the fallbacks' where the chosen one is
-        missing on a sound revolution; the mask of those, and their extra
-        variance [relative²] over the chosen method's (from the CV errors)."""
-        n = len(data)
-        used = np.zeros(n, dtype=bool)
-        extra = np.zeros(n)
-        if load_m is None or not self.fallbacks:
-            return load_m, used, extra
-        missing = sound & ~np.isfinite(load_m.value)
-        if not missing.any():
-            return load_m, used, extra
-        value, slope, std = load_m.value.copy(), load_m.slope.copy(), load_m.std.copy()
-        base_cv = self._cv_error(self.chosen["load"])
+    def _fallback_measurements(self, data: RevolutionData) -> list[tuple[str, Any, float]]:
+        """Each fallback's measurement of every revolution of ``data``, with its
+        extra variance over the chosen method's from their CV errors [relative²]."""
+        if not self.fallbacks or self._method("load") is None:
+            return []
+        base = self._cv_error(self.chosen["load"])
+        base = base if math.isfinite(base) else 0.0
+        out = []
         for name in self.fallbacks:
-            method = self.model.methods[name]
             try:
-                fb = method.measure(data)
+                m = self.model.methods[name].measure(data)
             except MissingInputError:
                 continue
-            take = missing & ~used & np.isfinite(fb.value)
-            value[take], slope[take], std[take] = fb.value[take], fb.slope[take], fb.std[take]
-            cv = self._cv_error(name)
-            base = base_cv if math.isfinite(base_cv) else 0.0
-            extra[take] = max((_MEAN_ABS_TO_STD * cv / 100.0) ** 2
-                              - (_MEAN_ABS_TO_STD * base / 100.0) ** 2, 0.0)
-            used |= take
-        return Measurement(value, slope, std), used, extra
+            cv_extra = max((_MEAN_ABS_TO_STD * self._cv_error(name) / 100.0) ** 2
+                           - (_MEAN_ABS_TO_STD * base / 100.0) ** 2, 0.0)
+            out.append((name, m, cv_extra))
+        return out
 
     def reset(self) -> ModelRunner:
         """Forget the trackers' history."""
@@ -254,6 +249,9 @@ class ModelRunner:
         self.n_processed = 0
         # Lag-1 correlation of the load innovations: sums of e(k-1)² and e(k)e(k-1).
         self._corr = [0.0, 0.0, math.nan]
+        #: Per fallback: exponentially weighted count, sum and sum of squares of
+        #: chosen / fallback - 1 where both measured.
+        self._offsets: dict[str, list[float]] = {}
         return self
 
     def warnings(self, has_lateral: bool) -> list[str]:
@@ -327,11 +325,11 @@ class ModelRunner:
             out["speed_from_period"] = model.rolling_circumference / period
 
         load_m = self._measure("load", data)
-        load_m, fallback, extra = self._with_fallbacks(load_m, data, valid)
         tread_m = self._measure("tread_depth", data)  # affine in the load, given below
-        tracked = self._track_load_tread(load_m, tread_m, dt, valid, extra, fallback)
+        fallbacks = self._fallback_measurements(data) if load_m is not None else []
+        tracked = self._track_load_tread(load_m, tread_m, dt, valid, fallbacks)
         out.update(tracked["columns"])
-        _add_flag(flags, fallback, f"{FLAG_FALLBACK}_load")
+        _add_flag(flags, tracked["fallback"], f"{FLAG_FALLBACK}_load")
         _add_flag(flags, tracked["gated"], f"{FLAG_OUTLIER}_load")
 
         cl_m = self._measure("load_contact_length", data)
@@ -360,28 +358,44 @@ class ModelRunner:
         return {name: out[name] for name in (*ESTIMATE_COLUMNS, *EXTRA_COLUMNS)}
 
     def _track_load_tread(self, load_m: Any, tread_m: Any, dt: np.ndarray,
-                          valid: np.ndarray, extra: np.ndarray | None = None,
-                          fallback: np.ndarray | None = None) -> dict[str, Any]:
+                          valid: np.ndarray,
+                          fallbacks: list[tuple[str, Any, float]] | None = None,
+                          ) -> dict[str, Any]:
         """The load and tread depth trackers, revolution by revolution, coupled
-        where a measurement depends on the other's tracked value. The tread
-        depth, a slow state, learns only from clean revolutions: not from one
-        whose load came from a fallback method."""
+        where a measurement depends on the other's tracked value.
+
+        Where the chosen load method has no measurement on a valid revolution
+        (its sensor axis lost), the first fallback that has one stands in. On
+        every revolution where both measure, the runner learns the fallback's
+        offset from the chosen method and the spread of their ratio
+        (:data:`OFFSET_FORGETTING`): on the road a method's bias is not its
+        bias on the rig, and the latest revolutions before the axis was lost
+        say most about the ones after. The offset corrects the fallback, and
+        the spread, once learned, is its extra noise (before, the difference
+        of the two methods' CV errors). The tread depth, a slow state, learns
+        only from clean revolutions: not from one whose load came from a
+        fallback."""
         n = dt.size
         cols = {name: np.full(n, np.nan) for name in
                 ("load", "load_std", "load_revolution", "load_revolution_std",
                  "tread_depth", "tread_depth_std")}
         gated = np.zeros(n, dtype=bool)
+        used = np.zeros(n, dtype=bool)
         if load_m is None:
-            return {"columns": cols, "gated": gated}
+            return {"columns": cols, "gated": gated, "fallback": used}
         bias = self.model.tracking.load_bias
         la, lb = load_m.value.tolist(), load_m.slope.tolist()
         # A method's own per-revolution σ tells the tracker which revolutions
         # are better; a constant calibration residual would not, and on the
         # road it is too small (the rig has no road): the tracker learns R.
         lr = (load_m.std**2).tolist() if self._own_std("load") else [math.nan] * n
-        # A fallback's larger noise, for the multiple-model tracker (R = λ + r).
-        add = (extra.tolist() if extra is not None and extra.any()
-               and isinstance(self.load_tracker, MultipleModelTracker) else None)
+        # The fallbacks: values, slopes, CV-based extra variance, learned state.
+        fbs = [(name, m.value.tolist(), m.slope.tolist(), cv_extra,
+                self._offsets.setdefault(name, [0.0, 0.0, 0.0]))
+               for name, m, cv_extra in (fallbacks or [])]
+        # Their larger noise is given to the multiple-model tracker (R = λ + r).
+        additive = isinstance(self.load_tracker, MultipleModelTracker)
+        rho_off = OFFSET_FORGETTING
         use_tread = tread_m is not None
         ta = tread_m.value.tolist() if use_tread else []
         tb = tread_m.slope.tolist() if use_tread else []
@@ -395,7 +409,6 @@ class ModelRunner:
             tread_init = math.nan
         load_tracker, tread_tracker = self.load_tracker, self.tread_tracker
         dts, ok = dt.tolist(), valid.tolist()
-        clean = (valid & ~fallback).tolist() if fallback is not None else ok
         load, load_std = cols["load"], cols["load_std"]
         meas, meas_std = cols["load_revolution"], cols["load_revolution_std"]
         tread, tread_std = cols["tread_depth"], cols["tread_depth_std"]
@@ -411,8 +424,28 @@ class ModelRunner:
             else:
                 z = la[k]
             r = lr[k] if lr[k] == lr[k] and lr[k] > 0 else None
-            if add is not None and add[k] > 0.0:
-                r = (r or 0.0) + add[k] * z * z
+            if fbs and ok[k]:
+                t_now = tread_tracker.value
+                if t_now != t_now:
+                    t_now = tread_init
+                z_chosen = z
+                for _, fa, fslope, cv_extra, st in fbs:
+                    zf = fa[k] + fslope[k] * t_now if fslope[k] != 0.0 else fa[k]
+                    if not (zf == zf and zf != 0.0 and abs(zf) < math.inf):
+                        continue
+                    if z_chosen == z_chosen:
+                        x = z_chosen / zf - 1.0
+                        st[0], st[1], st[2] = (rho_off * st[0] + 1.0, rho_off * st[1] + x,
+                                               rho_off * st[2] + x * x)
+                    elif not used[k]:
+                        w = st[0]
+                        mean = st[1] / w if w > 0.0 else 0.0
+                        var = (max(st[2] / w - mean * mean, 0.0) if w >= OFFSET_MIN_WEIGHT
+                               else cv_extra)
+                        z = zf * (1.0 + mean)
+                        used[k] = True
+                        if additive:
+                            r = (r or 0.0) + var * z * z
             step = load_tracker.update(z, dts[k], r, ok[k])
             meas[k] = z
             meas_std[k] = step.measurement_std
@@ -442,12 +475,13 @@ class ModelRunner:
                 known = step.value == step.value
                 zt = ta[k] + tb[k] * step.value if known else math.nan
                 rt = tr[k] if tr[k] == tr[k] and tr[k] > 0 else None
-                ts = tread_tracker.update(zt, dts[k], rt, clean[k] and known and not step.gated)
+                ts = tread_tracker.update(zt, dts[k], rt,
+                                          ok[k] and known and not step.gated and not used[k])
                 # Nothing before the first measurement: a start value is not an estimate.
                 tread[k], tread_std[k] = ts.value, ts.std
         self._corr = [sxx, sxy, e_prev]
         self.n_outliers += int(gated.sum())
-        return {"columns": cols, "gated": gated}
+        return {"columns": cols, "gated": gated, "fallback": used}
 
     # -- state ---------------------------------------------------------------------------
     def get_state(self) -> dict[str, Any]:
@@ -460,6 +494,7 @@ class ModelRunner:
             "n_outliers": self.n_outliers,
             "n_processed": self.n_processed,
             "correlation": [None if x != x else x for x in self._corr],
+            "fallback_offsets": {k: list(v) for k, v in self._offsets.items()},
         }
 
     def set_state(self, state: dict[str, Any]) -> ModelRunner:
@@ -473,4 +508,6 @@ class ModelRunner:
         self.n_processed = int(state.get("n_processed", 0))
         corr = state.get("correlation") or [0.0, 0.0, None]
         self._corr = [math.nan if x is None else float(x) for x in corr]
+        offsets = state.get("fallback_offsets") or {}
+        self._offsets = {str(k): [float(x) for x in v] for k, v in offsets.items()}
         return self
