@@ -266,7 +266,8 @@ def method_metrics(model: Any, name: str, rec: Any) -> dict[str, Any]:
     return out
 
 
-def run_world(seed: int, quick: bool, load_walk: float | None = None) -> dict[str, Any]:
+def run_world(seed: int, quick: bool, load_walk: float | None = None,
+              bandwidths: tuple[float, ...] | None = None) -> dict[str, Any]:
     """Write, calibrate and evaluate one world; never raises."""
     import warnings
 
@@ -285,7 +286,8 @@ def run_world(seed: int, quick: bool, load_walk: float | None = None) -> dict[st
             paths = write_world(tmp, seed, quick=quick, world=world)
             t_write = time.perf_counter() - t0
             model = calibrate([paths["campaign"]], **(
-                {} if load_walk is None else {"load_walk": load_walk}))
+                {} if load_walk is None else {"load_walk": load_walk}),
+                **({} if bandwidths is None else {"load_bandwidths": bandwidths}))
             row.update(table3(paths["campaign"]))
             for name, path in paths.items():
                 if name in ("world", "campaign"):
@@ -512,7 +514,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results/worlds"))
     parser.add_argument("--load-walk", type=float, default=None,
                         help="the load tracker's random walk [fraction of the load per √s] "
-                             "(default: the pipeline's LOAD_WALK), for the bandwidth trade-off")
+                             "(default: the pipeline's LOAD_WALK), for the bandwidth trade-off; "
+                             "used by the single-model tracker (--bandwidths '')")
+    parser.add_argument("--bandwidths", default=None,
+                        help="the multiple-model load tracker's random walks, comma-separated "
+                             "[fractions of the load per √s] (default: the pipeline's "
+                             "LOAD_BANDWIDTHS); '' for the single random walk --load-walk")
     args = parser.parse_args(argv)
     n = args.n if args.n is not None else (5 if args.quick else 30)
     seeds = list(range(args.first_seed, args.first_seed + n))
@@ -525,7 +532,10 @@ def main(argv: list[str] | None = None) -> int:
     show = sys.stderr.isatty()
     with ProcessPoolExecutor(max_workers=max(1, args.jobs)) as pool, \
             tqdm(total=n, disable=not show, desc="worlds", unit="world") as bar:
-        futures = [pool.submit(run_world, s, args.quick, args.load_walk) for s in seeds]
+        bandwidths = None if args.bandwidths is None else tuple(
+            float(b) for b in args.bandwidths.split(",") if b.strip())
+        futures = [pool.submit(run_world, s, args.quick, args.load_walk, bandwidths)
+                   for s in seeds]
         for fut in as_completed(futures):
             results.append(fut.result())
             bar.update()

@@ -234,3 +234,17 @@ def test_model_file_settings_are_checked_like_untrusted_input(small_model, tmp_p
     path.write_text(json.dumps(data))
     with pytest.raises(ModelFileError, match=message):
         CalibratedModel.load(path)
+
+
+def test_a_model_without_a_noise_prior_says_so_once(small_model):
+    from dataclasses import replace
+
+    tracking = small_model.tracking
+    old = replace(small_model, tracking=replace(
+        tracking, load=replace(tracking.load, measurement_noise=None)))
+    rec = simulate_condition(5000.0, 220.0, n_revolutions=20, seed=9)
+    out = estimate(rec, old)
+    said = [w for w in out.warnings if "no noise prior" in w]
+    assert len(said) == 1
+    assert np.isfinite(out.table["load"].to_numpy()[3:]).all()
+    assert not any("no noise prior" in w for w in estimate(rec, small_model).warnings)

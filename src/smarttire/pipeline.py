@@ -481,6 +481,10 @@ def world_warnings(recording: Recording, model: CalibratedModel,
             if values.min() < lo - 0.05 * span or values.max() > hi + 0.05 * span:
                 out.append(f"{name} {values.min():.4g}..{values.max():.4g} {unit} leaves the "
                            f"campaign's {lo:.4g}..{hi:.4g} {unit}")
+    if model.tracking.load.measurement_noise is None and model.chosen.get("load"):
+        out.append("the model has no noise prior for the load tracker (calibrated before the "
+                   "cross-validation set one): the noise is learned from the first "
+                   "revolutions instead; rebuild it with smarttire calibrate to have one")
     return out
 
 
