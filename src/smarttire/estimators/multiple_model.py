@@ -93,7 +93,15 @@ __all__ = ["DIFFERENCE_CAP", "MultipleModelTracker", "make_tracker"]
 
 #: A second difference's square is winsorised at this multiple of its expected
 #: value (3σ: a bias below 1 % on Gaussian noise, a bounded pull from a step).
+#: The expected value is read off the median of the latest
+#: :data:`DIFFERENCE_MEDIAN` squares (the median of χ²₁ is 0.455 of its mean),
+#: not off the current estimate: a prior far too small (a rig's, on a rough
+#: road) would otherwise hold the estimate down for hundreds of revolutions.
 DIFFERENCE_CAP = 9.0
+#: Latest squared second differences whose median scales the cap (an outlier
+#: spoils three consecutive ones; seven outvote them).
+DIFFERENCE_MEDIAN = 7
+_MEDIAN_CHI2_1 = 0.4549364
 #: Forgetting of the short record of refusals (memory about 5 measurements) and
 #: the share above which refusals count as sustained (R too small).
 _RECENT = 0.8
@@ -104,7 +112,8 @@ _NAN = math.nan
 _TINY = 1e-300
 
 _STATE_KEYS = (
-    "x", "p", "mu", "lam_sum", "lam_weight", "noise_started", "hist", "run", "run_side",
+    "x", "p", "mu", "lam_sum", "lam_weight", "noise_started", "hist", "recent_d2",
+    "run", "run_side",
     "recent", "nis_sum", "nis_weight", "gate_sum", "gate_weight", "last_r",
     "warm", "n_updates", "n_gated", "n_steps",
 )
@@ -161,6 +170,7 @@ class MultipleModelTracker:
         self._noise_started = False
         #: The last two measurements taken: (z, r) pairs, r = 0 without own variances.
         self._hist: list[list[float]] = []
+        self._recent_d2: list[float] = []
         self._run: list[float] = []  # the latest refused measurements, on one side
         self._run_side = 0
         self._recent = 0.0
@@ -209,6 +219,7 @@ class MultipleModelTracker:
 
         self._x, self._p, self._mu = vector("x"), vector("p"), vector("mu")
         self._hist = [[num(z), num(r)] for z, r in state["hist"]][-2:]
+        self._recent_d2 = [num(v) for v in state["recent_d2"]][-DIFFERENCE_MEDIAN:]
         self._run = [num(v) for v in state["run"]][-GATED_RUN:]
         for key in ("lam_sum", "lam_weight", "recent", "nis_sum", "nis_weight",
                     "gate_sum", "gate_weight", "last_r"):
@@ -336,10 +347,16 @@ class MultipleModelTracker:
             d = z - 2.0 * z1 + z0
             own = r + 4.0 * r1 + r0
             d2 = d * d
-            if cap and self._lam_weight > 0.0:
-                lam = max(self._lam_sum / self._lam_weight, 0.0)
-                d2 = min(d2, DIFFERENCE_CAP * (6.0 * lam + own))
-            term = (d2 - own) / 6.0
+            recent = self._recent_d2
+            if cap and len(recent) == DIFFERENCE_MEDIAN:
+                median = sorted(recent)[DIFFERENCE_MEDIAN // 2]
+                capped = min(d2, DIFFERENCE_CAP / _MEDIAN_CHI2_1 * median)
+            else:
+                capped = d2
+            recent.append(d2)
+            if len(recent) > DIFFERENCE_MEDIAN:
+                recent.pop(0)
+            term = (capped - own) / 6.0
             rho = self._rho
             self._lam_sum = rho * self._lam_sum + term
             self._lam_weight = rho * self._lam_weight + 1.0
