@@ -248,3 +248,19 @@ def test_a_model_without_a_noise_prior_says_so_once(small_model):
     assert len(said) == 1
     assert np.isfinite(out.table["load"].to_numpy()[3:]).all()
     assert not any("no noise prior" in w for w in estimate(rec, small_model).warnings)
+
+
+@pytest.mark.parametrize("seed", [3, 17])
+def test_load_std_covers_the_quasi_static_load_on_a_rough_road(small_model, seed):
+    # A road moving the load by 2 % rms at 1-15 Hz, which the rig never saw:
+    # the calibration's noise prior is far too small for it, and the tracker
+    # must learn the noise and widen its σ. Tolerances wide enough for any seed.
+    from smarttire.pipeline import evaluate
+    from smarttire.simulate import simulate_drive
+    from smarttire.simulate.road import RoadParameters
+
+    road = RoadParameters(roughness=0.02, roughness_band=(1.0, 15.0))
+    rec = simulate_drive("mixed", seed=seed, duration=20.0, road=road)
+    summary = evaluate(rec, small_model).summary["load"]
+    assert 0.45 <= summary["coverage_1sigma"] <= 0.95
+    assert 0.80 <= summary["coverage_2sigma"] <= 1.0
