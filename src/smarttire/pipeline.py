@@ -72,13 +72,16 @@ __all__ = [
 #: Tolerance of the convergence criterion (the paper's "predict the load within").
 CONVERGENCE_TOLERANCE = 0.05
 #: How fast a wheel's quasi-static load may wander [fraction of the mean load
-#: per √s]: the random walk of the load tracker. Load transfer in braking and
+#: per √s]: the random walk of the single-model load tracker, used only when
+#: ``calibrate`` is given ``load_bandwidths=()`` (the default tracker is the
+#: multiple-model one, :data:`LOAD_BANDWIDTHS`). Load transfer in braking and
 #: cornering moves a wheel's load by 10-30 % within a second; those steps are
 #: the change detector's (a CUSUM opens the gain). Between them, in steady
 #: driving, the quasi-static load (weight, payload, aerodynamics) moves by far
 #: less than this; the value sets the tracker's memory where the measurement
 #: noise is what the data shows. The trade-off (``benchmarks/worlds.py
-#: --load-walk``, 6 quick randomized worlds): 2.63 % median load error at
+#: --bandwidths '' --load-walk``, 6 quick randomized worlds, measured before
+#: the multiple-model tracker and the fallback): 2.63 % median load error at
 #: 0.005, 2.54 % at 0.02, 2.59 % at 0.06 (1σ coverage 0.62, 0.62, 0.52): a
 #: slower tracker averages the road better on a straight road and lags more at
 #: load steps and transfers.
