@@ -96,6 +96,13 @@ LOAD_WALK = 0.02
 #: apart or 6 models half a decade apart change the median load error by
 #: less than 0.05 percentage points.
 LOAD_BANDWIDTHS = (0.001, 0.0055, 0.03, 0.17)
+#: How many revolutions the load tracker's noise prior (the chosen method's
+#: cross-validated residual) is worth. A rig has no road, so on a road that
+#: residual is a floor, not an estimate: worth little, it gives way to the
+#: noise the drive shows within a few revolutions (with 20, the tracker
+#: trusted the first revolutions too much and left the 5 % band at
+#: revolutions 20-40 of the demo's drives; with 2, it stays in).
+LOAD_NOISE_WEIGHT = 2.0
 #: The tread depth's random walk [mm per √s]: wear is about 1 mm per 10 000 km.
 TREAD_WALK = 0.005
 
@@ -329,10 +336,12 @@ def calibrate(
         )
     mean_load = float(np.nanmean(rd.column("load"))) if rd.has("load") else 1.0
     tread_range = _range(rd, "tread_depth")
+    bandwidths = tuple(float(b) for b in load_bandwidths)
     tracking = TrackingSettings(
         load=TrackerSettings(
             process_noise=(load_walk * mean_load) ** 2,
-            process_noises=tuple((float(b) * mean_load) ** 2 for b in load_bandwidths),
+            process_noises=tuple((b * mean_load) ** 2 for b in bandwidths),
+            noise_weight=LOAD_NOISE_WEIGHT if bandwidths else TrackerSettings.noise_weight,
         ),
         tread_depth=TrackerSettings(
             process_noise=TREAD_WALK**2, lower=0.0,

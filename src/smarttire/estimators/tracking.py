@@ -212,7 +212,10 @@ class TrackerSettings:
         ``process_noise`` and ``rate`` are then not used. Empty: one model.
     switch_rate : float
         How often the multiple models' modes switch [1/s]: the expected time
-        in one bandwidth is about ``1/switch_rate``.
+        in one bandwidth is about ``1/switch_rate``; 0.2 is a change of
+        driving state every five seconds or so. The load error hardly depends
+        on it (0.1 to 1 per second moved the median world's error by less
+        than 0.1 percentage points, ``benchmarks/worlds.py``).
 
     Examples
     --------
@@ -235,7 +238,7 @@ class TrackerSettings:
     upper: float = _INF
     initial_std: float | None = None
     process_noises: tuple[float, ...] = ()
-    switch_rate: float = 0.5
+    switch_rate: float = 0.2
 
     def __post_init__(self) -> None:
         def number(name: str, value: Any) -> float:
