@@ -518,8 +518,12 @@ def calibrate(campaign: tuple[Path, ...], output: Path, methods: str, use: str |
               help="RECORDING is MDF 4: write -o OUT.mf4 as a copy of it with the estimates "
                    "added as channels smarttire.NAME (units, descriptions) on its time "
                    "base, for an MDF viewer to overlay on the raw signals.")
+@click.option("--in-memory", is_flag=True,
+              help="Read the whole recording into memory first (the default reads it in "
+                   "blocks and writes the table as it goes: the same table, with memory "
+                   "that does not grow with the recording's length).")
 def estimate(recording: Path, model_path: Path, output: Path, method: str | None,
-             channel_map: Path | None, force: bool, attach: bool) -> None:
+             channel_map: Path | None, force: bool, attach: bool, in_memory: bool) -> None:
     """Estimate load, slip angle, contact length, tread depth and speed per
     revolution of RECORDING, and write the per-revolution table."""
     from smarttire.io import read
@@ -541,25 +545,36 @@ def estimate(recording: Path, model_path: Path, output: Path, method: str | None
             f"method {method!r} is not in {model_path}; fitted: {', '.join(model.methods)}",
             param_hint="'--method'",
         )
-    from smarttire.progress import stages
+    from smarttire.progress import progress_factory, stages
 
-    with stages(["read", "estimate", "write"], "estimate") as step:
-        step("read")
-        rec = read(recording, channel_map, columns=estimate_channels(model, method))
-        step("estimate")
+    if not (in_memory or attach):  # block by block, the table written as it comes
+        from smarttire.io.tables import TableWriter
+        from smarttire.pipeline import estimate_chunked_result
+
         try:
-            result = run(rec, model, method)
+            with TableWriter(output, force=force) as table_out:
+                result = estimate_chunked_result(recording, model, channels=channel_map,
+                                                 method=method, sink=table_out.write,
+                                                 progress=progress_factory("estimate"))
         except DataError as exc:
             raise exc.with_source(str(recording)) from None
-        step("write")
-        if attach:
-            attach_table(result.table, recording, output)
-        else:
-            write_table(result.table, output, force=force)
+    else:
+        with stages(["read", "estimate", "write"], "estimate") as step:
+            step("read")
+            rec = read(recording, channel_map, columns=estimate_channels(model, method))
+            step("estimate")
+            try:
+                result = run(rec, model, method)
+            except DataError as exc:
+                raise exc.with_source(str(recording)) from None
+            step("write")
+            if attach:
+                attach_table(result.table, recording, output)
+            else:
+                write_table(result.table, output, force=force)
     _warn(result.warnings, recording)
-    n_flagged = int((result.table["flags"] != "").sum())
     click.echo(
-        f"wrote {output}: {len(result.table)} revolutions, {n_flagged} flagged"
+        f"wrote {output}: {result.n_revolutions} revolutions, {result.n_flagged} flagged"
     )
 
 

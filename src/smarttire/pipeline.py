@@ -19,9 +19,10 @@ is one estimation path: every command runs the registry's methods
 
 from __future__ import annotations
 
+import itertools
 import os
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -48,7 +49,7 @@ from smarttire.features import (
     WindowSettings,
     front_end,
 )
-from smarttire.io.chunked import DEFAULT_BLOCK_SAMPLES, iter_blocks
+from smarttire.io.chunked import iter_blocks
 from smarttire.recording import Recording
 from smarttire.streaming import StreamingEstimator
 
@@ -424,18 +425,38 @@ _FLAG_CAUSES = {
 }
 
 
-def flag_warning(flags: Sequence[str], recording: Recording) -> str | None:
-    """One line when more than half the revolutions carry the same flag, with its likely
-    cause."""
-    n = len(flags)
-    if n == 0:
-        return None
-    counts: dict[str, int] = {}
+def flag_counts(flags: Iterable[str], counts: dict[str, int] | None = None) -> dict[str, int]:
+    """Revolutions carrying each flag (a flag family such as ``saturation_radial``
+    counted once, as ``saturation``), added to ``counts`` when given."""
+    counts = {} if counts is None else counts
     for text in flags:
+        if not text:
+            continue
         for item in {f.split("_", 1)[0] if f.split("_", 1)[0] in _FLAG_CAUSES else f
                      for f in str(text).split(",") if f}:
             counts[item] = counts.get(item, 0) + 1
-    if not counts:
+    return counts
+
+
+def _acc_peak(recording: Recording) -> float:
+    """Largest magnitude of the radial and tangential readings [m/s²]."""
+    return max((float(np.nanmax(np.abs(recording[c]))) for c in
+                ("acc_radial", "acc_tangential") if c in recording and recording[c].size),
+               default=np.nan)
+
+
+def flag_warning(flags: Sequence[str], recording: Recording) -> str | None:
+    """One line when more than half the revolutions carry the same flag, with its likely
+    cause."""
+    return flag_line(flag_counts(flags), len(flags), recording.metadata,
+                     lambda: _acc_peak(recording))
+
+
+def flag_line(counts: Mapping[str, int], n: int, metadata: Mapping[str, Any],
+              peak: Callable[[], float]) -> str | None:
+    """:func:`flag_warning` from the flag counts of ``n`` revolutions, the recording's
+    metadata and ``peak()``, its largest radial or tangential reading [m/s²]."""
+    if n == 0 or not counts:
         return None
     # On a tie the cause comes before its consequence (saturation before fallback).
     order = list(_FLAG_CAUSES)
@@ -445,13 +466,11 @@ def flag_warning(flags: Sequence[str], recording: Recording) -> str | None:
         return None
     cause = _FLAG_CAUSES.get(flag, "")
     if flag == "saturation":
-        sensor = recording.metadata.get("sensor") or {}
+        sensor = metadata.get("sensor") or {}
         rng = sensor.get("range") if isinstance(sensor, dict) else None
-        peak = max((float(np.nanmax(np.abs(recording[c]))) for c in
-                    ("acc_radial", "acc_tangential") if c in recording), default=np.nan)
         if rng:
             cause = (f"range {float(rng):g} g is at or below the signal's peaks of "
-                     f"{peak / G:.0f} g: check [sensor] range in the channel map or "
+                     f"{peak() / G:.0f} g: check [sensor] range in the channel map or "
                      "the metadata")
     return f"{count} of {n} revolutions flagged {flag}: {cause}"
 
@@ -459,27 +478,40 @@ def flag_warning(flags: Sequence[str], recording: Recording) -> str | None:
 def world_warnings(recording: Recording, model: CalibratedModel,
                    data: RevolutionData) -> list[str]:
     """Where the drive differs from what the model was calibrated on (one line each)."""
+    ranges = {name: _finite_range(data.column(name)) for name in ("pressure", "speed")}
+    return world_lines(recording.sample_rate, recording.metadata, model, ranges)
+
+
+def _finite_range(values: np.ndarray) -> tuple[float, float] | None:
+    values = values[np.isfinite(values)]
+    return (float(values.min()), float(values.max())) if values.size else None
+
+
+def world_lines(sample_rate: float, metadata: Mapping[str, Any], model: CalibratedModel,
+                ranges: Mapping[str, tuple[float, float] | None]) -> list[str]:
+    """:func:`world_warnings` from the drive's sample rate [Hz], metadata and the
+    range (min, max) of its revolutions' ``pressure`` [kPa] and ``speed`` [m/s]."""
     out: list[str] = []
     campaign = model.campaign
     tire = campaign.get("tire") or {}
-    drive_tire = recording.metadata.get("tire") or {}
+    drive_tire = metadata.get("tire") or {}
     if isinstance(tire, dict) and isinstance(drive_tire, dict):
         a, b = tire.get("size"), drive_tire.get("size")
         if a and b and a != b:
             out.append(f"the model was calibrated on a {a} tyre, this drive is a {b}")
     rate = campaign.get("sample_rate")
-    if rate and recording.sample_rate and not 0.5 <= recording.sample_rate / rate <= 2.0:
-        out.append(f"the sample rate {recording.sample_rate:g} Hz is more than 2x away from "
+    if rate and sample_rate and not 0.5 <= sample_rate / rate <= 2.0:
+        out.append(f"the sample rate {sample_rate:g} Hz is more than 2x away from "
                    f"the campaign's {rate:g} Hz: the contact length and windows differ")
     rng = campaign.get("range", {})
     for name, unit in (("pressure", "kPa"), ("speed", "m/s")):
-        values = data.column(name)
-        values = values[np.isfinite(values)]
-        if name in rng and values.size:
+        seen = ranges.get(name)
+        if name in rng and seen is not None:
             lo, hi = rng[name]
+            vmin, vmax = seen
             span = max(hi - lo, 1e-9)
-            if values.min() < lo - 0.05 * span or values.max() > hi + 0.05 * span:
-                out.append(f"{name} {values.min():.4g}..{values.max():.4g} {unit} leaves the "
+            if vmin < lo - 0.05 * span or vmax > hi + 0.05 * span:
+                out.append(f"{name} {vmin:.4g}..{vmax:.4g} {unit} leaves the "
                            f"campaign's {lo:.4g}..{hi:.4g} {unit}")
     return out
 
@@ -504,19 +536,117 @@ def estimate_channels(model: CalibratedModel, method: str | None = None) -> tupl
     return tuple(dict.fromkeys([*ESTIMATE_INPUT_CHANNELS, *inputs]))
 
 
+#: The warning of a recording without a revolution.
+NO_REVOLUTION = ("no complete revolution found (a recording needs at least three contact "
+                 "patches, about two revolutions)")
+
+
+@dataclass
+class TableSummary:
+    """What a per-revolution table holds, counted as its rows come (for a table
+    written block by block that is never whole in memory).
+
+    Attributes
+    ----------
+    n_revolutions, n_flagged : int
+        Rows, and rows with a flag.
+    time_first, time_last : float
+        ``time`` of the first and the last row [s] (NaN before any).
+    flag_counts : dict of str to int
+        Revolutions per flag (:func:`flag_counts`).
+    ranges : dict
+        (min, max) of the finite ``pressure`` [kPa] and ``speed`` [m/s].
+    """
+
+    n_revolutions: int = 0
+    n_flagged: int = 0
+    time_first: float = float("nan")
+    time_last: float = float("nan")
+    flag_counts: dict[str, int] = field(default_factory=dict)
+    ranges: dict[str, tuple[float, float] | None] = field(
+        default_factory=lambda: {"pressure": None, "speed": None})
+    _sums: dict[str, list[float]] = field(
+        default_factory=lambda: {"load": [0.0, 0], "slip_angle": [0.0, 0]})
+
+    @classmethod
+    def of(cls, table: pd.DataFrame) -> TableSummary:
+        """The summary of a whole table."""
+        summary = cls()
+        summary.add(table)
+        return summary
+
+    def add(self, table: pd.DataFrame) -> None:
+        """Count the rows of ``table`` (the next rows of the table, in order)."""
+        if len(table) == 0:
+            return
+        flags = table["flags"].astype(str).tolist()
+        self.n_revolutions += len(table)
+        self.n_flagged += sum(1 for f in flags if f)
+        flag_counts(flags, self.flag_counts)
+        time = table["time"].to_numpy(dtype=np.float64)
+        if self.n_revolutions == len(table):
+            self.time_first = float(time[0])
+        self.time_last = float(time[-1])
+        for name in self.ranges:
+            if name in table:
+                new = _finite_range(table[name].to_numpy(dtype=np.float64))
+                old = self.ranges[name]
+                if new is not None:
+                    self.ranges[name] = new if old is None else (
+                        min(old[0], new[0]), max(old[1], new[1]))
+        for name, acc in self._sums.items():
+            values = table[name].to_numpy(dtype=np.float64)
+            ok = np.isfinite(values)
+            acc[0] += float(values[ok].sum())
+            acc[1] += int(ok.sum())
+
+    @property
+    def duration(self) -> float:
+        """From the first revolution's time to the last's [s] (0 for one, NaN for none)."""
+        if self.n_revolutions == 0:
+            return float("nan")
+        return self.time_last - self.time_first
+
+    def mean(self, name: str) -> float:
+        """Mean of the finite values of ``load`` [N] or ``slip_angle`` [deg] (NaN if none)."""
+        total, n = self._sums[name]
+        return total / n if n else float("nan")
+
+
 @dataclass
 class EstimateResult:
     """What :func:`estimate` gives: the table, what could not be computed, and
-    the front end's revolutions it came from (with the labels' means)."""
+    the front end's revolutions it came from (with the labels' means).
+
+    When :func:`estimate_chunked_result` wrote the rows to a sink, ``table``
+    has the columns and no rows, and ``summary`` counts what was written.
+    """
 
     table: pd.DataFrame
     warnings: list[str] = field(default_factory=list)
     data: RevolutionData = field(default_factory=RevolutionData)
+    summary: TableSummary | None = None
+
+    def __post_init__(self) -> None:
+        if self.summary is None:
+            self.summary = TableSummary.of(self.table)
 
     @property
     def features(self) -> pd.DataFrame:
         """The front end's feature table (labels' means included)."""
         return self.data.table
+
+    @property
+    def n_revolutions(self) -> int:
+        """Revolutions estimated (written to the sink, or in ``table``)."""
+        assert self.summary is not None
+        return self.summary.n_revolutions
+
+    @property
+    def n_flagged(self) -> int:
+        """Revolutions with a flag."""
+        assert self.summary is not None
+        return self.summary.n_flagged
 
 
 def estimate(
@@ -542,26 +672,14 @@ def estimate(
             "no 'pressure' (neither a column nor a metadata constant): the load "
             "models need the inflation pressure [kPa]"
         )
-    override = None
-    if method is not None:
-        if method not in model.methods:
-            raise MissingInputError(
-                f"method {method!r} is not in the model file (fitted: "
-                f"{', '.join(model.methods)})"
-                + (f"; {model.skipped[method]}" if method in model.skipped else "")
-            )
-        override = {model.methods[method].quantity: method}
+    override = _check_method(model, method)
     runner = ModelRunner(model, override)
     data = front_end(recording, model.features, model.window, model.rolling_circumference,
                      window_channels=runner.window_channels)
     has_lateral = recording.acc_lateral is not None
     warnings = runner.warnings(has_lateral)
     if len(data) == 0:
-        warnings.insert(
-            0,
-            "no complete revolution found (a recording needs at least three contact "
-            "patches, about two revolutions)",
-        )
+        warnings.insert(0, NO_REVOLUTION)
     warnings += world_warnings(recording, model, data)
     columns = runner.process(data, has_lateral)
     flag_note = flag_warning(columns["flags"], recording)
@@ -570,16 +688,41 @@ def estimate(
     table = pd.DataFrame(columns)
     if method is not None:
         warnings.append(f"the {model.methods[method].quantity} column is from method {method}")
-    if runner.n_processed and runner.n_outliers > 0.5 * runner.n_processed:
-        tracker = runner.load_tracker
-        warnings.append(
-            f"{runner.n_outliers} of {runner.n_processed} revolutions refused by the load "
-            f"tracker's gate (flag outlier_load; mean normalised innovation² of the "
-            f"accepted ones {tracker.nis_mean:.3g}, 1 when the model fits; learned "
-            f"per-revolution σ {tracker.measurement_std:.4g} N): the model may not fit "
-            "this tyre or sensor"
-        )
+    warnings += _outlier_warning(runner)
     return EstimateResult(table, warnings, data)
+
+
+def _outlier_warning(runner: ModelRunner) -> list[str]:
+    """A line when the load tracker refused most revolutions."""
+    if not (runner.n_processed and runner.n_outliers > 0.5 * runner.n_processed):
+        return []
+    tracker = runner.load_tracker
+    return [
+        f"{runner.n_outliers} of {runner.n_processed} revolutions refused by the load "
+        f"tracker's gate (flag outlier_load; mean normalised innovation² of the "
+        f"accepted ones {tracker.nis_mean:.3g}, 1 when the model fits; learned "
+        f"per-revolution σ {tracker.measurement_std:.4g} N): the model may not fit "
+        "this tyre or sensor"
+    ]
+
+
+def _check_method(model: CalibratedModel, method: str | None) -> dict[str, str] | None:
+    """The runner's override for ``method`` (None for the model's choice).
+
+    Raises
+    ------
+    MissingInputError
+        If ``method`` is not in the model.
+    """
+    if method is None:
+        return None
+    if method not in model.methods:
+        raise MissingInputError(
+            f"method {method!r} is not in the model file (fitted: "
+            f"{', '.join(model.methods)})"
+            + (f"; {model.skipped[method]}" if method in model.skipped else "")
+        )
+    return {model.methods[method].quantity: method}
 
 
 def estimate_chunked(
@@ -587,12 +730,17 @@ def estimate_chunked(
     model: CalibratedModel,
     block_samples: int | None = None,
     channels: Any = None,
+    *,
+    method: str | None = None,
 ) -> pd.DataFrame:
     """The per-revolution table of a recording file, read block by block.
 
     Gives the table of ``smarttire.pipeline.estimate(smarttire.read(path),
-    model).table`` (see the module docstring for the rare differences), with
-    peak memory set by ``block_samples``, not by the file's length.
+    model).table``, with peak memory set by ``block_samples``, not by the
+    file's length: the blocks go through the streaming estimator
+    (:class:`~smarttire.streaming.StreamingEstimator`), which keeps about one
+    revolution of samples between blocks and runs the same front end and
+    methods on them.
 
     Parameters
     ----------
@@ -600,9 +748,11 @@ def estimate_chunked(
         Any supported recording file.
     model : CalibratedModel
     block_samples : int
-        Samples read at a time.
+        Samples read at a time (default :data:`~smarttire.io.chunked.DEFAULT_BLOCK_SAMPLES`).
     channels : ChannelMap or str or path-like, optional
         A channel map or its TOML file.
+    method : str, optional
+        As for :func:`estimate`.
 
     Returns
     -------
@@ -617,7 +767,13 @@ def estimate_chunked(
     DataError
         If the file cannot be read (naming it).
     """
-    return estimate_chunked_result(path, model, block_samples, channels).table
+    return estimate_chunked_result(path, model, block_samples, channels, method=method).table
+
+
+#: Samples read at a time by :func:`estimate_chunked_result` (about 13 s at
+#: 10 kHz): small enough that a block's working arrays stay a few tens of MB,
+#: large enough that the per-block cost of reading and segmenting is small.
+CHUNK_SAMPLES = 1 << 17
 
 
 def estimate_chunked_result(
@@ -625,31 +781,90 @@ def estimate_chunked_result(
     model: CalibratedModel,
     block_samples: int | None = None,
     channels: Any = None,
+    *,
+    method: str | None = None,
+    sink: Callable[[pd.DataFrame], None] | None = None,
+    progress: ProgressFactory | None = None,
 ) -> EstimateResult:
-    """:func:`estimate_chunked` with the warnings and features (an ``EstimateResult``)."""
-    stream: StreamingEstimator | None = None
-    rows: list[dict[str, object]] = []
-    has_lateral = True
-    for block in iter_blocks(path, block_samples or DEFAULT_BLOCK_SAMPLES, channels):
-        if stream is None:
-            if not block.has("pressure"):
-                raise MissingInputError(
-                    "no 'pressure' (neither a column nor a metadata constant): the load "
-                    "models need the inflation pressure [kPa]",
-                    str(path),
-                )
-            has_lateral = block.acc_lateral is not None
-            stream = StreamingEstimator(model, block.sample_rate, block.metadata, has_lateral)
-        rows += stream.push(block)
-    if stream is None:  # pragma: no cover - iter_blocks yields at least one block or raises
-        raise MissingInputError("the file holds no samples", str(path))
-    rows += stream.flush()
+    """:func:`estimate_chunked` with the warnings and a summary (an ``EstimateResult``).
+
+    The warnings are :func:`estimate`'s for the same recording. Only the
+    channels the estimate uses are read (:func:`estimate_channels`).
+
+    Parameters
+    ----------
+    sink : callable, optional
+        ``sink(rows)`` takes each block's rows of the table (a DataFrame), in
+        order, for a table that is never whole in memory
+        (:class:`smarttire.io.tables.TableWriter.write`); the result's
+        ``table`` then has no rows, and its ``summary`` counts them.
+    progress : callable, optional
+        ``progress(iterable, total)`` wrapping the loop over blocks, for a
+        format that says how many samples it holds without reading them
+        (Parquet, MDF 4).
+
+    Other parameters are :func:`estimate_chunked`'s.
+    """
+    override = _check_method(model, method)
+    streamed = model if override is None else replace(
+        model, chosen={**model.chosen, **override})
+    block = int(block_samples or CHUNK_SAMPLES)
+    sizes: list[int] = []
+    blocks = iter_blocks(path, block, channels, columns=estimate_channels(model, method),
+                         sizes=sizes)
     columns = [*ESTIMATE_COLUMNS, *EXTRA_COLUMNS]
-    table = pd.DataFrame(rows, columns=columns)
-    warnings = ModelRunner(model).warnings(has_lateral)
-    if table.empty:
-        warnings.insert(0, "no complete revolution found")
-    return EstimateResult(table, warnings)
+    kept: list[pd.DataFrame] = []
+    summary = TableSummary()
+
+    def take(rows: list[dict[str, object]]) -> None:
+        if not rows:
+            return
+        part = pd.DataFrame(rows, columns=columns)
+        summary.add(part)
+        if sink is None:
+            kept.append(part)
+        else:
+            sink(part)
+
+    first = next(blocks, None)  # opens the file: its size is known from here on
+    if first is None:  # pragma: no cover - iter_blocks yields at least one block or raises
+        raise MissingInputError("the file holds no samples", str(path))
+    if not first.has("pressure"):
+        raise MissingInputError(
+            "no 'pressure' (neither a column nor a metadata constant): the load "
+            "models need the inflation pressure [kPa]",
+            str(path),
+        )
+    lateral = first.acc_lateral is not None
+    stream = StreamingEstimator(streamed, first.sample_rate, first.metadata, lateral)
+    sample_rate, metadata = first.sample_rate, first.metadata
+    every: Iterable[Recording] = itertools.chain([first], blocks)
+    del first
+    if progress is not None and sizes:  # a bar when the format says how long the file is
+        every = progress(every, -(-sizes[0] // block))
+    peak = 0.0
+    for rec in every:
+        peak = max(peak, _acc_peak(rec))
+        take(stream.push(rec))
+    take(stream.flush())
+    runner: ModelRunner = stream._estimator  # the stream's runner: its counts and trackers
+    warnings = runner.warnings(lateral)
+    if summary.n_revolutions == 0:
+        warnings.insert(0, NO_REVOLUTION)
+    warnings += world_lines(sample_rate, metadata, model, summary.ranges)
+    flag_note = flag_line(summary.flag_counts, summary.n_revolutions, metadata,
+                          lambda: peak if peak > 0 else np.nan)
+    if flag_note is not None:
+        warnings.append(flag_note)
+    if method is not None:
+        warnings.append(f"the {model.methods[method].quantity} column is from method {method}")
+    warnings += _outlier_warning(runner)
+    if kept:
+        table = pd.concat(kept, ignore_index=True) if len(kept) > 1 else kept[0]
+    else:
+        table = pd.DataFrame({c: pd.Series(dtype=object if c == "flags" else np.float64)
+                              for c in columns})
+    return EstimateResult(table, warnings, summary=summary)
 
 
 # -- evaluation -------------------------------------------------------------------

@@ -103,3 +103,91 @@ def test_needs_pressure(tmp_path: Path, drive: Recording, small_model) -> None:
     path = smarttire.write(Recording(channels, drive.sample_rate, meta), tmp_path / "d.parquet")
     with pytest.raises(MissingInputError, match=r"d\.parquet: no 'pressure'"):
         estimate_chunked(path, small_model)
+
+
+# -- the block-wise estimate as `smarttire estimate` runs it ----------------------------
+
+
+def test_chunked_with_a_method_equals_in_memory(tmp_path: Path, drive: Recording,
+                                                small_model) -> None:
+    path = smarttire.write(drive, tmp_path / "drive.parquet")
+    other = next(n for n, e in small_model.methods.items()
+                 if e.quantity == "load" and n != small_model.chosen["load"])
+    whole = estimate(smarttire.read(path), small_model, other)
+    chunked = estimate_chunked_result(path, small_model, block_samples=30_000, method=other)
+    _same_table(whole.table, chunked.table)
+    assert chunked.warnings == whole.warnings
+    assert f"the load column is from method {other}" in chunked.warnings
+
+
+def test_chunked_warnings_of_another_world(tmp_path: Path, drive: Recording,
+                                           small_model) -> None:
+    """Pressure outside the campaign's, and a sensor clipping on most revolutions: the
+    same lines as the in-memory estimate, from counts kept block by block."""
+    from smarttire.constants import G
+
+    pressure = np.full(drive.n_samples, 400.0)
+    limit = 0.5 * float(np.max(np.abs(drive.acc_tangential)))
+    odd = drive.with_channels("test: high pressure, a clipping sensor", pressure=pressure,
+                              acc_tangential=np.clip(drive.acc_tangential, -limit, limit))
+    meta = {**odd.metadata, "sensor": {**(odd.metadata.get("sensor") or {}),
+                                       "range": limit / G}}
+    odd = Recording(odd.channels, odd.sample_rate, meta, odd.history)
+    path = smarttire.write(odd, tmp_path / "odd.parquet")
+    whole = estimate(smarttire.read(path), small_model)
+    # Known: with blocks of 30 000 samples or fewer, a block in which no revolution has
+    # a slip angle measurement gives slip_angle_std NaN where the whole recording gives
+    # the tracker's σ (the estimate itself is NaN in both).
+    chunked = estimate_chunked_result(path, small_model, block_samples=40_000)
+    _same_table(whole.table, chunked.table)
+    assert any(w.startswith("pressure 400..400 kPa leaves") for w in whole.warnings)
+    assert any("revolutions flagged saturation: range" in w for w in whole.warnings)
+    assert chunked.warnings == whole.warnings
+
+
+def test_sink_gets_every_row_once(tmp_path: Path, drive: Recording, small_model) -> None:
+    path = smarttire.write(drive, tmp_path / "drive.parquet")
+    parts: list[pd.DataFrame] = []
+    result = estimate_chunked_result(path, small_model, block_samples=15_000,
+                                     sink=parts.append)
+    assert len(parts) > 3 and len(result.table) == 0
+    joined = pd.concat(parts, ignore_index=True)
+    _same_table(estimate_chunked(path, small_model), joined)
+    assert result.n_revolutions == len(joined)
+    assert result.n_flagged == int((joined["flags"] != "").sum()) > 0
+    assert result.summary is not None
+    assert result.summary.mean("load") == pytest.approx(np.nanmean(joined["load"]), rel=1e-12)
+    assert result.summary.duration == pytest.approx(joined["time"].iloc[-1]
+                                                    - joined["time"].iloc[0])
+
+
+def test_only_the_estimate_channels_are_read(tmp_path: Path, drive: Recording) -> None:
+    path = smarttire.write(drive, tmp_path / "drive.parquet")
+    block = next(iter_blocks(path, 1000, columns=["pressure", "no_such_channel"]))
+    assert block.channel_names == ["time", "acc_radial", "acc_tangential", "pressure"]
+    sizes: list[int] = []
+    assert sum(b.n_samples for b in iter_blocks(path, 50_000, sizes=sizes)) == sizes[0]
+
+
+def test_estimate_command_block_wise_equals_in_memory(tmp_path: Path, drive: Recording,
+                                                      small_model_file: Path) -> None:
+    from click.testing import CliRunner
+
+    from smarttire.cli import main
+    from smarttire.io.tables import read_table
+
+    path = smarttire.write(drive, tmp_path / "drive.parquet")
+    outputs = {}
+    for suffix in (".parquet", ".csv", ".mf4"):
+        for mode in ([], ["--in-memory"]):
+            out = tmp_path / f"t{'_mem' if mode else ''}{suffix}"
+            done = CliRunner().invoke(main, ["estimate", str(path), "-m",
+                                             str(small_model_file), "-o", str(out), *mode])
+            assert done.exit_code == 0, done.output
+            outputs[(suffix, bool(mode))] = (read_table(out), done.stdout)
+        (blocks, said), (whole, said_whole) = outputs[(suffix, False)], outputs[(suffix, True)]
+        _same_table(whole, blocks)
+        counts = said.split(": ", 1)[1]  # "wrote OUT: N revolutions, M flagged"
+        assert counts == said_whole.split(": ", 1)[1] and f"{len(whole)} revolutions" in counts
+    csv_sidecar = (tmp_path / "t.json").read_text()
+    assert csv_sidecar == (tmp_path / "t_mem.json").read_text()

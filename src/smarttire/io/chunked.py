@@ -12,7 +12,7 @@ not grow with the file's length.
 from __future__ import annotations
 
 import os
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 from smarttire.io.channel_map import ChannelMap, as_channel_map
@@ -30,6 +30,9 @@ def iter_blocks(
     path: str | os.PathLike[str],
     block_samples: int = DEFAULT_BLOCK_SAMPLES,
     channels: MapArg = None,
+    *,
+    columns: Iterable[str] | None = None,
+    sizes: list[int] | None = None,
 ) -> Iterator[Recording]:
     """The recording in ``path`` as consecutive blocks of at most ``block_samples``.
 
@@ -42,6 +45,14 @@ def iter_blocks(
         e.g. at a Parquet row group's end).
     channels : ChannelMap or str or path-like, optional
         A channel map or its TOML file (see :func:`smarttire.io.read`).
+    columns : iterable of str, optional
+        Only these channels (the required ones are always read; a name the
+        file lacks is skipped), as ``smarttire.io.read(path, columns=...)``:
+        the others are not read from the file.
+    sizes : list, optional
+        When given, the number of samples in the file is appended to it once
+        the file is open, if the format knows it without reading the data
+        (Parquet, MDF 4): for a progress bar.
 
     Yields
     ------
@@ -61,7 +72,9 @@ def iter_blocks(
     channel_map = as_channel_map(channels)
     source = open_source(path)
     with source, named_errors(path):
-        assembler = Assembler(source, channel_map)
+        assembler = Assembler(source, channel_map, columns)
+        if sizes is not None and source.n_samples is not None:
+            sizes.append(int(source.n_samples))
         for block in source.blocks(int(block_samples)):
             if block and next(iter(block.values())).size:
                 yield assembler.recording(block)

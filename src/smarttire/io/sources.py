@@ -20,7 +20,7 @@ import contextlib
 import copy
 import json
 import os
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -33,6 +33,7 @@ from smarttire.io.channel_map import ChannelMap, unit_conversion
 from smarttire.recording import (
     ACCELERATION_CHANNELS,
     CHANNEL_UNITS,
+    REQUIRED_CHANNELS,
     Recording,
     check_metadata_header,
     metadata_from_text,
@@ -228,6 +229,10 @@ class Assembler:
         Without one, the file's channels are taken by their names; a channel
         of the contract whose declared unit differs from the contract's is
         converted with pint (or rejected when pint cannot).
+    columns : iterable of str, optional
+        Only these channels of the recording (by the contract's names; the
+        required ones are always kept): the others are not read from the
+        file at all. A name the file does not hold is skipped.
 
     Raises
     ------
@@ -236,7 +241,8 @@ class Assembler:
         unit is unknown or of the wrong kind, or the metadata is invalid.
     """
 
-    def __init__(self, source: Source, channel_map: ChannelMap | None = None) -> None:
+    def __init__(self, source: Source, channel_map: ChannelMap | None = None,
+                 columns: Iterable[str] | None = None) -> None:
         self.source = source
         self.channel_map = channel_map
         self.steps: list[_Step] = []
@@ -280,6 +286,9 @@ class Assembler:
                     undeclared.append(name)
                 key = TIME if name in source.implicit_time else name
                 self.steps.append(_Step(name, key, 1.0, 0.0, a, b))
+        if columns is not None:
+            wanted = {*REQUIRED_CHANNELS, *columns}
+            self.steps = [s for s in self.steps if s.target in wanted]
         targets = [s.target for s in self.steps]
         if TIME not in targets and source.implicit_time:
             self.steps.append(_Step(TIME, TIME, 1.0, 0.0, *self._time_conversion()))
@@ -425,23 +434,33 @@ class ParquetSource(Source):
     def blocks(self, block_samples: int | None) -> Iterator[dict[str, np.ndarray]]:
         import pyarrow as pa
 
+        from smarttire.io.parquet import column_to_float64
+
         try:
             if block_samples is None:
                 table = self._file.read(columns=self.selected)
-                yield {n: np.asarray(table.column(n).to_numpy(), dtype=np.float64)
-                       for n in self.selected}
+                yield {n: column_to_float64(table.column(n)) for n in self.selected}
                 return
-            # One row group at a time, cut into blocks: iter_batches would
-            # pre-buffer column chunks and grow with the file.
-            for i in range(self._file.num_row_groups):
-                group = self._file.read_row_group(i, columns=self.selected)
-                columns = {n: np.asarray(group.column(n).to_numpy(), dtype=np.float64)
-                           for n in self.selected}
-                del group
-                for start in range(0, len(next(iter(columns.values()), [])), block_samples):
-                    yield {n: c[start : start + block_samples] for n, c in columns.items()}
+            # Record batches of block_samples rows, decoded one at a time: the
+            # file's column chunks are read through a small buffer (no
+            # pre-buffering), so memory is about one row group's decoded
+            # columns however long the file.
+            for batch in self._batches().iter_batches(
+                batch_size=block_samples, columns=self.selected, use_threads=False
+            ):
+                yield {n: column_to_float64(batch.column(n)) for n in self.selected}
         except (pa.ArrowException, OSError) as exc:
             raise DataError(f"cannot read the data (truncated or corrupt?): {exc}") from None
+
+    def _batches(self) -> Any:
+        """The file opened again for streaming reads (a small read buffer, no pre-buffer)."""
+        import pyarrow.parquet as pq
+
+        return pq.ParquetFile(self.path, pre_buffer=False, buffer_size=_READ_BUFFER)
+
+
+#: Bytes read from a Parquet file at a time by the block-wise reader.
+_READ_BUFFER = 1 << 20
 
 
 def _csv_options() -> dict[str, Any]:

@@ -10,9 +10,11 @@ unless forced, and the CSV and its sidecar are replaced together.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 from pathlib import Path
+from typing import Any
 
 import pandas as pd
 
@@ -20,9 +22,20 @@ from smarttire.errors import DataError
 from smarttire.io._files import atomic_paths, foreign_files_allowed
 from smarttire.io.csv import TABLE_SIDECAR_FORMAT, sidecar_path
 
-__all__ = ["ATTACH_PREFIX", "TABLE_COLUMNS", "TABLE_EXTENSIONS", "TABLE_FORMAT", "attach_table",
-           "check_attach", "check_table_path", "is_table_sidecar", "read_table",
-           "table_sidecar", "write_table"]
+__all__ = [
+    "ATTACH_PREFIX",
+    "TABLE_COLUMNS",
+    "TABLE_EXTENSIONS",
+    "TABLE_FORMAT",
+    "TableWriter",
+    "attach_table",
+    "check_attach",
+    "check_table_path",
+    "is_table_sidecar",
+    "read_table",
+    "table_sidecar",
+    "write_table",
+]
 
 TABLE_EXTENSIONS = (".csv", ".parquet", ".mf4")
 #: The ``format`` of a CSV table's sidecar ``NAME.json``.
@@ -257,15 +270,7 @@ def _parquet_with_units(table: pd.DataFrame, path: Path) -> None:
     import pyarrow.parquet as pq
 
     arrow = pa.Table.from_pandas(table, preserve_index=False)
-    fields = []
-    for field in arrow.schema:
-        unit, description = _describe(field.name)
-        meta = dict(field.metadata or {})
-        if unit or description:
-            meta.update({b"unit": unit.encode(), b"description": description.encode()})
-        fields.append(field.with_metadata(meta))
-    schema = pa.schema(fields, metadata=arrow.schema.metadata)
-    pq.write_table(arrow.cast(schema), path)
+    pq.write_table(arrow.cast(_with_units(arrow.schema)), path)
 
 
 def _check(path: Path) -> str:
@@ -341,6 +346,181 @@ def write_table(
         else:
             _parquet_with_units(table, tmp)
     return path
+
+
+class TableWriter:
+    """A per-revolution table written as its rows come, committed at the end.
+
+    What :func:`write_table` writes, for a table that never has to be whole in
+    memory: Parquet gets one row group per :data:`ROW_GROUP_ROWS` rows, a CSV
+    its lines appended, each into a temporary file beside ``path``; on
+    :meth:`close` the file (and a CSV's sidecar, whose ``n_revolutions`` is
+    then known) is renamed into place as :func:`write_table` does, so a
+    reader never sees half a table and a failure leaves what was there. MDF 4
+    (``.mf4``) keeps the rows and writes them at the end (asammdf writes a
+    file whole). The table read back equals :func:`write_table`'s of the
+    rows joined.
+
+    Parameters
+    ----------
+    path : str or path-like
+        ``.csv``, ``.parquet`` or ``.mf4`` (checked as by :func:`check_table_path`).
+    force : bool, optional
+        As for :func:`write_table`.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = pathlib.Path(tmp) / "t.parquet"
+    ...     with TableWriter(path) as out:
+    ...         out.write(pd.DataFrame({"time": [0.1, 0.2], "flags": ["", "gap"]}))
+    ...         out.write(pd.DataFrame({"time": [0.3], "flags": [""]}))
+    ...     len(read_table(path))
+    3
+    """
+
+    def __init__(self, path: str | os.PathLike[str], force: bool | None = None) -> None:
+        self.path = check_table_path(path, force)
+        self.force = force
+        self.suffix = self.path.suffix.lower()
+        self.n_rows = 0
+        self._pending: list[pd.DataFrame] = []
+        self._n_pending = 0
+        self._columns: list[str] | None = None
+        self._stack: contextlib.ExitStack | None = None
+        self._tmps: list[Path] = []
+        self._writer: Any = None
+        self._schema: Any = None
+
+    def __enter__(self) -> TableWriter:
+        self._open()
+        return self
+
+    def __exit__(self, kind: object, exc: BaseException | None, tb: object) -> None:
+        if exc is None:
+            self.close()
+        else:
+            self._finish(exc)
+
+    def _open(self) -> None:
+        if self._stack is not None:
+            return
+        paths = [self.path, sidecar_path(self.path)] if self.suffix == ".csv" else [self.path]
+        stack = contextlib.ExitStack()
+        self._tmps = list(stack.enter_context(atomic_paths(*paths)))
+        self._stack = stack
+
+    def write(self, table: pd.DataFrame) -> None:
+        """Add rows (the same columns every time)."""
+        if self._columns is None:
+            self._columns = [str(c) for c in table.columns]
+        elif [str(c) for c in table.columns] != self._columns:
+            raise ValueError(f"a block has columns {list(table.columns)}; the table has "
+                             f"{self._columns}")
+        if len(table) == 0:
+            return
+        self._open()
+        self._pending.append(table)
+        self._n_pending += len(table)
+        self.n_rows += len(table)
+        if self.suffix != ".mf4" and self._n_pending >= ROW_GROUP_ROWS:
+            self._flush()
+
+    def _joined(self) -> pd.DataFrame:
+        parts, self._pending, self._n_pending = self._pending, [], 0
+        return parts[0] if len(parts) == 1 else pd.concat(parts, ignore_index=True)
+
+    def _flush(self) -> None:
+        if not self._pending:
+            return
+        table = self._joined()
+        tmp = self._tmps[0]
+        if self.suffix == ".csv":
+            first = self._writer is None
+            if first:
+                self._writer = open(tmp, "w", encoding="utf-8", newline="")
+            table.to_csv(self._writer, index=False, header=first, float_format="%.17g")
+        else:
+            import pyarrow as pa
+            import pyarrow.parquet as pq
+
+            if self._writer is None:
+                self._schema = _with_units(pa.Schema.from_pandas(table, preserve_index=False))
+                self._writer = pq.ParquetWriter(tmp, self._schema)
+            self._writer.write_table(
+                pa.Table.from_pandas(table, schema=self._schema, preserve_index=False),
+                row_group_size=max(len(table), 1))
+
+    def close(self) -> Path:
+        """Write what is left and put the table (and a CSV's sidecar) in place."""
+        self._finish(None)
+        return self.path
+
+    def _finish(self, exc: BaseException | None) -> None:
+        stack, self._stack = self._stack, None
+        if stack is None:
+            if exc is None:  # nothing written yet, nothing opened: an empty table
+                write_table(pd.DataFrame(columns=self._columns or []), self.path, self.force)
+            return
+        try:
+            if exc is None:
+                self._write_rest()
+        except BaseException as error:
+            self._close_writer()
+            if not stack.__exit__(type(error), error, error.__traceback__):
+                raise
+            return
+        self._close_writer()
+        if exc is None:
+            stack.close()
+        else:
+            stack.__exit__(type(exc), exc, exc.__traceback__)
+
+    def _write_rest(self) -> None:
+        columns = self._columns or []
+        if self.suffix == ".mf4":
+            table = self._joined() if self._pending else pd.DataFrame(columns=columns)
+            _mdf_with_units(table, self._tmps[0])
+            return
+        if self._pending:
+            self._flush()
+        if self._writer is None:  # no rows at all: the table of no revolutions
+            empty = pd.DataFrame(columns=columns)
+            if self.suffix == ".csv":
+                empty.to_csv(self._tmps[0], index=False)
+            else:
+                _parquet_with_units(empty, self._tmps[0])
+        if self.suffix == ".csv":
+            self._close_writer()
+            sidecar = table_sidecar(pd.DataFrame(columns=columns))
+            sidecar["n_revolutions"] = self.n_rows
+            self._tmps[1].write_text(json.dumps(sidecar, indent=2) + "\n", encoding="utf-8")
+            check_table_path(self.path, self.force)  # just before the renames
+
+    def _close_writer(self) -> None:
+        writer, self._writer = self._writer, None
+        if writer is not None:
+            writer.close()
+
+
+#: Rows of a per-revolution table written at a time by :class:`TableWriter`
+#: (a Parquet row group): about 9 hours of driving at 60 km/h, a few MB.
+ROW_GROUP_ROWS = 1 << 16
+
+
+def _with_units(schema: Any) -> Any:
+    """``schema`` with each known column's unit and description in its field metadata."""
+    import pyarrow as pa
+
+    fields = []
+    for field in schema:
+        unit, description = _describe(field.name)
+        meta = dict(field.metadata or {})
+        if unit or description:
+            meta.update({b"unit": unit.encode(), b"description": description.encode()})
+        fields.append(field.with_metadata(meta))
+    return pa.schema(fields, metadata=schema.metadata)
 
 
 def read_table(path: str | os.PathLike[str]) -> pd.DataFrame:
