@@ -1,59 +1,116 @@
-"""Batch throughput: seconds of signal per second, by number of workers.
+"""Batch throughput: 1 worker, 2 local processes, a 2-worker Dask LocalCluster.
 
-Run: ``.venv/bin/python benchmarks/bench_batch.py [--recordings 8] [--minutes 1]``
+Run: ``.venv/bin/python benchmarks/bench_batch.py [--recordings 16] [--minutes 5]
+[--repeat 2] [--file DRIVE.parquet]``
 
-Writes ``--recordings`` simulated drives of ``--minutes`` each (Parquet) and a
-model, then runs :func:`smarttire.batch.run_batch` with 1 worker (in this
-process), 2 local processes, and a local Dask cluster of 2 worker processes,
-printing the wall time and the real-time factor of each. No number is
-asserted: this is a measurement.
+The fleet is ``--recordings`` copies of one drive (``--file``, or a simulated
+``straight`` drive of ``--minutes``, written once into ``--workdir``): copies,
+so that every task does the same work and the ratios measure the batch, not
+the data. A model is calibrated on the simulator's small campaign. Then
+:func:`smarttire.batch.run_batch` runs the fleet with each configuration, the
+configurations interleaved ``--repeat`` times (the order alternating), each
+run as ``smarttire batch`` would: 1 worker (in this process), ``--workers 2``
+(local processes), and a Dask ``LocalCluster`` of 2 single-threaded worker
+processes, started once before the runs (its start-up is not timed; a
+cluster is started once for many batches).
+
+Printed: the median wall time of each, the real-time factor (seconds of
+signal / wall second) and the speed-up over 1 worker. No number is asserted:
+this is a measurement, and a busy machine lowers the ratios (the load average
+is printed before and after).
 """
 
 from __future__ import annotations
 
 import argparse
-import tempfile
+import os
+import shutil
+import statistics
 import time
 from pathlib import Path
 
-from smarttire.batch import run_batch
-from smarttire.io import write
-from smarttire.pipeline import calibrate
-from smarttire.simulate import simulate_drive, write_campaign
+HERE = Path(__file__).resolve().parent
+
+
+def prepare(workdir: Path, recordings: int, minutes: float, source: Path | None) -> Path:
+    from smarttire.io import write
+    from smarttire.pipeline import calibrate
+    from smarttire.simulate import simulate_drive, write_campaign
+
+    workdir.mkdir(parents=True, exist_ok=True)
+    if not (workdir / "model.json").exists():
+        write_campaign(workdir / "campaign", design="small")
+        calibrate([workdir / "campaign"]).save(workdir / "model.json")
+    if source is None:
+        source = workdir / f"drive_{minutes:g}min.parquet"
+        if not source.exists():
+            write(simulate_drive("straight", seed=200, duration=60 * minutes), source)
+    fleet = workdir / "fleet"
+    if fleet.exists():
+        shutil.rmtree(fleet)
+    fleet.mkdir()
+    for i in range(recordings):
+        shutil.copyfile(source, fleet / f"car{i:03d}{source.suffix}")
+    return fleet
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--recordings", type=int, default=8)
-    parser.add_argument("--minutes", type=float, default=1.0)
+    parser.add_argument("--recordings", type=int, default=16)
+    parser.add_argument("--minutes", type=float, default=5.0)
+    parser.add_argument("--repeat", type=int, default=2)
+    parser.add_argument("--file", type=Path, default=None,
+                        help="a drive to copy (default: simulate one)")
+    parser.add_argument("--workdir", type=Path, default=HERE / "results" / "batch_data")
+    parser.add_argument("--no-dask", action="store_true")
     args = parser.parse_args()
-    with tempfile.TemporaryDirectory() as tmp:
-        root = Path(tmp)
-        write_campaign(root / "campaign", design="small")
-        calibrate([root / "campaign"]).save(root / "model.json")
-        signal = 0.0
-        for i in range(args.recordings):
-            rec = simulate_drive("mixed", seed=200 + i, duration=60 * args.minutes)
-            write(rec, root / "fleet" / f"car{i:03d}.parquet")
-            signal += rec.duration
-        print(f"{args.recordings} recordings, {signal:.0f} s of 10 kHz signal")
-        runs = [("1 worker (this process)", {"workers": 1}),
-                ("2 local processes", {"workers": 2})]
-        try:
-            from dask.distributed import LocalCluster
 
-            cluster = LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None)
-            runs.append(("Dask, 2 worker processes", {"scheduler": cluster.scheduler_address}))
-        except ImportError:  # pragma: no cover - the dask extra is not installed
-            cluster = None
-        for name, options in runs:
-            t0 = time.perf_counter()
-            result = run_batch([root / "fleet"], root / "model.json", root / "out", **options)
-            dt = time.perf_counter() - t0
-            print(f"{name:<26} {dt:7.2f} s  {signal / dt:8.0f} x real time  "
-                  f"({result.n_revolutions} revolutions)")
+    from smarttire.batch import run_batch
+    from smarttire.pipeline import estimate_channels  # noqa: F401  (imported as the CLI does)
+
+    fleet = prepare(args.workdir, args.recordings, args.minutes, args.file)
+    model = args.workdir / "model.json"
+    import pyarrow.parquet as pq
+
+    first = next(fleet.iterdir())
+    meta = pq.ParquetFile(first).schema_arrow.metadata or {}
+    import json
+
+    rate = float(json.loads(meta[b"smarttire"])["sample_rate"]) if b"smarttire" in meta else 1e4
+    signal = args.recordings * pq.ParquetFile(first).metadata.num_rows / rate
+    print(f"{args.recordings} recordings, {signal:.0f} s of signal; load average "
+          f"{os.getloadavg()[0]:.2f}", flush=True)
+    runs: list[tuple[str, dict[str, object]]] = [("1 worker", {"workers": 1}),
+                                                  ("2 local processes", {"workers": 2})]
+    cluster = None
+    if not args.no_dask:
+        from dask.distributed import LocalCluster
+
+        cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                               dashboard_address=None)
+        runs.append(("Dask LocalCluster, 2 workers", {"scheduler": cluster.scheduler_address}))
+    walls: dict[str, list[float]] = {name: [] for name, _ in runs}
+    try:
+        for r in range(args.repeat):
+            order = runs if r % 2 == 0 else runs[::-1]
+            for name, options in order:
+                out = args.workdir / "out"
+                shutil.rmtree(out, ignore_errors=True)
+                t0 = time.perf_counter()
+                result = run_batch([fleet], model, out, **options)  # type: ignore[arg-type]
+                walls[name].append(time.perf_counter() - t0)
+                bad = [f for f in result.failed]
+                print(f"  {name:<30} {walls[name][-1]:7.2f} s ({result.n_revolutions} "
+                      f"revolutions{', FAILED ' + bad[0] if bad else ''})", flush=True)
+    finally:
         if cluster is not None:
             cluster.close()
+    base = statistics.median(walls["1 worker"])
+    print(f"\nmedian of {args.repeat}, load average after {os.getloadavg()[0]:.2f}:")
+    for name, got in walls.items():
+        wall = statistics.median(got)
+        print(f"{name:<30} {wall:7.2f} s  {signal / wall:7.0f} x real time  "
+              f"{base / wall:5.2f} x 1 worker")
 
 
 if __name__ == "__main__":

@@ -80,3 +80,85 @@ def test_an_unreachable_scheduler_is_a_clear_error(fleet, small_model_file, tmp_
                                        "--scheduler", "tcp://127.0.0.1:1"])
     assert result.exit_code == 1
     assert "scheduler" in result.output
+
+
+# -- --resume: a killed batch goes on, every recording processed exactly once ----------
+
+
+class _Killed(BaseException):
+    """What stops a batch from outside (not an error of one recording)."""
+
+
+def _copies(folder, n):
+    source = folder / "car0.parquet"
+    write(simulate_drive("straight", seed=70, duration=1.0), source)
+    for i in range(1, n):
+        (folder / f"car{i}.parquet").write_bytes(source.read_bytes())
+    return sorted(folder.iterdir())
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_resume_after_a_kill_processes_every_file_once(tmp_path, small_model_file, monkeypatch,
+                                                       seed):
+    import random
+
+    import smarttire.pipeline as pipeline
+
+    files = _copies(tmp_path / "in", 6)
+    kill = {"at": random.Random(seed).randrange(len(files))}  # the n-th recording started
+    real = pipeline.estimate_chunked_result
+    started: list[str] = []
+    finished: list[str] = []
+
+    def counted(path, *args, **kwargs):
+        started.append(str(path))
+        if len(started) == kill["at"] + 1:
+            raise _Killed
+        result = real(path, *args, **kwargs)
+        finished.append(str(path))
+        return result
+
+    monkeypatch.setattr(pipeline, "estimate_chunked_result", counted)
+    out = tmp_path / "out"
+    with pytest.raises(_Killed):
+        run_batch([tmp_path / "in"], small_model_file, out, workers=1)
+    n_before = kill["at"]
+    assert finished == [str(f) for f in files[:n_before]]
+    kill["at"] = -1  # no more kills
+    result = run_batch([tmp_path / "in"], small_model_file, out, workers=1, resume=True)
+    assert sorted(finished) == sorted(map(str, files))  # each one finished exactly once
+    assert list(result.index["file"]) == [str(f) for f in files]
+    assert list(result.index["status"]) == ["ok"] * len(files)
+    said = [n for n in result.notes if "not processed again" in n]
+    assert said == ([f"--resume: {n_before} of 6 recording(s) finished by an earlier batch, "
+                     "not processed again"] if n_before else [])
+    combined = pd.read_parquet(out / "revolutions.parquet")
+    assert len(combined) == result.n_revolutions == result.index["n_revolutions"].sum() > 0
+    again = run_batch([tmp_path / "in"], small_model_file, out, workers=1, resume=True)
+    assert sorted(finished) == sorted(map(str, files))  # nothing processed a second time
+    pd.testing.assert_frame_equal(again.index, result.index)
+
+
+def test_resume_processes_a_changed_file_again(tmp_path, small_model_file):
+    files = _copies(tmp_path / "in", 2)
+    out = tmp_path / "out"
+    run_batch([tmp_path / "in"], small_model_file, out, workers=1)
+    write(simulate_drive("straight", seed=71, duration=1.5), files[1], force=True)
+    result = CliRunner().invoke(main, ["batch", str(tmp_path / "in"), "-m",
+                                       str(small_model_file), "-o", str(out), "--resume",
+                                       "--workers", "2"])
+    assert result.exit_code == 0, result.output
+    assert "1 of 2 recording(s) finished by an earlier batch" in result.stderr
+    index = pd.read_csv(out / "batch.csv")
+    table = pd.read_parquet(index["table"][1])
+    assert len(table) == index["n_revolutions"][1] and table["time"].iloc[-1] > 1.0
+
+
+def test_duplicates_are_processed_once_and_said(tmp_path, small_model_file):
+    files = _copies(tmp_path / "in", 2)
+    result = CliRunner().invoke(main, ["batch", str(files[0]), str(tmp_path / "in"),
+                                       str(files[0]), "-m", str(small_model_file), "-o",
+                                       str(tmp_path / "out"), "--workers", "1"])
+    assert result.exit_code == 0, result.output
+    assert "2 input(s) given more than once, processed once" in result.stderr
+    assert len(pd.read_csv(tmp_path / "out" / "batch.csv")) == 2

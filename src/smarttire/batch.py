@@ -30,7 +30,7 @@ import json
 import os
 import re
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import Future, ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -180,30 +180,56 @@ def process_one(
     reported in the row, never raised.
     """
     from smarttire.estimators.model import CalibratedModel
-    from smarttire.io.tables import write_table
+    from smarttire.io.tables import TableWriter
     from smarttire.pipeline import estimate_chunked_result
 
     start = time.perf_counter()
     row: dict[str, Any] = {"file": path, "status": "ok", "error": "", "table": out}
     try:
-        result = estimate_chunked_result(path, CalibratedModel.from_dict(model),
-                                         channels=channels)
-        table = result.table
-        write_table(table, out)
-        flagged = table["flags"] != ""
-        t = table["time"].to_numpy(dtype=np.float64)
+        with TableWriter(out) as table_out:  # block by block: flat memory for any length
+            result = estimate_chunked_result(path, CalibratedModel.from_dict(model),
+                                             channels=channels, sink=table_out.write)
+        summary = result.summary
+        assert summary is not None
         row.update(
-            n_revolutions=len(table),
-            n_flagged=int(flagged.sum()),
-            duration=float(t[-1] - t[0]) if len(t) > 1 else 0.0,
-            load_mean=float(np.nanmean(table["load"])) if len(table) else np.nan,
-            slip_angle_mean=(float(np.nanmean(table["slip_angle"]))
-                             if len(table) and table["slip_angle"].notna().any() else np.nan),
+            n_revolutions=summary.n_revolutions,
+            n_flagged=summary.n_flagged,
+            duration=summary.duration if summary.n_revolutions else 0.0,
+            load_mean=summary.mean("load"),
+            slip_angle_mean=summary.mean("slip_angle"),
         )
     except Exception as exc:  # one recording's failure, whatever it is, is its row
         return _error_row(path, exc, time.perf_counter() - start)
     row["seconds"] = time.perf_counter() - start
     return row
+
+
+#: Environment variables that cap the threads of numpy's BLAS and OpenMP.
+THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+def init_worker() -> None:
+    """Make this process a batch worker: one thread each for BLAS, OpenMP and Arrow,
+    and the pipeline imported before the first task.
+
+    Several worker processes share the cores: a BLAS or Arrow pool of one
+    thread per core in each of them would have more threads than cores
+    fighting over them (one recording is one single-threaded task). Run at
+    the start of each local worker process and on each Dask worker.
+    """
+    for name in THREAD_VARIABLES:  # for libraries loaded from here on
+        os.environ[name] = "1"
+    try:  # and for those already loaded (a forked worker has numpy's)
+        from threadpoolctl import threadpool_limits
+
+        threadpool_limits(1)
+    except ImportError:  # pragma: no cover - scikit-learn brings threadpoolctl
+        pass
+    import pyarrow as pa
+
+    pa.set_cpu_count(1)
+    import smarttire.io.tables
+    import smarttire.pipeline  # noqa: F401  (the first task then pays no import)
 
 
 @dataclass
@@ -230,6 +256,7 @@ def run_batch(
     workers: int | None = None,
     channels: str | os.PathLike[str] | None = None,
     progress: Callable[[Iterable[Any], int], Iterable[Any]] | None = None,
+    resume: bool = False,
 ) -> BatchResult:
     """Estimate every recording of ``inputs`` with one model.
 
@@ -250,6 +277,12 @@ def run_batch(
         A channel map for every recording.
     progress : callable, optional
         ``progress(iterable, total)`` over the completed tasks.
+    resume : bool
+        Skip the recordings that an earlier batch into ``outdir`` finished
+        (listed in its journal :data:`JOURNAL_NAME` with the same model file,
+        channel map, file size and modification time, and whose table is
+        there): the batch that was killed goes on where it stopped. Without
+        it, every recording is processed and the journal starts anew.
 
     Returns
     -------
@@ -270,23 +303,25 @@ def run_batch(
     jobs = [(str(f), str(tables / f"{_table_name(f, taken, tables, keys)}.parquet"))
             for f in files]
     chan = None if channels is None else str(channels)
-    rows: list[dict[str, Any]] = []
-    if target is not None:
-        rows = _on_dask(target, jobs, model, chan, progress)
-    elif (workers or os.cpu_count() or 1) == 1 or len(jobs) == 1:
-        iterator: Iterable[tuple[str, str]] = jobs
-        if progress is not None:
-            iterator = progress(jobs, len(jobs))
-        rows = [process_one(path, model, out, chan) for path, out in iterator]
+    journal = Journal(outdir / JOURNAL_NAME, model_path, channels)
+    rows = journal.finished(jobs) if resume else []
+    if rows:
+        notes.append(f"--resume: {len(rows)} of {len(jobs)} recording(s) finished by an "
+                     "earlier batch, not processed again")
+    journal.start(keep=resume)
+    finished = {r["file"] for r in rows}
+    todo = [(path, out) for path, out in jobs if path not in finished]
+    if not todo:
+        completed: Iterable[dict[str, Any]] = []
+    elif target is not None:
+        completed = _on_dask(target, todo, model, chan, progress)
+    elif (workers or os.cpu_count() or 1) == 1 or len(todo) == 1:
+        completed = _in_this_process(todo, model, chan, progress)
     else:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            futures: dict[Future[dict[str, Any]], str] = {
-                pool.submit(process_one, path, model, out, chan): path for path, out in jobs
-            }
-            done: Iterable[Future[dict[str, Any]]] = as_completed(futures)
-            if progress is not None:
-                done = progress(done, len(futures))
-            rows = [_result(f, futures[f]) for f in done]
+        completed = _on_processes(todo, model, chan, workers, progress)
+    for row in completed:  # each one in the journal as soon as it is done
+        journal.add(row)
+        rows.append(row)
     order = {path: i for i, (path, _) in enumerate(jobs)}
     rows.sort(key=lambda r: order[r["file"]])
     combined = _combine(rows)
@@ -297,6 +332,122 @@ def run_batch(
         combined.to_parquet(tmp, index=False)
     failed = [f"{r['file']}: {r['error']}" for r in rows if r["status"] != "ok"]
     return BatchResult(index, outdir, failed, notes)
+
+
+def _in_this_process(jobs: list[tuple[str, str]], model: dict[str, Any], chan: str | None,
+                     progress: Callable[[Iterable[Any], int], Iterable[Any]] | None,
+                     ) -> Iterator[dict[str, Any]]:
+    iterator: Iterable[tuple[str, str]] = jobs
+    if progress is not None:
+        iterator = progress(jobs, len(jobs))
+    for path, out in iterator:
+        yield process_one(path, model, out, chan)
+
+
+def _on_processes(jobs: list[tuple[str, str]], model: dict[str, Any], chan: str | None,
+                  workers: int | None,
+                  progress: Callable[[Iterable[Any], int], Iterable[Any]] | None,
+                  ) -> Iterator[dict[str, Any]]:
+    with ProcessPoolExecutor(max_workers=workers, initializer=init_worker) as pool:
+        futures: dict[Future[dict[str, Any]], str] = {
+            pool.submit(process_one, path, model, out, chan): path for path, out in jobs
+        }
+        done: Iterable[Future[dict[str, Any]]] = as_completed(futures)
+        if progress is not None:
+            done = progress(done, len(futures))
+        for f in done:
+            yield _result(f, futures[f])
+
+
+#: The batch's journal in OUTDIR: one JSON line per recording finished, written
+#: as each one finishes (after its table is in place), for ``--resume``.
+JOURNAL_NAME = "batch-journal.jsonl"
+JOURNAL_FORMAT = "smarttire-batch-journal"
+
+
+def _digest(path: str | os.PathLike[str] | None) -> str | None:
+    """SHA-256 of a file's bytes (None for no file)."""
+    if path is None:
+        return None
+    import hashlib
+
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def _stamp(path: str) -> list[int] | None:
+    """Size and modification time [ns] of a recording (None if it cannot be read)."""
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None
+    return [st.st_size, st.st_mtime_ns]
+
+
+class Journal:
+    """Which recordings a batch into one folder has finished, for ``--resume``.
+
+    A line per finished recording: its path (real path), size and modification
+    time, the model file's and channel map's SHA-256, and its row of the
+    index. A line is appended and flushed to disk once the recording's table
+    is in place, so after a kill the journal lists exactly the recordings
+    whose tables are complete (a line cut short by the kill is ignored).
+    """
+
+    def __init__(self, path: Path, model_path: str | os.PathLike[str],
+                 channels: str | os.PathLike[str] | None) -> None:
+        self.path = path
+        self.run = {"model": _digest(model_path), "channels": _digest(channels)}
+
+    def finished(self, jobs: list[tuple[str, str]]) -> list[dict[str, Any]]:
+        """The index rows of the ``(recording, table)`` jobs already finished."""
+        try:
+            lines = self.path.read_text(encoding="utf-8").splitlines()
+        except (OSError, UnicodeDecodeError):
+            return []
+        done: dict[str, dict[str, Any]] = {}
+        for line in lines:
+            try:
+                entry = json.loads(line)
+            except ValueError:
+                continue  # cut short by a kill
+            if isinstance(entry, dict) and entry.get("format") == JOURNAL_FORMAT and \
+                    entry.get("run") == self.run and isinstance(entry.get("row"), dict):
+                done[str(entry.get("real"))] = entry
+        rows = []
+        for path, out in jobs:
+            entry = done.get(os.path.realpath(path))
+            if entry is None or entry.get("stamp") != _stamp(path):
+                continue
+            row = {k: (np.nan if v is None else v) for k, v in entry["row"].items()}
+            if row.get("status") == "error" or os.path.realpath(str(row.get("table"))) != \
+                    os.path.realpath(out) or not os.path.isfile(out):
+                continue
+            row["file"] = path
+            rows.append(row)
+        return rows
+
+    def start(self, keep: bool) -> None:
+        """Begin the journal anew, unless ``keep`` (a resumed batch adds to it)."""
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        if not keep or not self.path.exists():
+            self.path.write_text("", encoding="utf-8")
+
+    def add(self, row: dict[str, Any]) -> None:
+        """Note a finished recording (an error row is not: it is tried again)."""
+        if row.get("status") == "error":
+            return
+        entry = {"format": JOURNAL_FORMAT, "real": os.path.realpath(row["file"]),
+                 "stamp": _stamp(row["file"]), "run": self.run,
+                 "row": {k: (None if isinstance(v, float) and v != v else v)
+                         for k, v in row.items()}}
+        with open(self.path, "a", encoding="utf-8") as f:
+            f.write(json.dumps(entry) + "\n")
+            f.flush()
+            os.fsync(f.fileno())
 
 
 def _result(future: Any, path: str) -> dict[str, Any]:
@@ -366,7 +517,7 @@ def _on_dask(
     model: dict[str, Any],
     channels: str | None,
     progress: Callable[[Iterable[Any], int], Iterable[Any]] | None,
-) -> list[dict[str, Any]]:
+) -> Iterator[dict[str, Any]]:
     kind, where = target
     try:
         from dask.distributed import Client
@@ -385,13 +536,22 @@ def _on_dask(
             f"cannot reach the Dask scheduler at {where} ({plain_message(str(exc))})"
         ) from None
     with client:
+        # The workers there now (a nanny caps their BLAS threads too): one thread each,
+        # the pipeline imported. Not a cluster inside this process: its threads are ours.
+        client.run(_init_dask_worker, os.getpid())
         future_model = client.scatter(model, broadcast=True)
         futures = {client.submit(process_one, path, future_model, out, channels, pure=False): path
                    for path, out in jobs}
         done: Iterable[Any] = dask_completed(list(futures))
         if progress is not None:
             done = progress(done, len(futures))
-        return [_result(f, futures[f]) for f in done]
+        for f in done:
+            yield _result(f, futures[f])
+
+
+def _init_dask_worker(client_pid: int) -> None:
+    if os.getpid() != client_pid:
+        init_worker()
 
 
 def _combine(rows: list[dict[str, Any]]) -> pd.DataFrame:

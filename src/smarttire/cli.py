@@ -915,8 +915,11 @@ def _check_scheduler(ctx: click.Context, param: click.Parameter, value: str | No
 @click.option("--workers", type=click.IntRange(1), default=None,
               help="Local worker processes (default: the CPU count).")
 @CHANNELS_OPTION
+@click.option("--resume", is_flag=True,
+              help="Go on with a batch into OUTDIR that was stopped: skip the recordings it "
+                   "finished (same model, channel map and file), process the others.")
 def batch(inputs: tuple[Path, ...], model_path: Path, outdir: Path, scheduler: str | None,
-          workers: int | None, channel_map: Path | None) -> None:
+          workers: int | None, channel_map: Path | None, resume: bool) -> None:
     """Estimate every recording in INPUTS (files or folders) with one model:
     a per-revolution table each, an index and one table of all revolutions.
     A recording that fails is listed with its error; the others go on."""
@@ -926,7 +929,7 @@ def batch(inputs: tuple[Path, ...], model_path: Path, outdir: Path, scheduler: s
     _load_model(model_path)  # a bad model file fails before any work
     result = run_batch(list(inputs), model_path, outdir, scheduler=scheduler,
                        workers=workers, channels=channel_map,
-                       progress=progress_factory("batch"))
+                       progress=progress_factory("batch"), resume=resume)
     index = result.index
     ok = int((index["status"] == "ok").sum())
     click.echo(

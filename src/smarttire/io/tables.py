@@ -505,8 +505,8 @@ class TableWriter:
 
 
 #: Rows of a per-revolution table written at a time by :class:`TableWriter`
-#: (a Parquet row group): about 9 hours of driving at 60 km/h, a few MB.
-ROW_GROUP_ROWS = 1 << 16
+#: (a Parquet row group): about 20 minutes of driving at 60 km/h, under 2 MB.
+ROW_GROUP_ROWS = 1 << 13
 
 
 def _with_units(schema: Any) -> Any:
