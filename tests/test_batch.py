@@ -162,3 +162,59 @@ def test_duplicates_are_processed_once_and_said(tmp_path, small_model_file):
     assert result.exit_code == 0, result.output
     assert "2 input(s) given more than once, processed once" in result.stderr
     assert len(pd.read_csv(tmp_path / "out" / "batch.csv")) == 2
+
+
+@pytest.mark.slow
+def test_on_a_cluster_started_from_the_command_line(fleet, small_model_file, tmp_path):
+    """`dask scheduler` and two `dask worker` processes on 127.0.0.1, as on many machines;
+    every wait has a timeout, and the processes are ended by their handles."""
+    import socket
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from dask.distributed import Client
+
+    bin_dir = Path(sys.executable).parent
+    dask_cli, smarttire_cli = bin_dir / "dask", bin_dir / "smarttire"
+    if not dask_cli.exists():
+        pytest.skip("the dask command line is not installed")
+    with socket.socket() as s:  # a free port
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    address = f"tcp://127.0.0.1:{port}"
+    log = open(tmp_path / "cluster.log", "w")
+    procs = [subprocess.Popen([str(dask_cli), "scheduler", "--host", "127.0.0.1", "--port",
+                               str(port), "--no-dashboard", "--idle-timeout", "600"],
+                              stdout=log, stderr=subprocess.STDOUT)]
+    try:
+        for _ in range(2):
+            procs.append(subprocess.Popen(
+                [str(dask_cli), "worker", address, "--nworkers", "1", "--nthreads", "1",
+                 "--host", "127.0.0.1", "--no-dashboard", "--death-timeout", "120"],
+                stdout=log, stderr=subprocess.STDOUT))
+        with Client(address, timeout=60) as client:
+            client.wait_for_workers(2, timeout=120)
+            assert len(client.scheduler_info()["workers"]) == 2
+        done = subprocess.run([str(smarttire_cli), "batch", str(fleet), "-m",
+                               str(small_model_file), "-o", str(tmp_path / "out"),
+                               "--scheduler", address], capture_output=True, text=True,
+                              timeout=600)
+    finally:
+        for proc in procs[::-1]:
+            proc.terminate()
+        for proc in procs[::-1]:
+            try:
+                proc.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait(timeout=30)
+        log.close()
+    assert done.returncode == 1, done.stdout + done.stderr  # car3 has no pressure
+    assert "2 of 3 recordings" in done.stdout and "Traceback" not in done.stderr
+    index = pd.read_csv(tmp_path / "out" / "batch.csv")
+    local = run_batch([fleet], small_model_file, tmp_path / "local", workers=1).index
+    assert list(index["status"]) == list(local["status"]) == ["ok", "ok", "error"]
+    assert list(index["n_revolutions"]) == list(local["n_revolutions"])
+    for a, b in zip(index["table"][:2], local["table"][:2], strict=True):
+        pd.testing.assert_frame_equal(pd.read_parquet(a), pd.read_parquet(b))
