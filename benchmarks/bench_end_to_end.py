@@ -1,6 +1,7 @@
 """Whole-process speed of ``smarttire estimate`` against the plain reference.
 
-Run: ``.venv/bin/python benchmarks/bench_end_to_end.py [--minutes 5 60 240] [--repeat 5]``
+Run: ``.venv/bin/python benchmarks/bench_end_to_end.py [--minutes 5 60 240] [--repeat 5]
+[--repeat-long 2]``
 
 What a user waits for is the whole process: interpreter start-up, imports,
 reading the file, the estimate, writing the table. This times exactly that,
@@ -18,8 +19,10 @@ one tile at a time in row groups of a million rows (never the whole file in
 memory). Files are kept in ``--workdir`` and reused.
 
 For each file: one untimed run of each command (it warms the page cache and
-checks both work), then ``--repeat`` pairs, interleaved and alternating which
-goes first. Wall time is measured around the process; CPU time (user + system)
+checks both work), then ``--repeat`` pairs (``--repeat-long`` for files over
+5 minutes: a 4-hour file takes minutes a run), interleaved and alternating
+which goes first; the table says how many runs each median is of. Wall time
+is measured around the process; CPU time (user + system)
 and peak resident memory come from ``/usr/bin/time -v`` when it exists, else
 from ``os.wait4``'s resource usage of that one child (exact per process,
 which ``getrusage(RUSAGE_CHILDREN)`` deltas are not for the peak memory: it
@@ -199,8 +202,11 @@ def duration_of(path: Path) -> float:
 # -- whole processes --------------------------------------------------------------
 
 
-def compare(path: Path, workdir: Path, repeat: int) -> dict[str, Any]:
-    """Interleaved pairs of smarttire and the reference on ``path``."""
+def compare(path: Path, workdir: Path, repeat: int,
+            reference_max_minutes: float = float("inf")) -> dict[str, Any]:
+    """Interleaved pairs of smarttire and the reference on ``path`` (smarttire alone
+    for a file longer than ``reference_max_minutes``: the reference holds the whole
+    recording in memory)."""
     commands = {
         "smarttire": [*smarttire_command(), "estimate", str(path), "-m",
                       str(workdir / "model.json"), "-o", str(workdir / "out_smarttire.parquet")],
@@ -210,7 +216,12 @@ def compare(path: Path, workdir: Path, repeat: int) -> dict[str, Any]:
     }
     runs: dict[str, list[Run]] = {name: [] for name in commands}
     failed: dict[str, str] = {}
+    if duration_of(path) > 60 * reference_max_minutes:
+        failed["reference"] = (f"not run: longer than --reference-max-minutes "
+                               f"{reference_max_minutes:g} (it reads the whole file into memory)")
     for name, argv in commands.items():  # untimed: page cache, and a check
+        if name in failed:
+            continue
         first = run(argv)
         if first.status:
             failed[name] = f"exit status {first.status}: {first.output.strip()[-300:]}"
@@ -321,6 +332,10 @@ def stages_child(path: Path, model_path: Path, out: Path) -> None:
         stage("segmentation", segmentation)
         stage("extract_features (with segmentation)", features)
         stage("pipeline.estimate (again, warm)", lambda: pipeline.estimate(rec, loaded))
+        chunked = getattr(pipeline, "estimate_chunked_result", None)
+        if chunked is not None:  # what the CLI runs by default: read in blocks, warm
+            stage("estimate_chunked_result (read + estimate in blocks, as the CLI)",
+                  lambda: chunked(path, loaded))
     print(json.dumps(result))
 
 
@@ -388,17 +403,18 @@ def stages(path: Path, workdir: Path, repeat: int) -> dict[str, Any]:
 
 def markdown(results: list[dict[str, Any]], stage_times: dict[str, Any], info: dict) -> str:
     lines = [f"# End-to-end: `smarttire estimate` vs the plain reference ({info['date']})", "",
-             f"{info['host']}; median of {info['repeat']} interleaved runs; smarttire "
+             f"{info['host']}; medians of interleaved runs (runs: how many); smarttire "
              f"from {info['smarttire']}; measured by {info['measured by']}", "",
-             "| recording | tool | wall [s] | CPU [s] | peak RSS [MB] | real-time factor |",
-             "|---|---|---:|---:|---:|---:|"]
+             "| recording | tool | runs | wall [s] | CPU [s] | peak RSS [MB] | real-time factor |",
+             "|---|---|---:|---:|---:|---:|---:|"]
     for res in results:
         for name, t in res["tools"].items():
             if "failed" in t:
-                lines.append(f"| {res['duration'] / 60:g} min | {name} | failed: "
+                lines.append(f"| {res['duration'] / 60:g} min | {name} | | failed: "
                              f"{t['failed'][:80]} | | | |")
             else:
-                lines.append(f"| {res['duration'] / 60:g} min | {name} | {t['wall']:.2f} | "
+                lines.append(f"| {res['duration'] / 60:g} min | {name} | {t['n']} | "
+                             f"{t['wall']:.2f} | "
                              f"{t['cpu']:.2f} | {t['rss_mb']:.0f} | {t['realtime_factor']:.0f} |")
     lines.append("")
     for res in results:
@@ -445,7 +461,13 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--minutes", type=float, nargs="+", default=[5.0],
                         help="recording durations [min] (default: 5)")
-    parser.add_argument("--repeat", type=int, default=5, help="timed pairs per file")
+    parser.add_argument("--repeat", type=int, default=5,
+                        help="timed pairs per file of up to 5 minutes")
+    parser.add_argument("--repeat-long", type=int, default=2,
+                        help="timed pairs per longer file")
+    parser.add_argument("--reference-max-minutes", type=float, default=60.0,
+                        help="run the reference only on files up to this long (it holds the "
+                             "whole recording in memory, which grows with its length)")
     parser.add_argument("--scenario", default="straight", help="simulated drive scenario")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--workdir", type=Path, default=RESULTS / "end_to_end_data",
@@ -467,7 +489,8 @@ def main() -> None:
     results = []
     for minutes, path in files.items():
         print(f"\n{path.name} ({minutes:g} min):", flush=True)
-        res = compare(path, args.workdir, args.repeat)
+        res = compare(path, args.workdir, args.repeat if minutes <= 5 else args.repeat_long,
+                      args.reference_max_minutes)
         results.append(res)
         for name, t in res["tools"].items():
             if "failed" in t:
