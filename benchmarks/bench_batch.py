@@ -15,9 +15,13 @@ processes, started once before the runs (its start-up is not timed; a
 cluster is started once for many batches).
 
 Printed: the median wall time of each, the real-time factor (seconds of
-signal / wall second) and the speed-up over 1 worker. No number is asserted:
-this is a measurement, and a busy machine lowers the ratios (the load average
-is printed before and after).
+signal / wall second), the speed-up over 1 worker, and for the local runs the
+CPU time [s] of this process and its worker processes together (user +
+system, ``getrusage``): on a machine that other jobs keep busy the wall
+ratios say little, while the CPU time shows what a second worker costs
+(equal CPU time: no overhead, so the speed-up on free cores is the number of
+workers, less the serial part). No number is asserted: this is a
+measurement (the load average is printed before and after).
 """
 
 from __future__ import annotations
@@ -90,15 +94,19 @@ def main() -> None:
                                dashboard_address=None)
         runs.append(("Dask LocalCluster, 2 workers", {"scheduler": cluster.scheduler_address}))
     walls: dict[str, list[float]] = {name: [] for name, _ in runs}
+    cpus: dict[str, list[float]] = {name: [] for name, _ in runs}
     try:
         for r in range(args.repeat):
             order = runs if r % 2 == 0 else runs[::-1]
             for name, options in order:
                 out = args.workdir / "out"
                 shutil.rmtree(out, ignore_errors=True)
+                c0 = _cpu()
                 t0 = time.perf_counter()
                 result = run_batch([fleet], model, out, **options)  # type: ignore[arg-type]
                 walls[name].append(time.perf_counter() - t0)
+                if "scheduler" not in options:  # Dask's workers are not our children
+                    cpus[name].append(_cpu() - c0)
                 bad = [f for f in result.failed]
                 print(f"  {name:<30} {walls[name][-1]:7.2f} s ({result.n_revolutions} "
                       f"revolutions{', FAILED ' + bad[0] if bad else ''})", flush=True)
@@ -109,8 +117,18 @@ def main() -> None:
     print(f"\nmedian of {args.repeat}, load average after {os.getloadavg()[0]:.2f}:")
     for name, got in walls.items():
         wall = statistics.median(got)
+        cpu = f"  CPU {statistics.median(cpus[name]):6.1f} s" if cpus[name] else ""
         print(f"{name:<30} {wall:7.2f} s  {signal / wall:7.0f} x real time  "
-              f"{base / wall:5.2f} x 1 worker")
+              f"{base / wall:5.2f} x 1 worker{cpu}")
+
+
+def _cpu() -> float:
+    """User + system CPU time [s] of this process and its ended children."""
+    import resource
+
+    own = resource.getrusage(resource.RUSAGE_SELF)
+    children = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
 
 
 if __name__ == "__main__":
