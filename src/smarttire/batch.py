@@ -189,7 +189,7 @@ def process_one(
         with TableWriter(out) as table_out:  # block by block: flat memory for any length
             result = estimate_chunked_result(path, CalibratedModel.from_dict(model),
                                              channels=channels, sink=table_out.write)
-        summary = result.summary
+        summary = result.table_summary
         assert summary is not None
         row.update(
             n_revolutions=summary.n_revolutions,

@@ -50,7 +50,7 @@ from smarttire.features import (
     front_end,
 )
 from smarttire.io.chunked import iter_blocks
-from smarttire.recording import Recording
+from smarttire.recording import CHANNEL_UNITS, Recording
 from smarttire.streaming import StreamingEstimator
 
 __all__ = [
@@ -619,17 +619,17 @@ class EstimateResult:
     the front end's revolutions it came from (with the labels' means).
 
     When :func:`estimate_chunked_result` wrote the rows to a sink, ``table``
-    has the columns and no rows, and ``summary`` counts what was written.
+    has the columns and no rows, and ``table_summary`` counts what was written.
     """
 
     table: pd.DataFrame
     warnings: list[str] = field(default_factory=list)
     data: RevolutionData = field(default_factory=RevolutionData)
-    summary: TableSummary | None = None
+    table_summary: TableSummary | None = None
 
     def __post_init__(self) -> None:
-        if self.summary is None:
-            self.summary = TableSummary.of(self.table)
+        if self.table_summary is None:
+            self.table_summary = TableSummary.of(self.table)
 
     @property
     def features(self) -> pd.DataFrame:
@@ -639,14 +639,14 @@ class EstimateResult:
     @property
     def n_revolutions(self) -> int:
         """Revolutions estimated (written to the sink, or in ``table``)."""
-        assert self.summary is not None
-        return self.summary.n_revolutions
+        assert self.table_summary is not None
+        return self.table_summary.n_revolutions
 
     @property
     def n_flagged(self) -> int:
         """Revolutions with a flag."""
-        assert self.summary is not None
-        return self.summary.n_flagged
+        assert self.table_summary is not None
+        return self.table_summary.n_flagged
 
 
 def estimate(
@@ -789,7 +789,11 @@ def estimate_chunked_result(
     """:func:`estimate_chunked` with the warnings and a summary (an ``EstimateResult``).
 
     The warnings are :func:`estimate`'s for the same recording. Only the
-    channels the estimate uses are read (:func:`estimate_channels`).
+    channels the estimate uses are read (:func:`estimate_channels`). A model
+    whose methods read a channel outside the recording contract that the file
+    has (a second sensor's, such as ``acc_radial_shoulder_left``), which the
+    streaming estimator does not carry, is run on the whole recording instead
+    (:func:`estimate`): the same table, with memory that grows with it.
 
     Parameters
     ----------
@@ -797,7 +801,7 @@ def estimate_chunked_result(
         ``sink(rows)`` takes each block's rows of the table (a DataFrame), in
         order, for a table that is never whole in memory
         (:class:`smarttire.io.tables.TableWriter.write`); the result's
-        ``table`` then has no rows, and its ``summary`` counts them.
+        ``table`` then has no rows, and its ``table_summary`` counts them.
     progress : callable, optional
         ``progress(iterable, total)`` wrapping the loop over blocks, for a
         format that says how many samples it holds without reading them
@@ -808,10 +812,10 @@ def estimate_chunked_result(
     override = _check_method(model, method)
     streamed = model if override is None else replace(
         model, chosen={**model.chosen, **override})
+    needed = estimate_channels(model, method)
     block = int(block_samples or CHUNK_SAMPLES)
     sizes: list[int] = []
-    blocks = iter_blocks(path, block, channels, columns=estimate_channels(model, method),
-                         sizes=sizes)
+    blocks = iter_blocks(path, block, channels, columns=needed, sizes=sizes)
     columns = [*ESTIMATE_COLUMNS, *EXTRA_COLUMNS]
     kept: list[pd.DataFrame] = []
     summary = TableSummary()
@@ -829,6 +833,9 @@ def estimate_chunked_result(
     first = next(blocks, None)  # opens the file: its size is known from here on
     if first is None:  # pragma: no cover - iter_blocks yields at least one block or raises
         raise MissingInputError("the file holds no samples", str(path))
+    if any(name not in CHANNEL_UNITS for name in first.channel_names):
+        blocks.close()  # a channel the stream does not carry: the whole recording
+        return _estimate_whole(path, model, channels, method, needed, sink)
     if not first.has("pressure"):
         raise MissingInputError(
             "no 'pressure' (neither a column nor a metadata constant): the load "
@@ -864,7 +871,27 @@ def estimate_chunked_result(
     else:
         table = pd.DataFrame({c: pd.Series(dtype=object if c == "flags" else np.float64)
                               for c in columns})
-    return EstimateResult(table, warnings, summary=summary)
+    return EstimateResult(table, warnings, table_summary=summary)
+
+
+def _estimate_whole(path: str | os.PathLike[str], model: CalibratedModel, channels: Any,
+                    method: str | None, needed: Sequence[str],
+                    sink: Callable[[pd.DataFrame], None] | None) -> EstimateResult:
+    """:func:`estimate_chunked_result` for a model whose methods read a channel the
+    stream does not carry (a second sensor's, outside the contract): the recording
+    read whole and :func:`estimate` run on it."""
+    from smarttire.io import read
+
+    try:
+        recording = read(path, channels, columns=needed)
+        result = estimate(recording, model, method)
+    except DataError as exc:
+        raise exc.with_source(str(path)) from None
+    if sink is not None:
+        sink(result.table)
+        result = EstimateResult(result.table.iloc[:0], result.warnings, result.data,
+                                TableSummary.of(result.table))
+    return result
 
 
 # -- evaluation -------------------------------------------------------------------

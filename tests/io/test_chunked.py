@@ -155,10 +155,10 @@ def test_sink_gets_every_row_once(tmp_path: Path, drive: Recording, small_model)
     _same_table(estimate_chunked(path, small_model), joined)
     assert result.n_revolutions == len(joined)
     assert result.n_flagged == int((joined["flags"] != "").sum()) > 0
-    assert result.summary is not None
-    assert result.summary.mean("load") == pytest.approx(np.nanmean(joined["load"]), rel=1e-12)
-    assert result.summary.duration == pytest.approx(joined["time"].iloc[-1]
-                                                    - joined["time"].iloc[0])
+    summary = result.table_summary
+    assert summary is not None
+    assert summary.mean("load") == pytest.approx(np.nanmean(joined["load"]), rel=1e-12)
+    assert summary.duration == pytest.approx(joined["time"].iloc[-1] - joined["time"].iloc[0])
 
 
 def test_only_the_estimate_channels_are_read(tmp_path: Path, drive: Recording) -> None:

@@ -12,7 +12,7 @@ not grow with the file's length.
 from __future__ import annotations
 
 import os
-from collections.abc import Iterable, Iterator
+from collections.abc import Generator, Iterable
 from pathlib import Path
 
 from smarttire.io.channel_map import ChannelMap, as_channel_map
@@ -33,7 +33,7 @@ def iter_blocks(
     *,
     columns: Iterable[str] | None = None,
     sizes: list[int] | None = None,
-) -> Iterator[Recording]:
+) -> Generator[Recording, None, None]:
     """The recording in ``path`` as consecutive blocks of at most ``block_samples``.
 
     Parameters
