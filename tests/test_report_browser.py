@@ -14,6 +14,7 @@ from click.testing import CliRunner
 
 from smarttire.cli import main
 from smarttire.io import write
+from smarttire.recording import Recording
 from smarttire.simulate import simulate_drive
 from tests.browser import chromium_driver, page_url, requests_made
 
@@ -42,7 +43,12 @@ def pages(tmp_path_factory, small_model_file):
     """``smarttire plot`` of a drive's table with its labels, and its HTML report."""
     folder = tmp_path_factory.mktemp("browser")
     drive = folder / "drive.parquet"
-    write(simulate_drive("load-steps", seed=11, duration=6.0), drive)
+    rec = simulate_drive("load-steps", seed=11, duration=6.0)
+    # A short dropout on the lateral axis, so that some revolutions are flagged.
+    lateral = rec.acc_lateral.copy()
+    lateral[(rec.time > 3.0) & (rec.time < 3.15)] = np.nan
+    write(Recording({**rec.channels, "acc_lateral": lateral}, rec.sample_rate, rec.metadata),
+          drive)
     runner = CliRunner()
     table = folder / "table.parquet"
     for args in (["estimate", str(drive), "-m", str(small_model_file), "-o", str(table)],

@@ -10,7 +10,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from smarttire.estimators.multiple_model import MultipleModelTracker, make_tracker
+from smarttire.estimators.multiple_model import (
+    START_MEASUREMENTS,
+    MultipleModelTracker,
+    make_tracker,
+)
 from smarttire.estimators.tracking import KalmanTracker, TrackerSettings
 
 BANK = (5.0**2, 30.0**2, 170.0**2, 1000.0**2)  # N²/s, for a load near 5 kN
@@ -121,10 +125,16 @@ def test_faulty_revolutions_only_predict():
     assert np.allclose(out.value[19:31], out.value[19])
 
 
-def test_without_a_prior_three_measurements_start_it():
-    out = MultipleModelTracker(bank()).run(np.array([5000.0, 5100.0, 4900.0, 5000.0]), 0.1)
+def test_the_first_measurements_start_it_at_their_mean():
+    z = np.array([5000.0, 5100.0, 4900.0, 5000.0, 5200.0, 5000.0, 5000.0])
+    out = MultipleModelTracker(bank()).run(z, 0.1)
+    # Without a prior, R is known from the third measurement (one difference).
     assert np.isnan(out.std[:2]).all() and np.isfinite(out.std[2:]).all()
     assert out.value[1] == pytest.approx(5050.0)
+    assert out.value[START_MEASUREMENTS - 1] == pytest.approx(z[:START_MEASUREMENTS].mean())
+    with_prior = MultipleModelTracker(bank(measurement_noise=100.0**2)).run(z, 0.1)
+    assert np.isfinite(with_prior.std).all()
+    assert with_prior.std[0] == pytest.approx(100.0)
 
 
 def test_resume_from_json_state_is_bit_for_bit():

@@ -30,7 +30,9 @@ within a second, and the data pick.
   moves ``R`` little. The calibration's prior ``measurement_noise`` (without
   one, and with own variances, the prior is ``λ = 0``: they are right) counts
   as ``noise_weight`` terms and is forgotten as the drive goes on; with
-  neither, the first three measurements start it. A revolution may come
+  neither, the first measurements' differences start it.
+* **Start.** The first :data:`START_MEASUREMENTS` valid measurements are
+  reported as their running mean and start every model at their mean. A revolution may come
   without ``r`` when others have one: its ``r`` is 0.
 * **Outliers** are refused by a χ² gate on the mixture's innovation, ``ν² >
   gate²·S``, ``S`` the mixture's predicted variance plus ``R``: the state stays
@@ -89,7 +91,7 @@ from smarttire.estimators.tracking import (
     TrackerStep,
 )
 
-__all__ = ["DIFFERENCE_CAP", "MultipleModelTracker", "make_tracker"]
+__all__ = ["DIFFERENCE_CAP", "START_MEASUREMENTS", "MultipleModelTracker", "make_tracker"]
 
 #: A second difference's square is winsorised at this multiple of its expected
 #: value (3σ: a bias below 1 % on Gaussian noise, a bounded pull from a step).
@@ -102,6 +104,9 @@ DIFFERENCE_CAP = 9.0
 #: spoils three consecutive ones; seven outvote them).
 DIFFERENCE_MEDIAN = 7
 _MEDIAN_CHI2_1 = 0.4549364
+#: Valid measurements whose mean starts the state (and whose differences
+#: start the noise estimate, with the prior).
+START_MEASUREMENTS = 5
 #: Forgetting of the short record of refusals (memory about 5 measurements) and
 #: the share above which refusals count as sustained (R too small).
 _RECENT = 0.8
@@ -237,7 +242,7 @@ class MultipleModelTracker:
     def value(self) -> float:
         """The mixture's value [unit] (NaN before any measurement)."""
         if self._warm:
-            return sum(self._warm) / len(self._warm)
+            return self._bound(sum(self._warm) / len(self._warm))
         if self._x[0] != self._x[0]:
             return _NAN
         return self._mean()
@@ -464,29 +469,40 @@ class MultipleModelTracker:
 
     def _before_start(self, z: float, own: float,
                       measured: bool) -> tuple[float, float, float, float, bool, bool]:
-        """Until the state starts: with a noise prior, the first measurement
-        starts it; without, the first three (which also give R)."""
+        """Until the state starts: the first :data:`START_MEASUREMENTS` valid
+        measurements are held as their running mean (σ from R where known)
+        and start every model at their mean. A start from one measurement
+        would carry its error into the slow models for as long as the noise
+        prior, a rig's and too small for a road, makes it look precise."""
         if not measured:
             if self._warm:
-                return (self.value, _NAN, _NAN, _NAN, False, False)
+                return (self.value, self._warm_std(own), self.measurement_std, _NAN,
+                        False, False)
             return (_NAN, _NAN, _NAN, _NAN, False, False)
         self.n_updates += 1
-        if self._lam_weight > 0.0:
-            rr = self._noise(own)
-            self._last_r = rr
-            self._start(z, rr)
-            self._learn_noise(z, own)
-            return self._output(_NAN, False, False)
         self._warm.append(z)
         self._learn_noise(z, own, cap=False)
-        if len(self._warm) < 3:
-            return (self.value, _NAN, _NAN, _NAN, False, False)
+        self._last_r = self._noise(own)
+        if len(self._warm) < START_MEASUREMENTS:
+            return (self.value, self._warm_std(own), self.measurement_std, _NAN, False, False)
+        # Their spread about their mean is a second estimate of the noise,
+        # with n - 1 degrees of freedom (the few differences have fewer): pooled
+        # with the rest, so that the noise is near its level from the start.
+        n = len(self._warm)
+        mean = sum(self._warm) / n
+        spread = sum((v - mean) ** 2 for v in self._warm) / (n - 1) - own
+        if spread > 0.0:
+            self._lam_sum += (n - 1) * spread
+            self._lam_weight += n - 1
         rr = self._noise(own)
         self._last_r = rr
-        mean = sum(self._warm) / len(self._warm)
         self._warm = []
-        self._start(mean, rr / 3.0)
+        self._start(self._bound(mean), rr / n)
         return self._output(_NAN, False, False)
+
+    def _warm_std(self, own: float) -> float:
+        rr = self._noise(own)
+        return math.sqrt(rr / len(self._warm)) if rr == rr and self._warm else _NAN
 
     def _output(self, nu: float, gated: bool,
                 step: bool) -> tuple[float, float, float, float, bool, bool]:
