@@ -222,7 +222,7 @@ def test_most_revolutions_saturated_end_with_the_likely_cause(small_model):
         ({"features": {"n_points": 0}}, "n_points must be an integer"),
         ({"features": {"slope_fraction": float("nan")}}, "slope_fraction must be a number"),
         ({"features": {"n_drop": True}}, "n_drop must be an integer"),
-        ({"window": {"half_width": 5}}, "half_width must be a number above 0"),
+        ({"window": {"half_width": 5}}, r"window.half_width must be a number in \(0, 0.5\]"),
     ],
 )
 def test_model_file_settings_are_checked_like_untrusted_input(small_model, tmp_path,

@@ -17,8 +17,10 @@ Model file (JSON, ``"format": "smarttire-model"``, ``"version": 2``):
 - ``campaign``: what the model saw (recordings, revolutions, ranges, tyre,
   sensor, sample rate); ``rolling_circumference`` [m].
 
-Loading validates it and says what is wrong. No pickle: a model file may
-come from anywhere.
+Loading validates it against one schema (:mod:`smarttire.estimators.schema`:
+types, finite numbers in stated ranges, no unknown key, each method's fitted
+state, size and nesting) and says in one line which key is wrong and what is
+allowed. No pickle: a model file may come from anywhere.
 """
 
 from __future__ import annotations
@@ -30,7 +32,7 @@ from pathlib import Path
 from typing import Any
 
 from smarttire.errors import ModelFileError
-from smarttire.estimators import base
+from smarttire.estimators import base, schema
 from smarttire.estimators.base import Estimator
 from smarttire.estimators.tracking import TrackerSettings
 from smarttire.features import FeatureSettings, WindowSettings
@@ -217,9 +219,8 @@ class CalibratedModel:
                 f"model file version {version!r}; this smarttire reads version "
                 f"{MODEL_VERSION} (rebuild it: {REBUILD})"
             )
-        settings = data.get("settings")
-        if not isinstance(settings, dict):
-            raise ModelFileError("'settings' must be an object")
+        schema.validate(data)  # the whole file, before any of it is used
+        settings = data["settings"]
         try:
             features = FeatureSettings.from_dict(dict(settings.get("features", {})))
             window = WindowSettings.from_dict(dict(settings.get("window", {})))

@@ -367,24 +367,87 @@ def write_json(path: Path, data: object, indent: int = 2) -> Path:
     return path
 
 
-def read_json(path: Path, what: str) -> object:
+#: Largest JSON or TOML file of settings read (a model file, a channel map) [bytes].
+MAX_SETTINGS_BYTES = 10 * 1024 * 1024
+#: Deepest nesting of objects and arrays (tables) such a file may have.
+MAX_SETTINGS_DEPTH = 32
+#: Most digits of an integer in such a file (more are read as a float: out of any range).
+_MAX_INT_DIGITS = 40
+
+_STRING = re.compile(r'"(?:[^"\\]|\\.)*"' + r"|'[^'\n]*'")
+
+
+def nesting_depth(text: str, opening: str = "[{", closing: str = "]}") -> int:
+    """Deepest nesting of brackets in JSON or TOML ``text``, strings aside.
+
+    Linear in the text and without recursion, so it can run before a parser
+    that would recurse (``json.loads`` on 100,000 nested arrays raises
+    ``RecursionError``).
+
+    >>> nesting_depth('{"a": [1, {"b": "[[["}]}')
+    3
+    """
+    bare = _STRING.sub('""', text).encode("utf-8", "replace")
+    codes = np.frombuffer(bare, dtype=np.uint8)
+    step = np.zeros(codes.size, dtype=np.int64)
+    for ch in opening:
+        step[codes == ord(ch)] = 1
+    for ch in closing:
+        step[codes == ord(ch)] = -1
+    return int(np.cumsum(step).max(initial=0))
+
+
+def check_settings_text(path: Path, what: str, *, max_bytes: int = MAX_SETTINGS_BYTES,
+                        max_depth: int = MAX_SETTINGS_DEPTH) -> str:
+    """The text of a settings file (model file, channel map): untrusted input.
+
+    Refused with a :class:`ModelFileError` naming ``path``: a file over
+    ``max_bytes``, one that is not UTF-8 text, and one nested deeper than
+    ``max_depth``, before any parser sees it.
+    """
+    from smarttire.errors import ModelFileError
+
+    try:
+        size = path.stat().st_size
+        if size > max_bytes:
+            raise ModelFileError(f"the {what} is {size / 2**20:.1f} MB; at most "
+                                 f"{max_bytes / 2**20:g} MB is read", str(path))
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ModelFileError(f"no such {what}", str(path)) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ModelFileError(f"cannot read the {what} ({exc})", str(path)) from None
+    depth = nesting_depth(text)
+    if depth > max_depth:
+        raise ModelFileError(f"the {what} is nested {depth} deep; at most {max_depth} "
+                             "levels are read", str(path))
+    return text
+
+
+def _parse_int(digits: str) -> int | float:
+    # Python refuses to convert integers of more than 4300 digits (ValueError);
+    # a number that long is out of every range anyway, and the schema says so.
+    return int(digits) if len(digits) <= _MAX_INT_DIGITS else float(digits)
+
+
+def read_json(path: Path, what: str, *, max_bytes: int = MAX_SETTINGS_BYTES,
+              max_depth: int = MAX_SETTINGS_DEPTH) -> object:
     """Parse the JSON file ``path``; a :class:`ModelFileError` naming it otherwise.
 
-    ``what`` names the kind of file in the messages ("model file").
+    ``what`` names the kind of file in the messages ("model file"). Size and
+    nesting are checked first (:func:`check_settings_text`); ``NaN`` and
+    ``Infinity`` are read as floats, for the schema to refuse by key.
     """
     import json
 
     from smarttire.errors import ModelFileError
 
+    text = check_settings_text(path, what, max_bytes=max_bytes, max_depth=max_depth)
     try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise ModelFileError(f"no such {what}", str(path)) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ModelFileError(f"cannot read the {what} ({exc})", str(path)) from None
-    try:
-        return json.loads(text)
+        return json.loads(text, parse_int=_parse_int)
     except json.JSONDecodeError as exc:
         raise ModelFileError(
             f"not a JSON {what} ({exc.msg} at line {exc.lineno})", str(path)
         ) from None
+    except (RecursionError, ValueError) as exc:
+        raise ModelFileError(f"not a JSON {what} ({type(exc).__name__})", str(path)) from None
