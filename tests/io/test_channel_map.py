@@ -189,3 +189,35 @@ def test_unit_conversion_affine_and_gravity() -> None:
     assert unit_conversion("g", "m/s^2") == (9.80665, 0.0)
     assert unit_conversion("mm", "mm") == (1.0, 0.0)
     assert unit_conversion("rad", "deg")[0] == pytest.approx(180 / math.pi)
+
+
+# -- a channel map is untrusted input ------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("x = " + "{a = " * 5000 + "1" + "}" * 5000, "nested 5000 deep; at most 8"),
+        ("[tire]\nx = " + "[" * 5000 + "]" * 5000, "nested 5000 deep; at most 8"),
+        ("[tire]\n" + ".".join(["a"] * 5000) + " = 1", "nested more than 8 levels deep"),
+        ('[channels]\n"" = "AccZ"\n', r"\[channels\] names '': a channel name is 1 to 200"),
+        ('[channels]\n" acc_radial" = "AccZ"\n', "without blanks at either end"),
+        ('[channels]\nacc_radial = ""\n', "must be the channel's name in the file"),
+        ('[channels.acc_radial]\nsource = "z"\nscale = 1e300\n',
+         r"channels\.acc_radial\.scale must be a finite number of magnitude at most 1e\+12"),
+        ('[channels.acc_radial]\nsource = "z"\noffset = nan\n', "offset must be a finite"),
+        ("sample_rate = inf\n", "sample_rate must be a finite number"),
+        ('[tire]\nsize = "x"\n[tire.deep]\na = 1\n', r"tire\.deep must be a number, a text"),
+    ],
+)
+def test_untrusted_maps_are_one_line_errors(tmp_path: Path, text: str, message: str) -> None:
+    (tmp_path / "map.toml").write_text(text)
+    with pytest.raises(DataError, match=message) as info:
+        load_channel_map(tmp_path / "map.toml")
+    assert "\n" not in str(info.value)
+
+
+def test_a_map_over_10_mb_is_refused_unread(tmp_path: Path) -> None:
+    (tmp_path / "map.toml").write_text('description = "' + "x" * (11 * 2**20) + '"\n')
+    with pytest.raises(DataError, match="at most 10 MB is read"):
+        load_channel_map(tmp_path / "map.toml")

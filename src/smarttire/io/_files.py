@@ -398,29 +398,34 @@ def nesting_depth(text: str, opening: str = "[{", closing: str = "]}") -> int:
 
 
 def check_settings_text(path: Path, what: str, *, max_bytes: int = MAX_SETTINGS_BYTES,
-                        max_depth: int = MAX_SETTINGS_DEPTH) -> str:
+                        max_depth: int = MAX_SETTINGS_DEPTH,
+                        error: type[DataError] | None = None) -> str:
     """The text of a settings file (model file, channel map): untrusted input.
 
-    Refused with a :class:`ModelFileError` naming ``path``: a file over
-    ``max_bytes``, one that is not UTF-8 text, and one nested deeper than
-    ``max_depth``, before any parser sees it.
+    Refused with ``error`` (default :class:`ModelFileError`) naming ``path``:
+    a missing file, one over ``max_bytes``, one that is not UTF-8 text, and
+    one nested deeper than ``max_depth``, before any parser sees it.
     """
     from smarttire.errors import ModelFileError
 
+    if error is None:
+        error = ModelFileError
     try:
         size = path.stat().st_size
         if size > max_bytes:
-            raise ModelFileError(f"the {what} is {size / 2**20:.1f} MB; at most "
-                                 f"{max_bytes / 2**20:g} MB is read", str(path))
+            raise error(f"the {what} is {size / 2**20:.1f} MB; at most "
+                        f"{max_bytes / 2**20:g} MB is read", str(path))
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
-        raise ModelFileError(f"no such {what}", str(path)) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ModelFileError(f"cannot read the {what} ({exc})", str(path)) from None
+        raise error(f"no such {what}", str(path)) from None
+    except UnicodeDecodeError:
+        raise error(f"the {what} is not UTF-8 text", str(path)) from None
+    except OSError as exc:
+        raise error(f"cannot read the {what} ({exc.strerror or exc})", str(path)) from None
     depth = nesting_depth(text)
     if depth > max_depth:
-        raise ModelFileError(f"the {what} is nested {depth} deep; at most {max_depth} "
-                             "levels are read", str(path))
+        raise error(f"the {what} is nested {depth} deep; at most {max_depth} "
+                    "levels are read", str(path))
     return text
 
 

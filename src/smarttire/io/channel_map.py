@@ -75,10 +75,12 @@ Examples
 from __future__ import annotations
 
 import difflib
+import errno
 import functools
 import math
 import os
 import re
+import reprlib
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -98,6 +100,12 @@ __all__ = [
 _TOP_KEYS = {"sample_rate", "keep_unmapped", "channels", "constants", "tire", "sensor",
              "description"}
 _CHANNEL_KEYS = {"source", "unit", "scale", "invert", "offset", "group"}
+#: Deepest nesting of tables and arrays a channel map may have (it needs 3).
+MAX_DEPTH = 8
+#: Largest magnitude of a number in a channel map (scale, offset, constants).
+BOUND = 1e12
+#: Longest name of a channel (a target or a source) or a text value.
+MAX_NAME = 200
 #: Units of the tyre and sensor values that a map may give with a unit.
 _TIRE_UNITS = {"outer_radius": "m", "inner_radius": "m", "width": "m"}
 _SENSOR_UNITS = {"range": "g_0"}
@@ -169,12 +177,15 @@ class ChannelMap:
             On an unknown key (a typo is never ignored), a value of the wrong
             type, or a unit pint does not know.
         """
+        if _depth(data) > MAX_DEPTH:
+            raise DataError(f"the channel map is nested more than {MAX_DEPTH} levels deep")
         _check_keys(data, _TOP_KEYS, "the channel map")
         channels: dict[str, ChannelSpec] = {}
         raw_channels = data.get("channels", {})
         if not isinstance(raw_channels, Mapping):
             raise DataError("[channels] must be a table")
         for target, entry in raw_channels.items():
+            _check_name(target, f"[channels] names {_short(target)}")
             channels[str(target)] = _channel_spec(str(target), entry)
         constants: dict[str, float] = {}
         raw_constants = data.get("constants", {})
@@ -194,7 +205,7 @@ class ChannelMap:
         if rate is not None:
             rate = _number(rate, "sample_rate")
             if not rate > 0:
-                raise DataError(f"sample_rate must be positive, not {rate!r}")
+                raise DataError(f"sample_rate must be positive, not {_short(rate)}")
         keep = data.get("keep_unmapped", False)
         if not isinstance(keep, bool):
             raise DataError(f"keep_unmapped must be true or false, not {keep!r}")
@@ -228,16 +239,25 @@ def load_channel_map(path: str | os.PathLike[str]) -> ChannelMap:
         If the file is not valid TOML or not a valid channel map (names the file).
     FileNotFoundError
         If it does not exist.
+
+    The file is untrusted input: at most 10 MB and :data:`MAX_DEPTH` levels of
+    tables and arrays deep, checked before it is parsed.
     """
+    from smarttire.io._files import check_settings_text
+
     path = Path(path)
-    try:
-        text = path.read_bytes().decode("utf-8")
-    except UnicodeDecodeError:
-        raise DataError("the channel map is not UTF-8 text", str(path)) from None
+    if not path.exists():
+        raise FileNotFoundError(errno.ENOENT, "no such channel map", str(path))
+    # Untrusted input: size and nesting are checked on the text, before the parser
+    # (tomllib recurses on nested inline tables and arrays).
+    text = check_settings_text(path, "channel map", max_depth=MAX_DEPTH, error=DataError)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise DataError(f"the channel map is not valid TOML: {exc}", str(path)) from None
+    except RecursionError:
+        raise DataError(f"the channel map is nested too deep; at most {MAX_DEPTH} levels "
+                        "are read", str(path)) from None
     try:
         return ChannelMap.from_dict(data, name=path.name)
     except DataError as exc:
@@ -349,12 +369,47 @@ def _check_keys(data: Mapping[str, Any], known: set[str], where: str) -> None:
             )
 
 
+_REPR = reprlib.Repr()
+_REPR.maxlevel, _REPR.maxstring, _REPR.maxother, _REPR.maxdict, _REPR.maxlist = 2, 40, 40, 3, 3
+
+
+def _short(value: Any) -> str:
+    return _REPR.repr(value)
+
+
+def _depth(data: Any) -> int:
+    """Nesting depth of tables and arrays (iterative: a 5000-deep table is no recursion)."""
+    deepest, todo = 0, [(data, 1)]
+    while todo:
+        node, level = todo.pop()
+        if isinstance(node, Mapping | list):
+            deepest = max(deepest, level)
+            if deepest > MAX_DEPTH:
+                break
+            todo.extend((v, level + 1) for v in (node.values() if isinstance(node, Mapping)
+                                                  else node))
+    return deepest
+
+
+def _check_name(name: Any, where: str) -> None:
+    """A channel's name: non-empty text without control characters or edge blanks."""
+    if (not isinstance(name, str) or not name or name != name.strip()
+            or len(name) > MAX_NAME or not name.isprintable()):
+        raise DataError(f"{where}: a channel name is 1 to {MAX_NAME} printable characters "
+                        "without blanks at either end")
+
+
 def _number(value: Any, where: str) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float):
-        raise DataError(f"{where} must be a number, not {value!r}")
-    if not math.isfinite(value):
-        raise DataError(f"{where} must be finite, not {value!r}")
-    return float(value)
+        raise DataError(f"{where} must be a number, not {_short(value)}")
+    try:
+        number = float(value)
+    except OverflowError:
+        number = math.inf
+    if not math.isfinite(number) or abs(number) > BOUND:
+        raise DataError(f"{where} must be a finite number of magnitude at most {BOUND:g}, "
+                        f"not {_short(value)}")
+    return number
 
 
 def _quantity(value: Any, unit: str, where: str) -> float:
@@ -384,13 +439,32 @@ def _object(data: Any, where: str, units: dict[str, str]) -> dict[str, Any]:
                 f"{where}.{key}: smarttire has no unit for {key!r}; give it as a plain value"
             )
         else:
-            out[key] = value
+            out[key] = _plain_value(value, f"{where}.{key}")
     return out
+
+
+def _plain_value(value: Any, where: str, *, item: bool = False) -> Any:
+    """A [tire] or [sensor] value: a number, text, boolean, or an array of them."""
+    if isinstance(value, list) and not item:
+        if len(value) > 1000:
+            raise DataError(f"{where} must have at most 1000 items")
+        return [_plain_value(v, f"{where}[{i}]", item=True) for i, v in enumerate(value)]
+    if isinstance(value, bool):
+        return value
+    if isinstance(value, int | float):
+        return _number(value, where)
+    if isinstance(value, str) and len(value) <= 10 * MAX_NAME:
+        return value
+    raise DataError(f"{where} must be a number, a text, true or false"
+                    f"{'' if item else ', or an array of them'}; not {_short(value)}")
 
 
 def _channel_spec(target: str, entry: Any) -> ChannelSpec:
     where = f"channels.{target}"
     if isinstance(entry, str):
+        if not entry or len(entry) > MAX_NAME:
+            raise DataError(f"{where} must be the channel's name in the file "
+                            f"(1 to {MAX_NAME} characters), not {_short(entry)}")
         return ChannelSpec(entry)
     if not isinstance(entry, Mapping):
         raise DataError(f"{where} must be a channel name or a table with 'source'")
@@ -398,6 +472,8 @@ def _channel_spec(target: str, entry: Any) -> ChannelSpec:
     source = entry.get("source")
     if not isinstance(source, str) or not source:
         raise DataError(f"{where} needs a 'source': the channel's name in the file")
+    if len(source) > MAX_NAME:
+        raise DataError(f"{where}.source must be at most {MAX_NAME} characters")
     unit = entry.get("unit")
     if unit is not None and not isinstance(unit, str):
         raise DataError(f"{where}.unit must be a text, not {unit!r}")
