@@ -557,3 +557,54 @@ def test_batch_on_a_dask_cluster_given_by_its_scheduler_file(fleet: Path, small_
         result = run_batch([fleet], small_model_file, tmp_path / "out",
                            scheduler=str(scheduler))
     assert list(result.index["status"]) == ["ok", "ok", "ok"]
+
+
+# -- an all-NaN input needed for a quantity: one warning and a flag -----------------------
+
+
+def _without_pressure(seed: int = 5, nan_from: float = 0.0) -> Recording:
+    from smarttire.simulate import simulate_drive
+
+    rec = simulate_drive("straight", seed=seed, duration=2.0)
+    pressure = rec.channels["pressure"].copy()
+    pressure[rec.time >= nan_from] = np.nan
+    meta = {k: v for k, v in rec.metadata.items() if k != "pressure"}
+    return Recording({**rec.channels, "pressure": pressure}, rec.sample_rate, meta)
+
+
+def test_an_all_nan_pressure_is_one_warning_and_a_flag_on_every_revolution(
+        small_model, tmp_path: Path, small_model_file: Path) -> None:
+    from smarttire.pipeline import estimate
+
+    rec = _without_pressure()
+    out = estimate(rec, small_model)
+    assert len(out.table) >= 10
+    assert all("no_pressure" in f.split(",") for f in out.table["flags"])
+    assert out.table["load"].isna().all()
+    assert sum("no_pressure" in w for w in out.warnings) == 1
+    path = write(rec, tmp_path / "nan_pressure.parquet")
+    result = _invoke("estimate", path, "-m", small_model_file, "-o", tmp_path / "t.csv")
+    assert result.exit_code == 0, result.output
+    lines = [w for w in result.stderr.splitlines() if "no_pressure" in w]
+    assert len(lines) == 1 and "need a 'pressure' column or metadata constant" in lines[0]
+
+
+def test_only_the_revolutions_without_pressure_are_flagged(small_model) -> None:
+    from smarttire.pipeline import estimate
+
+    out = estimate(_without_pressure(nan_from=1.0), small_model).table
+    flagged = np.array(["no_pressure" in f.split(",") for f in out["flags"]])
+    assert flagged.any() and not flagged.all()
+    assert np.all(out["time"][flagged] > 0.9)
+    assert out["load"][~flagged].notna().sum() >= 3
+
+
+def test_a_stream_without_pressure_warns_once_and_flags_every_row(
+        stream_frames: np.ndarray, small_model_file: Path) -> None:
+    frames = stream_frames.copy()
+    frames[:, 4] = np.nan
+    result, rows = _stream(_lines(frames), small_model_file)
+    assert result.exit_code == 0, result.output
+    assert len(rows) >= 6
+    assert all("no_pressure" in r["flags"].split(",") for r in rows)
+    assert sum("no_pressure" in w for w in _warnings(result)) == 1

@@ -144,7 +144,7 @@ def _expected_flags() -> list[str]:
     return [features.FLAG_GAP, features.FLAG_PERIOD, features.FLAG_NO_EDGES,
             f"{features.FLAG_NAN}_{axis}", f"{features.FLAG_SATURATION}_{axis}",
             f"{features.FLAG_SPIKE}_{axis}", runner.FLAG_OUT_OF_RANGE,
-            f"{runner.FLAG_OUTLIER}_load"]
+            f"{runner.FLAG_OUTLIER}_load", runner.FLAG_NO_PRESSURE]
 
 
 _UNIT_TEXT = {"m/s^2": "m/s²", "degC": "°C"}

@@ -32,7 +32,12 @@ from smarttire.constants import G
 from smarttire.errors import DataError, MissingInputError
 from smarttire.estimators import base
 from smarttire.estimators.model import OUTPUTS, CalibratedModel, TrackingSettings
-from smarttire.estimators.runner import ESTIMATE_COLUMNS, EXTRA_COLUMNS, ModelRunner
+from smarttire.estimators.runner import (
+    ESTIMATE_COLUMNS,
+    EXTRA_COLUMNS,
+    FLAG_NO_PRESSURE,
+    ModelRunner,
+)
 from smarttire.estimators.selection import (
     PAPER_CHOICE,
     WARMUP,
@@ -397,6 +402,10 @@ _FLAG_CAUSES = {
 }
 
 
+#: Flags whose count the runner warns about itself (:meth:`ModelRunner.input_warnings`).
+_OWN_WARNING = {FLAG_NO_PRESSURE}
+
+
 def flag_warning(flags: Sequence[str], recording: Recording) -> str | None:
     """One line when more than half the revolutions carry the same flag, with its likely
     cause."""
@@ -406,7 +415,7 @@ def flag_warning(flags: Sequence[str], recording: Recording) -> str | None:
     counts: dict[str, int] = {}
     for text in flags:
         for item in {f.split("_", 1)[0] if f.split("_", 1)[0] in _FLAG_CAUSES else f
-                     for f in str(text).split(",") if f}:
+                     for f in str(text).split(",") if f and f not in _OWN_WARNING}:
             counts[item] = counts.get(item, 0) + 1
     if not counts:
         return None
@@ -514,6 +523,7 @@ def estimate(
         )
     warnings += world_warnings(recording, model, data)
     columns = runner.process(data, has_lateral)
+    warnings += runner.input_warnings()
     flag_note = flag_warning(columns["flags"], recording)
     if flag_note is not None:
         warnings.append(flag_note)
@@ -596,7 +606,7 @@ def estimate_chunked_result(
     rows += stream.flush()
     columns = [*ESTIMATE_COLUMNS, *EXTRA_COLUMNS]
     table = pd.DataFrame(rows, columns=columns)
-    warnings = ModelRunner(model).warnings(has_lateral)
+    warnings = ModelRunner(model).warnings(has_lateral) + stream.input_warnings()
     if table.empty:
         warnings.insert(0, "no complete revolution found")
     return EstimateResult(table, warnings)

@@ -597,6 +597,11 @@ class StreamingEstimator(RevolutionStream):
         super().reset()
         return self
 
+    def input_warnings(self) -> list[str]:
+        """Inputs missing so far where a chosen method needs them
+        (:meth:`ModelRunner.input_warnings`)."""
+        return self._estimator.input_warnings()
+
     def get_state(self) -> dict[str, Any]:
         """The whole state as a JSON-ready object (buffer, trackers, counters)."""
         return {**super().get_state(), "estimator": self._estimator.get_state()}
@@ -619,7 +624,10 @@ class StreamingEstimator(RevolutionStream):
             revs=revs, period_history=period_history, spikes=spikes,
             window_channels=self._estimator.window_channels,
         )
+        had_pressure = self._estimator.n_no_pressure == 0
         columns = self._estimator.process(data, self.lateral)
+        if had_pressure and self._estimator.n_no_pressure:  # once: the flag says the rest
+            self.messages += self._estimator.input_warnings()
         columns["revolution"] = np.arange(self.n_revolutions,
                                           self.n_revolutions + revs.n_revolutions)
         return _rows(columns)

@@ -79,6 +79,8 @@ MAX_CORRELATION = 0.95
 FLAG_OUTLIER = "outlier"
 #: Flag of a revolution whose input or estimate is outside the campaign's range.
 FLAG_OUT_OF_RANGE = "out_of_range"
+#: Flag of a revolution without a finite pressure, when a chosen method needs it.
+FLAG_NO_PRESSURE = "no_pressure"
 
 
 def _out_of_range(values: np.ndarray, rng: Any, margin: float) -> np.ndarray:
@@ -131,6 +133,9 @@ class ModelRunner:
                   for i in model.methods[name].required_inputs()}
         #: The windows of signal the chosen methods read (for the front end).
         self.window_channels = tuple(c for c in WINDOW_CHANNELS if c in needed)
+        #: The outputs whose chosen method needs the pressure.
+        self.pressure_outputs = tuple(o for o, name in self.chosen.items()
+                                      if "pressure" in model.methods[name].required_inputs())
         self.reset()
 
 
@@ -149,6 +154,7 @@ class ModelRunner:
         self._last_time = math.nan
         self.n_outliers = 0
         self.n_processed = 0
+        self.n_no_pressure = 0
         # Lag-1 correlation of the load innovations: sums of e(k-1)² and e(k)e(k-1).
         self._corr = [0.0, 0.0, math.nan]
         return self
@@ -167,6 +173,15 @@ class ModelRunner:
         if self._method("tread_depth") is None:
             out.append("the model has no tread depth model (campaign at one tread depth)")
         return out
+
+    def input_warnings(self) -> list[str]:
+        """One line per input that was missing where a chosen method needs it
+        (so far: the pressure, flag ``no_pressure``)."""
+        if not self.n_no_pressure:
+            return []
+        return [f"{self.n_no_pressure} of {self.n_processed} revolutions have no finite "
+                f"pressure (flag {FLAG_NO_PRESSURE}): {', '.join(self.pressure_outputs)} "
+                "need a 'pressure' column or metadata constant [kPa], and are NaN there"]
 
     # -- measuring -----------------------------------------------------------------------
     def _measure(self, output: str, data: RevolutionData) -> Any:
@@ -245,6 +260,10 @@ class ModelRunner:
         if has_lateral:
             outside |= _out_of_range(out["slip_angle"], rng.get("slip_angle"), margin)
         _add_flag(flags, outside, FLAG_OUT_OF_RANGE)
+        if self.pressure_outputs:
+            no_pressure = ~np.isfinite(out["pressure"])
+            _add_flag(flags, no_pressure, FLAG_NO_PRESSURE)
+            self.n_no_pressure += int(no_pressure.sum())
         out["flags"] = flags
         self._last_time = float(time[-1]) if np.isfinite(time[-1]) else self._last_time
         self.n_processed += n
@@ -341,6 +360,7 @@ class ModelRunner:
             "last_time": None if math.isnan(self._last_time) else self._last_time,
             "n_outliers": self.n_outliers,
             "n_processed": self.n_processed,
+            "n_no_pressure": self.n_no_pressure,
             "correlation": [None if x != x else x for x in self._corr],
         }
 
@@ -353,6 +373,7 @@ class ModelRunner:
         self._last_time = math.nan if last is None else float(last)
         self.n_outliers = int(state.get("n_outliers", 0))
         self.n_processed = int(state.get("n_processed", 0))
+        self.n_no_pressure = int(state.get("n_no_pressure", 0))
         corr = state.get("correlation") or [0.0, 0.0, None]
         self._corr = [math.nan if x is None else float(x) for x in corr]
         return self
