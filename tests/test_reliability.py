@@ -386,7 +386,8 @@ def test_repeated_warnings_are_capped(stream_frames: np.ndarray, small_model_fil
     assert sum("not a frame of numbers" in w for w in warnings) == 3
     assert warnings[-1].endswith("15 more warning(s) not shown (only the first 10 of each "
                                  "kind are)")
-    assert len(warnings) == 14
+    assert "sample_rate inferred: 10000 Hz from the time steps of the first" in warnings[0]
+    assert len(warnings) == 15
     assert len(rows) >= 6
 
 
@@ -401,7 +402,8 @@ def test_a_csv_written_by_convert_pipes_into_stream(tmp_path: Path, small_model_
     assert not text.startswith("time,acc_radial,acc_tangential,acc_lateral,pressure\n")
     piped, rows = _stream(text, small_model_file)
     assert piped.exit_code == 0, piped.output
-    assert _warnings(piped) == []
+    # the one note: the rate is inferred (stdin has no metadata)
+    assert [w.split(": ")[3] for w in _warnings(piped)] == ["sample_rate inferred"]
     assert len(rows) >= 6
     plain = np.column_stack([rec.time, rec.acc_radial, rec.acc_tangential, rec.acc_lateral,
                              rec.value("pressure")])

@@ -676,6 +676,7 @@ def stream(model_path: Path, binary: bool, sample_rate: float | None, pressure: 
     import sys
 
     from smarttire.streaming import StreamingEstimator, binary_frames, csv_frames, json_line
+    from smarttire.timebase import SAMPLE_RATE_INFERRED
 
     if binary and sample_rate is None:
         raise click.UsageError("--binary needs --sample-rate")
@@ -709,6 +710,10 @@ def stream(model_path: Path, binary: bool, sample_rate: float | None, pressure: 
             raise DataError("fewer than two frames on standard input", "stdin")
         if sample_rate is None:
             sample_rate = _rate_from_steps(steps, len(head))
+            warn([f"{SAMPLE_RATE_INFERRED}: {sample_rate:.6g} Hz from the time steps of the "
+                  f"first {len(head)} frames (give --sample-rate to declare it)"])
+        elif not binary and (mismatch := _head_mismatch(steps, sample_rate)):
+            warn([mismatch])
         if pressure is None and len(head[0]) != 2 + n_acc:
             raise click.UsageError(
                 "the frames carry no pressure: give --pressure KPA"
@@ -759,9 +764,22 @@ def stream_head(frames: Any) -> tuple[list[list[float]], list[float]]:
     return head, steps
 
 
+def _head_mismatch(steps: list[float], sample_rate: float) -> str | None:
+    """One line when the first frames' steps disagree with the declared rate."""
+    from smarttire.timebase import MIN_STEPS, rate_from_steps, rate_mismatch
+
+    if len(steps) < MIN_STEPS:
+        return None
+    rate = rate_from_steps(np.asarray(steps))
+    return rate_mismatch(np.arange(len(steps) + 1) / rate, sample_rate) if rate > 0 else None
+
+
 def _rate_from_steps(steps: list[float], n_frames: int) -> float:
-    """Sample rate [Hz] from the median time step [s] of the first frames."""
-    rate = 1.0 / float(np.median(steps)) if steps else math.nan
+    """Sample rate [Hz] from the time steps [s] of the first frames
+    (:func:`smarttire.timebase.rate_from_steps`)."""
+    from smarttire.timebase import rate_from_steps
+
+    rate = rate_from_steps(np.asarray(steps)) if steps else math.nan
     if not (math.isfinite(rate) and rate > 0):
         raise DataError(
             f"cannot infer the sample rate: the time stamps of the first {n_frames} frames "

@@ -50,6 +50,7 @@ from smarttire.features import FeatureSettings, RevolutionData, WindowSettings, 
 from smarttire.io.chunked import DEFAULT_BLOCK_SAMPLES, iter_blocks
 from smarttire.recording import Recording
 from smarttire.streaming import StreamingEstimator
+from smarttire.timebase import time_warnings
 
 __all__ = [
     "ESTIMATE_COLUMNS",
@@ -522,6 +523,7 @@ def estimate(
             "patches, about two revolutions)",
         )
     warnings += world_warnings(recording, model, data)
+    warnings = time_warnings(recording.history) + warnings
     columns = runner.process(data, has_lateral)
     warnings += runner.input_warnings()
     flag_note = flag_warning(columns["flags"], recording)

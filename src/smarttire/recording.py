@@ -20,6 +20,7 @@ import numpy as np
 
 from smarttire.constants import GAP_FACTOR
 from smarttire.errors import DataError, MissingInputError
+from smarttire.timebase import SAMPLE_RATE_INFERRED as _SAMPLE_RATE_INFERRED
 
 if TYPE_CHECKING:  # pandas is imported only when a DataFrame is asked for
     import pandas as pd
@@ -63,8 +64,8 @@ _RESERVED_KEYS = ("format", "version", "sample_rate")
 
 
 #: Start of the processing-history entry a reader writes when it had to infer
-#: the sample rate from the time column (no metadata said it).
-SAMPLE_RATE_INFERRED = "sample_rate inferred"
+#: the sample rate from the time column (no metadata said it; smarttire.timebase).
+SAMPLE_RATE_INFERRED = _SAMPLE_RATE_INFERRED
 
 
 class Recording:

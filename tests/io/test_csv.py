@@ -15,6 +15,7 @@ import smarttire
 from smarttire import DataError, Recording
 from smarttire.io import csv as csv_format
 from smarttire.recording import CONSTANT_CHANNELS
+from smarttire.timebase import TIME_NOTE
 
 HEADER = "time,acc_radial,acc_tangential,acc_lateral\n"
 
@@ -32,7 +33,9 @@ def _recording() -> Recording:
 
 def _same_bits(a: Recording, b: Recording) -> bool:
     """Equal, and every non-NaN value the same bits (0.0 and -0.0 differ)."""
-    if not a.equals(b) or a.history != b.history:
+    # What the reader notes on the time stamps (smarttire.timebase) is not the writer's.
+    history = [h for h in a.history if not h.startswith(TIME_NOTE)]
+    if not a.equals(b) or history != [h for h in b.history if not h.startswith(TIME_NOTE)]:
         return False
     for name in a:
         x, y = a[name], b[name]

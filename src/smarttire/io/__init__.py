@@ -145,18 +145,35 @@ def read(
     module = readable_format(path)
     try:
         if channels is None:
-            return module.read(path)
+            return _checked_time(module.read(path))
         from smarttire.io.channel_map import as_channel_map
         from smarttire.io.sources import open_source, read_source
 
         channel_map = as_channel_map(channels)
         with open_source(path) as source:
-            return read_source(source, channel_map)
+            return _checked_time(read_source(source, channel_map))
     except DataError as exc:
         named = exc.with_source(str(path))
         if named is exc:
             raise
         raise named from exc
+
+
+def _checked_time(recording: Recording) -> Recording:
+    """The recording with its time column decided by :func:`smarttire.timebase.check_time`:
+    the declared rate checked against the stamps, jitter put back on the grid; each
+    is a line of the processing history."""
+    from smarttire.timebase import REGULARISED, check_time
+
+    check = check_time(recording.time, recording.sample_rate)
+    for note in check.notes:
+        if note in recording.history:  # written by us before, and read again
+            continue
+        if check.time is not recording.time and note.startswith(REGULARISED):
+            recording = recording.with_channels(note, time=check.time)
+        else:
+            recording = recording.with_history(note)
+    return recording
 
 
 def write(recording: Recording, path: str | os.PathLike[str], *, force: bool = False) -> Path:

@@ -16,12 +16,10 @@ from pathlib import Path
 import numpy as np
 
 from smarttire.errors import DataError
-from smarttire.recording import SAMPLE_RATE_INFERRED
 
-#: Significant digits kept of an inferred sample rate (1/median step), so that
-#: time stamps like ``i * 1e-4`` give 10000.0 Hz and not 9999.99999999971 Hz.
-INFERRED_RATE_DIGITS = 9
-
+# The sample rate inferred from the time column is decided in one place (smarttire.timebase).
+from smarttire.timebase import INFERRED_RATE_DIGITS as INFERRED_RATE_DIGITS
+from smarttire.timebase import infer_sample_rate as infer_sample_rate
 
 #: Every temporary file smarttire writes is named ``.smarttire-tmp-PID-TOKEN-NAME.tmp``
 #: beside its target. One that is older than the start of the running process
@@ -319,36 +317,6 @@ def plain_message(text: str) -> str:
     'goes back (1000000001.5 -> 1.5), True'
     """
     return _NUMPY_BOOL.sub(r"\1", _NUMPY_SCALAR.sub(r"\1", text))
-
-
-def infer_sample_rate(time: np.ndarray, why: str) -> tuple[float, str]:
-    """Sample rate [Hz] from the median step of ``time`` [s], and the history entry.
-
-    Parameters
-    ----------
-    time : ndarray
-        Validated sample times [s] (finite, strictly increasing).
-    why : str
-        Why the rate had to be inferred, for the history entry (e.g. "no
-        sidecar run.json").
-
-    Examples
-    --------
-    >>> rate, note = infer_sample_rate(np.arange(10) * 1e-4, "no sidecar")
-    >>> rate
-    10000.0
-    >>> note
-    'sample_rate inferred: 10000 Hz from the median time step (no sidecar)'
-    """
-    if time.size < 2:
-        raise DataError(
-            f"cannot infer the sample rate from {time.size} sample; give it in the metadata"
-            f" ({why})"
-        )
-    step = float(np.median(np.diff(time)))
-    rate = float(f"{1.0 / step:.{INFERRED_RATE_DIGITS}g}")
-    note = f"{SAMPLE_RATE_INFERRED}: {rate:.{INFERRED_RATE_DIGITS}g} Hz from the median time step"
-    return rate, f"{note} ({why})"
 
 
 def check_not_empty(path: Path) -> None:

@@ -1,0 +1,293 @@
+"""What the time column means: one place that decides, for every reader and the stream.
+
+A logger's time stamps can lie in three ways, and each is decided here:
+
+- **No declared sample rate**: it is inferred from the median time step, and
+  the processing history says so in one line (:func:`infer_sample_rate`).
+- **Declared rate against the stamps**: when the median step differs from
+  the declared rate by more than :data:`RATE_TOLERANCE` (0.5 %), a warning
+  says by how much (:func:`rate_mismatch`); a clock 1 % slow raises the load
+  error several-fold, a sidecar declaring twice the rate finds no revolution.
+- **Jitter**: stamps that scatter around a regular grid by up to
+  :data:`JITTER_TOLERANCE` (±0.45 sample) are put back on the grid
+  (:func:`regularise`): the samples were taken on the grid, only their
+  stamps scatter. Without that, a step of 1.6 samples is a gap to the
+  segmentation and most revolutions are lost. Stamps that scatter more are
+  left as they are, with a warning.
+
+Jumps forward beyond the gap limit, and stamps that go back or are NaN, are
+the segmentation's and the stream's to handle (a new segment; the frame
+dropped with a warning).
+
+The history entries that a user should see start with
+:data:`SAMPLE_RATE_INFERRED` or :data:`TIME_NOTE`; :func:`time_warnings`
+picks them out.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from smarttire.errors import DataError
+
+__all__ = [
+    "INFERRED_RATE_DIGITS",
+    "JITTER_TOLERANCE",
+    "RATE_TOLERANCE",
+    "REGULARISED",
+    "SAMPLE_RATE_INFERRED",
+    "TIME_NOTE",
+    "TimeCheck",
+    "check_time",
+    "infer_sample_rate",
+    "median_rate",
+    "rate_from_steps",
+    "rate_mismatch",
+    "regularise",
+    "stamps_rate",
+    "time_warnings",
+]
+
+#: Start of the processing-history entry of an inferred sample rate.
+SAMPLE_RATE_INFERRED = "sample_rate inferred"
+#: Start of the processing-history entries on what the time stamps did.
+TIME_NOTE = "time stamps"
+#: Significant digits of an inferred sample rate.
+INFERRED_RATE_DIGITS = 9
+#: Start of the history entry of stamps put back on the grid.
+REGULARISED = f"{TIME_NOTE} regularised"
+#: Largest relative difference of the declared rate and the stamps' median step.
+RATE_TOLERANCE = 0.005
+#: Largest scatter of a stamp around the grid that is put back on it [samples].
+JITTER_TOLERANCE = 0.45
+#: Scatter below which stamps are taken as on the grid (float rounding) [samples].
+ON_GRID = 0.01
+#: Steps of 0.5 to this many periods are regular (not a gap), for the stamps' rate.
+GAP_STEPS = 1.5
+#: Fewest time steps on which the stamps are judged (rate and jitter).
+MIN_STEPS = 16
+
+
+def median_rate(time: np.ndarray) -> float:
+    """1 / the median step of ``time`` [Hz] (NaN with fewer than two samples).
+
+    >>> median_rate(np.arange(5) * 1e-4)
+    10000.0
+    """
+    if time.size < 2:
+        return float("nan")
+    return float(1.0 / np.median(np.diff(time)))
+
+
+def infer_sample_rate(time: np.ndarray, why: str) -> tuple[float, str]:
+    """The sample rate [Hz] from the median time step, and the history note.
+
+    Parameters
+    ----------
+    time : ndarray
+        Validated sample times [s] (finite, strictly increasing).
+    why : str
+        Why the rate had to be inferred, for the history entry (e.g. "no
+        sidecar run.json").
+
+    Examples
+    --------
+    >>> rate, note = infer_sample_rate(np.arange(10) * 1e-4, "no sidecar")
+    >>> rate
+    10000.0
+    >>> note
+    'sample_rate inferred: 10000 Hz from the median time step (no sidecar)'
+    """
+    if time.size < 2:
+        raise DataError(
+            f"cannot infer the sample rate from {time.size} sample; give it in the metadata"
+            f" ({why})"
+        )
+    rate = median_rate(time)
+    refined = stamps_rate(time, rate)  # the median step is fooled by jitter; the mean is not
+    rate = float(f"{refined if np.isfinite(refined) else rate:.{INFERRED_RATE_DIGITS}g}")
+    note = f"{SAMPLE_RATE_INFERRED}: {rate:.{INFERRED_RATE_DIGITS}g} Hz from the median time step"
+    return rate, f"{note} ({why})"
+
+
+def stamps_rate(time: np.ndarray, sample_rate: float) -> float:
+    """The rate [Hz] the stamps run at, judged against ``sample_rate``.
+
+    The stamps are cut at steps longer than a jittered step can be (1 + 2 ×
+    :data:`JITTER_TOLERANCE` periods of ``sample_rate``); when the stretches
+    hold at least half of all steps, the rate is their steps over their
+    spans (jitter cancels in a span, not in a median: the median of steps
+    alternating 0.7 and 1.3 periods is 1.3); else 1 / the median of all
+    steps. NaN with fewer than :data:`MIN_STEPS` steps (too few to judge).
+
+    >>> round(stamps_rate(np.r_[np.arange(40), 100 + np.arange(40)] / 9900.0, 1e4), 3)
+    9900.0
+    """
+    steps = np.diff(time)
+    if steps.size < MIN_STEPS or not sample_rate > 0:
+        return float("nan")
+    inside = steps * sample_rate <= 1.0 + 2.0 * JITTER_TOLERANCE
+    if inside.sum() >= steps.size / 2:
+        return float(inside.sum() / steps[inside].sum())
+    return float(1.0 / np.median(steps))
+
+def rate_from_steps(steps: np.ndarray) -> float:
+    """Sample rate [Hz] from time steps [s]: 1 / the median step, refined by the
+    mean of the steps within 0.5 to 1.5 of it (jitter cancels in the mean).
+    NaN when no step is positive and finite.
+
+    >>> rate_from_steps(np.array([0.7, 1.3] * 8) * 1e-4)
+    10000.0
+    """
+    steps = np.asarray(steps, dtype=np.float64)
+    steps = steps[np.isfinite(steps) & (steps > 0)]
+    if steps.size == 0:
+        return float("nan")
+    median = float(np.median(steps))
+    near = steps[(steps > 0.5 * median) & (steps <= GAP_STEPS * median)]
+    return float(f"{1.0 / float(np.mean(near)):.{INFERRED_RATE_DIGITS}g}")
+
+
+def rate_mismatch(time: np.ndarray, sample_rate: float,
+                  tolerance: float = RATE_TOLERANCE) -> str | None:
+    """One line when the stamps' rate (:func:`stamps_rate`) is more than
+    ``tolerance`` from ``sample_rate``, else None.
+
+    >>> rate_mismatch(np.arange(100) / 9900.0, 10000.0)[:60]
+    'time stamps run at 9900 Hz, 1.0 % from the declared 10000 Hz'
+    >>> rate_mismatch(np.arange(100) / 10000.0, 10000.0) is None
+    True
+    """
+    stamps = stamps_rate(time, sample_rate)
+    if not np.isfinite(stamps):
+        return None
+    off = stamps / sample_rate - 1.0
+    if abs(off) <= tolerance:
+        return None
+    return (f"{TIME_NOTE} run at {stamps:.6g} Hz, {abs(off) * 100:.1f} % from "
+            f"the declared {sample_rate:.6g} Hz: check the logger clock or the declared "
+            "sample_rate")
+
+
+def _fit_line(time: np.ndarray, k: np.ndarray) -> tuple[float, float]:
+    """Least-squares ``time ≈ a + b·k``: ``(a, b)``."""
+    kc = k - k.mean()
+    b = float(np.dot(kc, time - time.mean()) / np.dot(kc, kc))
+    return float(time.mean() - b * k.mean()), b
+
+
+def regularise(time: np.ndarray, sample_rate: float,
+               tolerance: float = JITTER_TOLERANCE) -> tuple[np.ndarray, float]:
+    """Stamps that scatter around a regular grid, put back on it.
+
+    The stamps are cut into stretches at steps longer than a jittered step
+    can be (1 + 2·``tolerance`` samples: a gap, after which the grid may
+    restart at another phase). Each stretch of more than :data:`MIN_STEPS`
+    steps is fitted by a least-squares line against its sample number;
+    when no stamp is further than ``tolerance`` samples from its line, the
+    stamps are replaced by the lines. Otherwise the time is returned as it
+    is: a stamp is never moved by more than ``tolerance``, and a dropped
+    frame that the jitter hides leaves its stretch as it is. Stamps whose
+    rate is not the declared one (:func:`rate_mismatch`) have no grid to be
+    put on, and are left as they are.
+
+    Parameters
+    ----------
+    time : ndarray
+        Strictly increasing sample times [s].
+    sample_rate : float
+        The declared rate [Hz].
+
+    Returns
+    -------
+    time : ndarray
+        On the grid, or ``time`` itself when it was on it already, or when it
+        scatters beyond ``tolerance``.
+    scatter : float
+        The largest distance of a stamp from its line [samples].
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(0)
+    >>> t = (np.arange(1000) + rng.uniform(-0.4, 0.4, 1000)) / 1e4
+    >>> fixed, scatter = regularise(t, 1e4)
+    >>> bool(np.allclose(np.diff(fixed), 1e-4, rtol=1e-3)), round(scatter, 1)
+    (True, 0.4)
+    """
+    if time.size <= MIN_STEPS or not sample_rate > 0:
+        return time, 0.0
+    rate = stamps_rate(time, sample_rate)
+    if not (np.isfinite(rate) and abs(rate / sample_rate - 1.0) <= RATE_TOLERANCE):
+        return time, 0.0  # no grid to put them on: rate_mismatch says so
+    edges = np.flatnonzero(np.diff(time) * rate > 1.0 + 2.0 * tolerance) + 1
+    out = time.copy()
+    scatter = 0.0
+    for lo, hi in zip(np.r_[0, edges], np.r_[edges, time.size], strict=True):
+        if hi - lo <= MIN_STEPS:
+            continue
+        stretch = time[lo:hi]
+        a, b = _fit_line(stretch, np.arange(hi - lo, dtype=np.float64))
+        if not b > 0:
+            return time, float("inf")
+        line = a + b * np.arange(hi - lo)
+        scatter = max(scatter, float(np.max(np.abs(stretch - line)) / b))
+        out[lo:hi] = line
+    if scatter <= ON_GRID or scatter > tolerance or np.any(np.diff(out) <= 0):
+        return time, scatter
+    return out, scatter
+
+
+@dataclass(frozen=True)
+class TimeCheck:
+    """What :func:`check_time` decided.
+
+    Attributes
+    ----------
+    time : ndarray
+        The time column to use [s] (regularised when it jittered).
+    notes : list of str
+        Processing-history entries, each one line (start with :data:`TIME_NOTE`).
+    """
+
+    time: np.ndarray
+    notes: list[str] = field(default_factory=list)
+
+
+def check_time(time: np.ndarray, sample_rate: float) -> TimeCheck:
+    """Decide what ``time`` means at the declared (or inferred) ``sample_rate``.
+
+    The declared rate is checked against the median step
+    (:func:`rate_mismatch`), and jitter up to :data:`JITTER_TOLERANCE`
+    samples is put back on the grid (:func:`regularise`); each is one note.
+
+    >>> t = np.arange(2000) / 1e4
+    >>> t[1::2] += 0.3e-4
+    >>> check = check_time(t, 1e4)
+    >>> check.notes
+    ['time stamps regularised: they scattered by up to 0.15 samples around a 10000 Hz grid']
+    """
+    notes = []
+    mismatch = rate_mismatch(time, sample_rate)
+    if mismatch:
+        notes.append(mismatch)
+    fixed, scatter = regularise(time, sample_rate)
+    if fixed is not time:
+        rate = median_rate(fixed)
+        notes.append(f"{REGULARISED}: they scattered by up to {scatter:.2g} samples "
+                     f"around a {rate:.6g} Hz grid")
+    elif scatter > JITTER_TOLERANCE and np.isfinite(scatter):
+        notes.append(f"{TIME_NOTE} scatter by up to {scatter:.2g} samples, more than "
+                     f"{JITTER_TOLERANCE} from a regular grid: left as they are (revolutions "
+                     "over a step of more than 1.5 samples are flagged gap)")
+    return TimeCheck(fixed, notes)
+
+
+def time_warnings(history: list[str]) -> list[str]:
+    """The history entries a user should see as warnings (inferred rate, time notes).
+
+    >>> time_warnings(["despiked", "sample_rate inferred: 1 Hz from the median time step"])
+    ['sample_rate inferred: 1 Hz from the median time step']
+    """
+    return [h for h in history if h.startswith((SAMPLE_RATE_INFERRED, TIME_NOTE))]
