@@ -41,6 +41,7 @@ import pandas as pd
 
 from smarttire.errors import DataError
 from smarttire.io._files import atomic_paths, check_not_an_input, plain_message
+from smarttire.recording import PARTIAL_ROW
 
 __all__ = ["BatchResult", "batch_files", "parse_scheduler", "run_batch"]
 
@@ -190,6 +191,9 @@ def process_one(
                                          channels=channels)
         table = result.table
         write_table(table, out)
+        partial = [w for w in result.warnings if w.startswith(PARTIAL_ROW)]
+        if partial:  # a file still being written is never 'ok'
+            row.update(status="partial", error=partial[0])
         flagged = table["flags"] != ""
         t = table["time"].to_numpy(dtype=np.float64)
         row.update(
@@ -295,7 +299,8 @@ def run_batch(
         index.to_csv(tmp, index=False)
     with atomic_paths(outdir / COMBINED_NAME) as (tmp,):
         combined.to_parquet(tmp, index=False)
-    failed = [f"{r['file']}: {r['error']}" for r in rows if r["status"] != "ok"]
+    failed = [f"{r['file']}: {r['error']}" for r in rows if r["status"] == "error"]
+    notes = [*notes, *(f"{r['file']}: {r['error']}" for r in rows if r["status"] == "partial")]
     return BatchResult(index, outdir, failed, notes)
 
 
@@ -401,7 +406,7 @@ def _combine(rows: list[dict[str, Any]]) -> pd.DataFrame:
     """
     parts = []
     for row in rows:
-        if row["status"] == "ok" and row["table"]:
+        if row["status"] in ("ok", "partial") and row["table"]:
             try:
                 table = pd.read_parquet(str(row["table"]))
             except Exception as exc:

@@ -473,7 +473,7 @@ def calibrate(campaign: tuple[Path, ...], output: Path, methods: str, use: str |
     """Fit every method CAMPAIGN (folders or recording files) supports, choose
     per quantity by grouped cross-validation, and write MODEL.json."""
     from smarttire.pipeline import calibrate as run
-    from smarttire.pipeline import campaign_files
+    from smarttire.pipeline import campaign_files, campaign_notes
     from smarttire.progress import progress_factory
 
     choice = _parse_use(use)
@@ -483,6 +483,8 @@ def calibrate(campaign: tuple[Path, ...], output: Path, methods: str, use: str |
         files = []  # the calibration below says what is wrong with the campaign
     check_outputs(output, [("the channel map", channel_map),
                            *(("the recording", f) for f in files)], "model", force)
+    for folder, note in campaign_notes(list(campaign)):
+        _warn([note], folder)
     try:
         model = run(list(campaign), methods=methods, use=choice,
                     progress=progress_factory("calibrate"), channels=channel_map)

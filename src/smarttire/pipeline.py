@@ -48,9 +48,8 @@ from smarttire.estimators.selection import (
 from smarttire.estimators.tracking import TrackerSettings
 from smarttire.features import FeatureSettings, RevolutionData, WindowSettings, front_end
 from smarttire.io.chunked import DEFAULT_BLOCK_SAMPLES, iter_blocks
-from smarttire.recording import Recording
+from smarttire.recording import Recording, notices
 from smarttire.streaming import StreamingEstimator
-from smarttire.timebase import time_warnings
 
 __all__ = [
     "ESTIMATE_COLUMNS",
@@ -116,6 +115,45 @@ def campaign_files(inputs: Sequence[str | os.PathLike[str]]) -> list[Path]:
     if not files:
         raise DataError("no recordings given")
     return files
+
+
+#: The list of a campaign's recordings (``smarttire simulate campaign`` writes it last).
+MANIFEST = "campaign.csv"
+
+
+def campaign_notes(inputs: Sequence[str | os.PathLike[str]]) -> list[tuple[Path, str]]:
+    """What may be missing from each campaign folder in ``inputs``: ``(folder, line)``.
+
+    A folder with a :data:`MANIFEST` whose listed files are not all there is
+    incomplete, and so may be one without a manifest (an interrupted
+    ``smarttire simulate campaign`` writes none); each is named, so a model
+    is never calibrated on part of a campaign without a word.
+    """
+    import pandas as pd
+
+    out: list[tuple[Path, str]] = []
+    for item in inputs:
+        folder = Path(item)
+        if not folder.is_dir():
+            continue
+        manifest = folder / MANIFEST
+        if not manifest.is_file():
+            out.append((folder, f"no {MANIFEST} lists the campaign's recordings, so whether "
+                                "it is complete cannot be told (an interrupted `smarttire "
+                                "simulate campaign` leaves none)"))
+            continue
+        try:
+            listed = [str(f) for f in pd.read_csv(manifest, usecols=["file"])["file"]]
+        except (ValueError, OSError, pd.errors.ParserError, pd.errors.EmptyDataError):
+            out.append((folder, f"{MANIFEST} has no 'file' column of recordings: whether "
+                                "the campaign is complete cannot be told"))
+            continue
+        missing = [f for f in listed if not (folder / Path(f).name).is_file()]
+        if missing:
+            shown = ", ".join(missing[:5]) + (", ..." if len(missing) > 5 else "")
+            out.append((folder, f"incomplete campaign: {len(missing)} of {len(listed)} "
+                                f"recordings that {MANIFEST} lists are missing ({shown})"))
+    return out
 
 
 @dataclass
@@ -523,7 +561,7 @@ def estimate(
             "patches, about two revolutions)",
         )
     warnings += world_warnings(recording, model, data)
-    warnings = time_warnings(recording.history) + warnings
+    warnings = notices(recording.history) + warnings
     columns = runner.process(data, has_lateral)
     warnings += runner.input_warnings()
     flag_note = flag_warning(columns["flags"], recording)
@@ -592,6 +630,7 @@ def estimate_chunked_result(
     stream: StreamingEstimator | None = None
     rows: list[dict[str, object]] = []
     has_lateral = True
+    told: list[str] = []
     for block in iter_blocks(path, block_samples or DEFAULT_BLOCK_SAMPLES, channels):
         if stream is None:
             if not block.has("pressure"):
@@ -601,6 +640,7 @@ def estimate_chunked_result(
                     str(path),
                 )
             has_lateral = block.acc_lateral is not None
+            told = notices(block.history)
             stream = StreamingEstimator(model, block.sample_rate, block.metadata, has_lateral)
         rows += stream.push(block)
     if stream is None:  # pragma: no cover - iter_blocks yields at least one block or raises
@@ -608,7 +648,7 @@ def estimate_chunked_result(
     rows += stream.flush()
     columns = [*ESTIMATE_COLUMNS, *EXTRA_COLUMNS]
     table = pd.DataFrame(rows, columns=columns)
-    warnings = ModelRunner(model).warnings(has_lateral) + stream.input_warnings()
+    warnings = told + ModelRunner(model).warnings(has_lateral) + stream.input_warnings()
     if table.empty:
         warnings.insert(0, "no complete revolution found")
     return EstimateResult(table, warnings)

@@ -21,6 +21,7 @@ import numpy as np
 from smarttire.constants import GAP_FACTOR
 from smarttire.errors import DataError, MissingInputError
 from smarttire.timebase import SAMPLE_RATE_INFERRED as _SAMPLE_RATE_INFERRED
+from smarttire.timebase import TIME_NOTE as _TIME_NOTE
 
 if TYPE_CHECKING:  # pandas is imported only when a DataFrame is asked for
     import pandas as pd
@@ -66,6 +67,20 @@ _RESERVED_KEYS = ("format", "version", "sample_rate")
 #: Start of the processing-history entry a reader writes when it had to infer
 #: the sample rate from the time column (no metadata said it; smarttire.timebase).
 SAMPLE_RATE_INFERRED = _SAMPLE_RATE_INFERRED
+#: Start of the history entry of a reader that stopped at the last complete row
+#: (a file still being written).
+PARTIAL_ROW = "partial last row dropped"
+#: History entries a user should see as warnings: what a reader assumed or left out.
+NOTICES = (SAMPLE_RATE_INFERRED, _TIME_NOTE, PARTIAL_ROW)
+
+
+def notices(history: Sequence[str]) -> list[str]:
+    """The entries of a processing history that a user should be told (:data:`NOTICES`).
+
+    >>> notices(["despiked", "partial last row dropped: no line end"])
+    ['partial last row dropped: no line end']
+    """
+    return [h for h in history if h.startswith(NOTICES)]
 
 
 class Recording:

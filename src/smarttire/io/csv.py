@@ -32,7 +32,7 @@ from smarttire.io._files import (
     foreign_files_allowed,
     infer_sample_rate,
 )
-from smarttire.recording import FORMAT_NAME, Recording, metadata_from_text
+from smarttire.recording import FORMAT_NAME, PARTIAL_ROW, Recording, metadata_from_text
 
 __all__ = [
     "check_csv_recording",
@@ -212,11 +212,39 @@ def write(recording: Recording, path: Path, force: bool | None = None) -> None:
         check_sidecar(path, force)  # just before the renames: what is there now
 
 
+def complete_rows(path: Path) -> tuple[int | None, str | None]:
+    """Data rows of ``path`` up to its last line end, and the history note, when
+    its last line has no end (a file still being written); ``(None, None)``
+    when every line is complete.
+
+    A writer ends every row with a line end; a row without one is the part a
+    logger has written so far. It is left out, never read as a short row.
+    """
+    with open(path, "rb") as f:
+        f.seek(0, os.SEEK_END)
+        size = f.tell()
+        f.seek(max(0, size - 1))
+        if size == 0 or f.read(1) == b"\n":
+            return None, None
+        f.seek(0)
+        newlines = sum(chunk.count(b"\n") for chunk in iter(lambda: f.read(1 << 20), b""))
+    if newlines == 0:
+        return None, None  # the header alone, or one line: the reader says what is wrong
+    n = newlines - 1
+    return n, (f"{PARTIAL_ROW}: the file's last line has no line end (still being "
+               f"written?); read to its last complete row, {n} rows")
+
+
 def read(path: Path) -> Recording:
-    """Read the CSV recording ``path`` and, if present, its sidecar ``NAME.json``."""
+    """Read the CSV recording ``path`` and, if present, its sidecar ``NAME.json``.
+
+    A last line without a line end (a file still being written) is left out,
+    and the history says so (:func:`complete_rows`).
+    """
     check_not_empty(path)
+    nrows, partial = complete_rows(path)
     try:
-        df = pd.read_csv(path, skipinitialspace=True, **_READ_OPTIONS)
+        df = pd.read_csv(path, skipinitialspace=True, nrows=nrows, **_READ_OPTIONS)
     except pd.errors.EmptyDataError:
         raise DataError("the file has no header line") from None
     except pd.errors.ParserError as exc:
@@ -239,7 +267,8 @@ def read(path: Path) -> Recording:
         except (DataError, UnicodeDecodeError) as exc:
             message = exc.message if isinstance(exc, DataError) else "not UTF-8 text"
             raise DataError(f"{message} (the sidecar of {path.name})", str(sidecar)) from None
-        return Recording.from_metadata_json(columns, meta)
+        rec = Recording.from_metadata_json(columns, meta)
+        return rec.with_history(partial) if partial else rec
     provisional = Recording(columns, 1.0)
     rate, note = infer_sample_rate(provisional.time, f"no sidecar {sidecar.name}")
-    return Recording(provisional.channels, rate, history=[note])
+    return Recording(provisional.channels, rate, history=[note, *([partial] if partial else [])])

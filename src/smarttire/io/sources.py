@@ -461,7 +461,7 @@ class CsvSource(Source):
     def __init__(self, path: Path) -> None:
         import pandas as pd
 
-        from smarttire.io.csv import sidecar_path
+        from smarttire.io.csv import complete_rows, sidecar_path
 
         super().__init__(path)
         check_not_empty(path)
@@ -474,6 +474,10 @@ class CsvSource(Source):
         if sidecar.exists():
             self.metadata = metadata_from_text(sidecar.read_text(encoding="utf-8"))
         self.no_rate_reason = f"no sidecar {sidecar.name}"
+        # A file still being written: read to its last complete row, and say so.
+        self.nrows, partial = complete_rows(path)
+        if partial:
+            self.history.append(partial)
 
     def blocks(self, block_samples: int | None) -> Iterator[dict[str, np.ndarray]]:
         import pandas as pd
@@ -481,10 +485,11 @@ class CsvSource(Source):
         try:
             chunks: Iterator[pd.DataFrame] | list[pd.DataFrame]
             if block_samples is None:
-                chunks = [pd.read_csv(self.path, usecols=self.selected, **_csv_options())]
+                chunks = [pd.read_csv(self.path, usecols=self.selected, nrows=self.nrows,
+                                      **_csv_options())]
             else:
                 chunks = pd.read_csv(self.path, usecols=self.selected, chunksize=block_samples,
-                                     **_csv_options())
+                                     nrows=self.nrows, **_csv_options())
             for df in chunks:
                 out = {}
                 for name in self.selected:
