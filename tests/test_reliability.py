@@ -610,3 +610,73 @@ def test_a_stream_without_pressure_warns_once_and_flags_every_row(
     assert len(rows) >= 6
     assert all("no_pressure" in r["flags"].split(",") for r in rows)
     assert sum("no_pressure" in w for w in _warnings(result)) == 1
+
+
+# -- bounded cost per frame: noise is not segmented ------------------------------------
+
+
+def _noise_frames(seconds: float, rate: float = 10_000.0) -> np.ndarray:
+    rng = np.random.default_rng(3)
+    n = int(seconds * rate)
+    return np.column_stack([np.arange(n) / rate, rng.normal(0, 200, n), rng.normal(0, 200, n),
+                            rng.normal(0, 50, n), np.full(n, 220.0)])
+
+
+@pytest.mark.parametrize("block", [None, 1000])
+def test_noise_costs_no_segmentation_and_says_no_patch_each_second(small_model, block) -> None:
+    from smarttire.streaming import FALLBACK_INTERVAL, StreamingEstimator
+
+    frames = _noise_frames(5.0)
+    se = StreamingEstimator(small_model, 10_000.0)
+    rows: list = []
+    status: list = []
+    if block is None:
+        for values in frames.tolist():
+            rows += se.push_frame(values)
+            status += se.pop_status()
+    else:
+        for i in range(0, len(frames), block):
+            rows += se.push(frames[i : i + block])
+            status += se.pop_status()
+    rows += se.flush()
+    status += se.pop_status()
+    # the work, counted: nothing segmented past the first level block (too short to
+    # judge), one cheap check per fallback interval
+    assert se.n_segmented <= 1000
+    assert se.n_implausible <= 5.0 / FALLBACK_INTERVAL + 2
+    assert rows == []
+    assert [s["status"] for s in status] == ["no_patch"] * len(status)
+    assert len(status) in (4, 5)
+    times = [s["time"] for s in status]
+    assert np.all(np.diff(times) >= 1.0 - 1e-9)
+
+
+def test_a_drive_after_noise_is_found_again(small_model) -> None:
+    from smarttire.simulate import simulate_drive
+    from smarttire.streaming import StreamingEstimator
+
+    rec = simulate_drive("straight", seed=12, duration=2.0, speed=11.1)
+    noise = _noise_frames(2.0)
+    drive = np.column_stack([rec.time + 2.0, rec.acc_radial, rec.acc_tangential,
+                             rec.acc_lateral, rec.value("pressure")])
+    se = StreamingEstimator(small_model, 10_000.0)
+    rows: list = []
+    for i, part in enumerate((noise, drive)):
+        for k in range(0, len(part), 500):
+            rows += se.push(part[k : k + 500])
+        if i == 0:
+            assert rows == [] and se.n_segmented <= 1000
+    rows += se.flush()
+    assert len(rows) >= 5
+    assert all(r["time"] > 2.0 for r in rows)
+
+
+def test_stream_binary_noise_writes_status_lines_and_no_rows(small_model_file) -> None:
+    frames = _noise_frames(3.0)[:, 1:].astype("<f4")
+    result = CliRunner().invoke(main, ["stream", "-m", str(small_model_file), "--binary",
+                                       "--with-pressure", "--sample-rate", "10000"],
+                                input=frames.tobytes())
+    assert result.exit_code == 0, result.output
+    lines = [json.loads(line) for line in result.stdout.splitlines()]
+    assert len(lines) >= 2 and all(x["status"] == "no_patch" for x in lines)
+    assert "Traceback" not in result.output and "RuntimeWarning" not in result.output

@@ -672,7 +672,10 @@ def stream(model_path: Path, binary: bool, sample_rate: float | None, pressure: 
     `smarttire convert` pipes in as it is). Bad lines and frames (time back,
     NaN) are reported on standard error and skipped, at most 10 of a kind
     and then counted; a jump forward in time of more than a second is a gap
-    after which the revolutions start anew. The stream goes on.
+    after which the revolutions start anew. The stream goes on. While no
+    contact patch is plausible (noise, a parked car), nothing is segmented
+    and a line ``{"status": "no_patch", ...}`` is written each second of
+    signal, so a consumer knows the stream is alive.
     """
     import itertools
     import sys
@@ -724,6 +727,8 @@ def stream(model_path: Path, binary: bool, sample_rate: float | None, pressure: 
         estimator = StreamingEstimator(model, sample_rate, metadata, lateral=not no_lateral)
         for values in itertools.chain(head, frames):
             emit(estimator.push_frame(values))
+            if estimator.status:  # alive without a patch: one status line a second
+                emit(estimator.pop_status())
             if messages or estimator.messages:
                 warn([*messages, *estimator.pop_messages()])
                 messages.clear()

@@ -41,6 +41,7 @@ from smarttire.recording import CHANNEL_UNITS, Recording
 from smarttire.revolutions import (
     DIP_THRESHOLD,
     LEVEL_BLOCK,
+    LEVEL_SAMPLES,
     MAX_PERIOD,
     SMOOTHING,
     level_horizon,
@@ -59,6 +60,41 @@ BUFFER_CAP = 3.0 * MAX_PERIOD
 #: A step forward in time longer than this [s] (the longest revolution) is a gap
 #: after which the segmentation starts anew.
 GAP_LIMIT = MAX_PERIOD
+#: A radial level below this many times the sample-to-sample noise σ makes no
+#: plausible patch: its half-level crossings are the noise's, not a patch's.
+PLAUSIBLE_SNR = 4.0
+#: While no patch is plausible, a status line is given this often [s of signal].
+STATUS_INTERVAL = 1.0
+#: Stretch [s] judged at a time where the noise ends and the signal comes back.
+NOISE_STEP = LEVEL_BLOCK / 4
+
+
+def _plausible_level(radial: np.ndarray) -> bool | None:
+    """Whether a stretch of radial reading [m/s²] can hold a contact patch: its
+    level (median) positive and above :data:`PLAUSIBLE_SNR` times its noise (σ of
+    the sample-to-sample steps, from their median absolute deviation). None when
+    there are too few samples to judge."""
+    finite = radial[np.isfinite(radial)]
+    if finite.size < LEVEL_SAMPLES:
+        return None
+    level = float(np.median(finite))
+    steps = np.diff(finite)
+    sigma = 1.4826 * float(np.median(np.abs(steps - np.median(steps)))) / math.sqrt(2)
+    return level > 0.0 and level > PLAUSIBLE_SNR * sigma
+
+
+def _end_of_noise(time: np.ndarray, radial: np.ndarray, since: float) -> float:
+    """Where the signal after the last implausible check (at ``since`` [s]) stops
+    being noise: the end of the last stretch of :data:`NOISE_STEP` that is not
+    plausible, scanning back from the end (O(buffer), once per return from noise)."""
+    cut = since
+    t = float(time[-1])
+    while t - NOISE_STEP >= max(since - LEVEL_BLOCK, time[0]):
+        inside = (time > t - NOISE_STEP) & (time <= t)
+        if _plausible_level(radial[inside]) is False:
+            return t
+        t -= NOISE_STEP
+    return cut
 
 
 class RevolutionStream:
@@ -127,7 +163,45 @@ class RevolutionStream:
         self._held: dict[str, np.ndarray] | None = None  # the frame after a jump
         self.n_revolutions = 0
         self.messages: list[str] = []
+        #: Status lines (``{"status": "no_patch", ...}``) since the last :meth:`pop_status`.
+        self.status: list[dict[str, Any]] = []
+        self._no_patch_since = math.nan
+        self._next_status = math.nan
+        self._last_noise = -math.inf
+        #: Work done (counted, for the bound on it): samples segmented, and
+        #: checks that found no plausible patch.
+        self.n_segmented = 0
+        self.n_implausible = 0
         return self
+
+    def pop_status(self) -> list[dict[str, Any]]:
+        """The status lines since the last call (each a JSON-ready dict)."""
+        out, self.status = self.status, []
+        return out
+
+    def _plausible(self, time: np.ndarray, radial: np.ndarray) -> bool:
+        """Can the last level block hold a contact patch? (O(block), no segmentation.)
+
+        A patch is the radial reading dipping from its level ``v²/R`` to about
+        0; when the level (the median) is not above :data:`PLAUSIBLE_SNR`
+        times the noise (σ of the sample-to-sample steps, from their median
+        absolute deviation), the half-level crossings are noise, so there is
+        nothing to segment. While so, a ``no_patch`` status line is given
+        each :data:`STATUS_INTERVAL` of signal.
+        """
+        if _plausible_level(radial[time >= time[-1] - LEVEL_BLOCK]) is not False:
+            return True
+        now = float(time[-1])
+        self._last_noise = now
+        if not math.isfinite(self._no_patch_since):
+            self._no_patch_since, self._next_status = now, now + STATUS_INTERVAL
+        if now >= self._next_status:
+            self.status.append({"status": "no_patch", "time": now,
+                                "seconds": round(now - self._no_patch_since, 6),
+                                "revolutions": self.n_revolutions})
+            self._next_status = now + STATUS_INTERVAL
+        self.n_implausible += 1
+        return False
 
     def get_state(self) -> dict[str, Any]:
         """The whole state as a JSON-ready object (buffer, trackers, counters)."""
@@ -148,6 +222,9 @@ class RevolutionStream:
             "next_check": num(self._next_check),
             "last_processed": num(self._last_processed),
             "level": num(self._level),
+            "no_patch_since": num(self._no_patch_since),
+            "next_status": num(self._next_status),
+            "last_noise": num(self._last_noise),
             "prev_radial": num(self._prev_radial),
             "held": None if self._held is None else {
                 k: [None if not np.isfinite(v) else float(v) for v in values]
@@ -182,6 +259,9 @@ class RevolutionStream:
         self._next_check = num(state["next_check"], -math.inf)
         self._last_processed = num(state["last_processed"], -math.inf)
         self._level = num(state["level"], math.nan)
+        self._no_patch_since = num(state.get("no_patch_since"), math.nan)
+        self._next_status = num(state.get("next_status"), math.nan)
+        self._last_noise = num(state.get("last_noise"), -math.inf)
         self._prev_radial = num(state["prev_radial"], math.nan)
         held = state.get("held")  # the frame after a jump, if one waits (not in older states)
         if held:
@@ -486,6 +566,23 @@ class RevolutionStream:
         time = data["time"]
         self._last_processed = self._last_time
         self._next_check = math.inf
+        if not self._plausible(time, data["acc_radial"]):
+            # Bounded cost on noise: no segmentation, no trigger until the next
+            # fallback check (the level is unknown), the buffer trimmed.
+            self._level = math.nan
+            self._trim(time)
+            if final:
+                self.reset_buffer()
+            return []
+        if math.isfinite(self._no_patch_since):
+            # Plausible again after noise: the noise before is nothing to segment.
+            self._trim_before(_end_of_noise(time, data["acc_radial"], self._last_noise))
+            data = self._data()
+            time = data["time"]
+            self._no_patch_since = math.nan
+            if time.size < 3:
+                return []
+        self.n_segmented += time.size
         recording, spikes = despike_recording(Recording(data, self.sample_rate, self.metadata))
         revs = segment_revolutions(
             time, recording.acc_radial, recording.acc_tangential, self.sample_rate
@@ -536,6 +633,15 @@ class RevolutionStream:
         self._buffer = {}
         self._frames = []
         self._n_buffered = 0
+
+    def _trim_before(self, t: float) -> None:
+        """Drop the buffered samples before time ``t`` [s]."""
+        data = self._data()
+        i = int(np.searchsorted(data["time"], t, side="left")) if data else 0
+        if i > 0:
+            for parts in self._buffer.values():
+                parts[:] = [np.concatenate(parts)[i:]]
+            self._n_buffered -= i
 
     def _trim(self, time: np.ndarray) -> None:
         """Keep two level blocks before the last reported patch, at most BUFFER_CAP."""
