@@ -12,7 +12,7 @@ BENCH_ARGS ?=
 # The documentation (Sphinx, docs/conf.py): a fresh build (-E), warnings are errors.
 DOCS_BUILD = $(BIN)/sphinx-build -E -W --keep-going -q -b html docs docs/_build/html
 
-.PHONY: demo test test-fast lint typecheck pytest bench clean docs
+.PHONY: demo test test-fast lint typecheck pytest bench clean docs fuzz
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -36,6 +36,14 @@ test-fast: $(STAMP)
 	$(BIN)/ruff check src tests $(wildcard benchmarks)
 	$(BIN)/python -m pytest -m "not slow"
 
+# The fuzzing harness (tests/fuzz) at 10^4 cases; prints the counts of tracebacks,
+# hangs over 10 s and cases over 1 GB of RSS (`make test` runs a few cases).
+FUZZ_CASES ?= 10000
+fuzz: $(STAMP)
+	FUZZ_CASES=$(FUZZ_CASES) FUZZ_REPORT=fuzz-report.json $(BIN)/python -m pytest -q \
+		-p no:cacheprovider tests/fuzz
+	$(BIN)/python -m tests.fuzz.harness fuzz-report.json
+
 docs: $(STAMP)
 	$(DOCS_BUILD)
 	@echo "docs: docs/_build/html/index.html"
@@ -44,4 +52,4 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/run_all.py $(BENCH_ARGS)
 
 clean:
-	rm -rf $(VENV) $(DEMO_DIR) .pytest_cache .mypy_cache .ruff_cache .hypothesis
+	rm -rf $(VENV) $(DEMO_DIR) .pytest_cache .mypy_cache .ruff_cache .hypothesis fuzz-report.json

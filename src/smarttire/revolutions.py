@@ -295,8 +295,10 @@ def _crossing_time(time: np.ndarray, rel: np.ndarray, i: np.ndarray) -> np.ndarr
     """Time where ``rel`` crosses zero between samples ``i`` and ``i + 1``."""
     r0, r1 = rel[i], rel[i + 1]
     span = r0 - r1
-    # r0 == r1 (both 0, as in flat or clipped noise): the crossing is at the first sample
-    frac = np.clip(np.divide(r0, span, out=np.zeros_like(r0), where=span != 0), 0.0, 1.0)
+    # r0 == r1 (both 0, as in flat or clipped noise): the crossing is at the first
+    # sample; infinite readings (a corrupt frame) give NaN, and no warning
+    with np.errstate(invalid="ignore", divide="ignore"):
+        frac = np.clip(np.divide(r0, span, out=np.zeros_like(r0), where=span != 0), 0.0, 1.0)
     return time[i] + frac * (time[i + 1] - time[i])
 
 

@@ -866,7 +866,9 @@ def binary_frames(
         n = len(data) // size
         frames = np.frombuffer(data[: n * size], dtype="<f4").reshape(n, n_values)
         pending = data[n * size :]
-        for row in frames.astype(np.float64).tolist():
+        with np.errstate(invalid="ignore"):  # a signalling NaN's bits (a flipped bit)
+            rows = frames.astype(np.float64).tolist()
+        for row in rows:
             yield [index * dt, *row]
             index += 1
     if pending:
