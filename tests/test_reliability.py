@@ -680,3 +680,20 @@ def test_stream_binary_noise_writes_status_lines_and_no_rows(small_model_file) -
     lines = [json.loads(line) for line in result.stdout.splitlines()]
     assert len(lines) >= 2 and all(x["status"] == "no_patch" for x in lines)
     assert "Traceback" not in result.output and "RuntimeWarning" not in result.output
+
+
+# -- a sidecar from elsewhere: deep nesting is one line (found by tests/fuzz) -----------
+
+
+@pytest.mark.parametrize("text", ['{"sensor": ' + "[" * 100_000 + "]" * 100_000 + "}",
+                                  '{"sensor": ' + "[" * 200 + "]" * 200 + "}",
+                                  '{"sensor": {"n": ' + "9" * 5000 + "}}"])
+def test_a_sidecar_nested_deep_or_with_a_huge_integer_is_one_line(tmp_path: Path, text: str):
+    from smarttire.simulate import simulate_drive
+
+    path = write(simulate_drive("straight", seed=7, duration=0.3), tmp_path / "d.csv")
+    (tmp_path / "d.json").write_text(text)
+    result = _invoke("info", path)
+    assert result.exit_code == 1, result.output
+    assert "Traceback" not in result.output and len(result.stderr.splitlines()) == 1
+    assert "metadata" in result.stderr

@@ -424,15 +424,45 @@ def check_metadata_header(meta: Mapping[str, Any]) -> None:
 
 
 def metadata_from_text(text: str) -> dict[str, Any]:
-    """Parse a metadata JSON text, with a clear error when it is not JSON."""
+    """Parse a metadata JSON text, with a clear error when it is not JSON.
+
+    The text may come from anywhere (a sidecar, a file header): nesting deeper
+    than :data:`MAX_METADATA_DEPTH` and integers of thousands of digits are
+    refused in one line, never a ``RecursionError``.
+    """
     try:
         meta = json.loads(text)
     except json.JSONDecodeError as exc:
         raise DataError(f"metadata is not valid JSON ({exc.msg} at line {exc.lineno})") from None
+    except RecursionError:
+        raise DataError(f"metadata is nested more than {MAX_METADATA_DEPTH} levels deep") \
+            from None
+    except ValueError as exc:  # an integer too long to convert
+        raise DataError(f"metadata is not valid JSON ({str(exc)[:80]})") from None
     if not isinstance(meta, dict):
         raise DataError("metadata must be a JSON object")
+    if _depth(meta) > MAX_METADATA_DEPTH:
+        raise DataError(f"metadata is nested more than {MAX_METADATA_DEPTH} levels deep")
     check_metadata_header(meta)
     return meta
+
+
+#: Deepest nesting of objects and arrays in a recording's metadata.
+MAX_METADATA_DEPTH = 32
+
+
+def _depth(data: Any) -> int:
+    """Nesting depth of dicts and lists, without recursion."""
+    deepest, todo = 0, [(data, 1)]
+    while todo:
+        node, level = todo.pop()
+        if isinstance(node, dict | list):
+            deepest = max(deepest, level)
+            if deepest > MAX_METADATA_DEPTH:
+                break
+            todo.extend((v, level + 1) for v in (node.values() if isinstance(node, dict)
+                                                  else node))
+    return deepest
 
 
 def _json_default(value: Any) -> Any:

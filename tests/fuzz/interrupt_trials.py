@@ -1,0 +1,112 @@
+"""Interrupt trials: SIGINT or SIGKILL at a random moment of a write, N times.
+
+Each trial runs ``smarttire convert a.parquet out.csv`` (a CSV and its
+sidecar, the pair that must be replaced together) over an older ``out.csv``
+and ``out.json``, interrupts it after a random delay within the command's own
+duration, and checks that the pair on disk is either the old one, byte for
+byte, or the new one, complete (byte for byte what an uninterrupted run
+writes). It also runs ``smarttire estimate ... -o table.parquet`` the same
+way every fourth trial. Hidden temporary files left by a SIGKILL are counted
+and must be gone after the next write into the folder.
+
+Run: ``.venv/bin/python tests/fuzz/interrupt_trials.py [--trials 200]``
+(a measurement, not part of ``make test``: it takes minutes).
+"""
+
+from __future__ import annotations
+
+import argparse
+import random
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from collections import Counter
+from pathlib import Path
+
+
+def _smarttire() -> str:
+    return str(Path(sys.executable).with_name("smarttire"))
+
+
+def _run(args: list[str], cwd: Path) -> float:
+    start = time.perf_counter()
+    subprocess.run([_smarttire(), *args], cwd=cwd, check=True, capture_output=True)
+    return time.perf_counter() - start
+
+
+def _hidden(folder: Path) -> list[Path]:
+    prefixes = (".smarttire-tmp-", ".smarttire-backup-")
+    return [p for p in folder.iterdir() if p.name.startswith(prefixes)]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--trials", type=int, default=200)
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+    rng = random.Random(args.seed)
+    from smarttire.io import write
+    from smarttire.pipeline import calibrate
+    from smarttire.simulate import simulate_drive, write_campaign
+
+    with tempfile.TemporaryDirectory() as tmp:
+        work = Path(tmp)
+        write_campaign(work / "campaign", seed=0, design="small")
+        calibrate([work / "campaign"]).save(work / "model.json")
+        write(simulate_drive("straight", seed=1, duration=20.0), work / "a.parquet")
+        write(simulate_drive("straight", seed=2, duration=5.0), work / "old.csv")
+        # the new pair, as an uninterrupted run writes it
+        duration = _run(["convert", "a.parquet", "new.csv"], work)
+        new = ((work / "new.csv").read_bytes(), (work / "new.json").read_bytes())
+        old = ((work / "old.csv").read_bytes(), (work / "old.json").read_bytes())
+        table_time = _run(["estimate", "a.parquet", "-m", "model.json", "-o", "t.parquet"],
+                          work)
+        new_table = (work / "t.parquet").read_bytes()
+        old_table = b"PAR1 an older table, not a Parquet file, that must survive"
+        outcomes: Counter[str] = Counter()
+        for trial in range(args.trials):
+            table = trial % 4 == 3
+            sig = rng.choice([signal.SIGINT, signal.SIGKILL])
+            if table:
+                (work / "t.parquet").write_bytes(old_table)
+                command = ["estimate", "a.parquet", "-m", "model.json", "-o", "t.parquet"]
+                delay = rng.uniform(0.0, 1.2 * table_time)
+            else:
+                (work / "out.csv").write_bytes(old[0])
+                (work / "out.json").write_bytes(old[1])
+                command = ["convert", "a.parquet", "out.csv"]
+                delay = rng.uniform(0.0, 1.2 * duration)
+            proc = subprocess.Popen([_smarttire(), *command], cwd=work,
+                                    stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+            time.sleep(delay)
+            proc.send_signal(sig)
+            _, err = proc.communicate()
+            if table:
+                now = (work / "t.parquet").read_bytes()
+                state = "old" if now == old_table else "new" if now == new_table else "corrupt"
+            else:
+                pair = ((work / "out.csv").read_bytes(), (work / "out.json").read_bytes())
+                state = "old" if pair == old else "new" if pair == new else "corrupt"
+            if sig == signal.SIGINT and proc.returncode not in (0, 130):
+                state += f"+exit{proc.returncode}"
+            if b"Traceback" in err:
+                state += "+traceback"
+            outcomes[state] += 1
+            if _hidden(work):
+                outcomes[f"a temp file left by the trial or one before ({sig.name})"] += 1
+        # the next write removes the stale temporary files of the killed runs
+        stale = len(_hidden(work))
+        _run(["convert", "a.parquet", "out.csv"], work)
+        shutil.rmtree(work / "campaign", ignore_errors=True)
+        print(f"{args.trials} trials (SIGINT or SIGKILL at a random moment of convert to "
+              f"CSV+sidecar, or estimate to Parquet): " + ", ".join(
+                  f"{k}: {v}" for k, v in sorted(outcomes.items())))
+        print(f"stale temporary files before the next write: {stale}, after it: "
+              f"{len(_hidden(work))}")
+
+
+if __name__ == "__main__":
+    main()
