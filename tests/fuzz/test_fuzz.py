@@ -159,7 +159,9 @@ def test_batch_with_one_malformed_recording(seeds, workdir: Path, rng) -> None:
     good = harness.write(workdir / "in" / "good.parquet", seeds["parquet"])
     bad = harness.write(workdir / "in" / "bad.csv", harness.mutate_bytes(seeds["csv"], rng))
     harness.write(workdir / "in" / "bad.json", seeds["sidecar"])
-    args = ["batch", str(good), str(bad), "-m", str(model), "-o", str(workdir / "out")]
+    # one worker: the recordings in this process (the pool's own path is tests/test_batch.py's)
+    args = ["batch", str(good), str(bad), "-m", str(model), "-o", str(workdir / "out"),
+            "--workers", "1"]
     _expect(harness.run_case("batch", args, what="recording"))
 
 
