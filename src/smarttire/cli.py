@@ -348,7 +348,7 @@ def _load_model(path: Path) -> Any:
 
 def _is_model_file(path: Path) -> bool:
     try:
-        with open(path, encoding="utf-8") as f:
+        with open(path, encoding="utf-8", errors="replace") as f:  # bytes from anywhere
             head = f.read(4096)
     except OSError:
         return False
@@ -425,8 +425,11 @@ def format_model(model: Any) -> str:
             fits.append([name, target, "-", "-", "-", "not fitted"])
             continue
         stats = sub.stats_
-        fits.append([name, target, f"{stats['r2']:.4f}", f"{stats['rmse'] * scale:.4g}",
-                     unit, str(stats["n"])])
+        r2, rmse, n = stats.get("r2"), stats.get("rmse"), stats.get("n")
+        fits.append([name, target,
+                     f"{r2:.4f}" if isinstance(r2, int | float) else "-",
+                     f"{rmse * scale:.4g}" if isinstance(rmse, int | float) else "-",
+                     unit, str(n) if isinstance(n, int) else _fmt(n)])
     lines += ["", *_table(fits, right={2, 3, 5})]
     campaign = model.campaign
     lines.append("")

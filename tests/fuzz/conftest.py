@@ -64,7 +64,8 @@ def workdir(tmp_path_factory) -> Path:
 def pytest_sessionfinish(session, exitstatus) -> None:
     if not harness.COUNTS["cases"]:
         return
-    report = {**harness.COUNTS, "bad": harness.BAD}
+    report = {**harness.COUNTS, "bad": harness.BAD,
+              "kinds": [[*kind, n] for kind, n in harness.KINDS.most_common()]}
     target = os.environ.get("FUZZ_REPORT")
     if target:
         Path(target).write_text(json.dumps(report, indent=2) + "\n")

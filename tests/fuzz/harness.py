@@ -35,8 +35,9 @@ HANG_SECONDS = 10
 RSS_LIMIT = 1 << 30
 #: Outcome → number of cases, for the whole session.
 COUNTS: Counter[str] = Counter()
-#: The first few cases that were not fine: (entry point, what, message).
+#: The first few cases of each kind that were not fine: (entry point, what, message).
 BAD: list[tuple[str, str, str]] = []
+KINDS: Counter[tuple[str, str, str, str]] = Counter()
 
 
 class Hang(BaseException):
@@ -89,8 +90,11 @@ def run_case(entry: str, args: list[str], stdin: bytes | str | None = None,
         outcome, message = "hang", f"{time.perf_counter() - start:.1f} s"
     COUNTS[outcome] += 1
     COUNTS["cases"] += 1
-    if outcome not in ("ok", "refused") and len(BAD) < 20:
-        BAD.append((entry, what, message))
+    if outcome not in ("ok", "refused"):
+        kind = (entry, what, outcome, message.split(":")[0])
+        KINDS[kind] += 1
+        if KINDS[kind] <= 2 and len(BAD) < 40:  # a few of each kind, for the report
+            BAD.append((entry, what, message))
     return outcome
 
 
@@ -204,7 +208,9 @@ def report(path: str) -> str:
              f"{data.get('refused', 0)} refused with a message; "
              f"{data.get('traceback', 0)} tracebacks, {data.get('hang', 0)} hangs over "
              f"{HANG_SECONDS} s, {data.get('rss', 0)} over {RSS_LIMIT >> 30} GB of RSS"]
-    lines += [f"  {entry} ({what}): {message}" for entry, what, message in data.get("bad", [])]
+    lines += [f"  {n} x {entry} ({what}): {outcome} {first}"
+              for entry, what, outcome, first, n in data.get("kinds", [])]
+    lines += [f"  e.g. {entry} ({what}): {message}" for entry, what, message in data.get("bad", [])]
     return "\n".join(lines)
 
 

@@ -79,9 +79,10 @@ def _toml(tree: object, prefix: str = "") -> str:
 
 
 @fuzz("info")
-@given(rng=st.randoms(use_true_random=False), kind=st.sampled_from(["parquet", "csv",
+@given(seed=st.integers(0, 2**32 - 1), kind=st.sampled_from(["parquet", "csv",
                                                                       "sidecar"]))
-def test_info_on_malformed_recordings(seeds, workdir: Path, rng, kind) -> None:
+def test_info_on_malformed_recordings(seeds, workdir: Path, seed, kind) -> None:
+    rng = random.Random(seed)
     if kind == "parquet":
         path = harness.write(workdir / "r.parquet", harness.mutate_bytes(seeds["parquet"], rng))
     else:
@@ -96,8 +97,9 @@ def test_info_on_malformed_recordings(seeds, workdir: Path, rng, kind) -> None:
 
 
 @fuzz("model")
-@given(rng=st.randoms(use_true_random=False), command=st.sampled_from(["info", "estimate"]))
-def test_malformed_model_files(seeds, workdir: Path, rng, command) -> None:
+@given(seed=st.integers(0, 2**32 - 1), command=st.sampled_from(["info", "estimate"]))
+def test_malformed_model_files(seeds, workdir: Path, seed, command) -> None:
+    rng = random.Random(seed)
     model = harness.write(workdir / "m.json", _json_or_bytes(seeds["model"], rng))
     rec = harness.write(workdir / "r.parquet", seeds["parquet"])
     args = (["info", str(model)] if command == "info" else
@@ -106,9 +108,10 @@ def test_malformed_model_files(seeds, workdir: Path, rng, command) -> None:
 
 
 @fuzz("estimate")
-@given(rng=st.randoms(use_true_random=False), kind=st.sampled_from(["parquet", "csv",
+@given(seed=st.integers(0, 2**32 - 1), kind=st.sampled_from(["parquet", "csv",
                                                                       "sidecar"]))
-def test_estimate_on_malformed_recordings(seeds, workdir: Path, rng, kind) -> None:
+def test_estimate_on_malformed_recordings(seeds, workdir: Path, seed, kind) -> None:
+    rng = random.Random(seed)
     model = harness.write(workdir / "m.json", seeds["model"])
     if kind == "parquet":
         path = harness.write(workdir / "r.parquet", harness.mutate_bytes(seeds["parquet"], rng))
@@ -123,9 +126,10 @@ def test_estimate_on_malformed_recordings(seeds, workdir: Path, rng, kind) -> No
 
 
 @fuzz("convert")
-@given(rng=st.randoms(use_true_random=False), mangle=st.sampled_from(["map", "recording"]))
-def test_convert_with_malformed_channel_maps_and_recordings(seeds, workdir: Path, rng,
+@given(seed=st.integers(0, 2**32 - 1), mangle=st.sampled_from(["map", "recording"]))
+def test_convert_with_malformed_channel_maps_and_recordings(seeds, workdir: Path, seed,
                                                             mangle) -> None:
+    rng = random.Random(seed)
     cmap = seeds["channel_map"]
     csv = seeds["csv"]
     if mangle == "map":
@@ -139,8 +143,9 @@ def test_convert_with_malformed_channel_maps_and_recordings(seeds, workdir: Path
 
 
 @fuzz("stream")
-@given(rng=st.randoms(use_true_random=False), binary=st.booleans())
-def test_stream_on_malformed_frames(seeds, workdir: Path, rng, binary) -> None:
+@given(seed=st.integers(0, 2**32 - 1), binary=st.booleans())
+def test_stream_on_malformed_frames(seeds, workdir: Path, seed, binary) -> None:
+    rng = random.Random(seed)
     model = harness.write(workdir / "m.json", seeds["model"])
     data = seeds["stream_binary" if binary else "stream_csv"]
     for _ in range(rng.randint(1, 4)):
@@ -153,8 +158,9 @@ def test_stream_on_malformed_frames(seeds, workdir: Path, rng, binary) -> None:
 
 
 @fuzz("batch")
-@given(rng=st.randoms(use_true_random=False))
-def test_batch_with_one_malformed_recording(seeds, workdir: Path, rng) -> None:
+@given(seed=st.integers(0, 2**32 - 1))
+def test_batch_with_one_malformed_recording(seeds, workdir: Path, seed) -> None:
+    rng = random.Random(seed)
     model = harness.write(workdir / "m.json", seeds["model"])
     good = harness.write(workdir / "in" / "good.parquet", seeds["parquet"])
     bad = harness.write(workdir / "in" / "bad.csv", harness.mutate_bytes(seeds["csv"], rng))
@@ -166,8 +172,9 @@ def test_batch_with_one_malformed_recording(seeds, workdir: Path, rng) -> None:
 
 
 @fuzz("calibrate")
-@given(rng=st.randoms(use_true_random=False))
-def test_calibrate_on_a_campaign_with_a_malformed_file(seeds, workdir: Path, rng) -> None:
+@given(seed=st.integers(0, 2**32 - 1))
+def test_calibrate_on_a_campaign_with_a_malformed_file(seeds, workdir: Path, seed) -> None:
+    rng = random.Random(seed)
     names = sorted(k for k in seeds if k.startswith("campaign/"))
     victim = rng.choice(names)
     for name in names:
