@@ -697,3 +697,24 @@ def test_a_sidecar_nested_deep_or_with_a_huge_integer_is_one_line(tmp_path: Path
     assert result.exit_code == 1, result.output
     assert "Traceback" not in result.output and len(result.stderr.splitlines()) == 1
     assert "metadata" in result.stderr
+
+
+def test_info_on_a_model_file_with_bytes_that_are_not_utf8(tmp_path, small_model_file):
+    data = bytearray(small_model_file.read_bytes())
+    data[70] = 0xBA  # found by tests/fuzz: a UnicodeDecodeError traceback
+    (tmp_path / "m.json").write_bytes(bytes(data))
+    result = _invoke("info", tmp_path / "m.json")
+    assert result.exit_code == 1, result.output
+    assert "Traceback" not in result.output and len(result.stderr.splitlines()) == 1
+
+
+def test_info_on_a_model_file_without_fit_statistics(tmp_path, small_model_file) -> None:
+    data = json.loads(small_model_file.read_text())
+    for method in data["methods"].values():
+        model = method["fitted"].get("model")
+        if isinstance(model, dict):
+            model["stats"] = {}  # found by tests/fuzz: a KeyError traceback
+    (tmp_path / "m.json").write_text(json.dumps(data))
+    result = _invoke("info", tmp_path / "m.json")
+    assert result.exit_code == 0, result.output
+    assert "deflection (eq. 1)" in result.stdout
