@@ -718,3 +718,20 @@ def test_info_on_a_model_file_without_fit_statistics(tmp_path, small_model_file)
     result = _invoke("info", tmp_path / "m.json")
     assert result.exit_code == 0, result.output
     assert "deflection (eq. 1)" in result.stdout
+
+
+@pytest.mark.parametrize(("key", "value"), [("tire.outer_radius", "x"),
+                                            ("tire.outer_radius", [1, 2]),
+                                            ("tire.outer_radius", 1e200),
+                                            ("sensor.range", "x"), ("sensor.range", [1, 2])])
+def test_metadata_values_computed_with_are_checked(tmp_path, small_model_file, key, value):
+    # found by make fuzz: ValueError, TypeError and OverflowError tracebacks in estimate
+    from smarttire.simulate import simulate_drive
+
+    path = write(simulate_drive("straight", seed=7, duration=0.5), tmp_path / "d.csv")
+    meta = json.loads((tmp_path / "d.json").read_text())
+    group, name = key.split(".")
+    meta[group][name] = value
+    (tmp_path / "d.json").write_text(json.dumps(meta))
+    result = _invoke("estimate", path, "-m", small_model_file, "-o", tmp_path / "t.csv")
+    _one_error(result, path, f"metadata {key} must be a number above 0")

@@ -573,4 +573,18 @@ def _validate_metadata(metadata: Mapping[str, Any]) -> dict[str, Any]:
     for key in ("tire", "sensor"):
         if key in meta and not isinstance(meta[key], Mapping):
             raise DataError(f"metadata {key!r} must be an object")
+    # The values the front end computes with: checked here, once, for any reader.
+    for (group, key), (lo, hi, unit) in _METADATA_RANGES.items():
+        value = (meta.get(group) or {}).get(key)
+        if value is not None and (isinstance(value, bool) or not isinstance(value, int | float)
+                                  or not lo < value <= hi):
+            raise DataError(f"metadata {group}.{key} must be a number above {lo:g} and at "
+                            f"most {hi:g} [{unit}], not {str(value)[:40]}")
     return meta
+
+
+#: Metadata values that are computed with, and their ranges (low exclusive).
+_METADATA_RANGES = {
+    ("tire", "outer_radius"): (0.0, 10.0, "m"),
+    ("sensor", "range"): (0.0, 1e6, "g"),
+}

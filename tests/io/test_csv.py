@@ -229,8 +229,11 @@ def recordings(draw: st.DrawFn) -> Recording:
     constants = draw(st.dictionaries(st.sampled_from(CONSTANT_CHANNELS), _finite, max_size=3))
     metadata: dict[str, object] = {k: v for k, v in constants.items() if k not in channels}
     if draw(st.booleans()):
-        metadata["tire"] = {"size": draw(st.text(max_size=10)), "outer_radius": draw(_finite)}
-    metadata["sensor"] = draw(st.dictionaries(st.text(max_size=6), _json_leaf, max_size=3))
+        # a radius the front end can compute with (the reader checks it: (0, 10] m)
+        metadata["tire"] = {"size": draw(st.text(max_size=10)),
+                            "outer_radius": draw(st.floats(0.01, 10.0))}
+    sensor_keys = st.text(max_size=6).filter(lambda k: k != "range")  # range: checked
+    metadata["sensor"] = draw(st.dictionaries(sensor_keys, _json_leaf, max_size=3))
     history = draw(st.lists(st.text(max_size=20), max_size=3))
     return Recording(channels, rate, metadata, history)
 
