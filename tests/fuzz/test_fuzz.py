@@ -63,7 +63,10 @@ def _toml(tree: object, prefix: str = "") -> str:
     """A tiny TOML writer for the mutated maps (values as JSON literals, which TOML
     mostly shares; what it does not is a malformed map, also worth sending)."""
     if not isinstance(tree, dict):
-        return f"x = {json.dumps(tree)}\n"
+        try:
+            return f"x = {json.dumps(tree)}\n"
+        except (RecursionError, ValueError):
+            return "x = " + "[" * 5000 + "]" * 5000 + "\n"
     scalars, tables = [], []
     for key, value in tree.items():
         name = json.dumps(str(key))
