@@ -386,7 +386,8 @@ def test_repeated_warnings_are_capped(stream_frames: np.ndarray, small_model_fil
     assert sum("not a frame of numbers" in w for w in warnings) == 3
     assert warnings[-1].endswith("15 more warning(s) not shown (only the first 10 of each "
                                  "kind are)")
-    assert len(warnings) == 14
+    assert "sample_rate inferred: 10000 Hz from the time steps of the first" in warnings[0]
+    assert len(warnings) == 15
     assert len(rows) >= 6
 
 
@@ -401,7 +402,8 @@ def test_a_csv_written_by_convert_pipes_into_stream(tmp_path: Path, small_model_
     assert not text.startswith("time,acc_radial,acc_tangential,acc_lateral,pressure\n")
     piped, rows = _stream(text, small_model_file)
     assert piped.exit_code == 0, piped.output
-    assert _warnings(piped) == []
+    # the one note: the rate is inferred (stdin has no metadata)
+    assert [w.split(": ")[3] for w in _warnings(piped)] == ["sample_rate inferred"]
     assert len(rows) >= 6
     plain = np.column_stack([rec.time, rec.acc_radial, rec.acc_tangential, rec.acc_lateral,
                              rec.value("pressure")])
@@ -557,3 +559,179 @@ def test_batch_on_a_dask_cluster_given_by_its_scheduler_file(fleet: Path, small_
         result = run_batch([fleet], small_model_file, tmp_path / "out",
                            scheduler=str(scheduler))
     assert list(result.index["status"]) == ["ok", "ok", "ok"]
+
+
+# -- an all-NaN input needed for a quantity: one warning and a flag -----------------------
+
+
+def _without_pressure(seed: int = 5, nan_from: float = 0.0) -> Recording:
+    from smarttire.simulate import simulate_drive
+
+    rec = simulate_drive("straight", seed=seed, duration=2.0)
+    pressure = rec.channels["pressure"].copy()
+    pressure[rec.time >= nan_from] = np.nan
+    meta = {k: v for k, v in rec.metadata.items() if k != "pressure"}
+    return Recording({**rec.channels, "pressure": pressure}, rec.sample_rate, meta)
+
+
+def test_an_all_nan_pressure_is_one_warning_and_a_flag_on_every_revolution(
+        small_model, tmp_path: Path, small_model_file: Path) -> None:
+    from smarttire.pipeline import estimate
+
+    rec = _without_pressure()
+    out = estimate(rec, small_model)
+    assert len(out.table) >= 10
+    assert all("no_pressure" in f.split(",") for f in out.table["flags"])
+    assert out.table["load"].isna().all()
+    assert sum("no_pressure" in w for w in out.warnings) == 1
+    path = write(rec, tmp_path / "nan_pressure.parquet")
+    result = _invoke("estimate", path, "-m", small_model_file, "-o", tmp_path / "t.csv")
+    assert result.exit_code == 0, result.output
+    lines = [w for w in result.stderr.splitlines() if "no_pressure" in w]
+    assert len(lines) == 1 and "need a 'pressure' column or metadata constant" in lines[0]
+
+
+def test_only_the_revolutions_without_pressure_are_flagged(small_model) -> None:
+    from smarttire.pipeline import estimate
+
+    out = estimate(_without_pressure(nan_from=1.0), small_model).table
+    flagged = np.array(["no_pressure" in f.split(",") for f in out["flags"]])
+    assert flagged.any() and not flagged.all()
+    assert np.all(out["time"][flagged] > 0.9)
+    assert out["load"][~flagged].notna().sum() >= 3
+
+
+def test_a_stream_without_pressure_warns_once_and_flags_every_row(
+        stream_frames: np.ndarray, small_model_file: Path) -> None:
+    frames = stream_frames.copy()
+    frames[:, 4] = np.nan
+    result, rows = _stream(_lines(frames), small_model_file)
+    assert result.exit_code == 0, result.output
+    assert len(rows) >= 6
+    assert all("no_pressure" in r["flags"].split(",") for r in rows)
+    assert sum("no_pressure" in w for w in _warnings(result)) == 1
+
+
+# -- bounded cost per frame: noise is not segmented ------------------------------------
+
+
+def _noise_frames(seconds: float, rate: float = 10_000.0) -> np.ndarray:
+    rng = np.random.default_rng(3)
+    n = int(seconds * rate)
+    return np.column_stack([np.arange(n) / rate, rng.normal(0, 200, n), rng.normal(0, 200, n),
+                            rng.normal(0, 50, n), np.full(n, 220.0)])
+
+
+@pytest.mark.parametrize("block", [None, 1000])
+def test_noise_costs_no_segmentation_and_says_no_patch_each_second(small_model, block) -> None:
+    from smarttire.streaming import FALLBACK_INTERVAL, StreamingEstimator
+
+    frames = _noise_frames(5.0)
+    se = StreamingEstimator(small_model, 10_000.0)
+    rows: list = []
+    status: list = []
+    if block is None:
+        for values in frames.tolist():
+            rows += se.push_frame(values)
+            status += se.pop_status()
+    else:
+        for i in range(0, len(frames), block):
+            rows += se.push(frames[i : i + block])
+            status += se.pop_status()
+    rows += se.flush()
+    status += se.pop_status()
+    # the work, counted: nothing segmented past the first level block (too short to
+    # judge), one cheap check per fallback interval
+    assert se.n_segmented <= 1000
+    assert se.n_implausible <= 5.0 / FALLBACK_INTERVAL + 2
+    assert rows == []
+    assert [s["status"] for s in status] == ["no_patch"] * len(status)
+    assert len(status) in (4, 5)
+    times = [s["time"] for s in status]
+    assert np.all(np.diff(times) >= 1.0 - 1e-9)
+
+
+def test_a_drive_after_noise_is_found_again(small_model) -> None:
+    from smarttire.simulate import simulate_drive
+    from smarttire.streaming import StreamingEstimator
+
+    rec = simulate_drive("straight", seed=12, duration=2.0, speed=11.1)
+    noise = _noise_frames(2.0)
+    drive = np.column_stack([rec.time + 2.0, rec.acc_radial, rec.acc_tangential,
+                             rec.acc_lateral, rec.value("pressure")])
+    se = StreamingEstimator(small_model, 10_000.0)
+    rows: list = []
+    for i, part in enumerate((noise, drive)):
+        for k in range(0, len(part), 500):
+            rows += se.push(part[k : k + 500])
+        if i == 0:
+            assert rows == [] and se.n_segmented <= 1000
+    rows += se.flush()
+    assert len(rows) >= 5
+    assert all(r["time"] > 2.0 for r in rows)
+
+
+def test_stream_binary_noise_writes_status_lines_and_no_rows(small_model_file) -> None:
+    frames = _noise_frames(3.0)[:, 1:].astype("<f4")
+    result = CliRunner().invoke(main, ["stream", "-m", str(small_model_file), "--binary",
+                                       "--with-pressure", "--sample-rate", "10000"],
+                                input=frames.tobytes())
+    assert result.exit_code == 0, result.output
+    lines = [json.loads(line) for line in result.stdout.splitlines()]
+    assert len(lines) >= 2 and all(x["status"] == "no_patch" for x in lines)
+    assert "Traceback" not in result.output and "RuntimeWarning" not in result.output
+
+
+# -- a sidecar from elsewhere: deep nesting is one line (found by tests/fuzz) -----------
+
+
+@pytest.mark.parametrize("text", ['{"sensor": ' + "[" * 100_000 + "]" * 100_000 + "}",
+                                  '{"sensor": ' + "[" * 200 + "]" * 200 + "}",
+                                  '{"sensor": {"n": ' + "9" * 5000 + "}}"])
+def test_a_sidecar_nested_deep_or_with_a_huge_integer_is_one_line(tmp_path: Path, text: str):
+    from smarttire.simulate import simulate_drive
+
+    path = write(simulate_drive("straight", seed=7, duration=0.3), tmp_path / "d.csv")
+    (tmp_path / "d.json").write_text(text)
+    result = _invoke("info", path)
+    assert result.exit_code == 1, result.output
+    assert "Traceback" not in result.output and len(result.stderr.splitlines()) == 1
+    assert "metadata" in result.stderr
+
+
+def test_info_on_a_model_file_with_bytes_that_are_not_utf8(tmp_path, small_model_file):
+    data = bytearray(small_model_file.read_bytes())
+    data[70] = 0xBA  # found by tests/fuzz: a UnicodeDecodeError traceback
+    (tmp_path / "m.json").write_bytes(bytes(data))
+    result = _invoke("info", tmp_path / "m.json")
+    assert result.exit_code == 1, result.output
+    assert "Traceback" not in result.output and len(result.stderr.splitlines()) == 1
+
+
+def test_info_on_a_model_file_without_fit_statistics(tmp_path, small_model_file) -> None:
+    data = json.loads(small_model_file.read_text())
+    for method in data["methods"].values():
+        model = method["fitted"].get("model")
+        if isinstance(model, dict):
+            model["stats"] = {}  # found by tests/fuzz: a KeyError traceback
+    (tmp_path / "m.json").write_text(json.dumps(data))
+    result = _invoke("info", tmp_path / "m.json")
+    assert result.exit_code == 0, result.output
+    assert "deflection (eq. 1)" in result.stdout
+
+
+@pytest.mark.parametrize(("key", "value"), [("tire.outer_radius", "x"),
+                                            ("tire.outer_radius", [1, 2]),
+                                            ("tire.outer_radius", 1e200),
+                                            ("sensor.range", "x"), ("sensor.range", [1, 2])])
+def test_metadata_values_computed_with_are_checked(tmp_path, small_model_file, key, value):
+    # found by make fuzz: ValueError, TypeError and OverflowError tracebacks in estimate
+    from smarttire.simulate import simulate_drive
+
+    path = write(simulate_drive("straight", seed=7, duration=0.5), tmp_path / "d.csv")
+    meta = json.loads((tmp_path / "d.json").read_text())
+    group, name = key.split(".")
+    meta[group][name] = value
+    (tmp_path / "d.json").write_text(json.dumps(meta))
+    result = _invoke("estimate", path, "-m", small_model_file, "-o", tmp_path / "t.csv")
+    _one_error(result, path, f"metadata {key} must be a number above 0")

@@ -349,7 +349,7 @@ def _load_model(path: Path) -> Any:
 
 def _is_model_file(path: Path) -> bool:
     try:
-        with open(path, encoding="utf-8") as f:
+        with open(path, encoding="utf-8", errors="replace") as f:  # bytes from anywhere
             head = f.read(4096)
     except OSError:
         return False
@@ -433,8 +433,11 @@ def format_model(model: Any) -> str:
             fits.append([name, target, "-", "-", "-", "not fitted"])
             continue
         stats = sub.stats_
-        fits.append([name, target, f"{stats['r2']:.4f}", f"{stats['rmse'] * scale:.4g}",
-                     unit, str(stats["n"])])
+        r2, rmse, n = stats.get("r2"), stats.get("rmse"), stats.get("n")
+        fits.append([name, target,
+                     f"{r2:.4f}" if isinstance(r2, int | float) else "-",
+                     f"{rmse * scale:.4g}" if isinstance(rmse, int | float) else "-",
+                     unit, str(n) if isinstance(n, int) else _fmt(n)])
     lines += ["", *_table(fits, right={2, 3, 5})]
     lines += [f"note: {note}" for note in model_notes(model)]
     campaign = model.campaign
@@ -482,7 +485,7 @@ def calibrate(campaign: tuple[Path, ...], output: Path, methods: str, use: str |
     """Fit every method CAMPAIGN (folders or recording files) supports, choose
     per quantity by grouped cross-validation, and write MODEL.json."""
     from smarttire.pipeline import calibrate as run
-    from smarttire.pipeline import campaign_files
+    from smarttire.pipeline import campaign_files, campaign_notes
     from smarttire.progress import progress_factory
 
     choice = _parse_use(use)
@@ -492,6 +495,8 @@ def calibrate(campaign: tuple[Path, ...], output: Path, methods: str, use: str |
         files = []  # the calibration below says what is wrong with the campaign
     check_outputs(output, [("the channel map", channel_map),
                            *(("the recording", f) for f in files)], "model", force)
+    for folder, note in campaign_notes(list(campaign)):
+        _warn([note], folder)
     try:
         model = run(list(campaign), methods=methods, use=choice,
                     progress=progress_factory("calibrate"), channels=channel_map)
@@ -746,12 +751,16 @@ def stream(model_path: Path, binary: bool, sample_rate: float | None, pressure: 
     `smarttire convert` pipes in as it is). Bad lines and frames (time back,
     NaN) are reported on standard error and skipped, at most 10 of a kind
     and then counted; a jump forward in time of more than a second is a gap
-    after which the revolutions start anew. The stream goes on.
+    after which the revolutions start anew. The stream goes on. While no
+    contact patch is plausible (noise, a parked car), nothing is segmented
+    and a line ``{"status": "no_patch", ...}`` is written each second of
+    signal, so a consumer knows the stream is alive.
     """
     import itertools
     import sys
 
     from smarttire.streaming import StreamingEstimator, binary_frames, csv_frames, json_line
+    from smarttire.timebase import SAMPLE_RATE_INFERRED
 
     if binary and sample_rate is None:
         raise click.UsageError("--binary needs --sample-rate")
@@ -785,6 +794,10 @@ def stream(model_path: Path, binary: bool, sample_rate: float | None, pressure: 
             raise DataError("fewer than two frames on standard input", "stdin")
         if sample_rate is None:
             sample_rate = _rate_from_steps(steps, len(head))
+            warn([f"{SAMPLE_RATE_INFERRED}: {sample_rate:.6g} Hz from the time steps of the "
+                  f"first {len(head)} frames (give --sample-rate to declare it)"])
+        elif not binary and (mismatch := _head_mismatch(steps, sample_rate)):
+            warn([mismatch])
         if pressure is None and len(head[0]) != 2 + n_acc:
             raise click.UsageError(
                 "the frames carry no pressure: give --pressure KPA"
@@ -793,6 +806,8 @@ def stream(model_path: Path, binary: bool, sample_rate: float | None, pressure: 
         estimator = StreamingEstimator(model, sample_rate, metadata, lateral=not no_lateral)
         for values in itertools.chain(head, frames):
             emit(estimator.push_frame(values))
+            if estimator.status:  # alive without a patch: one status line a second
+                emit(estimator.pop_status())
             if messages or estimator.messages:
                 warn([*messages, *estimator.pop_messages()])
                 messages.clear()
@@ -835,9 +850,22 @@ def stream_head(frames: Any) -> tuple[list[list[float]], list[float]]:
     return head, steps
 
 
+def _head_mismatch(steps: list[float], sample_rate: float) -> str | None:
+    """One line when the first frames' steps disagree with the declared rate."""
+    from smarttire.timebase import MIN_STEPS, rate_from_steps, rate_mismatch
+
+    if len(steps) < MIN_STEPS:
+        return None
+    rate = rate_from_steps(np.asarray(steps))
+    return rate_mismatch(np.arange(len(steps) + 1) / rate, sample_rate) if rate > 0 else None
+
+
 def _rate_from_steps(steps: list[float], n_frames: int) -> float:
-    """Sample rate [Hz] from the median time step [s] of the first frames."""
-    rate = 1.0 / float(np.median(steps)) if steps else math.nan
+    """Sample rate [Hz] from the time steps [s] of the first frames
+    (:func:`smarttire.timebase.rate_from_steps`)."""
+    from smarttire.timebase import rate_from_steps
+
+    rate = rate_from_steps(np.asarray(steps)) if steps else math.nan
     if not (math.isfinite(rate) and rate > 0):
         raise DataError(
             f"cannot infer the sample rate: the time stamps of the first {n_frames} frames "

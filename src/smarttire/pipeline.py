@@ -33,7 +33,12 @@ from smarttire.constants import G
 from smarttire.errors import DataError, MissingInputError
 from smarttire.estimators import base
 from smarttire.estimators.model import OUTPUTS, CalibratedModel, TrackingSettings
-from smarttire.estimators.runner import ESTIMATE_COLUMNS, EXTRA_COLUMNS, ModelRunner
+from smarttire.estimators.runner import (
+    ESTIMATE_COLUMNS,
+    EXTRA_COLUMNS,
+    FLAG_NO_PRESSURE,
+    ModelRunner,
+)
 from smarttire.estimators.selection import (
     PAPER_CHOICE,
     WARMUP,
@@ -50,7 +55,7 @@ from smarttire.features import (
     front_end,
 )
 from smarttire.io.chunked import iter_blocks
-from smarttire.recording import CHANNEL_UNITS, Recording
+from smarttire.recording import CHANNEL_UNITS, Recording, notices
 from smarttire.streaming import StreamingEstimator
 
 __all__ = [
@@ -138,6 +143,45 @@ def campaign_files(inputs: Sequence[str | os.PathLike[str]]) -> list[Path]:
     if not files:
         raise DataError("no recordings given")
     return files
+
+
+#: The list of a campaign's recordings (``smarttire simulate campaign`` writes it last).
+MANIFEST = "campaign.csv"
+
+
+def campaign_notes(inputs: Sequence[str | os.PathLike[str]]) -> list[tuple[Path, str]]:
+    """What may be missing from each campaign folder in ``inputs``: ``(folder, line)``.
+
+    A folder with a :data:`MANIFEST` whose listed files are not all there is
+    incomplete, and so may be one without a manifest (an interrupted
+    ``smarttire simulate campaign`` writes none); each is named, so a model
+    is never calibrated on part of a campaign without a word.
+    """
+    import pandas as pd
+
+    out: list[tuple[Path, str]] = []
+    for item in inputs:
+        folder = Path(item)
+        if not folder.is_dir():
+            continue
+        manifest = folder / MANIFEST
+        if not manifest.is_file():
+            out.append((folder, f"no {MANIFEST} lists the campaign's recordings, so whether "
+                                "it is complete cannot be told (an interrupted `smarttire "
+                                "simulate campaign` leaves none)"))
+            continue
+        try:
+            listed = [str(f) for f in pd.read_csv(manifest, usecols=["file"])["file"]]
+        except (ValueError, OSError, pd.errors.ParserError, pd.errors.EmptyDataError):
+            out.append((folder, f"{MANIFEST} has no 'file' column of recordings: whether "
+                                "the campaign is complete cannot be told"))
+            continue
+        missing = [f for f in listed if not (folder / Path(f).name).is_file()]
+        if missing:
+            shown = ", ".join(missing[:5]) + (", ..." if len(missing) > 5 else "")
+            out.append((folder, f"incomplete campaign: {len(missing)} of {len(listed)} "
+                                f"recordings that {MANIFEST} lists are missing ({shown})"))
+    return out
 
 
 @dataclass
@@ -437,6 +481,10 @@ _FLAG_CAUSES = {
 }
 
 
+#: Flags whose count the runner warns about itself (:meth:`ModelRunner.input_warnings`).
+_OWN_WARNING = {FLAG_NO_PRESSURE}
+
+
 def flag_counts(flags: Iterable[str], counts: dict[str, int] | None = None) -> dict[str, int]:
     """Revolutions carrying each flag (a flag family such as ``saturation_radial``
     counted once, as ``saturation``), added to ``counts`` when given."""
@@ -445,7 +493,7 @@ def flag_counts(flags: Iterable[str], counts: dict[str, int] | None = None) -> d
         if not text:
             continue
         for item in {f.split("_", 1)[0] if f.split("_", 1)[0] in _FLAG_CAUSES else f
-                     for f in str(text).split(",") if f}:
+                     for f in str(text).split(",") if f and f not in _OWN_WARNING}:
             counts[item] = counts.get(item, 0) + 1
     return counts
 
@@ -697,7 +745,9 @@ def estimate(
     if len(data) == 0:
         warnings.insert(0, NO_REVOLUTION)
     warnings += world_warnings(recording, model, data)
+    warnings = notices(recording.history) + warnings
     columns = runner.process(data, has_lateral)
+    warnings += runner.input_warnings()
     flag_note = flag_warning(columns["flags"], recording)
     if flag_note is not None:
         warnings.append(flag_note)
@@ -859,6 +909,7 @@ def estimate_chunked_result(
             str(path),
         )
     lateral = first.acc_lateral is not None
+    told = notices(first.history)  # what the reader assumed (an inferred rate, say)
     stream = StreamingEstimator(streamed, first.sample_rate, first.metadata, lateral)
     sample_rate, metadata = first.sample_rate, first.metadata
     every: Iterable[Recording] = itertools.chain([first], blocks)
@@ -871,7 +922,7 @@ def estimate_chunked_result(
         take(stream.push(rec))
     take(stream.flush())
     runner: ModelRunner = stream._estimator  # the stream's runner: its counts and trackers
-    warnings = runner.warnings(lateral)
+    warnings = told + runner.warnings(lateral) + stream.input_warnings()
     if summary.n_revolutions == 0:
         warnings.insert(0, NO_REVOLUTION)
     warnings += world_lines(sample_rate, metadata, model, summary.ranges)

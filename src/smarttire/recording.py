@@ -20,6 +20,8 @@ import numpy as np
 
 from smarttire.constants import GAP_FACTOR
 from smarttire.errors import DataError, MissingInputError
+from smarttire.timebase import SAMPLE_RATE_INFERRED as _SAMPLE_RATE_INFERRED
+from smarttire.timebase import TIME_NOTE as _TIME_NOTE
 
 if TYPE_CHECKING:  # pandas is imported only when a DataFrame is asked for
     import pandas as pd
@@ -63,8 +65,22 @@ _RESERVED_KEYS = ("format", "version", "sample_rate")
 
 
 #: Start of the processing-history entry a reader writes when it had to infer
-#: the sample rate from the time column (no metadata said it).
-SAMPLE_RATE_INFERRED = "sample_rate inferred"
+#: the sample rate from the time column (no metadata said it; smarttire.timebase).
+SAMPLE_RATE_INFERRED = _SAMPLE_RATE_INFERRED
+#: Start of the history entry of a reader that stopped at the last complete row
+#: (a file still being written).
+PARTIAL_ROW = "partial last row dropped"
+#: History entries a user should see as warnings: what a reader assumed or left out.
+NOTICES = (SAMPLE_RATE_INFERRED, _TIME_NOTE, PARTIAL_ROW)
+
+
+def notices(history: Sequence[str]) -> list[str]:
+    """The entries of a processing history that a user should be told (:data:`NOTICES`).
+
+    >>> notices(["despiked", "partial last row dropped: no line end"])
+    ['partial last row dropped: no line end']
+    """
+    return [h for h in history if h.startswith(NOTICES)]
 
 
 class Recording:
@@ -408,15 +424,45 @@ def check_metadata_header(meta: Mapping[str, Any]) -> None:
 
 
 def metadata_from_text(text: str) -> dict[str, Any]:
-    """Parse a metadata JSON text, with a clear error when it is not JSON."""
+    """Parse a metadata JSON text, with a clear error when it is not JSON.
+
+    The text may come from anywhere (a sidecar, a file header): nesting deeper
+    than :data:`MAX_METADATA_DEPTH` and integers of thousands of digits are
+    refused in one line, never a ``RecursionError``.
+    """
     try:
         meta = json.loads(text)
     except json.JSONDecodeError as exc:
         raise DataError(f"metadata is not valid JSON ({exc.msg} at line {exc.lineno})") from None
+    except RecursionError:
+        raise DataError(f"metadata is nested more than {MAX_METADATA_DEPTH} levels deep") \
+            from None
+    except ValueError as exc:  # an integer too long to convert
+        raise DataError(f"metadata is not valid JSON ({str(exc)[:80]})") from None
     if not isinstance(meta, dict):
         raise DataError("metadata must be a JSON object")
+    if _depth(meta) > MAX_METADATA_DEPTH:
+        raise DataError(f"metadata is nested more than {MAX_METADATA_DEPTH} levels deep")
     check_metadata_header(meta)
     return meta
+
+
+#: Deepest nesting of objects and arrays in a recording's metadata.
+MAX_METADATA_DEPTH = 32
+
+
+def _depth(data: Any) -> int:
+    """Nesting depth of dicts and lists, without recursion."""
+    deepest, todo = 0, [(data, 1)]
+    while todo:
+        node, level = todo.pop()
+        if isinstance(node, dict | list):
+            deepest = max(deepest, level)
+            if deepest > MAX_METADATA_DEPTH:
+                break
+            todo.extend((v, level + 1) for v in (node.values() if isinstance(node, dict)
+                                                  else node))
+    return deepest
 
 
 def _json_default(value: Any) -> Any:
@@ -527,4 +573,18 @@ def _validate_metadata(metadata: Mapping[str, Any]) -> dict[str, Any]:
     for key in ("tire", "sensor"):
         if key in meta and not isinstance(meta[key], Mapping):
             raise DataError(f"metadata {key!r} must be an object")
+    # The values the front end computes with: checked here, once, for any reader.
+    for (group, key), (lo, hi, unit) in _METADATA_RANGES.items():
+        value = (meta.get(group) or {}).get(key)
+        if value is not None and (isinstance(value, bool) or not isinstance(value, int | float)
+                                  or not lo < value <= hi):
+            raise DataError(f"metadata {group}.{key} must be a number above {lo:g} and at "
+                            f"most {hi:g} [{unit}], not {str(value)[:40]}")
     return meta
+
+
+#: Metadata values that are computed with, and their ranges (low exclusive).
+_METADATA_RANGES = {
+    ("tire", "outer_radius"): (0.0, 10.0, "m"),
+    ("sensor", "range"): (0.0, 1e6, "g"),
+}

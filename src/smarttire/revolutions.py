@@ -329,7 +329,11 @@ def _crossing_time(
     """Time where ``smooth - mark`` crosses zero between samples ``i`` and ``i + 1``."""
     r0 = smooth[i] - mark[i]
     r1 = smooth[i + 1] - mark[i + 1]
-    frac = np.clip(r0 / (r0 - r1), 0.0, 1.0)
+    span = r0 - r1
+    # r0 == r1 (both 0, as in flat or clipped noise): the crossing is at the first
+    # sample; infinite readings (a corrupt frame) give NaN, and no warning
+    with np.errstate(invalid="ignore", divide="ignore"):
+        frac = np.clip(np.divide(r0, span, out=np.zeros_like(r0), where=span != 0), 0.0, 1.0)
     return time[i] + frac * (time[i + 1] - time[i])
 
 

@@ -15,6 +15,7 @@ import smarttire
 from smarttire import DataError, Recording
 from smarttire.io import csv as csv_format
 from smarttire.recording import CONSTANT_CHANNELS
+from smarttire.timebase import TIME_NOTE
 
 HEADER = "time,acc_radial,acc_tangential,acc_lateral\n"
 
@@ -32,7 +33,9 @@ def _recording() -> Recording:
 
 def _same_bits(a: Recording, b: Recording) -> bool:
     """Equal, and every non-NaN value the same bits (0.0 and -0.0 differ)."""
-    if not a.equals(b) or a.history != b.history:
+    # What the reader notes on the time stamps (smarttire.timebase) is not the writer's.
+    history = [h for h in a.history if not h.startswith(TIME_NOTE)]
+    if not a.equals(b) or history != [h for h in b.history if not h.startswith(TIME_NOTE)]:
         return False
     for name in a:
         x, y = a[name], b[name]
@@ -226,8 +229,11 @@ def recordings(draw: st.DrawFn) -> Recording:
     constants = draw(st.dictionaries(st.sampled_from(CONSTANT_CHANNELS), _finite, max_size=3))
     metadata: dict[str, object] = {k: v for k, v in constants.items() if k not in channels}
     if draw(st.booleans()):
-        metadata["tire"] = {"size": draw(st.text(max_size=10)), "outer_radius": draw(_finite)}
-    metadata["sensor"] = draw(st.dictionaries(st.text(max_size=6), _json_leaf, max_size=3))
+        # a radius the front end can compute with (the reader checks it: (0, 10] m)
+        metadata["tire"] = {"size": draw(st.text(max_size=10)),
+                            "outer_radius": draw(st.floats(0.01, 10.0))}
+    sensor_keys = st.text(max_size=6).filter(lambda k: k != "range")  # range: checked
+    metadata["sensor"] = draw(st.dictionaries(sensor_keys, _json_leaf, max_size=3))
     history = draw(st.lists(st.text(max_size=20), max_size=3))
     return Recording(channels, rate, metadata, history)
 

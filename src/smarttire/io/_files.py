@@ -16,12 +16,10 @@ from pathlib import Path
 import numpy as np
 
 from smarttire.errors import DataError
-from smarttire.recording import SAMPLE_RATE_INFERRED
 
-#: Significant digits kept of an inferred sample rate (1/median step), so that
-#: time stamps like ``i * 1e-4`` give 10000.0 Hz and not 9999.99999999971 Hz.
-INFERRED_RATE_DIGITS = 9
-
+# The sample rate inferred from the time column is decided in one place (smarttire.timebase).
+from smarttire.timebase import INFERRED_RATE_DIGITS as INFERRED_RATE_DIGITS
+from smarttire.timebase import infer_sample_rate as infer_sample_rate
 
 #: Every temporary file smarttire writes is named ``.smarttire-tmp-PID-TOKEN-NAME.tmp``
 #: beside its target. One that is older than the start of the running process
@@ -321,36 +319,6 @@ def plain_message(text: str) -> str:
     return _NUMPY_BOOL.sub(r"\1", _NUMPY_SCALAR.sub(r"\1", text))
 
 
-def infer_sample_rate(time: np.ndarray, why: str) -> tuple[float, str]:
-    """Sample rate [Hz] from the median step of ``time`` [s], and the history entry.
-
-    Parameters
-    ----------
-    time : ndarray
-        Validated sample times [s] (finite, strictly increasing).
-    why : str
-        Why the rate had to be inferred, for the history entry (e.g. "no
-        sidecar run.json").
-
-    Examples
-    --------
-    >>> rate, note = infer_sample_rate(np.arange(10) * 1e-4, "no sidecar")
-    >>> rate
-    10000.0
-    >>> note
-    'sample_rate inferred: 10000 Hz from the median time step (no sidecar)'
-    """
-    if time.size < 2:
-        raise DataError(
-            f"cannot infer the sample rate from {time.size} sample; give it in the metadata"
-            f" ({why})"
-        )
-    step = float(np.median(np.diff(time)))
-    rate = float(f"{1.0 / step:.{INFERRED_RATE_DIGITS}g}")
-    note = f"{SAMPLE_RATE_INFERRED}: {rate:.{INFERRED_RATE_DIGITS}g} Hz from the median time step"
-    return rate, f"{note} ({why})"
-
-
 def check_not_empty(path: Path) -> None:
     """Raise a DataError if ``path`` is an empty file."""
     if path.stat().st_size == 0:
@@ -367,26 +335,94 @@ def write_json(path: Path, data: object, indent: int = 2) -> Path:
     return path
 
 
-def read_json(path: Path, what: str) -> object:
+#: Largest JSON or TOML file of settings read (a model file, a channel map) [bytes].
+MAX_SETTINGS_BYTES = 10 * 1024 * 1024
+#: Deepest nesting of objects and arrays (tables) such a file may have.
+MAX_SETTINGS_DEPTH = 32
+#: Most digits of an integer in such a file (more are read as a float: out of any range).
+_MAX_INT_DIGITS = 40
+
+_STRING = re.compile(r'"(?:[^"\\]|\\.)*"' + r"|'[^'\n]*'")
+
+
+def nesting_depth(text: str, opening: str = "[{", closing: str = "]}") -> int:
+    """Deepest nesting of brackets in JSON or TOML ``text``, strings aside.
+
+    Linear in the text and without recursion, so it can run before a parser
+    that would recurse (``json.loads`` on 100,000 nested arrays raises
+    ``RecursionError``).
+
+    >>> nesting_depth('{"a": [1, {"b": "[[["}]}')
+    3
+    """
+    bare = _STRING.sub('""', text).encode("utf-8", "replace")
+    codes = np.frombuffer(bare, dtype=np.uint8)
+    step = np.zeros(codes.size, dtype=np.int64)
+    for ch in opening:
+        step[codes == ord(ch)] = 1
+    for ch in closing:
+        step[codes == ord(ch)] = -1
+    return int(np.cumsum(step).max(initial=0))
+
+
+def check_settings_text(path: Path, what: str, *, max_bytes: int = MAX_SETTINGS_BYTES,
+                        max_depth: int = MAX_SETTINGS_DEPTH,
+                        error: type[DataError] | None = None) -> str:
+    """The text of a settings file (model file, channel map): untrusted input.
+
+    Refused with ``error`` (default :class:`ModelFileError`) naming ``path``:
+    a missing file, one over ``max_bytes``, one that is not UTF-8 text, and
+    one nested deeper than ``max_depth``, before any parser sees it.
+    """
+    from smarttire.errors import ModelFileError
+
+    if error is None:
+        error = ModelFileError
+    try:
+        size = path.stat().st_size
+        if size > max_bytes:
+            raise error(f"the {what} is {size / 2**20:.1f} MB; at most "
+                        f"{max_bytes / 2**20:g} MB is read", str(path))
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise error(f"no such {what}", str(path)) from None
+    except IsADirectoryError:
+        raise error(f"is a folder, not a {what}", str(path)) from None
+    except UnicodeDecodeError:
+        raise error(f"the {what} is not UTF-8 text", str(path)) from None
+    except OSError as exc:
+        raise error(f"cannot read the {what} ({exc.strerror or exc})", str(path)) from None
+    depth = nesting_depth(text)
+    if depth > max_depth:
+        raise error(f"the {what} is nested {depth} deep; at most {max_depth} "
+                    "levels are read", str(path))
+    return text
+
+
+def _parse_int(digits: str) -> int | float:
+    # Python refuses to convert integers of more than 4300 digits (ValueError);
+    # a number that long is out of every range anyway, and the schema says so.
+    return int(digits) if len(digits) <= _MAX_INT_DIGITS else float(digits)
+
+
+def read_json(path: Path, what: str, *, max_bytes: int = MAX_SETTINGS_BYTES,
+              max_depth: int = MAX_SETTINGS_DEPTH) -> object:
     """Parse the JSON file ``path``; a :class:`ModelFileError` naming it otherwise.
 
-    ``what`` names the kind of file in the messages ("model file").
+    ``what`` names the kind of file in the messages ("model file"). Size and
+    nesting are checked first (:func:`check_settings_text`); ``NaN`` and
+    ``Infinity`` are read as floats, for the schema to refuse by key.
     """
     import json
 
     from smarttire.errors import ModelFileError
 
+    text = check_settings_text(path, what, max_bytes=max_bytes, max_depth=max_depth)
     try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise ModelFileError(f"no such {what}", str(path)) from None
-    except IsADirectoryError:
-        raise ModelFileError(f"is a folder, not a {what}", str(path)) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ModelFileError(f"cannot read the {what} ({exc})", str(path)) from None
-    try:
-        return json.loads(text)
+        return json.loads(text, parse_int=_parse_int)
     except json.JSONDecodeError as exc:
         raise ModelFileError(
             f"not a JSON {what} ({exc.msg} at line {exc.lineno})", str(path)
         ) from None
+    except (RecursionError, ValueError) as exc:
+        raise ModelFileError(f"not a JSON {what} ({type(exc).__name__})", str(path)) from None
