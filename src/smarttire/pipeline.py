@@ -921,6 +921,8 @@ def estimate_chunked_result(
         peak = max(peak, _acc_peak(rec))
         take(stream.push(rec))
     take(stream.flush())
+    if sink is not None and summary.n_revolutions == 0:
+        sink(pd.DataFrame(columns=columns))  # no revolution: the table's columns all the same
     runner: ModelRunner = stream._estimator  # the stream's runner: its counts and trackers
     warnings = told + runner.warnings(lateral) + stream.input_warnings()
     if summary.n_revolutions == 0:

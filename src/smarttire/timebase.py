@@ -27,6 +27,7 @@ picks them out.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -282,6 +283,22 @@ def check_time(time: np.ndarray, sample_rate: float) -> TimeCheck:
                      f"{JITTER_TOLERANCE} from a regular grid: left as they are (revolutions "
                      "over a step of more than 1.5 samples are flagged gap)")
     return TimeCheck(fixed, notes)
+
+
+def checked(recording: Any) -> Any:
+    """``recording`` (a :class:`~smarttire.recording.Recording`, or a block of
+    one) with its time column decided by :func:`check_time`: the declared rate
+    checked against the stamps, jitter put back on the grid; each is a line of
+    the processing history. Every reader and the block reader use it."""
+    check = check_time(recording.time, recording.sample_rate)
+    for note in check.notes:
+        if note in recording.history:  # written by us before, and read again
+            continue
+        if check.time is not recording.time and note.startswith(REGULARISED):
+            recording = recording.with_channels(note, time=check.time)
+        else:
+            recording = recording.with_history(note)
+    return recording
 
 
 def time_warnings(history: list[str]) -> list[str]:

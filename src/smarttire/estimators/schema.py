@@ -155,9 +155,15 @@ class TrackerSchema(_Strict):
     lower: Coefficient | None = None
     upper: Coefficient | None = None
     initial_std: NonNegative | None = None
+    # The multiple-model tracker's random walks [unit²/s]: none, or 2 to 16.
+    process_noises: Annotated[list[Positive], Field(max_length=16),
+                              _allowed("a list of 0 or 2 to 16 numbers > 0")] = []
+    switch_rate: Positive = 0.2
 
     @model_validator(mode="after")
     def _bounds(self) -> TrackerSchema:
+        if len(self.process_noises) == 1:
+            raise ValueError("process_noises must hold 0 or 2 to 16 numbers, not 1")
         if self.lower is not None and self.upper is not None and self.lower > self.upper:
             raise ValueError(f"lower ({self.lower:g}) must not exceed upper ({self.upper:g})")
         return self
@@ -244,6 +250,8 @@ class PolynomialSchema(_Strict):
     coefficients: dict[Term, Coefficient]
     stats: Stats = {}
     range: Ranges = {}
+    #: Terms the campaign could not identify, left out of the fit, and why.
+    unidentified: Annotated[dict[Term, Text], Field(max_length=16)] = {}
 
 
 class LinearModelSchema(_Strict):
@@ -362,6 +370,7 @@ FITTED: dict[str, type[_Fitted]] = {
     "lateral_acceleration_us8024087": LinearFitFitted,
     "lateral_slope_erdogan2009": OptionalFitFitted,
     "ridge_load": RidgeFitted,
+    "ridge_load_tangential": RidgeFitted,
     "ridge_slip_angle": RidgeFitted,
     "fused_load": RidgeFitted,
     "fused_slip_angle": RidgeFitted,

@@ -180,20 +180,11 @@ def read(
 
 
 def _checked_time(recording: Recording) -> Recording:
-    """The recording with its time column decided by :func:`smarttire.timebase.check_time`:
-    the declared rate checked against the stamps, jitter put back on the grid; each
-    is a line of the processing history."""
-    from smarttire.timebase import REGULARISED, check_time
+    """The recording with its time column decided by :func:`smarttire.timebase.checked`."""
+    from smarttire.timebase import checked
 
-    check = check_time(recording.time, recording.sample_rate)
-    for note in check.notes:
-        if note in recording.history:  # written by us before, and read again
-            continue
-        if check.time is not recording.time and note.startswith(REGULARISED):
-            recording = recording.with_channels(note, time=check.time)
-        else:
-            recording = recording.with_history(note)
-    return recording
+    result: Recording = checked(recording)
+    return result
 
 
 def write(recording: Recording, path: str | os.PathLike[str], *, force: bool = False) -> Path:

@@ -18,6 +18,7 @@ from pathlib import Path
 from smarttire.io.channel_map import ChannelMap, as_channel_map
 from smarttire.io.sources import Assembler, named_errors, open_source
 from smarttire.recording import Recording
+from smarttire.timebase import checked
 
 __all__ = ["DEFAULT_BLOCK_SAMPLES", "MapArg", "iter_blocks"]
 
@@ -77,4 +78,4 @@ def iter_blocks(
             sizes.append(int(source.n_samples))
         for block in source.blocks(int(block_samples)):
             if block and next(iter(block.values())).size:
-                yield assembler.recording(block)
+                yield checked(assembler.recording(block))
