@@ -81,12 +81,10 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
-import numpy as np
-
 from smarttire.estimators.tracking import (
     GATED_RUN,
     KalmanTracker,
-    TrackerRun,
+    TrackerBase,
     TrackerSettings,
     TrackerStep,
 )
@@ -132,7 +130,7 @@ def make_tracker(settings: TrackerSettings) -> KalmanTracker | MultipleModelTrac
     return KalmanTracker(settings)
 
 
-class MultipleModelTracker:
+class MultipleModelTracker(TrackerBase):
     """Interacting multiple-model tracker of one quantity (see the module docstring).
 
     Parameters
@@ -264,54 +262,16 @@ class MultipleModelTracker:
         """``√R`` of the latest measurement [unit] (NaN while unknown)."""
         return math.sqrt(self._last_r) if self._last_r == self._last_r else _NAN
 
-    @property
-    def gated_fraction(self) -> float:
-        """Fraction of the valid measurements refused since the start (0 before any)."""
-        n = self.n_updates + self.n_gated
-        return self.n_gated / n if n else 0.0
-
-    @property
-    def recent_gated_fraction(self) -> float:
-        """Fraction refused of about the last 100 valid measurements (NaN before any)."""
-        return self._gate_sum / self._gate_weight if self._gate_weight else _NAN
-
-    @property
-    def nis_mean(self) -> float:
-        """Mean ``ν²/S`` of about the last 100 accepted measurements (1 when the model fits)."""
-        return self._nis_sum / self._nis_weight if self._nis_weight else _NAN
-
     # -- update --------------------------------------------------------------------------
     def update(self, z: float, dt: float, r: float | None = None,
                valid: bool = True) -> TrackerStep:
         """One revolution: mix, predict over ``dt``, then take ``z`` unless refused.
 
         ``r``, the measurement's own variance [unit²] if the estimator has one
-        (give it on every revolution or on none); ``valid`` False for a
-        revolution with a sensor fault (predict only). As
-        :meth:`KalmanTracker.update`.
+        (added to the learned noise; None counts as 0); ``valid`` False for a
+        revolution with a sensor fault (predict only).
         """
         return TrackerStep(*self._update(float(z), float(dt), r, bool(valid)))
-
-    def run(self, z: Any, dt: Any, r: Any = None, valid: Any = None) -> TrackerRun:
-        """:meth:`update` over arrays, continuing the state."""
-        zs = np.asarray(z, dtype=np.float64)
-        if zs.ndim != 1:
-            raise ValueError(f"z must be one-dimensional, not of shape {zs.shape}")
-        n = zs.shape[0]
-        dts = np.broadcast_to(np.asarray(dt, dtype=np.float64), (n,))
-        if n and not (np.all(dts > 0.0) and np.all(np.isfinite(dts))):
-            raise ValueError("dt must be finite and > 0 [s] on every revolution")
-        rs: list[Any] = [None] * n
-        if r is not None:
-            rs = np.broadcast_to(np.asarray(r, dtype=np.float64), (n,)).tolist()
-        vs: list[Any] = [True] * n
-        if valid is not None:
-            vs = np.broadcast_to(np.asarray(valid, dtype=bool), (n,)).tolist()
-        rows = [self._update(zi, di, ri, vi)
-                for zi, di, ri, vi in zip(zs.tolist(), dts.tolist(), rs, vs, strict=True)]
-        out = np.array(rows, dtype=np.float64).reshape(-1, 6)
-        return TrackerRun(value=out[:, 0], std=out[:, 1], measurement_std=out[:, 2],
-                          innovation=out[:, 3], gated=out[:, 4] != 0.0, step=out[:, 5] != 0.0)
 
     # -- internals -----------------------------------------------------------------------
     def _mean(self) -> float:

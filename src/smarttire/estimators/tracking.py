@@ -117,6 +117,7 @@ __all__ = [
     "GATED_RUN",
     "WARMUP_MEASUREMENTS",
     "KalmanTracker",
+    "TrackerBase",
     "TrackerRun",
     "TrackerSettings",
     "TrackerStep",
@@ -514,7 +515,91 @@ _STATE_KEYS = (
 )  # fmt: skip
 
 
-class KalmanTracker:
+class TrackerBase:
+    """What every tracker shares: the refusal and innovation statistics, and
+    :meth:`run` over arrays. A subclass gives ``_update(z, dt, r, valid)`` (one
+    revolution's value, std, measurement std, innovation, gated, step) and keeps
+    ``n_updates``, ``n_gated`` and the forgotten sums of refusals and of ``ν²/S``."""
+
+    n_updates: int
+    n_gated: int
+    _gate_sum: float
+    _gate_weight: float
+    _nis_sum: float
+    _nis_weight: float
+
+    def _update(self, z: float, dt: float, r: float | None,
+                valid: bool) -> tuple[float, float, float, float, bool, bool]:
+        raise NotImplementedError
+
+    @property
+    def gated_fraction(self) -> float:
+        """Fraction of the valid measurements refused since the start (0 before any)."""
+        n = self.n_updates + self.n_gated
+        return self.n_gated / n if n else 0.0
+
+    @property
+    def recent_gated_fraction(self) -> float:
+        """Fraction refused of about the last 100 valid measurements (NaN before any)."""
+        return self._gate_sum / self._gate_weight if self._gate_weight else _NAN
+
+    @property
+    def nis_mean(self) -> float:
+        """Mean ``ν²/S`` of about the last 100 accepted measurements (NaN before any).
+
+        About 1 when the model fits; well above 1 means the innovations are
+        larger than the filter expects (``q`` too small, or the noise changed
+        faster than the noise estimate follows).
+        """
+        return self._nis_sum / self._nis_weight if self._nis_weight else _NAN
+
+    def run(self, z: Any, dt: Any, r: Any = None, valid: Any = None) -> TrackerRun:
+        """:meth:`update` over arrays (one element per revolution), continuing the state.
+
+        Parameters
+        ----------
+        z : array_like
+            Measurements [unit], shape (n,).
+        dt : float or array_like
+            Revolution periods [s], scalar or shape (n,).
+        r : float, array_like or None
+            Measurement variances [unit²] (see :meth:`update`); NaN entries
+            make their revolutions invalid.
+        valid : array_like of bool or None
+            False for revolutions to predict over only (None: all valid).
+
+        Returns
+        -------
+        TrackerRun
+        """
+        zs = np.asarray(z, dtype=np.float64)
+        if zs.ndim != 1:
+            raise ValueError(f"z must be one-dimensional, not of shape {zs.shape}")
+        n = zs.shape[0]
+        dts = np.broadcast_to(np.asarray(dt, dtype=np.float64), (n,))
+        if n and not (np.all(dts > 0.0) and np.all(np.isfinite(dts))):
+            raise ValueError("dt must be finite and > 0 [s] on every revolution")
+        rs: list[Any] = [None] * n
+        if r is not None:
+            rs = np.broadcast_to(np.asarray(r, dtype=np.float64), (n,)).tolist()
+        vs: list[Any] = [True] * n
+        if valid is not None:
+            vs = np.broadcast_to(np.asarray(valid, dtype=bool), (n,)).tolist()
+        step = self._update
+        rows = [step(zi, di, ri, vi) for zi, di, ri, vi in zip(zs.tolist(), dts.tolist(), rs,
+                                                                 vs, strict=True)]
+        out = np.array(rows, dtype=np.float64).reshape(-1, 6)
+        return TrackerRun(
+            value=out[:, 0],
+            std=out[:, 1],
+            measurement_std=out[:, 2],
+            innovation=out[:, 3],
+            gated=out[:, 4] != 0.0,
+            step=out[:, 5] != 0.0,
+        )
+
+
+class KalmanTracker(TrackerBase):
     """Adaptive Kalman tracker of one quantity, one revolution at a time.
 
     See the module docstring for the model, the noise learning, the gate, the
@@ -734,27 +819,6 @@ class KalmanTracker:
             return _NAN
         return math.sqrt(_clip_variance(self._noise_factor * self._last_r))
 
-    @property
-    def gated_fraction(self) -> float:
-        """Fraction of the valid measurements refused since the start (0 before any)."""
-        n = self.n_updates + self.n_gated
-        return self.n_gated / n if n else 0.0
-
-    @property
-    def recent_gated_fraction(self) -> float:
-        """Fraction refused of about the last 100 valid measurements (NaN before any)."""
-        return self._gate_sum / self._gate_weight if self._gate_weight else _NAN
-
-    @property
-    def nis_mean(self) -> float:
-        """Mean ``ν²/S`` of about the last 100 accepted measurements (NaN before any).
-
-        About 1 when the model fits; well above 1 means the innovations are
-        larger than the filter expects (``q`` too small, or the noise changed
-        faster than the noise estimate follows).
-        """
-        return self._nis_sum / self._nis_weight if self._nis_weight else _NAN
-
     # ----------------------------------------------------------------- update
 
     def update(
@@ -782,51 +846,6 @@ class KalmanTracker:
         TrackerStep
         """
         return TrackerStep(*self._update(float(z), float(dt), r, bool(valid)))
-
-    def run(self, z: Any, dt: Any, r: Any = None, valid: Any = None) -> TrackerRun:
-        """:meth:`update` over arrays (one element per revolution), continuing the state.
-
-        Parameters
-        ----------
-        z : array_like
-            Measurements [unit], shape (n,).
-        dt : float or array_like
-            Revolution periods [s], scalar or shape (n,).
-        r : float, array_like or None
-            Measurement variances [unit²] (see :meth:`update`); NaN entries
-            make their revolutions invalid.
-        valid : array_like of bool or None
-            False for revolutions to predict over only (None: all valid).
-
-        Returns
-        -------
-        TrackerRun
-        """
-        zs = np.asarray(z, dtype=np.float64)
-        if zs.ndim != 1:
-            raise ValueError(f"z must be one-dimensional, not of shape {zs.shape}")
-        n = zs.shape[0]
-        dts = np.broadcast_to(np.asarray(dt, dtype=np.float64), (n,))
-        if n and not (np.all(dts > 0.0) and np.all(np.isfinite(dts))):
-            raise ValueError("dt must be finite and > 0 [s] on every revolution")
-        rs: list[Any] = [None] * n
-        if r is not None:
-            rs = np.broadcast_to(np.asarray(r, dtype=np.float64), (n,)).tolist()
-        vs: list[Any] = [True] * n
-        if valid is not None:
-            vs = np.broadcast_to(np.asarray(valid, dtype=bool), (n,)).tolist()
-        step = self._update
-        rows = [step(zi, di, ri, vi) for zi, di, ri, vi in zip(zs.tolist(), dts.tolist(), rs,
-                                                                 vs, strict=True)]
-        out = np.array(rows, dtype=np.float64).reshape(-1, 6)
-        return TrackerRun(
-            value=out[:, 0],
-            std=out[:, 1],
-            measurement_std=out[:, 2],
-            innovation=out[:, 3],
-            gated=out[:, 4] != 0.0,
-            step=out[:, 5] != 0.0,
-        )
 
     # --------------------------------------------------------------- internals
 
