@@ -538,7 +538,11 @@ def test_a_real_sigint_exits_130(stream_frames: np.ndarray, small_model_file: Pa
         proc.stdin.flush()
         assert proc.stdout.readline().startswith('{"revolution":0')  # it is running
         proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=60)
+        # Wait with stdin still open: closing it (as communicate does) could end
+        # the stream at end of input, status 0, before the signal is handled.
+        proc.wait(timeout=60)
+        assert proc.stderr is not None
+        err = proc.stderr.read()
     finally:
         if proc.poll() is None:
             proc.kill()
