@@ -529,9 +529,16 @@ def test_a_real_sigint_exits_130(stream_frames: np.ndarray, small_model_file: Pa
     import sys
 
     smarttire = Path(sys.executable).with_name("smarttire")
+    def default_sigint() -> None:
+        # A test run started in the background by a non-interactive shell (as a
+        # CI script may be) inherits SIGINT ignored, and Python then installs no
+        # handler for it: the child must start with the default disposition.
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+
     proc = subprocess.Popen([str(smarttire), "stream", "-m", str(small_model_file)],
                             stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, bufsize=1)
+                            stderr=subprocess.PIPE, text=True, bufsize=1,
+                            preexec_fn=default_sigint)
     try:
         assert proc.stdin is not None and proc.stdout is not None
         proc.stdin.write(_lines(stream_frames[:6000]))
