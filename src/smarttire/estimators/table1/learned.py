@@ -39,10 +39,11 @@ __all__ = ["FusedLoad", "FusedSlip", "RidgeLoad", "RidgeLoadTangential", "RidgeS
 SOURCE = "baseline: scikit-learn RidgeCV (Pedregosa et al. 2011, JMLR 12:2825)"
 
 
-def _lateral_rows(data: RevolutionData, fraction: float, stride: int) -> np.ndarray:
-    """The lateral acceleration around the patch, less its out-of-contact level,
+def _rows_over_omega2(data: RevolutionData, fraction: float, stride: int,
+                      channel: str = "acc_lateral") -> np.ndarray:
+    """``channel``'s acceleration around the patch, less its out-of-contact level,
     over ω² [m], every ``stride``-th point within ``fraction`` of a revolution."""
-    w = data.windows["acc_lateral"]
+    w = data.windows[channel]
     w = (w - outside_level(w, data.settings)[:, None]) / data.column("omega")[:, None] ** 2
     return np.asarray(w[:, region(data.settings, fraction)][:, ::stride])
 
@@ -115,8 +116,11 @@ class RidgeLoad(_Ridge, Estimator):
         self.stride = stride
         self.alphas = alphas
 
+    def _window(self, data: RevolutionData) -> np.ndarray:
+        return _shape_rows(data, self.region, self.stride, tangential=True)
+
     def _design(self, data: RevolutionData) -> np.ndarray:
-        w = _shape_rows(data, self.region, self.stride, tangential=True)
+        w = self._window(data)
         p = ((data.column("pressure") - P_REF) / P_SCALE)[:, None]
         v2 = (data.column("speed")[:, None] / 10.0) ** 2
         return np.concatenate([w, w * p, p, p * p, v2], axis=1)
@@ -148,14 +152,8 @@ class RidgeLoadTangential(RidgeLoad):
     summary = "RidgeCV on the resampled tangential acceleration alone (no radial axis)"
     inputs = ("acc_tangential", "pressure", "speed")
 
-    def _design(self, data: RevolutionData) -> np.ndarray:
-        tan = data.windows["acc_tangential"]
-        omega2 = data.column("omega")[:, None] ** 2
-        tan = (tan - outside_level(tan, data.settings)[:, None]) / omega2
-        w = tan[:, region(data.settings, self.region)][:, ::self.stride]
-        p = ((data.column("pressure") - P_REF) / P_SCALE)[:, None]
-        v2 = (data.column("speed")[:, None] / 10.0) ** 2
-        return np.concatenate([w, w * p, p, p * p, v2], axis=1)
+    def _window(self, data: RevolutionData) -> np.ndarray:
+        return _rows_over_omega2(data, self.region, self.stride, "acc_tangential")
 
 
 @register
@@ -190,7 +188,7 @@ class RidgeSlip(_Ridge, Estimator):
         self.alphas = alphas
 
     def _design(self, data: RevolutionData) -> np.ndarray:
-        return _lateral_rows(data, self.region, self.stride)
+        return _rows_over_omega2(data, self.region, self.stride)
 
     def _fit(self, data: RevolutionData, y: np.ndarray) -> None:
         self._fit_ridge(self._design(data), y)
@@ -287,7 +285,7 @@ class FusedSlip(_Ridge, Estimator):
         self.alphas = alphas
 
     def _design(self, data: RevolutionData) -> np.ndarray:
-        w = _lateral_rows(data, self.region, self.stride)
+        w = _rows_over_omega2(data, self.region, self.stride)
         lat = data.column("lateral_deflection")[:, None] * 1e3
         slope = data.column("lateral_slope")[:, None]
         return np.concatenate([lat, slope, w], axis=1)
