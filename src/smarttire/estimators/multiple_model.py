@@ -188,16 +188,7 @@ class MultipleModelTracker(TrackerBase):
     # -- state ---------------------------------------------------------------------------
     def get_state(self) -> dict[str, Any]:
         """JSON-ready state; :meth:`set_state` resumes bit for bit."""
-
-        def clean(x: Any) -> Any:
-            if isinstance(x, float) and not math.isfinite(x):
-                return None
-            if isinstance(x, (list, tuple)):
-                return [clean(v) for v in x]
-            return x
-
-        state = {key: clean(getattr(self, key if key.startswith("n_") else "_" + key))
-                 for key in _STATE_KEYS}
+        state = self._state(_STATE_KEYS)
         state["kind"] = "multiple_model"
         state["models"] = self._m
         return state

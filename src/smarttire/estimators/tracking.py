@@ -515,6 +515,15 @@ _STATE_KEYS = (
 )  # fmt: skip
 
 
+def _json_ready(x: Any) -> Any:
+    """``x`` with every non-finite float (in lists, too) as None."""
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    if isinstance(x, (list, tuple)):
+        return [_json_ready(v) for v in x]
+    return x
+
+
 class TrackerBase:
     """What every tracker shares: the refusal and innovation statistics, and
     :meth:`run` over arrays. A subclass gives ``_update(z, dt, r, valid)`` (one
@@ -531,6 +540,12 @@ class TrackerBase:
     def _update(self, z: float, dt: float, r: float | None,
                 valid: bool) -> tuple[float, float, float, float, bool, bool]:
         raise NotImplementedError
+
+    def _state(self, keys: tuple[str, ...]) -> dict[str, Any]:
+        """The attributes ``keys`` name (``n_…`` as named, the others with a
+        leading underscore), JSON-ready: a non-finite float becomes None."""
+        return {key: _json_ready(getattr(self, key if key.startswith("n_") else "_" + key))
+                for key in keys}
 
     @property
     def gated_fraction(self) -> float:
@@ -719,18 +734,7 @@ class KalmanTracker(TrackerBase):
         :meth:`set_state` on a tracker with the same settings resumes exactly:
         the results are bit for bit those of an uninterrupted run.
         """
-
-        def clean(x: Any) -> Any:
-            if isinstance(x, float) and not math.isfinite(x):
-                return None
-            if isinstance(x, (list, tuple)):
-                return [clean(v) for v in x]
-            return x
-
-        state = {}
-        for key in _STATE_KEYS:
-            value = getattr(self, key if key.startswith("n_") else "_" + key)
-            state[key] = clean(value)
+        state = self._state(_STATE_KEYS)
         state["rate"] = self._rate
         return state
 
