@@ -441,7 +441,7 @@ def metadata_from_text(text: str) -> dict[str, Any]:
         raise DataError(f"metadata is not valid JSON ({str(exc)[:80]})") from None
     if not isinstance(meta, dict):
         raise DataError("metadata must be a JSON object")
-    if _depth(meta) > MAX_METADATA_DEPTH:
+    if nesting_depth_of(meta) > MAX_METADATA_DEPTH:
         raise DataError(f"metadata is nested more than {MAX_METADATA_DEPTH} levels deep")
     check_metadata_header(meta)
     return meta
@@ -451,16 +451,17 @@ def metadata_from_text(text: str) -> dict[str, Any]:
 MAX_METADATA_DEPTH = 32
 
 
-def _depth(data: Any) -> int:
-    """Nesting depth of dicts and lists, without recursion."""
+def nesting_depth_of(data: Any, limit: int = MAX_METADATA_DEPTH) -> int:
+    """Nesting depth of mappings and lists (iterative: a 5000-deep table is no
+    recursion), counted no further than one level past ``limit``."""
     deepest, todo = 0, [(data, 1)]
     while todo:
         node, level = todo.pop()
-        if isinstance(node, dict | list):
+        if isinstance(node, Mapping | list):
             deepest = max(deepest, level)
-            if deepest > MAX_METADATA_DEPTH:
+            if deepest > limit:
                 break
-            todo.extend((v, level + 1) for v in (node.values() if isinstance(node, dict)
+            todo.extend((v, level + 1) for v in (node.values() if isinstance(node, Mapping)
                                                   else node))
     return deepest
 

@@ -88,7 +88,7 @@ from pathlib import Path
 from typing import Any
 
 from smarttire.errors import DataError
-from smarttire.recording import CHANNEL_UNITS, CONSTANT_CHANNELS
+from smarttire.recording import CHANNEL_UNITS, CONSTANT_CHANNELS, nesting_depth_of
 
 __all__ = [
     "ChannelMap",
@@ -177,7 +177,7 @@ class ChannelMap:
             On an unknown key (a typo is never ignored), a value of the wrong
             type, or a unit pint does not know.
         """
-        if _depth(data) > MAX_DEPTH:
+        if nesting_depth_of(data, MAX_DEPTH) > MAX_DEPTH:
             raise DataError(f"the channel map is nested more than {MAX_DEPTH} levels deep")
         _check_keys(data, _TOP_KEYS, "the channel map")
         channels: dict[str, ChannelSpec] = {}
@@ -375,20 +375,6 @@ _REPR.maxlevel, _REPR.maxstring, _REPR.maxother, _REPR.maxdict, _REPR.maxlist = 
 
 def _short(value: Any) -> str:
     return _REPR.repr(value)
-
-
-def _depth(data: Any) -> int:
-    """Nesting depth of tables and arrays (iterative: a 5000-deep table is no recursion)."""
-    deepest, todo = 0, [(data, 1)]
-    while todo:
-        node, level = todo.pop()
-        if isinstance(node, Mapping | list):
-            deepest = max(deepest, level)
-            if deepest > MAX_DEPTH:
-                break
-            todo.extend((v, level + 1) for v in (node.values() if isinstance(node, Mapping)
-                                                  else node))
-    return deepest
 
 
 def _check_name(name: Any, where: str) -> None:
