@@ -6,7 +6,11 @@ click's :class:`~click.testing.CliRunner`, and classifies the outcome:
 
 - ``ok`` (exit 0), ``refused`` (exit 1 or 2 with a message): both fine;
 - ``traceback``: an exception escaped the command (anything but its exit);
-- ``hang``: the case ran over :data:`HANG_SECONDS` (stopped by an alarm);
+- ``hang``: under ``make fuzz`` (``FUZZ_CASES`` set), the case ran over
+  :data:`HANG_SECONDS` (stopped by an alarm). In ``make test`` the few cases
+  are not timed: a busy machine is no hang. The alarm is then only a guard,
+  at :data:`GUARD_SECONDS`, so that a case that never ends fails the suite
+  instead of stalling it;
 - ``rss``: the process's peak resident memory passed :data:`RSS_LIMIT` during it.
 
 The counts are kept in :data:`COUNTS` for the session's report.
@@ -15,6 +19,7 @@ The counts are kept in :data:`COUNTS` for the session's report.
 from __future__ import annotations
 
 import json
+import os
 import random
 import resource
 import signal
@@ -29,8 +34,15 @@ from click.testing import CliRunner, Result
 
 from smarttire.cli import main
 
-#: A case running longer than this [s] is a hang.
+#: A case running longer than this [s] is a hang, in the counted fuzz run.
 HANG_SECONDS = 10
+#: In the test suite, a case that runs longer than this [s] never ends.
+GUARD_SECONDS = 600
+
+
+def _limit() -> int:
+    """The alarm of one case [s]: the hang limit under ``make fuzz``, else the guard."""
+    return HANG_SECONDS if os.environ.get("FUZZ_CASES") else GUARD_SECONDS
 #: Peak resident memory [bytes] above which a case is counted.
 RSS_LIMIT = 1 << 30
 #: Outcome → number of cases, for the whole session.
@@ -65,17 +77,18 @@ def _peak_rss() -> int:
 def run_case(entry: str, args: list[str], stdin: bytes | str | None = None,
              what: str = "") -> str:
     """Run ``smarttire ARGS`` once and count its outcome (see the module docstring)."""
+    limit = _limit()
     start = time.perf_counter()
     before = _peak_rss()
     try:
-        with _alarm(HANG_SECONDS):
+        with _alarm(limit):
             result: Result = CliRunner().invoke(main, args, input=stdin)
     except Hang:
-        outcome, message = "hang", f"over {HANG_SECONDS} s"
+        outcome, message = "hang", f"over {limit} s"
     else:
         exc = result.exception
         if isinstance(exc, Hang):
-            outcome, message = "hang", f"over {HANG_SECONDS} s"
+            outcome, message = "hang", f"over {limit} s"
         elif exc is not None and not isinstance(exc, SystemExit):
             outcome, message = "traceback", f"{type(exc).__name__}: {exc}"[:300]
         elif result.exit_code == 0:
@@ -86,7 +99,7 @@ def run_case(entry: str, args: list[str], stdin: bytes | str | None = None,
             outcome, message = "traceback", result.output[-300:]
     if outcome in ("ok", "refused") and _peak_rss() > RSS_LIMIT >= before:
         outcome, message = "rss", f"peak RSS {_peak_rss() / 2**20:.0f} MB"
-    if outcome in ("ok", "refused") and time.perf_counter() - start > HANG_SECONDS:
+    if outcome in ("ok", "refused") and time.perf_counter() - start > limit:
         outcome, message = "hang", f"{time.perf_counter() - start:.1f} s"
     COUNTS[outcome] += 1
     COUNTS["cases"] += 1

@@ -9,7 +9,7 @@ writes). It also runs ``smarttire estimate ... -o table.parquet`` the same
 way every fourth trial. Hidden temporary files left by a SIGKILL are counted
 and must be gone after the next write into the folder.
 
-Run: ``.venv/bin/python tests/fuzz/interrupt_trials.py [--trials 200]``
+Run: ``.venv/bin/python benchmarks/interrupt_trials.py [--trials 200]``
 (a measurement, not part of ``make test``: it takes minutes).
 """
 
