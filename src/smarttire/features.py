@@ -58,6 +58,7 @@ __all__ = [
     "faulty_revolutions",
     "feature_columns",
     "front_end",
+    "has_flag",
     "period_flags",
     "profiles",
     "sample_index",
@@ -805,9 +806,13 @@ WINDOW_CHANNELS = (
 )
 
 
-def _has_flag(flags: Any, names: tuple[str, ...]) -> np.ndarray:
+def has_flag(flags: Any, names: tuple[str, ...]) -> np.ndarray:
     """True per revolution whose comma-separated ``flags`` hold one of ``names``
-    (``nan`` matches ``nan_radial``: a flag name is matched up to its axis)."""
+    (``nan`` matches ``nan_radial``: a flag name is matched up to its axis).
+
+    >>> has_flag(["", "spike_radial", "gap,out_of_range"], ("spike",)).tolist()
+    [False, True, False]
+    """
     out = np.zeros(len(flags), dtype=bool)
     for k, text in enumerate(flags):
         if text:
@@ -827,7 +832,7 @@ def sound_revolutions(flags: Any) -> np.ndarray:
     >>> sound_revolutions(["", "spike_radial", "gap", "no_edges,nan_lateral"]).tolist()
     [True, True, False, False]
     """
-    return ~_has_flag(flags, UNSOUND_FLAGS)
+    return ~has_flag(flags, UNSOUND_FLAGS)
 
 
 def faulty_revolutions(flags: Any) -> np.ndarray:
@@ -838,7 +843,7 @@ def faulty_revolutions(flags: Any) -> np.ndarray:
     >>> faulty_revolutions(["", "spike_radial", "out_of_range"]).tolist()
     [False, True, False]
     """
-    return _has_flag(flags, FAULT_FLAGS)
+    return has_flag(flags, FAULT_FLAGS)
 
 
 @dataclass(frozen=True)

@@ -44,7 +44,13 @@ from smarttire.estimators.base import Estimator, Measurement
 from smarttire.estimators.model import CalibratedModel
 from smarttire.estimators.multiple_model import MultipleModelTracker, make_tracker
 from smarttire.estimators.tracking import KalmanTracker
-from smarttire.features import FLAG_SPIKE, WINDOW_CHANNELS, RevolutionData, sound_revolutions
+from smarttire.features import (
+    FLAG_SPIKE,
+    WINDOW_CHANNELS,
+    RevolutionData,
+    has_flag,
+    sound_revolutions,
+)
 
 __all__ = ["ESTIMATE_COLUMNS", "EXTRA_COLUMNS", "ModelRunner"]
 
@@ -335,7 +341,7 @@ class ModelRunner:
         # updates no tracker. A NaN or saturated axis withholds only the
         # measurements that read it (their features are NaN): the others stand.
         sound = sound_revolutions(flags)
-        valid = sound & ~_spiked(flags)
+        valid = sound & ~has_flag(flags, (FLAG_SPIKE,))
         if model.rolling_circumference:
             out["speed_from_period"] = model.rolling_circumference / period
 
@@ -434,19 +440,13 @@ class ModelRunner:
         sxx, sxy, e_prev = self._corr
         rho = CORRELATION_FORGETTING
         for k in range(n):
+            t_now = tread_tracker.value
+            if t_now != t_now:
+                t_now = tread_init
             b = lb[k]
-            if b != 0.0:
-                t_prev = tread_tracker.value
-                if t_prev != t_prev:
-                    t_prev = tread_init
-                z = la[k] + b * t_prev
-            else:
-                z = la[k]
+            z = la[k] + b * t_now if b != 0.0 else la[k]
             r = lr[k] if lr[k] == lr[k] and lr[k] > 0 else None
             if fbs and ok[k]:
-                t_now = tread_tracker.value
-                if t_now != t_now:
-                    t_now = tread_init
                 z_chosen = z
                 for _, fa, fslope, cv_extra, st in fbs:
                     zf = fa[k] + fslope[k] * t_now if fslope[k] != 0.0 else fa[k]
