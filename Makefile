@@ -26,14 +26,14 @@ demo: $(STAMP)
 	$(BIN)/smarttire demo $(DEMO_DIR)
 
 test: $(STAMP) browser
-	$(BIN)/ruff check src tests $(wildcard benchmarks)
+	$(BIN)/ruff check src tests $(wildcard benchmarks) examples
 	$(BIN)/mypy
 	$(BIN)/python -m pytest
 	$(DOCS_BUILD)
 
 # Everything but the tests marked slow (over about 5 s: the demo's), for a quick look.
 test-fast: $(STAMP)
-	$(BIN)/ruff check src tests $(wildcard benchmarks)
+	$(BIN)/ruff check src tests $(wildcard benchmarks) examples
 	$(BIN)/python -m pytest -m "not slow"
 
 # The browser test (tests/test_report_browser.py) opens the HTML report in Debian's

@@ -30,6 +30,7 @@ extensions = [
     "sphinx.ext.autodoc",
     "sphinx.ext.autosummary",
     "numpydoc",
+    "sphinx_gallery.gen_gallery",
     "smarttire_docs",
 ]
 
@@ -54,6 +55,25 @@ numpydoc_show_class_members = False
 numpydoc_class_members_toctree = False
 numpydoc_xref_param_type = False
 numpydoc_validation_checks: set[str] = set()
+
+# -- sphinx-gallery ---------------------------------------------------------------
+# The scripts in examples/gallery run at every build (on the sample data, a few
+# seconds each), so an example that breaks fails `make test`. The figures go
+# into the page; nothing is downloaded.
+sphinx_gallery_conf = {
+    "examples_dirs": str(HERE.parent / "examples" / "gallery"),
+    "gallery_dirs": "gallery",
+    "filename_pattern": r"/plot_",
+    "abort_on_example_error": True,
+    "only_warn_on_example_error": False,
+    "download_all_examples": False,
+    "show_signature": False,
+    "remove_config_comments": True,
+    "matplotlib_animations": False,
+    "image_scrapers": ("matplotlib",),
+    "reset_modules": ("matplotlib",),
+    "plot_gallery": "True",
+}
 
 # -- HTML -------------------------------------------------------------------------
 html_theme = "furo"

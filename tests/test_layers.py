@@ -25,7 +25,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("estimators",),  # the methods, the tracker, the runner, selection, the model file
     ("streaming",),  # the same runner fed in blocks
     ("packet", "pipeline"),  # the sensor-side split; calibrate / estimate / evaluate
-    ("compare", "batch", "report"),
+    ("compare", "batch", "report", "sample_data"),  # sample_data: the examples' data
     ("demo", "compare_cli"),
     ("cli",),  # parses and prints
 )

@@ -355,13 +355,15 @@ def calibrate(
 
     Examples
     --------
-    >>> from smarttire.simulate import campaign_design, simulate_condition
-    >>> design = campaign_design("quick")
-    >>> recs = [simulate_condition(**row, duration=1.0, seed=i)
-    ...         for i, row in enumerate(design.to_dict("records"))]   # doctest: +SKIP
-    >>> model = calibrate(recs)   # doctest: +SKIP
-    >>> sorted(model.chosen)   # doctest: +SKIP
+    A small simulated campaign (15 conditions, :mod:`smarttire.sample_data`);
+    a real one is a folder of recordings, ``calibrate(["campaign/"])``.
+
+    >>> from smarttire import sample_data
+    >>> model = calibrate(sample_data.campaign())
+    >>> sorted(model.chosen)
     ['load', 'load_contact_length', 'slip_angle', 'tread_depth']
+    >>> model.chosen["load"] in model.methods
+    True
     """
     features = features or FeatureSettings()
     window = window or WindowSettings()
@@ -730,6 +732,17 @@ def estimate(
     MissingInputError
         If the recording has no pressure (column or constant): the load
         methods need it; or if ``method`` is not in the model.
+
+    Examples
+    --------
+    >>> from smarttire import sample_data
+    >>> result = estimate(sample_data.drive(), sample_data.model())
+    >>> table = result.table
+    >>> {"time", "load", "load_std", "slip_angle", "flags"} <= set(table.columns)
+    True
+    >>> error = abs(table["load"] / 5000.0 - 1.0)   # the drive's load is 5 kN
+    >>> bool(error.median() < 0.03)
+    True
     """
     if not recording.has("pressure"):
         raise MissingInputError(
@@ -832,6 +845,21 @@ def estimate_chunked(
         If the recording has no pressure (column or constant).
     DataError
         If the file cannot be read (naming it).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import smarttire
+    >>> from smarttire import sample_data
+    >>> folder = tempfile.TemporaryDirectory()
+    >>> path = Path(folder.name) / "drive.parquet"
+    >>> _ = smarttire.write(sample_data.drive(), path)
+    >>> table = estimate_chunked(path, sample_data.model(), block_samples=4096)
+    >>> whole = estimate(smarttire.read(path), sample_data.model()).table
+    >>> len(table) == len(whole), bool(np.allclose(table["load"], whole["load"]))
+    (True, True)
+    >>> folder.cleanup()
     """
     return estimate_chunked_result(path, model, block_samples, channels, method=method).table
 
@@ -1084,6 +1112,15 @@ def evaluate(recording: Recording, model: CalibratedModel,
 
     Quantities without a label in the recording are left out of the summary;
     ``method`` as in :func:`estimate`.
+
+    Examples
+    --------
+    >>> from smarttire import sample_data
+    >>> ev = evaluate(sample_data.drive(), sample_data.model())
+    >>> sorted(ev.summary)[:3]
+    ['load', 'load_contact_length', 'load_revolution']
+    >>> bool(ev.summary["load"]["error_mean"] < 5.0)   # mean |error| [%] against the labels
+    True
     """
     result = estimate(recording, model, method)
     table = result.table

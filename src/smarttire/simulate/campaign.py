@@ -57,6 +57,12 @@ def campaign_design(design: str = "default", seed: int = 0) -> pd.DataFrame:
         Columns ``condition`` (index, from 0), ``load`` [N], ``pressure``
         [kPa], ``tread_depth`` [mm], ``slip_angle`` [deg], ``speed`` [m/s],
         ``n_revolutions``, ``seed``, ``name``.
+
+    Examples
+    --------
+    >>> design = campaign_design("small")
+    >>> len(design), sorted(set(design["pressure"]))
+    (15, [200.0, 220.0, 241.0])
     """
     if design == "default":
         loads = np.linspace(3600.0, 6700.0, 5)
@@ -127,6 +133,15 @@ def write_campaign(
     -------
     list of pathlib.Path
         The recordings written, in condition order (``campaign.csv`` lists them).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> folder = tempfile.TemporaryDirectory()
+    >>> paths = write_campaign(folder.name, design="small", sample_rate=5000.0, progress=False)
+    >>> len(paths), paths[0].suffix, (Path(folder.name) / "campaign.csv").is_file()
+    (15, '.parquet', True)
+    >>> folder.cleanup()
     """
     from tqdm import tqdm
 

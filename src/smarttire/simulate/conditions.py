@@ -76,6 +76,18 @@ def simulate_condition(
         ``speed`` columns, and ``load_dynamic`` (the same as ``load`` on a
         smooth rig); ``tire``, ``sensor``, ``scenario`` ("condition") and
         ``seed`` in the metadata.
+
+    Examples
+    --------
+    Ten revolutions at 5 kN, 220 kPa and 60 km/h, 2° of slip:
+
+    >>> rec = simulate_condition(5000.0, 220.0, slip_angle=2.0, speed=60 / 3.6,
+    ...                          n_revolutions=10, sample_rate=5000.0)
+    >>> float(rec["load"][0]), float(rec["slip_angle"][0])
+    (5000.0, 2.0)
+    >>> peak_g = float(rec["acc_radial"].max()) / 9.81   # the patch edges' radial peaks
+    >>> bool(peak_g > 100.0)
+    True
     """
     if load <= 0 or pressure <= 0 or speed <= 0 or n_revolutions < 1 or sample_rate <= 0:
         raise ValueError("load, pressure, speed, n_revolutions and sample_rate must be positive")
