@@ -74,6 +74,7 @@ METRICS = (
     ("coverage_2sigma", "σ coverage, |error| ≤ 2·load_std (95 % if honest)", "-"),
     ("slip_rms", "slip angle error, RMS", "deg"),
     ("slip_max", "slip angle error, max", "deg"),
+    ("slip_rms_no_camber", "slip angle error, RMS, the drive's camber not given", "deg"),
     ("tread_rms", "tread depth error, RMS", "mm"),
     ("flagged", "revolutions flagged", "-"),
     ("gated", "revolutions refused by the load gate", "-"),
@@ -266,8 +267,21 @@ def method_metrics(model: Any, name: str, rec: Any) -> dict[str, Any]:
     return out
 
 
+def _slip_rms_without_camber(rec: Any, model: Any) -> float:
+    """Slip angle RMS error [deg] of ``rec`` when it does not give its camber."""
+    from smarttire.pipeline import evaluate
+    from smarttire.recording import Recording
+
+    if rec.constant("camber") is None or not model.camber:
+        return math.nan
+    meta = {k: v for k, v in rec.metadata.items() if k != "camber"}
+    bare = Recording({n: rec[n] for n in rec.channel_names}, rec.sample_rate, meta)
+    return drive_metrics(evaluate(bare, model), bare)["slip_rms"]
+
+
 def run_world(seed: int, quick: bool, load_walk: float | None = None,
-              bandwidths: tuple[float, ...] | None = None) -> dict[str, Any]:
+              bandwidths: tuple[float, ...] | None = None,
+              rig_cambers: tuple[float, ...] = ()) -> dict[str, Any]:
     """Write, calibrate and evaluate one world; never raises."""
     import warnings
 
@@ -283,7 +297,7 @@ def run_world(seed: int, quick: bool, load_walk: float | None = None,
         with tempfile.TemporaryDirectory(prefix=f"world{seed}-") as tmp, \
                 warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            paths = write_world(tmp, seed, quick=quick, world=world)
+            paths = write_world(tmp, seed, quick=quick, world=world, rig_cambers=rig_cambers)
             t_write = time.perf_counter() - t0
             model = calibrate([paths["campaign"]], **(
                 {} if load_walk is None else {"load_walk": load_walk}),
@@ -296,6 +310,7 @@ def run_world(seed: int, quick: bool, load_walk: float | None = None,
                 try:
                     metrics = drive_metrics(evaluate(rec, model), rec)
                     metrics.update(method_metrics(model, name, rec))
+                    metrics["slip_rms_no_camber"] = _slip_rms_without_camber(rec, model)
                     drives.append({"seed": seed, "scenario": name, **metrics})
                 except Exception as exc:
                     drives.append({"seed": seed, "scenario": name, "error": repr(exc)})
@@ -312,7 +327,8 @@ def run_world(seed: int, quick: bool, load_walk: float | None = None,
 
     for name in ("load_error", "load_error_table", "load_error_table_p95",
                  "load_revolution_error", "load_revolution_vs_static", "coverage_1sigma",
-                 "coverage_2sigma", "slip_rms", "tread_rms", "flagged", "gated"):
+                 "coverage_2sigma", "slip_rms", "slip_rms_no_camber", "tread_rms", "flagged",
+                 "gated"):
         row[name] = agg(name, "mean")
     for name in ("load_chosen_error", "load_paper_error", "load_best_error", "load_cv_error",
                  "slip_angle_chosen_error", "slip_angle_paper_error",
@@ -520,6 +536,11 @@ def main(argv: list[str] | None = None) -> int:
                         help="the multiple-model load tracker's random walks, comma-separated "
                              "[fractions of the load per √s] (default: the pipeline's "
                              "LOAD_BANDWIDTHS); '' for the single random walk --load-walk")
+    parser.add_argument("--rig-cambers", default="",
+                        help="cambers [deg] of conditions added to each world's rig campaign, "
+                             "comma-separated (default none: a rig that does not tilt the "
+                             "wheel); the slip angle then loses camber's share where a drive "
+                             "gives its camber")
     args = parser.parse_args(argv)
     n = args.n if args.n is not None else (5 if args.quick else 30)
     seeds = list(range(args.first_seed, args.first_seed + n))
@@ -534,8 +555,9 @@ def main(argv: list[str] | None = None) -> int:
             tqdm(total=n, disable=not show, desc="worlds", unit="world") as bar:
         bandwidths = None if args.bandwidths is None else tuple(
             float(b) for b in args.bandwidths.split(",") if b.strip())
-        futures = [pool.submit(run_world, s, args.quick, args.load_walk, bandwidths)
-                   for s in seeds]
+        rig_cambers = tuple(float(c) for c in args.rig_cambers.split(",") if c.strip())
+        futures = [pool.submit(run_world, s, args.quick, args.load_walk, bandwidths,
+                               rig_cambers) for s in seeds]
         for fut in as_completed(futures):
             results.append(fut.result())
             bar.update()
@@ -552,7 +574,9 @@ def main(argv: list[str] | None = None) -> int:
     lines = [f"# Accuracy over {n} randomized worlds", "",
              f"Seeds {seeds[0]}–{seeds[-1]}, {'quick' if args.quick else 'full'} campaigns "
              f"and drives, {args.jobs} processes: {wall:.0f} s wall time, "
-             f"{worlds['seconds'].median():.1f} s per world (median, one process).", ""]
+             f"{worlds['seconds'].median():.1f} s per world (median, one process)"
+             + (f"; rig campaigns with camber conditions at {args.rig_cambers} deg"
+                if args.rig_cambers.strip() else "; rig campaigns at zero camber") + ".", ""]
     failed = worlds[worlds.get("error", pd.Series(index=worlds.index, dtype=object)).notna()]
     if len(failed):
         lines += [f"{len(failed)} world(s) failed: "

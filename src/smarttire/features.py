@@ -68,7 +68,7 @@ __all__ = [
 
 #: Channels averaged over each revolution and carried into the table.
 CARRIED_CHANNELS = (
-    "pressure", "load", "load_dynamic", "slip_angle", "tread_depth", "temperature",
+    "pressure", "load", "load_dynamic", "slip_angle", "tread_depth", "temperature", "camber",
 )
 
 #: Flags, in the order they are written. NaN and saturation carry the axis

@@ -31,7 +31,7 @@ import pandas as pd
 
 from smarttire.constants import G
 from smarttire.errors import DataError, MissingInputError
-from smarttire.estimators import base
+from smarttire.estimators import base, camber
 from smarttire.estimators.model import OUTPUTS, CalibratedModel, TrackingSettings
 from smarttire.estimators.runner import (
     ESTIMATE_COLUMNS,
@@ -371,8 +371,11 @@ def calibrate(
     if data is None:
         data = campaign_data(campaign, features, window, progress, channels)
     rd = data.data
+    # A campaign with camber conditions: the slip angle methods fit and are
+    # scored at zero camber; camber's share is measured on the rest below.
+    rd_fit = camber.hide_cambered_slip(rd)
     wants_load = any(base.get(n).quantity == "load" for n in names)
-    fitted, skipped = fit_methods(rd, names, params)
+    fitted, skipped = fit_methods(rd_fit, names, params)
     if require_load and wants_load and not any(e.quantity == "load" for e in fitted.values()):
         missing = [n for n in ("load", "pressure") if not rd.has(n)]
         raise MissingInputError(
@@ -396,7 +399,7 @@ def calibrate(
         ),
         initial_tread_depth=float(np.mean(tread_range)) if tread_range else None,
     )
-    selection = cross_validate(rd, list(fitted), tracking, params)
+    selection = cross_validate(rd_fit, list(fitted), tracking, params)
     chosen: dict[str, str] = {}
     for output, quantity in OUTPUTS.items():
         if output == "load_contact_length":
@@ -439,7 +442,7 @@ def calibrate(
         "n_clean_revolutions": int(np.sum(np.array(rd.flags()) == "")),
         "range": {
             name: rng
-            for name in ("load", "pressure", "tread_depth", "slip_angle", "speed")
+            for name in ("load", "pressure", "tread_depth", "slip_angle", "speed", "camber")
             if (rng := _range(rd, name)) is not None
         },
         "files": [os.path.basename(f) for f in data.files],
@@ -459,6 +462,7 @@ def calibrate(
         campaign=campaign_info,
         selection=scores,
         skipped={**skipped, **failures},
+        camber=camber.fit_camber_terms(fitted, rd),
     )
 
 
@@ -541,7 +545,8 @@ def world_warnings(recording: Recording, model: CalibratedModel,
                    data: RevolutionData) -> list[str]:
     """Where the drive differs from what the model was calibrated on (one line each)."""
     ranges = {name: _finite_range(data.column(name)) for name in ("pressure", "speed")}
-    return world_lines(recording.sample_rate, recording.metadata, model, ranges)
+    return world_lines(recording.sample_rate, recording.metadata, model, ranges,
+                       has_camber=recording.has("camber"))
 
 
 def _finite_range(values: np.ndarray) -> tuple[float, float] | None:
@@ -550,10 +555,13 @@ def _finite_range(values: np.ndarray) -> tuple[float, float] | None:
 
 
 def world_lines(sample_rate: float, metadata: Mapping[str, Any], model: CalibratedModel,
-                ranges: Mapping[str, tuple[float, float] | None]) -> list[str]:
-    """:func:`world_warnings` from the drive's sample rate [Hz], metadata and the
-    range (min, max) of its revolutions' ``pressure`` [kPa] and ``speed`` [m/s]."""
+                ranges: Mapping[str, tuple[float, float] | None], *,
+                has_camber: bool = False) -> list[str]:
+    """:func:`world_warnings` from the drive's sample rate [Hz], metadata, the
+    range (min, max) of its revolutions' ``pressure`` [kPa] and ``speed`` [m/s],
+    and whether it gives its camber (a column or a metadata constant)."""
     out: list[str] = []
+    out += _camber_lines(metadata, model, has_camber)
     campaign = model.campaign
     tire = campaign.get("tire") or {}
     drive_tire = metadata.get("tire") or {}
@@ -582,9 +590,28 @@ def world_lines(sample_rate: float, metadata: Mapping[str, Any], model: Calibrat
     return out
 
 
+def _camber_lines(metadata: Mapping[str, Any], model: CalibratedModel,
+                  has_camber: bool) -> list[str]:
+    """What the slip angle makes of the drive's camber, when it matters."""
+    slip = model.chosen.get("slip_angle")
+    if slip is None:
+        return []
+    term = model.camber.get(slip)
+    declared = metadata.get("camber")
+    if term is None and isinstance(declared, int | float) and abs(declared) > camber.TOLERANCE:
+        return [f"the drive's camber is {declared:g} deg and the campaign had none: the "
+                "slip angle carries camber's share (a rig campaign with camber conditions "
+                "measures it, and estimate then takes it out)"]
+    if term is not None and not has_camber:
+        return [f"the model takes camber's share out of the slip angle "
+                f"({term['per_degree']:.3g} deg per deg), but this drive gives no camber: "
+                "none is taken out (give it as a 'camber' column or metadata constant [deg])"]
+    return []
+
+
 #: Channels :func:`estimate` reads from a recording besides the required ones:
 #: the acceleration axes, and the inputs (the labels are not read).
-ESTIMATE_INPUT_CHANNELS = (*WINDOW_CHANNELS, "pressure", "speed", "temperature")
+ESTIMATE_INPUT_CHANNELS = (*WINDOW_CHANNELS, "pressure", "speed", "temperature", "camber")
 
 
 def estimate_channels(model: CalibratedModel, method: str | None = None) -> tuple[str, ...]:
@@ -937,6 +964,7 @@ def estimate_chunked_result(
             str(path),
         )
     lateral = first.acc_lateral is not None
+    has_camber = first.has("camber")
     told = notices(first.history)  # what the reader assumed (an inferred rate, say)
     stream = StreamingEstimator(streamed, first.sample_rate, first.metadata, lateral)
     sample_rate, metadata = first.sample_rate, first.metadata
@@ -955,7 +983,8 @@ def estimate_chunked_result(
     warnings = told + runner.warnings(lateral) + stream.input_warnings()
     if summary.n_revolutions == 0:
         warnings.insert(0, NO_REVOLUTION)
-    warnings += world_lines(sample_rate, metadata, model, summary.ranges)
+    warnings += world_lines(sample_rate, metadata, model, summary.ranges,
+                            has_camber=has_camber)
     flag_note = flag_line(summary.flag_counts, summary.n_revolutions, metadata,
                           lambda: peak if peak > 0 else np.nan)
     if flag_note is not None:

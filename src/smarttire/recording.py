@@ -42,6 +42,7 @@ CHANNEL_UNITS: dict[str, str] = {
     "slip_angle": "deg",
     "tread_depth": "mm",
     "temperature": "degC",
+    "camber": "deg",
 }
 
 #: Channels every recording must have.
@@ -56,6 +57,7 @@ CONSTANT_CHANNELS: tuple[str, ...] = (
     "slip_angle",
     "tread_depth",
     "temperature",
+    "camber",
 )
 #: Label channels: the truth used for calibration and evaluation.
 LABEL_CHANNELS: tuple[str, ...] = ("load", "load_dynamic", "slip_angle", "tread_depth")

@@ -15,7 +15,9 @@ Model file (JSON, ``"format": "smarttire-model"``, ``"version": 2``):
   it was chosen;
 - ``skipped``: methods the campaign could not support, and why;
 - ``campaign``: what the model saw (recordings, revolutions, ranges, tyre,
-  sensor, sample rate); ``rolling_circumference`` [m].
+  sensor, sample rate); ``rolling_circumference`` [m];
+- ``camber`` (optional): per slip angle method, camber's share of its
+  reading, from a campaign with camber conditions.
 
 Loading validates it against one schema (:mod:`smarttire.estimators.schema`:
 types, finite numbers in stated ranges, no unknown key, each method's fitted
@@ -134,6 +136,11 @@ class CalibratedModel:
         [%], slip angle [deg], tread depth [mm]), ``n_folds``, ``chosen``.
     skipped : dict of str to str
         Methods not fitted, and why.
+    camber : dict of str to dict
+        Per slip angle method, camber's share of its reading, measured on a
+        campaign with camber conditions (:mod:`smarttire.estimators.camber`):
+        ``per_degree`` [deg/deg], ``std``, ``range`` [deg], ``n``. Empty when
+        the campaign did not vary camber.
     """
 
     methods: dict[str, Estimator] = field(default_factory=dict)
@@ -145,6 +152,7 @@ class CalibratedModel:
     campaign: dict[str, Any] = field(default_factory=dict)
     selection: dict[str, dict[str, Any]] = field(default_factory=dict)
     skipped: dict[str, str] = field(default_factory=dict)
+    camber: dict[str, dict[str, Any]] = field(default_factory=dict)
 
     # -- the chosen methods ------------------------------------------------------------
     def method(self, output: str) -> Estimator | None:
@@ -201,6 +209,7 @@ class CalibratedModel:
             "selection": base._json_ready(self.selection),
             "skipped": dict(self.skipped),
             "campaign": base._json_ready(self.campaign),
+            "camber": base._json_ready(self.camber),
         }
 
     @classmethod
@@ -247,9 +256,12 @@ class CalibratedModel:
                 raise ModelFileError(
                     f"'chosen.{output}' is {name!r}, a {methods[name].quantity} method"
                 )
-        for key in ("selection", "skipped", "campaign"):
+        for key in ("selection", "skipped", "campaign", "camber"):
             if not isinstance(data.get(key, {}), dict):
                 raise ModelFileError(f"'{key}' must be an object")
+        for name in data.get("camber", {}):
+            if name not in methods or methods[name].quantity != "slip_angle":
+                raise ModelFileError(f"'camber.{name}': not a fitted slip angle method")
         return cls(
             methods=methods,
             chosen={str(k): str(v) for k, v in chosen.items()},
@@ -260,6 +272,7 @@ class CalibratedModel:
             campaign=dict(data.get("campaign", {})),
             selection=dict(data.get("selection", {})),
             skipped={str(k): str(v) for k, v in dict(data.get("skipped", {})).items()},
+            camber={str(k): dict(v) for k, v in dict(data.get("camber", {})).items()},
         )
 
     def save(self, path: str | os.PathLike[str]) -> Path:

@@ -25,7 +25,9 @@ revolutions (a whole recording, or the few a stream has just completed) from
    cross-validated bias), ``load_revolution`` the revolution's own
    measurement, dynamic load from the road included, with
    ``load_revolution_std``; ``slip_angle`` is per revolution (a slip angle
-   moves as fast as the driver steers), with ``slip_angle_std``.
+   moves as fast as the driver steers), with ``slip_angle_std``, less
+   camber's share where the campaign measured it and the drive gives its
+   camber (:mod:`smarttire.estimators.camber`).
 
 Its state is the trackers', JSON-ready, so a batch (all revolutions at once)
 and a stream (a few at a time) run this same code and give the same numbers.
@@ -41,6 +43,7 @@ import numpy as np
 
 from smarttire.errors import MissingInputError
 from smarttire.estimators.base import Estimator, Measurement
+from smarttire.estimators.camber import correction as camber_correction
 from smarttire.estimators.model import CalibratedModel
 from smarttire.estimators.multiple_model import MultipleModelTracker, make_tracker
 from smarttire.estimators.tracking import KalmanTracker
@@ -364,6 +367,12 @@ class ModelRunner:
             if slip_m is not None:
                 out["slip_angle"] = slip_m.value
                 out["slip_angle_std"] = slip_m.std
+                term = self.model.camber.get(self.chosen.get("slip_angle", ""))
+                if term is not None and data.has("camber"):
+                    # The campaign measured camber's share of this method's reading.
+                    shift, var = camber_correction(term, data.column("camber"))
+                    out["slip_angle"] = slip_m.value - shift
+                    out["slip_angle_std"] = np.sqrt(slip_m.std**2 + var)
 
         # Flags: inputs or estimates outside what the campaign saw.
         rng = model.campaign.get("range", {})

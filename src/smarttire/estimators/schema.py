@@ -385,6 +385,13 @@ class MethodSchema(_Strict):
     fitted: dict[Text, Any]
 
 
+class CamberTermSchema(_Strict):
+    per_degree: number(-10.0, 10.0)
+    std: number(0.0, 10.0)
+    range: Range
+    n: Count = 0
+
+
 # -- the file -------------------------------------------------------------------------
 
 Output = Literal["load", "slip_angle", "tread_depth", "load_contact_length"]
@@ -401,6 +408,7 @@ class ModelFileSchema(_Strict):
     selection: dict[Text, ScoreSchema] = {}
     skipped: dict[Text, Text] = {}
     campaign: CampaignSchema = CampaignSchema()
+    camber: dict[Text, CamberTermSchema] = {}
 
 
 def _path(loc: tuple[int | str, ...]) -> str:

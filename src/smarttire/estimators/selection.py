@@ -74,6 +74,8 @@ def condition_groups(data: RevolutionData) -> np.ndarray:
     keys: dict[tuple[float, ...], int] = {}
     out = np.zeros(n, dtype=np.int64)
     rounding = {"load": 0, "pressure": 1, "tread_depth": 2, "speed": 1}
+    if data.has("camber"):
+        rounding["camber"] = 2
     for idx in data.groups():
         key: list[float] = []
         for name, digits in rounding.items():

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -30,7 +31,8 @@ SPEEDS = np.arange(40.0, 101.0, 10.0)
 FORMATS = ("parquet", "csv", "mf4", "tdms", "mat")
 
 
-def campaign_design(design: str = "default", seed: int = 0) -> pd.DataFrame:
+def campaign_design(design: str = "default", seed: int = 0,
+                    cambers: Sequence[float] = ()) -> pd.DataFrame:
     """The conditions of a campaign.
 
     ``default``: full factorial load (5 levels, 3.6–6.7 kN, the paper's
@@ -45,18 +47,27 @@ def campaign_design(design: str = "default", seed: int = 0) -> pd.DataFrame:
     km/h, :data:`SPEEDS`) are drawn per condition from the seed, so that a
     model fitted on the campaign sees speed vary.
 
+    ``cambers`` adds one condition per camber [deg] at the middle load,
+    220 kPa, 8 mm and zero slip, as a flat-track rig tilts the wheel, so that
+    calibration can measure camber's share of the slip angle reading
+    (:mod:`smarttire.estimators.camber`). Their speeds and seeds come from a
+    stream of their own: the other conditions do not change.
+
     Parameters
     ----------
     design : {"default", "small", "quick"}
     seed : int
         Seeds the speeds and each condition's own seed.
+    cambers : sequence of float
+        Cambers [deg] of the added conditions (none by default).
 
     Returns
     -------
     pandas.DataFrame
         Columns ``condition`` (index, from 0), ``load`` [N], ``pressure``
         [kPa], ``tread_depth`` [mm], ``slip_angle`` [deg], ``speed`` [m/s],
-        ``n_revolutions``, ``seed``, ``name``.
+        ``n_revolutions``, ``seed``, ``name``; and ``camber`` [deg] when
+        ``cambers`` is given.
 
     Examples
     --------
@@ -91,6 +102,22 @@ def campaign_design(design: str = "default", seed: int = 0) -> pd.DataFrame:
         f"{i:03d}_F{f:.0f}_p{p:.0f}_t{t:.0f}_a{a:+.0f}_v{v / KMH:.0f}"
         for i, (f, p, t, a), v in zip(range(len(rows)), rows, df["speed"].tolist(), strict=True)
     ]
+    if len(cambers):
+        middle = float(np.median(loads))
+        c_rng = np.random.default_rng([seed, 2])
+        extra = pd.DataFrame({
+            "load": middle, "pressure": 220.0, "tread_depth": 8.0, "slip_angle": 0.0,
+            "speed": c_rng.choice(SPEEDS, len(cambers)) * KMH, "n_revolutions": n_rev,
+            "seed": c_rng.integers(0, 2**31 - 1, len(cambers)),
+        })
+        extra.insert(0, "condition", np.arange(len(df), len(df) + len(cambers)))
+        extra["name"] = [
+            f"{i:03d}_F{middle:.0f}_p220_t8_a+0_c{c:+.1f}_v{v / KMH:.0f}"
+            for i, c, v in zip(extra["condition"], cambers, extra["speed"], strict=True)
+        ]
+        df["camber"] = 0.0
+        extra["camber"] = np.asarray(cambers, dtype=np.float64)
+        df = pd.concat([df, extra[df.columns]], ignore_index=True)
     return df
 
 
@@ -106,6 +133,7 @@ def write_campaign(
     progress: bool | None = None,
     shoulders: ShoulderSensors | None = None,
     temperature: float = 25.0,
+    cambers: Sequence[float] = (),
 ) -> list[Path]:
     """Simulate a campaign and write it as a folder of recordings.
 
@@ -128,6 +156,9 @@ def write_campaign(
         Record the shoulder sensors too (at zero camber, as on a rig).
     temperature : float
         Sensor temperature on the rig [°C].
+    cambers : sequence of float
+        Cambers [deg] of added conditions (:func:`campaign_design`); every
+        recording then states its camber (0 for the others) in its metadata.
 
     Returns
     -------
@@ -149,7 +180,7 @@ def write_campaign(
 
     if fmt not in FORMATS:
         raise ValueError(f"unknown format {fmt!r}; choose one of {', '.join(FORMATS)}")
-    design_df = campaign_design(design, seed)
+    design_df = campaign_design(design, seed, cambers)
     out = Path(outdir)
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -164,8 +195,10 @@ def write_campaign(
             float(row["load"]), float(row["pressure"]), float(row["tread_depth"]),
             float(row["slip_angle"]), float(row["speed"]), int(row["n_revolutions"]),
             sample_rate=sample_rate, tire=tire, sensor=sensor, seed=int(row["seed"]),
-            shoulders=shoulders, temperature=temperature,
+            shoulders=shoulders, temperature=temperature, camber=float(row.get("camber", 0.0)),
         )
+        if "camber" in row:
+            rec.metadata["camber"] = float(row["camber"])
         rec.metadata["campaign"] = {"design": design, "seed": int(seed),
                                     "condition": int(row["condition"])}
         path = out / f"{row['name']}.{fmt}"

@@ -66,8 +66,10 @@ def simulate_condition(
         Add radial sensors on both shoulders (see
         :mod:`smarttire.simulate.shoulders`); the other channels do not change.
     camber : float
-        Camber [deg] (positive: top of the wheel toward +y); only the shoulder
-        sensors feel it.
+        Camber [deg] (positive: top of the wheel toward +y), also written as
+        the metadata constant ``camber`` when not 0. The shoulder sensors feel
+        it, and the centreline through the tyre's ``camber_slip`` (0 for the
+        default tyre).
 
     Returns
     -------
@@ -103,10 +105,12 @@ def simulate_condition(
         "load": load_t, "pressure": pressure, "tread_depth": tread_depth, "speed": speed,
         "slip_angle": slip_angle, "temperature": temperature,
     }
-    if shoulders is not None:
+    if shoulders is not None or camber != 0.0:
         inputs["camber"] = camber
     meta = {"scenario": "condition", "seed": int(seed), "pressure": float(pressure),
             "tread_depth": float(tread_depth)}
+    if camber != 0.0:
+        meta["camber"] = float(camber)
     return simulate_inputs(
         t, inputs, sample_rate=sample_rate, tire=tire, sensor=sensor, rng=sensor_rng,
         hub_lateral=False, metadata=meta, shoulders=shoulders,

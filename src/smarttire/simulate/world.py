@@ -49,7 +49,7 @@ import json
 import math
 import os
 import re
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -686,6 +686,7 @@ def write_world(
     *,
     echo: Callable[[str], None] | None = None,
     world: World | None = None,
+    rig_cambers: Sequence[float] = (),
 ) -> dict[str, Path]:
     """Draw the world of ``seed`` and write it: ``world.json``, ``campaign/``, ``drives/``.
 
@@ -704,6 +705,10 @@ def write_world(
         Called with one line per thing written.
     world : World, optional
         Write this world instead of drawing it from ``seed``.
+    rig_cambers : sequence of float
+        Cambers [deg] of conditions added to the rig campaign
+        (:func:`~smarttire.simulate.campaign.campaign_design`); none by default,
+        as a rig that does not tilt the wheel. The drives do not change.
 
     Returns
     -------
@@ -733,6 +738,8 @@ def write_world(
 
     record = world.to_dict()
     record["written"] = {"quick": bool(quick), "format": fmt, "design": design,
+                         **({"rig_cambers": [float(c) for c in rig_cambers]}
+                            if len(rig_cambers) else {}),
                          "durations": {k: float(durations[k]) for k in SCENARIOS},
                          "simulator_version": SIMULATOR_VERSION,
                          "smarttire_version": __version__}
@@ -747,7 +754,7 @@ def write_world(
     files = write_campaign(
         campaign_dir, seed=world.seeds["campaign"], fmt=fmt, design=design,
         sample_rate=world.sample_rate, tire=world.tire, sensor=world.sensor,
-        progress=False, temperature=world.rig.temperature,
+        progress=False, temperature=world.rig.temperature, cambers=rig_cambers,
     )
     paths["campaign"] = campaign_dir
     say(f"wrote {campaign_dir} ({len(files)} recordings of the {design} design "
