@@ -9,8 +9,8 @@
 The contract pages are written by hand, and checked against the code: a
 table of class ``smarttire-columns`` must list the per-revolution table's
 columns in order (``ESTIMATE_COLUMNS`` then ``EXTRA_COLUMNS``), one of class
-``smarttire-flags`` every flag the code writes, and one of class
-``smarttire-channels`` the recording's channels with their units
+``smarttire-flags`` every flag the code writes (``smarttire.flags.FLAGS``), and
+one of class ``smarttire-channels`` the recording's channels with their units
 (``CHANNEL_UNITS``). A difference is a warning, so the build (``-W``) fails
 until the page follows the code.
 """
@@ -137,15 +137,9 @@ def _expected_columns() -> list[str]:
 
 
 def _expected_flags() -> list[str]:
-    from smarttire import features
-    from smarttire.estimators import runner
+    from smarttire.flags import FLAGS
 
-    axis = "<axis>"
-    return [features.FLAG_GAP, features.FLAG_PERIOD, features.FLAG_NO_EDGES,
-            f"{features.FLAG_NAN}_{axis}", f"{features.FLAG_SATURATION}_{axis}",
-            f"{features.FLAG_SPIKE}_{axis}", runner.FLAG_OUT_OF_RANGE,
-            f"{runner.FLAG_OUTLIER}_load", f"{runner.FLAG_FALLBACK}_load",
-            runner.FLAG_NO_PRESSURE]
+    return [flag.written for flag in FLAGS]
 
 
 _UNIT_TEXT = {"m/s^2": "m/s²", "degC": "°C"}
@@ -186,7 +180,7 @@ def _check_contract_tables(app: Any, doctree: nodes.document) -> None:
             "EXTRA_COLUMNS (smarttire.estimators.runner)",
             lambda rows: [row[0] for row in rows], _expected_columns, True),
         "smarttire-flags": (
-            "the flags differ from the code's (smarttire.features, smarttire.estimators.runner)",
+            "the flags differ from the code's (smarttire.flags.FLAGS)",
             lambda rows: [row[0] for row in rows], _expected_flags, False),
         "smarttire-channels": (
             "the recording's channels or units differ from CHANNEL_UNITS (smarttire.recording)",

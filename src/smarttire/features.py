@@ -39,6 +39,16 @@ import numpy as np
 import pandas as pd
 
 from smarttire.constants import G
+
+# The flags and the sets of them that make a revolution bad live in smarttire.flags.
+from smarttire.flags import FAULT_FLAGS as FAULT_FLAGS
+from smarttire.flags import FLAG_GAP as FLAG_GAP
+from smarttire.flags import FLAG_NAN as FLAG_NAN
+from smarttire.flags import FLAG_NO_EDGES as FLAG_NO_EDGES
+from smarttire.flags import FLAG_PERIOD as FLAG_PERIOD
+from smarttire.flags import FLAG_SATURATION as FLAG_SATURATION
+from smarttire.flags import FLAG_SPIKE as FLAG_SPIKE
+from smarttire.flags import UNSOUND_FLAGS as UNSOUND_FLAGS
 from smarttire.recording import ACCELERATION_CHANNELS, Recording
 from smarttire.revolutions import Revolutions, parabolic_peak, segment_revolutions
 from smarttire.signal import despike, double_integrate_periodic
@@ -70,15 +80,6 @@ __all__ = [
 CARRIED_CHANNELS = (
     "pressure", "load", "load_dynamic", "slip_angle", "tread_depth", "temperature",
 )
-
-#: Flags, in the order they are written. NaN and saturation carry the axis
-#: (``nan_radial``, ``saturation_lateral``): only that axis's features are lost.
-FLAG_GAP = "gap"
-FLAG_NAN = "nan"
-FLAG_SATURATION = "saturation"
-FLAG_SPIKE = "spike"
-FLAG_NO_EDGES = "no_edges"
-FLAG_PERIOD = "period"
 
 #: Previous periods the period check compares with.
 PERIOD_HISTORY = 8
@@ -790,12 +791,6 @@ def _despiked_revolutions(
 
 # -- the one front end: features and windows of signal, per revolution ---------------
 
-#: Flags that make a whole revolution unusable: its window of signal is wrong
-#: (a gap, a missed or invented patch, no contact edges).
-UNSOUND_FLAGS = (FLAG_GAP, FLAG_PERIOD, FLAG_NO_EDGES)
-#: Flags of a sensor fault: a revolution that carries one never updates a
-#: tracker (its features may be usable for a fit, where they are finite).
-FAULT_FLAGS = (*UNSOUND_FLAGS, FLAG_NAN, FLAG_SATURATION, FLAG_SPIKE)
 #: Acceleration channels that are resampled around the patch when present.
 WINDOW_CHANNELS = (
     "acc_radial",

@@ -56,16 +56,14 @@ import numpy as np
 
 from smarttire.estimators.model import CalibratedModel
 from smarttire.estimators.runner import ModelRunner
-from smarttire.features import (
-    DRIFT_WINDOW,
+from smarttire.features import DRIFT_WINDOW, FeatureSettings, compute_flags
+from smarttire.flags import (
     FLAG_GAP,
     FLAG_NAN,
     FLAG_NO_EDGES,
     FLAG_PERIOD,
     FLAG_SATURATION,
     FLAG_SPIKE,
-    FeatureSettings,
-    compute_flags,
 )
 from smarttire.recording import Recording
 from smarttire.revolutions import Revolutions

@@ -45,12 +45,18 @@ from smarttire.estimators.model import CalibratedModel
 from smarttire.estimators.multiple_model import MultipleModelTracker, make_tracker
 from smarttire.estimators.tracking import KalmanTracker
 from smarttire.features import (
-    FLAG_SPIKE,
     WINDOW_CHANNELS,
     RevolutionData,
     has_flag,
     sound_revolutions,
 )
+
+# The runner's flags live in smarttire.flags with the front end's.
+from smarttire.flags import FLAG_FALLBACK as FLAG_FALLBACK
+from smarttire.flags import FLAG_NO_PRESSURE as FLAG_NO_PRESSURE
+from smarttire.flags import FLAG_OUT_OF_RANGE as FLAG_OUT_OF_RANGE
+from smarttire.flags import FLAG_OUTLIER as FLAG_OUTLIER
+from smarttire.flags import FLAG_SPIKE
 
 __all__ = ["ESTIMATE_COLUMNS", "EXTRA_COLUMNS", "ModelRunner"]
 
@@ -88,13 +94,6 @@ _PASSED = ("time", "period", "speed", "contact_length", "radial_deflection",
 CORRELATION_FORGETTING = 0.98
 #: Largest correlation used (the inflation of load_std is at most 39-fold in variance).
 MAX_CORRELATION = 0.95
-#: Flag of a measurement the tracker refused.
-FLAG_OUTLIER = "outlier"
-#: Flag of a revolution whose input or estimate is outside the campaign's range.
-FLAG_OUT_OF_RANGE = "out_of_range"
-#: Flag of a revolution measured by a fallback method (``fallback_load``): the
-#: chosen method's axis was lost (NaN or saturated) on it.
-FLAG_FALLBACK = "fallback"
 #: The sensor axis each method input comes from. The contact edges, hence the
 #: contact duration and length, are found on the tangential axis.
 INPUT_AXES = {
@@ -125,8 +124,6 @@ def _spiked(flags: list[str]) -> np.ndarray:
     prefix = FLAG_SPIKE + "_"
     return np.array([bool(f) and any(item.startswith(prefix) for item in f.split(","))
                      for f in flags], dtype=bool)
-#: Flag of a revolution without a finite pressure, when a chosen method needs it.
-FLAG_NO_PRESSURE = "no_pressure"
 
 
 def _out_of_range(values: np.ndarray, rng: Any, margin: float) -> np.ndarray:
