@@ -49,6 +49,7 @@ from smarttire.flags import FLAG_PERIOD as FLAG_PERIOD
 from smarttire.flags import FLAG_SATURATION as FLAG_SATURATION
 from smarttire.flags import FLAG_SPIKE as FLAG_SPIKE
 from smarttire.flags import UNSOUND_FLAGS as UNSOUND_FLAGS
+from smarttire.ranges import FEATURE_LIMITS, WINDOW_LIMITS, checked_settings
 from smarttire.recording import ACCELERATION_CHANNELS, Recording
 from smarttire.revolutions import Revolutions, parabolic_peak, segment_revolutions
 from smarttire.signal import despike, double_integrate_periodic
@@ -128,31 +129,7 @@ class FeatureSettings:
         unknown = set(data) - known
         if unknown:
             raise ValueError(f"unknown feature settings: {', '.join(sorted(unknown))}")
-        return cls(
-            n_points=_checked_int(data, "n_points", 512, 64, 65536),
-            n_drop=_checked_int(data, "n_drop", 1, 0, 8),
-            slope_fraction=_checked_float(data, "slope_fraction", 0.4, 0.0, 1.0),
-            period_tolerance=_checked_float(data, "period_tolerance", 0.25, 0.0, 1.0),
-        )
-
-
-def _checked_int(data: Mapping[str, Any], key: str, default: int, lo: int, hi: int) -> int:
-    """``data[key]`` as an int in [lo, hi], or ``ValueError`` naming the key."""
-    value = data.get(key, default)
-    if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
-        raise ValueError(f"{key} must be an integer from {lo} to {hi}, not {str(value)[:40]}")
-    return int(value)
-
-
-def _checked_float(data: Mapping[str, Any], key: str, default: float, lo: float,
-                   hi: float) -> float:
-    """``data[key]`` as a finite float in (lo, hi], or ``ValueError`` naming the key."""
-    value = data.get(key, default)
-    if isinstance(value, bool) or not isinstance(value, int | float) or not (
-            np.isfinite(value) and lo < value <= hi):
-        raise ValueError(f"{key} must be a number above {lo:g} and at most {hi:g}, "
-                         f"not {str(value)[:40]}")
-    return float(value)
+        return cls(**checked_settings(data, FEATURE_LIMITS, asdict(cls())))
 
 
 def _window_sums(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -878,8 +855,7 @@ class WindowSettings:
         unknown = set(data) - {f.name for f in fields(cls)}
         if unknown:
             raise ValueError(f"unknown window settings: {', '.join(sorted(unknown))}")
-        return cls(_checked_int(data, "n_points", 1024, 64, 65536),
-                   _checked_float(data, "half_width", 0.1, 0.0, 0.5))
+        return cls(**checked_settings(data, WINDOW_LIMITS, asdict(cls())))
 
 
 class RevolutionData:

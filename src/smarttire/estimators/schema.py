@@ -23,6 +23,9 @@ Any violation is one line naming the key path and what is allowed::
 
 Ranges
 ------
+The feature and window settings' ranges are :mod:`smarttire.ranges`', which
+the settings classes check with too (one table, one message):
+
 - ``settings.features``: ``n_points`` 64–65536, ``n_drop`` 0–8, ``slope_fraction``
   and ``period_tolerance`` in (0, 1];
 - ``settings.window``: ``n_points`` 64–65536, ``half_width`` in (0, 0.5];
@@ -54,6 +57,8 @@ from pydantic import (
 from pydantic_core import PydanticCustomError
 
 from smarttire.errors import ModelFileError
+from smarttire.features import FeatureSettings, WindowSettings
+from smarttire.ranges import FEATURE_LIMITS, WINDOW_LIMITS, Limits, shown
 
 __all__ = ["BOUND", "FITTED", "MAX_BYTES", "MAX_DEPTH", "PARAMS", "validate"]
 
@@ -68,10 +73,8 @@ MAX_TEXT = 10_000
 MAX_ITEMS = 1_000_000
 
 
-def _short(value: Any) -> str:
-    text = value if isinstance(value, str) else str(value)
-    text = repr(text) if isinstance(value, str) else text
-    return text if len(text) <= 40 else text[:37] + "..."
+#: A value as a message shows it (the settings classes' messages show it so too).
+_short = shown
 
 
 def _allowed(text: str) -> WrapValidator:
@@ -89,18 +92,25 @@ def _allowed(text: str) -> WrapValidator:
     return WrapValidator(wrap)
 
 
+def limited(limits: Limits) -> Any:
+    """The field of a value within ``limits`` (:mod:`smarttire.ranges`), whose
+    message says what :attr:`Limits.text <smarttire.ranges.Limits.text>` says."""
+    lo, hi = limits.lo, limits.hi
+    if limits.integer:
+        return Annotated[int, Field(strict=True, ge=int(lo), le=int(hi)), _allowed(limits.text)]
+    field = (Field(strict=True, allow_inf_nan=False, gt=lo, le=hi) if limits.open_lo
+             else Field(strict=True, allow_inf_nan=False, ge=lo, le=hi))
+    return Annotated[float, field, _allowed(limits.text)]
+
+
 def integer(lo: int, hi: int) -> Any:
     """An integer (not a boolean, not text) from ``lo`` to ``hi``."""
-    return Annotated[int, Field(strict=True, ge=lo, le=hi),
-                     _allowed(f"an integer from {lo} to {hi}")]
+    return limited(Limits(lo, hi, integer=True))
 
 
 def number(lo: float, hi: float, *, open_lo: bool = False) -> Any:
     """A finite number in [lo, hi] (or (lo, hi] with ``open_lo``)."""
-    text = f"a number in {'(' if open_lo else '['}{lo:g}, {hi:g}]"
-    field = (Field(strict=True, allow_inf_nan=False, gt=lo, le=hi) if open_lo
-             else Field(strict=True, allow_inf_nan=False, ge=lo, le=hi))
-    return Annotated[float, field, _allowed(text)]
+    return limited(Limits(lo, hi, open_lo=open_lo))
 
 
 Coefficient = number(-BOUND, BOUND)
@@ -131,16 +141,21 @@ Ranges = dict[Text, Range]
 # -- settings --------------------------------------------------------------------------
 
 
+# The ranges are smarttire.ranges', which the settings classes check with too; the
+# defaults are the settings classes' own.
+
+
 class FeaturesSchema(_Strict):
-    n_points: integer(64, 65536) = 512
-    n_drop: integer(0, 8) = 1
-    slope_fraction: number(0.0, 1.0, open_lo=True) = 0.4
-    period_tolerance: number(0.0, 1.0, open_lo=True) = 0.25
+    n_points: limited(FEATURE_LIMITS["n_points"]) = FeatureSettings.n_points
+    n_drop: limited(FEATURE_LIMITS["n_drop"]) = FeatureSettings.n_drop
+    slope_fraction: limited(FEATURE_LIMITS["slope_fraction"]) = FeatureSettings.slope_fraction
+    period_tolerance: limited(FEATURE_LIMITS["period_tolerance"]) = (
+        FeatureSettings.period_tolerance)
 
 
 class WindowSchema(_Strict):
-    n_points: integer(64, 65536) = 1024
-    half_width: number(0.0, 0.5, open_lo=True) = 0.1
+    n_points: limited(WINDOW_LIMITS["n_points"]) = WindowSettings.n_points
+    half_width: limited(WINDOW_LIMITS["half_width"]) = WindowSettings.half_width
 
 
 class TrackerSchema(_Strict):
