@@ -5,6 +5,9 @@
   dependency, whether the sensor packet carries its inputs, summary and source.
 - ``.. smarttire-cli::`` — every command and sub-command of ``smarttire``
   with the text its ``--help`` prints.
+- ``.. smarttire-formats::`` — every recording format of the registry
+  (:mod:`smarttire.io.formats`) with its extensions and where it keeps the
+  metadata.
 
 The contract pages are written by hand, and checked against the code: a
 table of class ``smarttire-columns`` must list the per-revolution table's
@@ -98,6 +101,30 @@ def _commands(
                                 max_content_width=88, terminal_width=88)
             out += _commands(command, sub)
     return out
+
+
+class FormatsDirective(SphinxDirective):
+    """The recording formats of the registry (:mod:`smarttire.io.formats`): a table
+    of each one's extensions, where it keeps the metadata, and whether it is
+    read in blocks."""
+
+    has_content = False
+
+    def run(self) -> list[nodes.Node]:
+        from smarttire.io.formats import formats
+
+        lines = [".. list-table::", "   :header-rows: 1", "   :widths: 14 16 50 20", "",
+                 "   * - format", "     - extension", "     - metadata", "     - reading"]
+        for fmt in formats():
+            where = fmt.metadata or "–"
+            if fmt.extra:
+                where += f" (extra ``{fmt.extra}``)"
+            blocks = ("in blocks" if fmt.block_reader() is not None
+                      else "whole, then cut into blocks")
+            lines += [f"   * - {fmt.label or fmt.name}",
+                      f"     - {', '.join(f'``{e}``' for e in fmt.extensions)}",
+                      f"     - {_cell(where)}", f"     - {blocks}"]
+        return _parse(self, lines)
 
 
 class CliDirective(SphinxDirective):
@@ -201,5 +228,6 @@ def _check_contract_tables(app: Any, doctree: nodes.document) -> None:
 def setup(app: Any) -> dict[str, Any]:
     app.add_directive("smarttire-methods", MethodsDirective)
     app.add_directive("smarttire-cli", CliDirective)
+    app.add_directive("smarttire-formats", FormatsDirective)
     app.connect("doctree-read", _check_contract_tables)
     return {"version": "1", "parallel_read_safe": True, "parallel_write_safe": True}

@@ -130,7 +130,7 @@ class Recording:
         history: Sequence[str] = (),
     ) -> None:
         self._channels = _validate_channels(channels)
-        self.sample_rate = _validate_sample_rate(sample_rate)
+        self.sample_rate = validated_sample_rate(sample_rate)
         self.metadata = _validate_metadata(metadata or {})
         self.history: list[str] = list(history)
 
@@ -525,7 +525,8 @@ def _validate_channels(channels: Mapping[str, Any]) -> dict[str, np.ndarray]:
     return out
 
 
-def _validate_sample_rate(sample_rate: Any) -> float:
+def validated_sample_rate(sample_rate: Any) -> float:
+    """``sample_rate`` as a positive finite float, or a DataError saying what it is."""
     try:
         rate = float(sample_rate)
     except (TypeError, ValueError):

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import contextlib
 import contextvars
+import json
 import os
 import re
 import secrets
@@ -15,7 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
-from smarttire.errors import DataError
+from smarttire.errors import DataError, ModelFileError
+from smarttire.io.formats import sidecars
 
 # The sample rate inferred from the time column is decided in one place (smarttire.timebase).
 from smarttire.timebase import INFERRED_RATE_DIGITS as INFERRED_RATE_DIGITS
@@ -275,8 +277,9 @@ def check_not_an_input(
         Files the command will write.
     inputs : iterable of (str, path or None)
         What each input is (``"the recording"``, ``"the model file"``) and
-        its path; ``None`` is skipped. The sidecar ``NAME.json`` of a CSV
-        input counts as an input too.
+        its path; ``None`` is skipped. An input's sidecar (a CSV's
+        ``NAME.json``, :func:`smarttire.io.formats.sidecars`) counts as an
+        input too.
 
     Raises
     ------
@@ -289,9 +292,8 @@ def check_not_an_input(
             continue
         path = Path(path)
         named.append((what, path))
-        if path.suffix.lower() == ".csv":
-            named.append((f"the sidecar of {what.removeprefix('the ')} {path.name}",
-                          path.with_suffix(".json")))
+        for sidecar in sidecars(path):
+            named.append((f"the sidecar of {what.removeprefix('the ')} {path.name}", sidecar))
     for output in outputs:
         for what, path in named:
             if same_file(output, path):
@@ -327,8 +329,6 @@ def check_not_empty(path: Path) -> None:
 
 def write_json(path: Path, data: object, indent: int = 2) -> Path:
     """Write ``data`` as JSON (NaN refused) under a temporary name, then rename."""
-    import json
-
     text = json.dumps(data, indent=indent, allow_nan=False)
     with atomic_paths(path) as (tmp,):
         tmp.write_text(text + "\n")
@@ -374,8 +374,6 @@ def check_settings_text(path: Path, what: str, *, max_bytes: int = MAX_SETTINGS_
     a missing file, one over ``max_bytes``, one that is not UTF-8 text, and
     one nested deeper than ``max_depth``, before any parser sees it.
     """
-    from smarttire.errors import ModelFileError
-
     if error is None:
         error = ModelFileError
     try:
@@ -413,10 +411,6 @@ def read_json(path: Path, what: str, *, max_bytes: int = MAX_SETTINGS_BYTES,
     nesting are checked first (:func:`check_settings_text`); ``NaN`` and
     ``Infinity`` are read as floats, for the schema to refuse by key.
     """
-    import json
-
-    from smarttire.errors import ModelFileError
-
     text = check_settings_text(path, what, max_bytes=max_bytes, max_depth=max_depth)
     try:
         return json.loads(text, parse_int=_parse_int)

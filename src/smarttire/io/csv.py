@@ -15,10 +15,12 @@ recording's sidecar; a model file or another tool's JSON there is refused
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import json
 import os
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -26,19 +28,17 @@ import numpy as np
 import pandas as pd
 
 from smarttire.errors import DataError
-from smarttire.io._files import (
-    atomic_paths,
-    check_not_empty,
-    foreign_files_allowed,
-    infer_sample_rate,
-)
+from smarttire.io._files import atomic_paths, check_not_empty, foreign_files_allowed
+from smarttire.io.sources import Source, read_source
 from smarttire.recording import FORMAT_NAME, PARTIAL_ROW, Recording, metadata_from_text
 
 __all__ = [
+    "CsvSource",
     "check_csv_recording",
     "check_not_a_sidecar",
     "check_sidecar",
     "is_recording_sidecar",
+    "open_source",
     "read",
     "sidecar_path",
     "write",
@@ -51,10 +51,12 @@ TABLE_SIDECAR_FORMAT = "smarttire-table"
 _CHUNK = 65536
 #: A JSON file larger than this [bytes] is not taken for a recording's sidecar.
 _SIDECAR_MAX_BYTES = 16 << 20
-#: pandas before 3.0 parses floats exactly only when asked to.
-_READ_OPTIONS: dict[str, Any] = (
-    {"float_precision": "round_trip"} if int(pd.__version__.split(".")[0]) < 3 else {}
-)
+#: How every CSV is parsed (whole or in chunks): spaces after a comma skipped;
+#: exact floats (pandas before 3.0 parses them exactly only when asked to).
+_READ_OPTIONS: dict[str, Any] = {
+    "skipinitialspace": True,
+    **({"float_precision": "round_trip"} if int(pd.__version__.split(".")[0]) < 3 else {}),
+}
 
 
 def sidecar_path(path: Path) -> Path:
@@ -241,40 +243,89 @@ def complete_rows(path: Path) -> tuple[int | None, str | None]:
                f"written?); read to its last complete row, {n} rows")
 
 
-def read(path: Path) -> Recording:
-    """Read the CSV recording ``path`` and, if present, its sidecar ``NAME.json``.
+class CsvSource(Source):
+    """A CSV file and its sidecar ``NAME.json``, read in chunks of rows (pandas), or whole.
 
     A last line without a line end (a file still being written) is left out,
     and the history says so (:func:`complete_rows`).
+
+    Raises
+    ------
+    DataError
+        If the file is empty, has no header line, is not UTF-8 text or not
+        CSV, has a column without a name, or its sidecar is not a recording's
+        (naming the sidecar); (:meth:`blocks`) if a column read is not numeric.
     """
-    check_not_empty(path)
-    nrows, partial = complete_rows(path)
+
+    format = "csv"
+
+    def __init__(self, path: Path) -> None:
+        super().__init__(path)
+        check_not_empty(path)
+        with _csv_errors():
+            header = pd.read_csv(path, nrows=0, **_READ_OPTIONS)
+        for i, name in enumerate(header.columns):
+            if str(name).startswith("Unnamed: "):
+                raise DataError(f"a column has no name (column {i + 1})")
+        self.available = self.columns = [str(c) for c in header.columns]
+        sidecar = sidecar_path(path)
+        if sidecar.exists():
+            try:
+                self.metadata = metadata_from_text(sidecar.read_text(encoding="utf-8"))
+            except (DataError, UnicodeDecodeError) as exc:
+                message = exc.message if isinstance(exc, DataError) else "not UTF-8 text"
+                raise DataError(f"{message} (the sidecar of {path.name})", str(sidecar)) \
+                    from None
+        self.no_rate_reason = f"no sidecar {sidecar.name}"
+        # A file still being written: read to its last complete row, and say so last.
+        self.nrows, partial = complete_rows(path)
+        if partial:
+            self.late_history.append(partial)
+
+    def blocks(self, block_samples: int | None) -> Iterator[dict[str, np.ndarray]]:
+        # Every column read: pandas then also refuses a row with more fields than
+        # the header (with usecols it would drop them without a word).
+        usecols = None if self.selected == self.columns else self.selected
+        with _csv_errors():
+            chunks: Iterator[pd.DataFrame] | list[pd.DataFrame]
+            if block_samples is None:
+                chunks = [pd.read_csv(self.path, usecols=usecols, nrows=self.nrows,
+                                      **_READ_OPTIONS)]
+            else:
+                chunks = pd.read_csv(self.path, usecols=usecols, chunksize=block_samples,
+                                     nrows=self.nrows, **_READ_OPTIONS)
+            for df in chunks:
+                yield {name: _float_column(df[name], name) for name in self.selected}
+
+
+@contextlib.contextmanager
+def _csv_errors() -> Iterator[None]:
+    """pandas' errors on a file that is not CSV as one DataError line."""
     try:
-        df = pd.read_csv(path, skipinitialspace=True, nrows=nrows, **_READ_OPTIONS)
+        yield
     except pd.errors.EmptyDataError:
         raise DataError("the file has no header line") from None
     except pd.errors.ParserError as exc:
         raise DataError(f"not a valid CSV file: {str(exc).strip()}") from None
     except UnicodeDecodeError:
         raise DataError("not a text (UTF-8) CSV file") from None
-    columns: dict[str, Any] = {}
-    for name in df.columns:
-        if str(name).startswith("Unnamed: "):
-            raise DataError(f"a column has no name (column {df.columns.get_loc(name) + 1})")
-        column = df[name]
-        if len(column) and not pd.api.types.is_numeric_dtype(column):
-            sample = column.dropna().iloc[0] if column.notna().any() else ""
-            raise DataError(f"column {name!r} is not numeric (it holds {sample!r})")
-        columns[str(name)] = column.to_numpy(dtype=np.float64, na_value=np.nan)
-    sidecar = sidecar_path(path)
-    if sidecar.exists():
-        try:
-            meta = metadata_from_text(sidecar.read_text(encoding="utf-8"))
-        except (DataError, UnicodeDecodeError) as exc:
-            message = exc.message if isinstance(exc, DataError) else "not UTF-8 text"
-            raise DataError(f"{message} (the sidecar of {path.name})", str(sidecar)) from None
-        rec = Recording.from_metadata_json(columns, meta)
-        return rec.with_history(partial) if partial else rec
-    provisional = Recording(columns, 1.0)
-    rate, note = infer_sample_rate(provisional.time, f"no sidecar {sidecar.name}")
-    return Recording(provisional.channels, rate, history=[note, *([partial] if partial else [])])
+
+
+def _float_column(column: pd.Series, name: str) -> np.ndarray:
+    """A numeric column as float64 (empty fields NaN), or a DataError saying what it holds."""
+    if len(column) and not pd.api.types.is_numeric_dtype(column):
+        sample = column.dropna().iloc[0] if column.notna().any() else ""
+        raise DataError(f"column {name!r} is not numeric (it holds {sample!r})")
+    return column.to_numpy(dtype=np.float64, na_value=np.nan)
+
+
+def open_source(path: Path) -> CsvSource:
+    """Open the CSV file ``path`` as a :class:`~smarttire.io.sources.Source`."""
+    return CsvSource(path)
+
+
+def read(path: Path) -> Recording:
+    """Read the CSV recording ``path`` and, if present, its sidecar ``NAME.json``
+    (:class:`CsvSource`, whole)."""
+    with open_source(path) as source:
+        return read_source(source)

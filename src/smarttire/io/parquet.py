@@ -4,7 +4,8 @@ One table, one column per channel (float64), and the metadata object of the
 contract (:meth:`Recording.metadata_json`) as JSON in the Arrow schema metadata
 under the key ``smarttire`` (the recording file contract). Each column also carries its
 unit in its field metadata under ``unit``, for other tools; smarttire reads
-units from the contract and ``metadata["units"]`` only.
+a unit from the field metadata too: a contract channel whose declared unit
+differs from the contract's is converted (pint), as for MDF.
 
 A Parquet file without ``smarttire`` metadata (e.g. written by
 ``pandas.DataFrame.to_parquet``) is read with the sample rate inferred from the
@@ -15,25 +16,27 @@ that share the Arrow buffers (:func:`column_to_float64`): neither
 :func:`pyarrow.parquet.read_table` (which imports ``pyarrow.dataset`` and with it
 pandas) nor ``to_numpy`` (which imports pandas for its conversion) is on the
 common path, so reading a recording costs no pandas import and no copy.
-``read(path, columns=[...])`` reads only some of the channels.
+``read(path, columns=[...])`` reads only some of the channels. Whole or in
+blocks of row groups (:mod:`smarttire.io.chunked`), the file is read by one
+reader, :class:`ParquetSource`.
 """
 
 from __future__ import annotations
 
 import json
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
 from smarttire.errors import DataError
-from smarttire.io._files import atomic_paths, check_not_empty, infer_sample_rate
+from smarttire.io._files import atomic_paths, check_not_empty
+from smarttire.io.sources import Source, read_source
 from smarttire.recording import REQUIRED_CHANNELS, Recording, metadata_from_text
 
-__all__ = ["METADATA_KEY", "column_to_float64", "read", "write"]
+__all__ = ["METADATA_KEY", "ParquetSource", "column_to_float64", "open_source", "read", "write"]
 
 #: Key of the schema metadata that holds the recording's metadata JSON.
 METADATA_KEY = b"smarttire"
@@ -54,8 +57,89 @@ def write(recording: Recording, path: Path) -> None:
         pq.write_table(table, tmp)
 
 
+class ParquetSource(Source):
+    """A Parquet file read one row group at a time (pyarrow), or whole.
+
+    Raises
+    ------
+    DataError
+        If the file is not Parquet (empty, truncated, corrupt), a column name
+        is duplicated, its ``smarttire`` metadata is not a recording's, or
+        (:meth:`select`) a column read is not numeric.
+    """
+
+    format = "parquet"
+
+    def __init__(self, path: Path) -> None:
+        super().__init__(path)
+        check_not_empty(path)
+        try:
+            self._file = pq.ParquetFile(path)
+        except pa.ArrowException as exc:
+            reason = str(exc).replace(f"'{path}': ", "").replace(f"{path}: ", "")
+            raise DataError(
+                f"not a readable Parquet file (truncated or corrupt?): {reason}") from None
+        schema = self._file.schema_arrow
+        names = [str(n) for n in schema.names]
+        duplicates = sorted({n for n in names if names.count(n) > 1})
+        if duplicates:
+            raise DataError(f"duplicated column {', '.join(duplicates)}")
+        self.available = self.columns = names
+        self._non_numeric: dict[str, str] = {}
+        for f in schema:
+            unit = (f.metadata or {}).get(b"unit")
+            if unit:
+                self.units[f.name] = unit.decode("utf-8", "replace")
+            if not (pa.types.is_floating(f.type) or pa.types.is_integer(f.type)):
+                self._non_numeric[f.name] = str(f.type)
+        meta = (schema.metadata or {}).get(METADATA_KEY)
+        if meta is not None:
+            try:
+                text = meta.decode("utf-8")
+            except UnicodeDecodeError:
+                raise DataError("the 'smarttire' schema metadata is not UTF-8 text") from None
+            self.metadata = metadata_from_text(text)
+        self.n_samples = self._file.metadata.num_rows
+        self.no_rate_reason = "no 'smarttire' metadata in the file"
+
+    def _select(self, names: list[str], primary: list[str],
+                groups: dict[str, int | str | None]) -> None:
+        super()._select(names, primary, groups)
+        for name in names:
+            if name in self._non_numeric:
+                raise DataError(
+                    f"column {name!r} is not numeric (it holds {self._non_numeric[name]})")
+
+    def blocks(self, block_samples: int | None) -> Iterator[dict[str, np.ndarray]]:
+        try:
+            if block_samples is None:
+                table = self._file.read(columns=self.selected)
+                yield {n: column_to_float64(table.column(n)) for n in self.selected}
+                return
+            # Record batches of block_samples rows, decoded one at a time: the
+            # file's column chunks are read through a small buffer (no
+            # pre-buffering), so memory is about one row group's decoded
+            # columns however long the file.
+            batches = pq.ParquetFile(self.path, pre_buffer=False, buffer_size=_READ_BUFFER)
+            for batch in batches.iter_batches(
+                batch_size=block_samples, columns=self.selected, use_threads=False
+            ):
+                yield {n: column_to_float64(batch.column(n)) for n in self.selected}
+        except (pa.ArrowException, OSError) as exc:
+            raise DataError(f"cannot read the data (truncated or corrupt?): {exc}") from None
+
+
+#: Bytes read from a Parquet file at a time by the block-wise reader.
+_READ_BUFFER = 1 << 20
+
+
+def open_source(path: Path) -> ParquetSource:
+    """Open the Parquet file ``path`` as a :class:`~smarttire.io.sources.Source`."""
+    return ParquetSource(path)
+
+
 def read(path: Path, columns: Iterable[str] | None = None) -> Recording:
-    """Read the Parquet recording file ``path``.
+    """Read the Parquet recording file ``path`` (:class:`ParquetSource`, whole).
 
     Parameters
     ----------
@@ -89,41 +173,11 @@ def read(path: Path, columns: Iterable[str] | None = None) -> Recording:
     ...     read(pathlib.Path(tmp) / "run.parquet", columns=["acc_lateral"]).channel_names
     ['time', 'acc_radial', 'acc_tangential', 'acc_lateral']
     """
-    check_not_empty(path)
-    try:
-        parquet_file = pq.ParquetFile(path)
-        schema = parquet_file.schema_arrow
-        names = [str(n) for n in schema.names]
-        duplicates = sorted({n for n in names if names.count(n) > 1})
-        if duplicates:
-            raise DataError(f"duplicated column {', '.join(duplicates)}")
-        if columns is None:
-            wanted = names
-        else:
+    with open_source(path) as source:
+        if columns is not None:
             asked = {*REQUIRED_CHANNELS, *columns}
-            wanted = [n for n in names if n in asked]
-        for name in wanted:
-            kind = schema.field(name).type
-            if not (pa.types.is_floating(kind) or pa.types.is_integer(kind)):
-                raise DataError(f"column {name!r} is not numeric (it holds {kind})")
-        table = parquet_file.read(columns=wanted)
-    except pa.ArrowException as exc:
-        reason = str(exc).replace(f"'{path}': ", "").replace(f"{path}: ", "")
-        raise DataError(f"not a readable Parquet file (truncated or corrupt?): {reason}") from None
-    channels: dict[str, Any] = {
-        name: column_to_float64(table.column(name)) for name in wanted
-    }
-    del table  # the arrays keep the buffers they share alive, nothing else
-    schema_meta = schema.metadata or {}
-    if METADATA_KEY in schema_meta:
-        try:
-            text = schema_meta[METADATA_KEY].decode("utf-8")
-        except UnicodeDecodeError:
-            raise DataError("the 'smarttire' schema metadata is not UTF-8 text") from None
-        return Recording.from_metadata_json(channels, metadata_from_text(text))
-    provisional = Recording(channels, 1.0)
-    rate, note = infer_sample_rate(provisional.time, "no 'smarttire' metadata in the file")
-    return Recording(provisional.channels, rate, history=[note])
+            source.columns = [name for name in source.columns if name in asked]
+        return read_source(source)
 
 
 def column_to_float64(column: pa.ChunkedArray | pa.Array) -> np.ndarray:

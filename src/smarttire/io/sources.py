@@ -10,14 +10,16 @@ unit conversion (pint), sign flips, constants. Reading a whole file and reading
 it block by block (:mod:`smarttire.io.chunked`) run the same code, so they give
 the same numbers.
 
-Parquet and CSV (whose modules read only files of the contract) get sources
-here too, so that a foreign CSV or Parquet file can be read through a map.
+Every format is read through its source, a whole file as one block
+(:func:`read_source`); a format without one is read whole and cut
+(:class:`RecordingSource`, the fallback of :func:`open_source`).
 """
 
 from __future__ import annotations
 
 import contextlib
 import copy
+import difflib
 import json
 import os
 from collections.abc import Iterable, Iterator, Sequence
@@ -28,15 +30,16 @@ from typing import Any
 import numpy as np
 
 from smarttire.errors import DataError
-from smarttire.io._files import INFERRED_RATE_DIGITS, check_not_empty, infer_sample_rate
+from smarttire.io._files import INFERRED_RATE_DIGITS, infer_sample_rate
 from smarttire.io.channel_map import ChannelMap, unit_conversion
+from smarttire.io.formats import readable_format
 from smarttire.recording import (
     ACCELERATION_CHANNELS,
     CHANNEL_UNITS,
     REQUIRED_CHANNELS,
     Recording,
     check_metadata_header,
-    metadata_from_text,
+    validated_sample_rate,
 )
 
 __all__ = ["Assembler", "Source", "open_source", "read_source", "round_rate"]
@@ -108,6 +111,9 @@ class Source:
         A nominal rate the file states [Hz] (e.g. 1 / wf_increment).
     history : list of str
         What reading did (resampling, ...), for the processing history.
+    late_history : list of str
+        What reading did that the history lists last, after an inferred
+        sample rate (a CSV's partial last row, left out).
     n_samples : int or None
         Samples in the file, when known without reading it.
     constants : dict of str to float
@@ -128,6 +134,7 @@ class Source:
         self.properties: dict[str, Any] = {}
         self.sample_rate: float | None = None
         self.history: list[str] = []
+        self.late_history: list[str] = []
         self.n_samples: int | None = None
         self.constants: dict[str, float] = {}
         self.no_rate_reason = "the file gives no sample rate"
@@ -148,8 +155,6 @@ class Source:
 
     def missing(self, name: str, what: str) -> DataError:
         """The error for a channel ``name`` that the file lacks."""
-        import difflib
-
         names = [n for n in self.available if n not in self.implicit_time] or ["none"]
         close = difflib.get_close_matches(name, self.available, n=1)
         hint = f" (did you mean {close[0]!r}?)" if close else ""
@@ -307,7 +312,7 @@ class Assembler:
             if not isinstance(processing, list):
                 raise DataError("metadata 'processing' must be a list of strings")
             self.history.extend(map(str, processing))
-            self._rate = float(meta.pop("sample_rate"))
+            self._rate = validated_sample_rate(meta.pop("sample_rate"))
             meta.pop("format")
             meta.pop("version")
             self.metadata = meta
@@ -337,6 +342,8 @@ class Assembler:
             )
         if self._rate is None and source.sample_rate is not None:
             self._rate = round_rate(source.sample_rate)
+        self.history.extend(source.late_history)
+        self._n_late = len(source.late_history)
         self._last_time: float | None = None
 
     def _declared(self, name: str) -> str | None:
@@ -362,7 +369,8 @@ class Assembler:
         if self._rate is None:
             provisional = Recording(channels, 1.0)
             self._rate, note = infer_sample_rate(provisional.time, self.source.no_rate_reason)
-            self.history = history = [*self.history, note]
+            cut = len(self.history) - self._n_late
+            self.history = history = [*self.history[:cut], note, *self.history[cut:]]
         time = channels.get(TIME)
         if time is not None and len(time) and self._last_time is not None:
             if not time[0] > self._last_time:
@@ -387,138 +395,7 @@ def read_source(source: Source, channel_map: ChannelMap | None = None) -> Record
     return assembler.recording({k: np.concatenate([b[k] for b in blocks]) for k in keys})
 
 
-# -- Parquet and CSV sources --------------------------------------------------------
-
-
-class ParquetSource(Source):
-    """A Parquet file read one row group at a time (pyarrow)."""
-
-    format = "parquet"
-
-    def __init__(self, path: Path) -> None:
-        import pyarrow as pa
-        import pyarrow.parquet as pq
-
-        from smarttire.io.parquet import METADATA_KEY
-
-        super().__init__(path)
-        check_not_empty(path)
-        try:
-            self._file = pq.ParquetFile(path)
-        except (pa.ArrowException, OSError) as exc:
-            raise DataError(
-                f"not a readable Parquet file (truncated or corrupt?): {exc}"
-            ) from None
-        schema = self._file.schema_arrow
-        self.available = self.columns = [str(n) for n in schema.names]
-        for f in schema:
-            unit = (f.metadata or {}).get(b"unit")
-            if unit:
-                self.units[f.name] = unit.decode("utf-8", "replace")
-            if not (pa.types.is_floating(f.type) or pa.types.is_integer(f.type)):
-                self._non_numeric = getattr(self, "_non_numeric", {}) | {f.name: str(f.type)}
-        meta = (schema.metadata or {}).get(METADATA_KEY)
-        if meta is not None:
-            self.metadata = metadata_from_text(meta.decode("utf-8", "replace"))
-        self.n_samples = self._file.metadata.num_rows
-        self.no_rate_reason = "no 'smarttire' metadata in the file"
-
-    def _select(self, names: list[str], primary: list[str],
-                groups: dict[str, int | str | None]) -> None:
-        super()._select(names, primary, groups)
-        bad = getattr(self, "_non_numeric", {})
-        for name in names:
-            if name in bad:
-                raise DataError(f"column {name!r} is not numeric (it holds {bad[name]})")
-
-    def blocks(self, block_samples: int | None) -> Iterator[dict[str, np.ndarray]]:
-        import pyarrow as pa
-
-        from smarttire.io.parquet import column_to_float64
-
-        try:
-            if block_samples is None:
-                table = self._file.read(columns=self.selected)
-                yield {n: column_to_float64(table.column(n)) for n in self.selected}
-                return
-            # Record batches of block_samples rows, decoded one at a time: the
-            # file's column chunks are read through a small buffer (no
-            # pre-buffering), so memory is about one row group's decoded
-            # columns however long the file.
-            for batch in self._batches().iter_batches(
-                batch_size=block_samples, columns=self.selected, use_threads=False
-            ):
-                yield {n: column_to_float64(batch.column(n)) for n in self.selected}
-        except (pa.ArrowException, OSError) as exc:
-            raise DataError(f"cannot read the data (truncated or corrupt?): {exc}") from None
-
-    def _batches(self) -> Any:
-        """The file opened again for streaming reads (a small read buffer, no pre-buffer)."""
-        import pyarrow.parquet as pq
-
-        return pq.ParquetFile(self.path, pre_buffer=False, buffer_size=_READ_BUFFER)
-
-
-#: Bytes read from a Parquet file at a time by the block-wise reader.
-_READ_BUFFER = 1 << 20
-
-
-def _csv_options() -> dict[str, Any]:
-    import pandas as pd
-
-    options: dict[str, Any] = {"skipinitialspace": True}
-    if int(pd.__version__.split(".")[0]) < 3:  # before 3.0, exact floats only when asked
-        options["float_precision"] = "round_trip"
-    return options
-
-
-class CsvSource(Source):
-    """A CSV file (and its sidecar ``NAME.json``) read in chunks of rows (pandas)."""
-
-    format = "csv"
-
-    def __init__(self, path: Path) -> None:
-        import pandas as pd
-
-        from smarttire.io.csv import complete_rows, sidecar_path
-
-        super().__init__(path)
-        check_not_empty(path)
-        try:
-            header = pd.read_csv(path, nrows=0, **_csv_options())
-        except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
-            raise DataError(f"not a valid CSV file: {exc}") from None
-        self.available = self.columns = [str(c) for c in header.columns]
-        sidecar = sidecar_path(path)
-        if sidecar.exists():
-            self.metadata = metadata_from_text(sidecar.read_text(encoding="utf-8"))
-        self.no_rate_reason = f"no sidecar {sidecar.name}"
-        # A file still being written: read to its last complete row, and say so.
-        self.nrows, partial = complete_rows(path)
-        if partial:
-            self.history.append(partial)
-
-    def blocks(self, block_samples: int | None) -> Iterator[dict[str, np.ndarray]]:
-        import pandas as pd
-
-        try:
-            chunks: Iterator[pd.DataFrame] | list[pd.DataFrame]
-            if block_samples is None:
-                chunks = [pd.read_csv(self.path, usecols=self.selected, nrows=self.nrows,
-                                      **_csv_options())]
-            else:
-                chunks = pd.read_csv(self.path, usecols=self.selected, chunksize=block_samples,
-                                     nrows=self.nrows, **_csv_options())
-            for df in chunks:
-                out = {}
-                for name in self.selected:
-                    column = df[name]
-                    if len(column) and not pd.api.types.is_numeric_dtype(column):
-                        raise DataError(f"column {name!r} is not numeric")
-                    out[name] = column.to_numpy(dtype=np.float64, na_value=np.nan)
-                yield out
-        except (pd.errors.ParserError, UnicodeDecodeError) as exc:
-            raise DataError(f"not a valid CSV file: {str(exc).strip()}") from None
+# -- formats without a block reader ----------------------------------------------------
 
 
 class RecordingSource(Source):
@@ -545,6 +422,11 @@ class RecordingSource(Source):
 def open_source(path: str | os.PathLike[str]) -> Source:
     """Open ``path`` as a :class:`Source` (format by extension).
 
+    The format's block reader (its module's ``open_source``) when it has one;
+    otherwise the file is read whole by its format's ``read`` and cut into
+    blocks (:class:`RecordingSource`): the same recording, without the memory
+    saving.
+
     Raises
     ------
     DataError
@@ -552,20 +434,14 @@ def open_source(path: str | os.PathLike[str]) -> Source:
     FileNotFoundError
         If it does not exist.
     """
-    from smarttire.io import readable_format
-
     path = Path(path)
-    module = readable_format(path)
+    fmt = readable_format(path)
     try:
-        opener = getattr(module, "open_source", None)
+        opener = fmt.block_reader()
         if opener is not None:
-            return opener(path)
-        extension = path.suffix.lower()
-        if extension == ".parquet":
-            return ParquetSource(path)
-        if extension == ".csv":
-            return CsvSource(path)
-        return RecordingSource(path, module.read(path))
+            source: Source = opener(path)
+            return source
+        return RecordingSource(path, fmt.read(path))
     except DataError as exc:
         raise exc.with_source(str(path)) from None
 
