@@ -13,8 +13,11 @@ from click.testing import CliRunner, Result
 import smarttire
 from smarttire import Recording
 from smarttire.cli import main
+from smarttire.io.formats import formats
 
-FORMATS = [".parquet", ".csv", ".mf4", ".tdms", ".mat"]
+#: Every registered format (its first extension): a new one is converted to and from
+#: every other by being registered.
+FORMATS = [fmt.extensions[0] for fmt in formats()]
 
 
 @pytest.fixture(autouse=True)

@@ -545,7 +545,7 @@ def read_table(path: str | os.PathLike[str]) -> pd.DataFrame:
         if suffix == ".mf4":
             table = _read_mdf_table(path)
         elif suffix == ".csv":
-            table = pd.read_csv(path, converters={"flags": str})
+            table = _float_columns(pd.read_csv(path, converters={"flags": str}))
         else:
             table = pd.read_parquet(path)
     except DataError:
@@ -563,7 +563,24 @@ def read_table(path: str | os.PathLike[str]) -> pd.DataFrame:
             "has no 'time' column: not a per-revolution table of `smarttire estimate`",
             str(path))
     if "flags" in table:  # an empty field is no flag, not a missing value
-        table["flags"] = table["flags"].fillna("").astype(str)
+        # (a column of no flags at all may come back as float NaN: cast before filling)
+        flags = table["flags"].astype(object)
+        table["flags"] = flags.where(flags.notna(), "").astype(str)
+    return table
+
+
+#: Columns of a per-revolution table that hold integers (every other number is a float).
+INTEGER_COLUMNS = ("revolution",)
+
+
+def _float_columns(table: pd.DataFrame) -> pd.DataFrame:
+    """``table`` with each numeric column float64 but :data:`INTEGER_COLUMNS`: CSV
+    text does not say ``4000`` is a float, and pandas would read an integer,
+    where the table written (and Parquet and MDF 4 read back) has float64."""
+    for name in table.columns:
+        if name not in INTEGER_COLUMNS and pd.api.types.is_numeric_dtype(table[name]) \
+                and not pd.api.types.is_bool_dtype(table[name]):
+            table[name] = table[name].astype("float64")
     return table
 
 
