@@ -25,8 +25,9 @@ spans the variable and each measured to help (``benchmarks/accuracy.py``):
   2–8 mm) but not zero; the contact length's is large (15–20 %). The same
   polynomial with a tread term, fitted on the contact length, is the tread
   depth model: given the load (from the deflection), it inverts for the tread
-  depth, which in turn corrects the deflection (:class:`TreadDepthModel`,
-  :class:`smarttire.estimators.TreadAwareLoadEstimator`).
+  depth, which in turn corrects the deflection (:class:`TreadDepthModel`; the
+  methods ``contact_length_tread`` and ``deflection_tread`` of
+  :mod:`smarttire.estimators.paper`).
 
 Units: load [N], pressure [kPa], the feature in its own SI unit [m].
 """
