@@ -47,7 +47,10 @@ from smarttire.errors import DataError, MissingInputError
 from smarttire.estimators import base
 from smarttire.estimators.model import CalibratedModel
 from smarttire.estimators.runner import ModelRunner
+from smarttire.estimators.selection import WARMUP
 from smarttire.features import front_end
+from smarttire.io import read
+from smarttire.pipeline import CampaignData, calibrate, campaign_files, load_error_summary
 from smarttire.recording import Recording
 
 __all__ = ["Comparison", "compare", "drive_errors"]
@@ -58,9 +61,6 @@ UNITS = {"load": "%", "slip_angle": "deg", "tread_depth": "mm"}
 
 def _recordings(items: Iterable[Source]) -> Iterable[tuple[str, Recording]]:
     """(name, recording) of each item; folders are expanded."""
-    from smarttire.io import read
-    from smarttire.pipeline import campaign_files
-
     for i, item in enumerate(items):
         if isinstance(item, Recording):
             yield str(item.metadata.get("scenario", f"recording {i}")), item
@@ -81,15 +81,11 @@ def drive_errors(estimate: np.ndarray, truth: np.ndarray, quantity: str) -> dict
     largest absolute error [deg, mm] over the revolutions with an estimate.
     ``coverage``: share of revolutions with a finite estimate.
     """
-    from smarttire.pipeline import load_error_summary
-
     est = np.asarray(estimate, dtype=np.float64)
     true = np.asarray(truth, dtype=np.float64)
     coverage = float(np.isfinite(est).mean()) if est.size else float("nan")
     if quantity == "load":
         s = load_error_summary(est, true)
-        from smarttire.estimators.selection import WARMUP
-
         err = 100.0 * np.abs(est - true) / true
         warm = np.isfinite(err) & (np.arange(err.size) >= WARMUP)
         return {"error_mean": s["error_after_warmup"],
@@ -242,8 +238,6 @@ def compare(
     -------
     Comparison
     """
-    from smarttire.pipeline import CampaignData, calibrate
-
     if isinstance(campaign, CalibratedModel):
         model = campaign
     elif isinstance(campaign, CampaignData):

@@ -36,6 +36,25 @@ import pandas as pd
 
 from smarttire.constants import KMH
 from smarttire.errors import DataError
+from smarttire.io._files import atomic_paths
+from smarttire.io.tables import write_table
+from smarttire.pipeline import calibrate, campaign_data, evaluate
+from smarttire.progress import progress as bar
+from smarttire.progress import progress_factory
+from smarttire.report import (
+    Section,
+    campaign_recordings,
+    campaign_sections,
+    figure_estimates,
+    figure_integration,
+    figure_png,
+    figure_revolution,
+    figure_rls,
+    recording_sections,
+    render_html,
+    sensitivity_table,
+)
+from smarttire.simulate import simulate_condition, simulate_drive, write_campaign
 
 __all__ = ["DRIVES", "PAPER", "TARGETS", "DemoResult", "DriveSpec", "run_demo"]
 
@@ -299,26 +318,6 @@ def run_demo(
     -------
     DemoResult
     """
-    from smarttire.io._files import atomic_paths
-    from smarttire.io.tables import write_table
-    from smarttire.pipeline import calibrate, campaign_data, evaluate
-    from smarttire.progress import progress as bar
-    from smarttire.progress import progress_factory
-    from smarttire.report import (
-        Section,
-        campaign_recordings,
-        campaign_sections,
-        figure_estimates,
-        figure_integration,
-        figure_png,
-        figure_revolution,
-        figure_rls,
-        recording_sections,
-        render_html,
-        sensitivity_table,
-    )
-    from smarttire.simulate import simulate_condition, simulate_drive, write_campaign
-
     say = log or (lambda _line: None)
     enabled = None if progress else False
     t_start = time.perf_counter()

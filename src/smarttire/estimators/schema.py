@@ -50,6 +50,7 @@ from pydantic import (
     BaseModel,
     ConfigDict,
     Field,
+    TypeAdapter,
     ValidationError,
     WrapValidator,
     model_validator,
@@ -57,6 +58,7 @@ from pydantic import (
 from pydantic_core import PydanticCustomError
 
 from smarttire.errors import ModelFileError
+from smarttire.estimators import base
 from smarttire.features import FeatureSettings, WindowSettings
 from smarttire.ranges import FEATURE_LIMITS, WINDOW_LIMITS, Limits, shown
 
@@ -470,8 +472,6 @@ def _raise(line: str, n: int) -> None:
 
 
 def _check(schema: Any, value: Any, prefix: tuple[int | str, ...]) -> None:
-    from pydantic import TypeAdapter
-
     try:
         (schema if isinstance(schema, TypeAdapter) else TypeAdapter(schema)).validate_python(
             value)
@@ -480,8 +480,6 @@ def _check(schema: Any, value: Any, prefix: tuple[int | str, ...]) -> None:
 
 
 def _check_method(key: str, method: MethodSchema) -> None:
-    from smarttire.estimators import base
-
     where: tuple[int | str, ...] = ("methods", key)
     if method.name != key:
         raise ModelFileError(f"methods.{key}.name is {_short(method.name)}, expected {key!r}")

@@ -30,11 +30,10 @@ import contextlib
 import os
 from collections.abc import Iterable
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 from smarttire.errors import DataError
 from smarttire.io._files import replacing_foreign_files
-from smarttire.io.channel_map import as_channel_map
+from smarttire.io.channel_map import ChannelMap, as_channel_map
 from smarttire.io.formats import (
     FORMATS,
     Format,
@@ -46,9 +45,6 @@ from smarttire.io.formats import (
 from smarttire.io.sources import open_source, read_source
 from smarttire.recording import Recording
 from smarttire.timebase import checked
-
-if TYPE_CHECKING:
-    from smarttire.io.channel_map import ChannelMap
 
 __all__ = ["FORMATS", "read", "register_format", "write"]
 

@@ -88,6 +88,7 @@ from pathlib import Path
 from typing import Any
 
 from smarttire.errors import DataError
+from smarttire.io._files import check_settings_text
 from smarttire.recording import CHANNEL_UNITS, CONSTANT_CHANNELS, nesting_depth_of
 
 __all__ = [
@@ -243,8 +244,6 @@ def load_channel_map(path: str | os.PathLike[str]) -> ChannelMap:
     The file is untrusted input: at most 10 MB and :data:`MAX_DEPTH` levels of
     tables and arrays deep, checked before it is parsed.
     """
-    from smarttire.io._files import check_settings_text
-
     path = Path(path)
     if not path.exists():
         raise FileNotFoundError(errno.ENOENT, "no such channel map", str(path))

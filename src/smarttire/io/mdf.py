@@ -39,7 +39,7 @@ import numpy as np
 
 from smarttire.errors import DataError
 from smarttire.io._files import atomic_paths, check_not_empty
-from smarttire.io.sources import Source, read_source
+from smarttire.io.sources import Source, read_source, resample
 from smarttire.recording import (
     ACCELERATION_CHANNELS,
     CHANNEL_UNITS,
@@ -306,7 +306,7 @@ class MdfSource(Source):
                 block.update(self._read_group(here, offset, count))
                 for name in self.selected:
                     if name not in block:
-                        block[name] = _resample(time, *self._other[name])
+                        block[name] = resample(time, *self._other[name])
             for name, values in block.items():
                 if values.size != count:
                     raise DataError(
@@ -314,16 +314,6 @@ class MdfSource(Source):
                         f"samples, but {name!r} has only {offset + values.size}"
                     )
             yield block
-
-
-def _resample(time: np.ndarray, source_time: np.ndarray, values: np.ndarray) -> np.ndarray:
-    """``values`` at ``time`` by linear interpolation; held for one step beyond the ends."""
-    out = np.interp(time, source_time, values)
-    if source_time.size > 1:
-        before = source_time[0] - (source_time[1] - source_time[0])
-        after = source_time[-1] + (source_time[-1] - source_time[-2])
-        out[(time < before) | (time > after)] = np.nan
-    return out
 
 
 def open_source(path: Path) -> MdfSource:

@@ -42,7 +42,7 @@ from smarttire.recording import (
     validated_sample_rate,
 )
 
-__all__ = ["Assembler", "Source", "open_source", "read_source", "round_rate"]
+__all__ = ["Assembler", "Source", "open_source", "read_source", "resample", "round_rate"]
 
 #: The name under which a source yields its implicit time base (MDF master,
 #: TDMS waveform time).
@@ -190,6 +190,17 @@ class Source:
         """The selected channels in consecutive blocks of at most ``block_samples``
         samples (all of them in one block when None)."""
         raise NotImplementedError  # pragma: no cover
+
+
+def resample(time: np.ndarray, source_time: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """``values`` at ``time`` by linear interpolation; held for one step beyond the ends
+    (NaN further out): a channel on another time base, onto the recording's (MDF, TDMS)."""
+    out = np.interp(time, source_time, values)
+    if source_time.size > 1:
+        before = source_time[0] - (source_time[1] - source_time[0])
+        after = source_time[-1] + (source_time[-1] - source_time[-2])
+        out[(time < before) | (time > after)] = np.nan
+    return out
 
 
 # -- channel maps → recordings ----------------------------------------------------

@@ -16,11 +16,15 @@ import os
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
+import pyarrow as pa  # pandas imports it anyway
+import pyarrow.parquet as pq
 
 from smarttire.errors import DataError
 from smarttire.io._files import atomic_paths, foreign_files_allowed
-from smarttire.io.csv import TABLE_SIDECAR_FORMAT, sidecar_path
+from smarttire.io.csv import TABLE_SIDECAR_FORMAT, check_csv_recording, sidecar_path
+from smarttire.io.mdf import MDF_VERSION, _asammdf, _quiet
 
 __all__ = [
     "ATTACH_PREFIX",
@@ -146,10 +150,6 @@ def _table_signals(table: pd.DataFrame, prefix: str = "") -> list[object]:
     """The table's columns as asammdf signals on its ``time`` column (the patch
     centres [s]), each with its unit and its description as the comment;
     ``flags`` as text; names prefixed with ``prefix``."""
-    import numpy as np
-
-    from smarttire.io.mdf import _asammdf
-
     asammdf = _asammdf()
     time = table["time"].to_numpy(dtype=np.float64)
     ok = np.isfinite(time)
@@ -173,8 +173,6 @@ def _table_signals(table: pd.DataFrame, prefix: str = "") -> list[object]:
 
 def _mdf_with_units(table: pd.DataFrame, path: Path) -> None:
     """The table as MDF 4 channels (:func:`_table_signals`)."""
-    from smarttire.io.mdf import MDF_VERSION, _asammdf, _quiet
-
     asammdf = _asammdf()
     mdf = asammdf.MDF(version=MDF_VERSION)
     try:
@@ -243,8 +241,6 @@ def attach_table(table: pd.DataFrame, source: str | os.PathLike[str],
     DataError
         If ``source`` is not MDF (:func:`check_attach`) or cannot be read.
     """
-    from smarttire.io.mdf import _asammdf, _quiet
-
     check_attach(source, path)
     source, path = Path(source), Path(path)
     asammdf = _asammdf()
@@ -266,9 +262,6 @@ def attach_table(table: pd.DataFrame, source: str | os.PathLike[str],
 
 
 def _parquet_with_units(table: pd.DataFrame, path: Path) -> None:
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
     arrow = pa.Table.from_pandas(table, preserve_index=False)
     pq.write_table(arrow.cast(_with_units(arrow.schema)), path)
 
@@ -298,8 +291,6 @@ def check_table_path(path: str | os.PathLike[str], force: bool | None = None) ->
     """
     path = Path(path)
     if _check(path) == ".csv":
-        from smarttire.io.csv import check_csv_recording
-
         check_csv_recording(path, force)
         _check_table_sidecar(path, force)
     return path
@@ -442,9 +433,6 @@ class TableWriter:
                 self._writer = open(tmp, "w", encoding="utf-8", newline="")
             table.to_csv(self._writer, index=False, header=first, float_format="%.17g")
         else:
-            import pyarrow as pa
-            import pyarrow.parquet as pq
-
             if self._writer is None:
                 self._schema = _with_units(pa.Schema.from_pandas(table, preserve_index=False))
                 self._writer = pq.ParquetWriter(tmp, self._schema)
@@ -511,8 +499,6 @@ ROW_GROUP_ROWS = 1 << 13
 
 def _with_units(schema: Any) -> Any:
     """``schema`` with each known column's unit and description in its field metadata."""
-    import pyarrow as pa
-
     fields = []
     for field in schema:
         unit, description = _describe(field.name)
@@ -586,8 +572,6 @@ def _float_columns(table: pd.DataFrame) -> pd.DataFrame:
 
 def _read_mdf_table(path: Path) -> pd.DataFrame:
     """A table written by :func:`write_table` as MDF 4."""
-    from smarttire.io.mdf import _asammdf, _quiet
-
     asammdf = _asammdf()
     with _quiet():
         mdf = asammdf.MDF(str(path))

@@ -34,7 +34,7 @@ import numpy as np
 
 from smarttire.errors import DataError
 from smarttire.io._files import atomic_paths, check_not_empty
-from smarttire.io.sources import Source, read_source
+from smarttire.io.sources import Source, read_source, resample
 from smarttire.recording import CHANNEL_UNITS, FORMAT_NAME, Recording
 
 __all__ = ["GROUP", "TdmsSource", "open_source", "read", "write"]
@@ -241,8 +241,6 @@ class TdmsSource(Source):
         return values.astype(np.float64)
 
     def blocks(self, block_samples: int | None) -> Iterator[dict[str, np.ndarray]]:
-        from smarttire.io.mdf import _resample
-
         step = self._n if block_samples is None else int(block_samples)
         for offset in range(0, self._n, max(step, 1)):
             count = min(step, self._n - offset)
@@ -259,7 +257,7 @@ class TdmsSource(Source):
             for name, (t, v) in self._other.items():
                 if time is None:  # pragma: no cover - checked in _select
                     raise DataError("no time base")
-                block[name] = _resample(time, t, v)
+                block[name] = resample(time, t, v)
             yield block
 
 
