@@ -41,6 +41,7 @@ __all__ = [
     "extensions",
     "format_for",
     "formats",
+    "named",
     "readable_format",
     "register",
     "sidecars",
@@ -162,6 +163,14 @@ def register(fmt: Format) -> Format:
 def formats() -> list[Format]:
     """Every registered format, once each, in the order registered."""
     return list({id(fmt): fmt for fmt in _REGISTRY.values()}.values())
+
+
+def named(name: str) -> Format:
+    """The registered format called ``name`` (``"mdf"``); ``KeyError`` if none is."""
+    for fmt in formats():
+        if fmt.name == name:
+            return fmt
+    raise KeyError(name)
 
 
 def extensions() -> tuple[str, ...]:

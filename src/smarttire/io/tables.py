@@ -24,6 +24,7 @@ import pyarrow.parquet as pq
 from smarttire.errors import DataError
 from smarttire.io._files import atomic_paths, foreign_files_allowed
 from smarttire.io.csv import TABLE_SIDECAR_FORMAT, check_csv_recording, sidecar_path
+from smarttire.io.formats import named
 from smarttire.io.mdf import MDF_VERSION, _asammdf, _quiet
 
 __all__ = [
@@ -188,8 +189,8 @@ def _mdf_with_units(table: pd.DataFrame, path: Path) -> None:
 #: Prefix of the estimates' channel names in a copy of the source MDF
 #: (:func:`attach_table`), so that ``smarttire.load`` lies beside a ``load`` label.
 ATTACH_PREFIX = "smarttire."
-#: Extensions of an MDF source that :func:`attach_table` can copy.
-MDF_EXTENSIONS = (".mf4", ".mdf")
+#: Extensions of an MDF source that :func:`attach_table` can copy (the registry's).
+MDF_EXTENSIONS = named("mdf").extensions
 
 
 def check_attach(source: str | os.PathLike[str], path: str | os.PathLike[str]) -> None:
