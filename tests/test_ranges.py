@@ -60,3 +60,35 @@ def test_the_message_names_the_range() -> None:
 
         validate({"format": "smarttire-model", "version": 2,
                   "settings": {"features": {"n_drop": 99}}})
+
+
+@pytest.mark.parametrize("value", [v for v in VALUES if not isinstance(v, str | None)],
+                         ids=repr)
+def test_the_tracker_and_its_schema_agree(value) -> None:
+    """Within the file's bound, the tracker settings and the schema accept the same
+    numbers; inf (no gate, no CUSUM) is the class's, null its spelling in a file."""
+    from pydantic import ValidationError
+
+    from smarttire.estimators.schema import BOUND, TrackerSchema
+    from smarttire.estimators.tracking import TrackerSettings
+    from smarttire.ranges import TRACKER_LIMITS
+
+    for key, limit in TRACKER_LIMITS.items():
+        data = {"process_noise": 1.0, key: value}
+        try:
+            TrackerSettings(**data)
+            class_says = None
+        except ValueError as exc:
+            class_says = str(exc)
+        try:
+            TrackerSchema.model_validate(data)
+            schema_ok = True
+        except ValidationError:
+            schema_ok = False
+        assert (class_says is None) == limit.allows(value), key
+        if isinstance(value, bool) or math.isnan(value) or not math.isinf(value):
+            assert schema_ok == (class_says is None) == limit.bounded(BOUND).allows(value), key
+        else:
+            assert not schema_ok
+        if class_says is not None and not isinstance(value, bool) and not math.isnan(value):
+            assert class_says == f"{key} must be {limit.text}, not {float(value)}"

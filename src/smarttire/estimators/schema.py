@@ -23,8 +23,9 @@ Any violation is one line naming the key path and what is allowed::
 
 Ranges
 ------
-The feature and window settings' ranges are :mod:`smarttire.ranges`', which
-the settings classes check with too (one table, one message):
+The feature, window and tracker settings' ranges are :mod:`smarttire.ranges`',
+which the settings classes check with too (one table, one message; a file's
+numbers are at most :data:`BOUND` besides):
 
 - ``settings.features``: ``n_points`` 64–65536, ``n_drop`` 0–8, ``slope_fraction``
   and ``period_tolerance`` in (0, 1];
@@ -60,7 +61,7 @@ from pydantic_core import PydanticCustomError
 from smarttire.errors import ModelFileError
 from smarttire.estimators import base
 from smarttire.features import FeatureSettings, WindowSettings
-from smarttire.ranges import FEATURE_LIMITS, WINDOW_LIMITS, Limits, shown
+from smarttire.ranges import FEATURE_LIMITS, TRACKER_LIMITS, WINDOW_LIMITS, Limits, shown
 
 __all__ = ["BOUND", "FITTED", "MAX_BYTES", "MAX_DEPTH", "PARAMS", "validate"]
 
@@ -160,22 +161,28 @@ class WindowSchema(_Strict):
     half_width: limited(WINDOW_LIMITS["half_width"]) = WindowSettings.half_width
 
 
+def _tracker(name: str) -> Any:
+    """The field of a tracker setting: its range (:data:`smarttire.ranges.TRACKER_LIMITS`),
+    at most :data:`BOUND`, as every number in the file (null stands for inf)."""
+    return limited(TRACKER_LIMITS[name].bounded(BOUND))
+
+
 class TrackerSchema(_Strict):
-    process_noise: NonNegative
+    process_noise: _tracker("process_noise")
     rate: bool = False
-    measurement_noise: Positive | None = None
-    noise_weight: Positive = 20.0
-    noise_forgetting: number(0.0, 1.0, open_lo=True) = 0.99
-    gate: Positive | None = 4.0
-    step_threshold: Positive | None = 5.0
-    step_drift: NonNegative = 0.5
+    measurement_noise: _tracker("measurement_noise") | None = None
+    noise_weight: _tracker("noise_weight") = 20.0
+    noise_forgetting: _tracker("noise_forgetting") = 0.99
+    gate: _tracker("gate") | None = 4.0
+    step_threshold: _tracker("step_threshold") | None = 5.0
+    step_drift: _tracker("step_drift") = 0.5
     lower: Coefficient | None = None
     upper: Coefficient | None = None
-    initial_std: NonNegative | None = None
+    initial_std: _tracker("initial_std") | None = None
     # The multiple-model tracker's random walks [unit²/s]: none, or 2 to 16.
     process_noises: Annotated[list[Positive], Field(max_length=16),
                               _allowed("a list of 0 or 2 to 16 numbers > 0")] = []
-    switch_rate: Positive = 0.2
+    switch_rate: _tracker("switch_rate") = 0.2
 
     @model_validator(mode="after")
     def _bounds(self) -> TrackerSchema:

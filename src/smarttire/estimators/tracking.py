@@ -113,6 +113,8 @@ from typing import Any
 
 import numpy as np
 
+from smarttire.ranges import TRACKER_LIMITS
+
 __all__ = [
     "GATED_RUN",
     "WARMUP_MEASUREMENTS",
@@ -248,44 +250,26 @@ class TrackerSettings:
             value = float(value)
             if math.isnan(value):
                 raise ValueError(f"{name} must be a number, not NaN")
+            if name in TRACKER_LIMITS:  # the range, as the model file's schema has it
+                TRACKER_LIMITS[name].check(name, value)
             object.__setattr__(self, name, value)
             return value
 
-        q = number("process_noise", self.process_noise)
-        if not 0.0 <= q < _INF:
-            raise ValueError(f"process_noise must be finite and >= 0 [unit²/s], not {q}")
+        number("process_noise", self.process_noise)
         if not isinstance(self.rate, (bool, np.bool_)):
             raise ValueError(f"rate must be True or False, not {self.rate!r}")
         object.__setattr__(self, "rate", bool(self.rate))
         if self.measurement_noise is not None:
-            r0 = number("measurement_noise", self.measurement_noise)
-            if not 0.0 < r0 < _INF:
-                raise ValueError(
-                    f"measurement_noise must be finite and > 0 [unit²] (or None), not {r0}"
-                )
-        w = number("noise_weight", self.noise_weight)
-        if not 0.0 < w < _INF:
-            raise ValueError(f"noise_weight must be finite and > 0 [revolutions], not {w}")
-        rho = number("noise_forgetting", self.noise_forgetting)
-        if not 0.0 < rho <= 1.0:
-            raise ValueError(f"noise_forgetting must lie in (0, 1], not {rho}")
-        gate = number("gate", self.gate)
-        if not gate > 0.0:
-            raise ValueError(f"gate must be > 0 [σ] (inf: never refuse), not {gate}")
-        h = number("step_threshold", self.step_threshold)
-        if not h > 0.0:
-            raise ValueError(f"step_threshold must be > 0 [σ] (inf: no CUSUM), not {h}")
-        k = number("step_drift", self.step_drift)
-        if not 0.0 <= k < _INF:
-            raise ValueError(f"step_drift must be finite and >= 0 [σ], not {k}")
+            number("measurement_noise", self.measurement_noise)
+        for name in ("noise_weight", "noise_forgetting", "gate", "step_threshold",
+                     "step_drift"):
+            number(name, getattr(self, name))
         lower = number("lower", self.lower)
         upper = number("upper", self.upper)
         if lower > upper or lower == _INF or upper == -_INF:
             raise ValueError(f"lower must not exceed upper, not lower={lower} > upper={upper}")
         if self.initial_std is not None:
-            s0 = number("initial_std", self.initial_std)
-            if not 0.0 <= s0 < _INF:
-                raise ValueError(f"initial_std must be finite and >= 0 [unit] (or None), not {s0}")
+            number("initial_std", self.initial_std)
 
         if isinstance(self.process_noises, (str, bytes)) or not isinstance(
                 self.process_noises, (list, tuple)):
@@ -299,9 +283,7 @@ class TrackerSettings:
             raise ValueError("process_noises must be empty or 2 to 16 finite numbers > 0 "
                              f"[unit²/s], not {list(qs)}")
         object.__setattr__(self, "process_noises", qs)
-        rate = number("switch_rate", self.switch_rate)
-        if not 0.0 < rate < _INF:
-            raise ValueError(f"switch_rate must be finite and > 0 [1/s], not {rate}")
+        number("switch_rate", self.switch_rate)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict; infinite bounds, gate and threshold become None."""
