@@ -35,7 +35,7 @@ CHECKED = {
 #: Not options: wrappers that pass keywords on to a function that checks them
 #: (click's), and typing protocols (their __init__ is never called).
 PASS_THROUGH = {"smarttire.cli.SmarttireGroup.__init__", "smarttire.cli.main",
-                "smarttire.io.FormatModule.__init__",
+                "smarttire.io.formats.FormatModule.__init__",
                 "smarttire.report.sections.RecordingResult.__init__"}
 
 
