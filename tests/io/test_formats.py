@@ -143,3 +143,27 @@ def test_a_table_without_any_flag_reads_without_a_pandas_warning(tmp_path: Path)
         warnings.simplefilter("error")
         table = read_table(tmp_path / "t.parquet")
     assert list(table["flags"]) == ["", ""]
+
+
+@pytest.mark.parametrize("rate", ["abc", None, -5.0])
+def test_a_bad_sample_rate_in_the_metadata_is_one_error_whole_and_in_blocks(
+        tmp_path: Path, rate: object) -> None:
+    import json
+
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from smarttire import DataError
+
+    t = np.arange(100) / 100.0
+    meta = {"format": "smarttire-recording", "version": 1, "sample_rate": rate}
+    table = pa.table({"time": t, "acc_radial": t, "acc_tangential": t})
+    path = tmp_path / "bad.parquet"
+    pq.write_table(table.replace_schema_metadata({b"smarttire": json.dumps(meta).encode()}),
+                   path)
+    messages = []
+    for attempt in (lambda: smarttire.read(path), lambda: list(iter_blocks(path, 10))):
+        with pytest.raises(DataError, match="sample_rate must be") as info:
+            attempt()
+        messages.append(str(info.value))
+    assert messages[0] == messages[1]
