@@ -7,7 +7,9 @@ the metadata, which extra it needs). :func:`smarttire.read`,
 :mod:`smarttire.io.chunked`), the campaign folders' globbing, the sidecar
 checks and the documentation's format table all look formats up here, so a
 new format is one module (``read``, ``write`` and, for block reading,
-``open_source``) and one :func:`register` call below.
+``open_source``) and one :func:`register` call below; the test suite then
+writes, reads back and block-reads it with every other
+(``tests/io/test_formats.py``, ``tests/io/test_convert.py``).
 
 A format module is imported only when a file of its kind is used, so its
 optional dependencies (asammdf, npTDMS, h5py) cost nothing otherwise. A
