@@ -5,12 +5,15 @@
   dependency, whether the sensor packet carries its inputs, summary and source.
 - ``.. smarttire-cli::`` — every command and sub-command of ``smarttire``
   with the text its ``--help`` prints.
+- ``.. smarttire-formats::`` — every recording format of the registry
+  (:mod:`smarttire.io.formats`) with its extensions and where it keeps the
+  metadata.
 
 The contract pages are written by hand, and checked against the code: a
 table of class ``smarttire-columns`` must list the per-revolution table's
 columns in order (``ESTIMATE_COLUMNS`` then ``EXTRA_COLUMNS``), one of class
-``smarttire-flags`` every flag the code writes, and one of class
-``smarttire-channels`` the recording's channels with their units
+``smarttire-flags`` every flag the code writes (``smarttire.flags.FLAGS``), and
+one of class ``smarttire-channels`` the recording's channels with their units
 (``CHANNEL_UNITS``). A difference is a warning, so the build (``-W``) fails
 until the page follows the code.
 """
@@ -100,6 +103,30 @@ def _commands(
     return out
 
 
+class FormatsDirective(SphinxDirective):
+    """The recording formats of the registry (:mod:`smarttire.io.formats`): a table
+    of each one's extensions, where it keeps the metadata, and whether it is
+    read in blocks."""
+
+    has_content = False
+
+    def run(self) -> list[nodes.Node]:
+        from smarttire.io.formats import formats
+
+        lines = [".. list-table::", "   :header-rows: 1", "   :widths: 14 16 50 20", "",
+                 "   * - format", "     - extension", "     - metadata", "     - reading"]
+        for fmt in formats():
+            where = fmt.metadata or "–"
+            if fmt.extra:
+                where += f" (extra ``{fmt.extra}``)"
+            blocks = ("in blocks" if fmt.block_reader() is not None
+                      else "whole, then cut into blocks")
+            lines += [f"   * - {fmt.label or fmt.name}",
+                      f"     - {', '.join(f'``{e}``' for e in fmt.extensions)}",
+                      f"     - {_cell(where)}", f"     - {blocks}"]
+        return _parse(self, lines)
+
+
 class CliDirective(SphinxDirective):
     """One section per command: ``smarttire COMMAND --help``, verbatim."""
 
@@ -137,15 +164,9 @@ def _expected_columns() -> list[str]:
 
 
 def _expected_flags() -> list[str]:
-    from smarttire import features
-    from smarttire.estimators import runner
+    from smarttire.flags import FLAGS
 
-    axis = "<axis>"
-    return [features.FLAG_GAP, features.FLAG_PERIOD, features.FLAG_NO_EDGES,
-            f"{features.FLAG_NAN}_{axis}", f"{features.FLAG_SATURATION}_{axis}",
-            f"{features.FLAG_SPIKE}_{axis}", runner.FLAG_OUT_OF_RANGE,
-            f"{runner.FLAG_OUTLIER}_load", f"{runner.FLAG_FALLBACK}_load",
-            runner.FLAG_NO_PRESSURE]
+    return [flag.written for flag in FLAGS]
 
 
 _UNIT_TEXT = {"m/s^2": "m/s²", "degC": "°C"}
@@ -186,7 +207,7 @@ def _check_contract_tables(app: Any, doctree: nodes.document) -> None:
             "EXTRA_COLUMNS (smarttire.estimators.runner)",
             lambda rows: [row[0] for row in rows], _expected_columns, True),
         "smarttire-flags": (
-            "the flags differ from the code's (smarttire.features, smarttire.estimators.runner)",
+            "the flags differ from the code's (smarttire.flags.FLAGS)",
             lambda rows: [row[0] for row in rows], _expected_flags, False),
         "smarttire-channels": (
             "the recording's channels or units differ from CHANNEL_UNITS (smarttire.recording)",
@@ -207,5 +228,6 @@ def _check_contract_tables(app: Any, doctree: nodes.document) -> None:
 def setup(app: Any) -> dict[str, Any]:
     app.add_directive("smarttire-methods", MethodsDirective)
     app.add_directive("smarttire-cli", CliDirective)
+    app.add_directive("smarttire-formats", FormatsDirective)
     app.connect("doctree-read", _check_contract_tables)
     return {"version": "1", "parallel_read_safe": True, "parallel_write_safe": True}

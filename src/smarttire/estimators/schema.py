@@ -23,6 +23,10 @@ Any violation is one line naming the key path and what is allowed::
 
 Ranges
 ------
+The feature, window and tracker settings' ranges are :mod:`smarttire.ranges`',
+which the settings classes check with too (one table, one message; a file's
+numbers are at most :data:`BOUND` besides):
+
 - ``settings.features``: ``n_points`` 64–65536, ``n_drop`` 0–8, ``slope_fraction``
   and ``period_tolerance`` in (0, 1];
 - ``settings.window``: ``n_points`` 64–65536, ``half_width`` in (0, 0.5];
@@ -47,6 +51,7 @@ from pydantic import (
     BaseModel,
     ConfigDict,
     Field,
+    TypeAdapter,
     ValidationError,
     WrapValidator,
     model_validator,
@@ -54,6 +59,9 @@ from pydantic import (
 from pydantic_core import PydanticCustomError
 
 from smarttire.errors import ModelFileError
+from smarttire.estimators import base
+from smarttire.features import FeatureSettings, WindowSettings
+from smarttire.ranges import FEATURE_LIMITS, TRACKER_LIMITS, WINDOW_LIMITS, Limits, shown
 
 __all__ = ["BOUND", "FITTED", "MAX_BYTES", "MAX_DEPTH", "PARAMS", "validate"]
 
@@ -68,10 +76,8 @@ MAX_TEXT = 10_000
 MAX_ITEMS = 1_000_000
 
 
-def _short(value: Any) -> str:
-    text = value if isinstance(value, str) else str(value)
-    text = repr(text) if isinstance(value, str) else text
-    return text if len(text) <= 40 else text[:37] + "..."
+#: A value as a message shows it (the settings classes' messages show it so too).
+_short = shown
 
 
 def _allowed(text: str) -> WrapValidator:
@@ -89,18 +95,25 @@ def _allowed(text: str) -> WrapValidator:
     return WrapValidator(wrap)
 
 
+def limited(limits: Limits) -> Any:
+    """The field of a value within ``limits`` (:mod:`smarttire.ranges`), whose
+    message says what :attr:`Limits.text <smarttire.ranges.Limits.text>` says."""
+    lo, hi = limits.lo, limits.hi
+    if limits.integer:
+        return Annotated[int, Field(strict=True, ge=int(lo), le=int(hi)), _allowed(limits.text)]
+    field = (Field(strict=True, allow_inf_nan=False, gt=lo, le=hi) if limits.open_lo
+             else Field(strict=True, allow_inf_nan=False, ge=lo, le=hi))
+    return Annotated[float, field, _allowed(limits.text)]
+
+
 def integer(lo: int, hi: int) -> Any:
     """An integer (not a boolean, not text) from ``lo`` to ``hi``."""
-    return Annotated[int, Field(strict=True, ge=lo, le=hi),
-                     _allowed(f"an integer from {lo} to {hi}")]
+    return limited(Limits(lo, hi, integer=True))
 
 
 def number(lo: float, hi: float, *, open_lo: bool = False) -> Any:
     """A finite number in [lo, hi] (or (lo, hi] with ``open_lo``)."""
-    text = f"a number in {'(' if open_lo else '['}{lo:g}, {hi:g}]"
-    field = (Field(strict=True, allow_inf_nan=False, gt=lo, le=hi) if open_lo
-             else Field(strict=True, allow_inf_nan=False, ge=lo, le=hi))
-    return Annotated[float, field, _allowed(text)]
+    return limited(Limits(lo, hi, open_lo=open_lo))
 
 
 Coefficient = number(-BOUND, BOUND)
@@ -131,34 +144,45 @@ Ranges = dict[Text, Range]
 # -- settings --------------------------------------------------------------------------
 
 
+# The ranges are smarttire.ranges', which the settings classes check with too; the
+# defaults are the settings classes' own.
+
+
 class FeaturesSchema(_Strict):
-    n_points: integer(64, 65536) = 512
-    n_drop: integer(0, 8) = 1
-    slope_fraction: number(0.0, 1.0, open_lo=True) = 0.4
-    period_tolerance: number(0.0, 1.0, open_lo=True) = 0.25
+    n_points: limited(FEATURE_LIMITS["n_points"]) = FeatureSettings.n_points
+    n_drop: limited(FEATURE_LIMITS["n_drop"]) = FeatureSettings.n_drop
+    slope_fraction: limited(FEATURE_LIMITS["slope_fraction"]) = FeatureSettings.slope_fraction
+    period_tolerance: limited(FEATURE_LIMITS["period_tolerance"]) = (
+        FeatureSettings.period_tolerance)
 
 
 class WindowSchema(_Strict):
-    n_points: integer(64, 65536) = 1024
-    half_width: number(0.0, 0.5, open_lo=True) = 0.1
+    n_points: limited(WINDOW_LIMITS["n_points"]) = WindowSettings.n_points
+    half_width: limited(WINDOW_LIMITS["half_width"]) = WindowSettings.half_width
+
+
+def _tracker(name: str) -> Any:
+    """The field of a tracker setting: its range (:data:`smarttire.ranges.TRACKER_LIMITS`),
+    at most :data:`BOUND`, as every number in the file (null stands for inf)."""
+    return limited(TRACKER_LIMITS[name].bounded(BOUND))
 
 
 class TrackerSchema(_Strict):
-    process_noise: NonNegative
+    process_noise: _tracker("process_noise")
     rate: bool = False
-    measurement_noise: Positive | None = None
-    noise_weight: Positive = 20.0
-    noise_forgetting: number(0.0, 1.0, open_lo=True) = 0.99
-    gate: Positive | None = 4.0
-    step_threshold: Positive | None = 5.0
-    step_drift: NonNegative = 0.5
+    measurement_noise: _tracker("measurement_noise") | None = None
+    noise_weight: _tracker("noise_weight") = 20.0
+    noise_forgetting: _tracker("noise_forgetting") = 0.99
+    gate: _tracker("gate") | None = 4.0
+    step_threshold: _tracker("step_threshold") | None = 5.0
+    step_drift: _tracker("step_drift") = 0.5
     lower: Coefficient | None = None
     upper: Coefficient | None = None
-    initial_std: NonNegative | None = None
+    initial_std: _tracker("initial_std") | None = None
     # The multiple-model tracker's random walks [unit²/s]: none, or 2 to 16.
     process_noises: Annotated[list[Positive], Field(max_length=16),
                               _allowed("a list of 0 or 2 to 16 numbers > 0")] = []
-    switch_rate: Positive = 0.2
+    switch_rate: _tracker("switch_rate") = 0.2
 
     @model_validator(mode="after")
     def _bounds(self) -> TrackerSchema:
@@ -463,8 +487,6 @@ def _raise(line: str, n: int) -> None:
 
 
 def _check(schema: Any, value: Any, prefix: tuple[int | str, ...]) -> None:
-    from pydantic import TypeAdapter
-
     try:
         (schema if isinstance(schema, TypeAdapter) else TypeAdapter(schema)).validate_python(
             value)
@@ -473,8 +495,6 @@ def _check(schema: Any, value: Any, prefix: tuple[int | str, ...]) -> None:
 
 
 def _check_method(key: str, method: MethodSchema) -> None:
-    from smarttire.estimators import base
-
     where: tuple[int | str, ...] = ("methods", key)
     if method.name != key:
         raise ModelFileError(f"methods.{key}.name is {_short(method.name)}, expected {key!r}")

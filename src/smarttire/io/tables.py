@@ -16,11 +16,16 @@ import os
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
+import pyarrow as pa  # pandas imports it anyway
+import pyarrow.parquet as pq
 
 from smarttire.errors import DataError
 from smarttire.io._files import atomic_paths, foreign_files_allowed
-from smarttire.io.csv import TABLE_SIDECAR_FORMAT, sidecar_path
+from smarttire.io.csv import TABLE_SIDECAR_FORMAT, check_csv_recording, sidecar_path
+from smarttire.io.formats import named
+from smarttire.io.mdf import MDF_VERSION, _asammdf, _quiet
 
 __all__ = [
     "ATTACH_PREFIX",
@@ -146,10 +151,6 @@ def _table_signals(table: pd.DataFrame, prefix: str = "") -> list[object]:
     """The table's columns as asammdf signals on its ``time`` column (the patch
     centres [s]), each with its unit and its description as the comment;
     ``flags`` as text; names prefixed with ``prefix``."""
-    import numpy as np
-
-    from smarttire.io.mdf import _asammdf
-
     asammdf = _asammdf()
     time = table["time"].to_numpy(dtype=np.float64)
     ok = np.isfinite(time)
@@ -173,8 +174,6 @@ def _table_signals(table: pd.DataFrame, prefix: str = "") -> list[object]:
 
 def _mdf_with_units(table: pd.DataFrame, path: Path) -> None:
     """The table as MDF 4 channels (:func:`_table_signals`)."""
-    from smarttire.io.mdf import MDF_VERSION, _asammdf, _quiet
-
     asammdf = _asammdf()
     mdf = asammdf.MDF(version=MDF_VERSION)
     try:
@@ -190,8 +189,8 @@ def _mdf_with_units(table: pd.DataFrame, path: Path) -> None:
 #: Prefix of the estimates' channel names in a copy of the source MDF
 #: (:func:`attach_table`), so that ``smarttire.load`` lies beside a ``load`` label.
 ATTACH_PREFIX = "smarttire."
-#: Extensions of an MDF source that :func:`attach_table` can copy.
-MDF_EXTENSIONS = (".mf4", ".mdf")
+#: Extensions of an MDF source that :func:`attach_table` can copy (the registry's).
+MDF_EXTENSIONS = named("mdf").extensions
 
 
 def check_attach(source: str | os.PathLike[str], path: str | os.PathLike[str]) -> None:
@@ -243,8 +242,6 @@ def attach_table(table: pd.DataFrame, source: str | os.PathLike[str],
     DataError
         If ``source`` is not MDF (:func:`check_attach`) or cannot be read.
     """
-    from smarttire.io.mdf import _asammdf, _quiet
-
     check_attach(source, path)
     source, path = Path(source), Path(path)
     asammdf = _asammdf()
@@ -266,9 +263,6 @@ def attach_table(table: pd.DataFrame, source: str | os.PathLike[str],
 
 
 def _parquet_with_units(table: pd.DataFrame, path: Path) -> None:
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
     arrow = pa.Table.from_pandas(table, preserve_index=False)
     pq.write_table(arrow.cast(_with_units(arrow.schema)), path)
 
@@ -298,8 +292,6 @@ def check_table_path(path: str | os.PathLike[str], force: bool | None = None) ->
     """
     path = Path(path)
     if _check(path) == ".csv":
-        from smarttire.io.csv import check_csv_recording
-
         check_csv_recording(path, force)
         _check_table_sidecar(path, force)
     return path
@@ -442,9 +434,6 @@ class TableWriter:
                 self._writer = open(tmp, "w", encoding="utf-8", newline="")
             table.to_csv(self._writer, index=False, header=first, float_format="%.17g")
         else:
-            import pyarrow as pa
-            import pyarrow.parquet as pq
-
             if self._writer is None:
                 self._schema = _with_units(pa.Schema.from_pandas(table, preserve_index=False))
                 self._writer = pq.ParquetWriter(tmp, self._schema)
@@ -511,8 +500,6 @@ ROW_GROUP_ROWS = 1 << 13
 
 def _with_units(schema: Any) -> Any:
     """``schema`` with each known column's unit and description in its field metadata."""
-    import pyarrow as pa
-
     fields = []
     for field in schema:
         unit, description = _describe(field.name)
@@ -545,7 +532,7 @@ def read_table(path: str | os.PathLike[str]) -> pd.DataFrame:
         if suffix == ".mf4":
             table = _read_mdf_table(path)
         elif suffix == ".csv":
-            table = pd.read_csv(path, converters={"flags": str})
+            table = _float_columns(pd.read_csv(path, converters={"flags": str}))
         else:
             table = pd.read_parquet(path)
     except DataError:
@@ -563,14 +550,29 @@ def read_table(path: str | os.PathLike[str]) -> pd.DataFrame:
             "has no 'time' column: not a per-revolution table of `smarttire estimate`",
             str(path))
     if "flags" in table:  # an empty field is no flag, not a missing value
-        table["flags"] = table["flags"].fillna("").astype(str)
+        # (a column of no flags at all may come back as float NaN: cast before filling)
+        flags = table["flags"].astype(object)
+        table["flags"] = flags.where(flags.notna(), "").astype(str)
+    return table
+
+
+#: Columns of a per-revolution table that hold integers (every other number is a float).
+INTEGER_COLUMNS = ("revolution",)
+
+
+def _float_columns(table: pd.DataFrame) -> pd.DataFrame:
+    """``table`` with each numeric column float64 but :data:`INTEGER_COLUMNS`: CSV
+    text does not say ``4000`` is a float, and pandas would read an integer,
+    where the table written (and Parquet and MDF 4 read back) has float64."""
+    for name in table.columns:
+        if name not in INTEGER_COLUMNS and pd.api.types.is_numeric_dtype(table[name]) \
+                and not pd.api.types.is_bool_dtype(table[name]):
+            table[name] = table[name].astype("float64")
     return table
 
 
 def _read_mdf_table(path: Path) -> pd.DataFrame:
     """A table written by :func:`write_table` as MDF 4."""
-    from smarttire.io.mdf import _asammdf, _quiet
-
     asammdf = _asammdf()
     with _quiet():
         mdf = asammdf.MDF(str(path))
