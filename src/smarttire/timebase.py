@@ -113,7 +113,8 @@ def infer_sample_rate(time: np.ndarray, why: str) -> tuple[float, str]:
     return rate, f"{note} ({why})"
 
 
-def stamps_rate(time: np.ndarray, sample_rate: float) -> float:
+def stamps_rate(time: np.ndarray, sample_rate: float,
+                steps: np.ndarray | None = None) -> float:
     """The rate [Hz] the stamps run at, judged against ``sample_rate``.
 
     The stamps are cut at steps longer than a jittered step can be (1 + 2 ×
@@ -122,16 +123,19 @@ def stamps_rate(time: np.ndarray, sample_rate: float) -> float:
     spans (jitter cancels in a span, not in a median: the median of steps
     alternating 0.7 and 1.3 periods is 1.3); else 1 / the median of all
     steps. NaN with fewer than :data:`MIN_STEPS` steps (too few to judge).
+    ``steps`` is ``np.diff(time)`` when the caller has it already.
 
     >>> round(stamps_rate(np.r_[np.arange(40), 100 + np.arange(40)] / 9900.0, 1e4), 3)
     9900.0
     """
-    steps = np.diff(time)
+    steps = np.diff(time) if steps is None else steps
     if steps.size < MIN_STEPS or not sample_rate > 0:
         return float("nan")
-    inside = steps * sample_rate <= 1.0 + 2.0 * JITTER_TOLERANCE
-    if inside.sum() >= steps.size / 2:
-        return float(inside.sum() / steps[inside].sum())
+    inside = steps <= (1.0 + 2.0 * JITTER_TOLERANCE) / sample_rate
+    n_inside = int(np.count_nonzero(inside))
+    if n_inside >= steps.size / 2:
+        total = float(np.sum(steps)) if n_inside == steps.size else float(steps[inside].sum())
+        return float(n_inside / total)
     return float(1.0 / np.median(steps))
 
 def rate_from_steps(steps: np.ndarray) -> float:
@@ -152,16 +156,18 @@ def rate_from_steps(steps: np.ndarray) -> float:
 
 
 def rate_mismatch(time: np.ndarray, sample_rate: float,
-                  tolerance: float = RATE_TOLERANCE) -> str | None:
+                  tolerance: float = RATE_TOLERANCE, steps: np.ndarray | None = None,
+                  ) -> str | None:
     """One line when the stamps' rate (:func:`stamps_rate`) is more than
-    ``tolerance`` from ``sample_rate``, else None.
+    ``tolerance`` from ``sample_rate``, else None (``steps``: ``np.diff(time)``,
+    when the caller has it).
 
     >>> rate_mismatch(np.arange(100) / 9900.0, 10000.0)[:60]
     'time stamps run at 9900 Hz, 1.0 % from the declared 10000 Hz'
     >>> rate_mismatch(np.arange(100) / 10000.0, 10000.0) is None
     True
     """
-    stamps = stamps_rate(time, sample_rate)
+    stamps = stamps_rate(time, sample_rate, steps)
     if not np.isfinite(stamps):
         return None
     off = stamps / sample_rate - 1.0
@@ -172,11 +178,31 @@ def rate_mismatch(time: np.ndarray, sample_rate: float,
             "sample_rate")
 
 
-def _fit_line(time: np.ndarray, k: np.ndarray) -> tuple[float, float]:
-    """Least-squares ``time ≈ a + b·k``: ``(a, b)``."""
-    kc = k - k.mean()
-    b = float(np.dot(kc, time - time.mean()) / np.dot(kc, kc))
-    return float(time.mean() - b * k.mean()), b
+def _centred_index(n: int) -> np.ndarray:
+    """The sample numbers 0 … n - 1 about their mean (exact: half-integers)."""
+    kc = np.arange(n, dtype=np.float64)
+    kc -= 0.5 * (n - 1)
+    return kc
+
+
+def _line_scatter(stretch: np.ndarray) -> tuple[float, float, float]:
+    """Least-squares ``stretch ≈ mean + b·(k - k̄)`` against the sample number k,
+    and the largest distance of a stamp from that line [s]: ``(mean, b,
+    distance)``, with few full-length temporaries (the check runs on every
+    block of every recording)."""
+    n = stretch.size
+    kc = _centred_index(n)
+    mean = float(stretch.mean())
+    centred = stretch - mean
+    # Σ(k - k̄)(t - t̄) as a numpy sum, not np.dot: BLAS would wake its
+    # threads for it, which costs milliseconds on a busy machine. Σ(k - k̄)²
+    # in closed form: n(n² - 1)/12.
+    residual = np.multiply(kc, centred)
+    b = float(residual.sum()) / (n * (n * n - 1.0) / 12.0)
+    np.multiply(kc, b, out=residual)
+    np.subtract(centred, residual, out=residual)
+    distance = max(float(residual.max()), -float(residual.min()))
+    return mean, b, distance
 
 
 def regularise(time: np.ndarray, sample_rate: float,
@@ -217,25 +243,35 @@ def regularise(time: np.ndarray, sample_rate: float,
     >>> bool(np.allclose(np.diff(fixed), 1e-4, rtol=1e-3)), round(scatter, 1)
     (True, 0.4)
     """
+    return _regularise(time, sample_rate, np.diff(time), tolerance)
+
+
+def _regularise(time: np.ndarray, sample_rate: float, steps: np.ndarray,
+                tolerance: float = JITTER_TOLERANCE) -> tuple[np.ndarray, float]:
+    """:func:`regularise` with ``steps = np.diff(time)`` given."""
     if time.size <= MIN_STEPS or not sample_rate > 0:
         return time, 0.0
-    rate = stamps_rate(time, sample_rate)
+    rate = stamps_rate(time, sample_rate, steps)
     if not (np.isfinite(rate) and abs(rate / sample_rate - 1.0) <= RATE_TOLERANCE):
         return time, 0.0  # no grid to put them on: rate_mismatch says so
-    edges = np.flatnonzero(np.diff(time) * rate > 1.0 + 2.0 * tolerance) + 1
-    out = time.copy()
+    edges = np.flatnonzero(steps > (1.0 + 2.0 * tolerance) / rate) + 1
+    lines: list[tuple[int, int, float, float]] = []
     scatter = 0.0
     for lo, hi in zip(np.r_[0, edges], np.r_[edges, time.size], strict=True):
         if hi - lo <= MIN_STEPS:
             continue
-        stretch = time[lo:hi]
-        a, b = _fit_line(stretch, np.arange(hi - lo, dtype=np.float64))
+        mean, b, distance = _line_scatter(time[lo:hi])
         if not b > 0:
             return time, float("inf")
-        line = a + b * np.arange(hi - lo)
-        scatter = max(scatter, float(np.max(np.abs(stretch - line)) / b))
-        out[lo:hi] = line
-    if scatter <= ON_GRID or scatter > tolerance or np.any(np.diff(out) <= 0):
+        scatter = max(scatter, distance / b)
+        lines.append((int(lo), int(hi), mean, b))
+    if scatter <= ON_GRID or scatter > tolerance:
+        return time, scatter
+    out = time.copy()
+    for lo, hi, mean, b in lines:
+        np.multiply(_centred_index(hi - lo), b, out=out[lo:hi])
+        out[lo:hi] += mean
+    if np.any(np.diff(out) <= 0):
         return time, scatter
     return out, scatter
 
@@ -270,10 +306,11 @@ def check_time(time: np.ndarray, sample_rate: float) -> TimeCheck:
     ['time stamps regularised: they scattered by up to 0.15 samples around a 10000 Hz grid']
     """
     notes = []
-    mismatch = rate_mismatch(time, sample_rate)
+    steps = np.diff(time)  # once, for both checks
+    mismatch = rate_mismatch(time, sample_rate, steps=steps)
     if mismatch:
         notes.append(mismatch)
-    fixed, scatter = regularise(time, sample_rate)
+    fixed, scatter = _regularise(time, sample_rate, steps)
     if fixed is not time:
         rate = median_rate(fixed)
         notes.append(f"{REGULARISED}: they scattered by up to {scatter:.2g} samples "
