@@ -37,6 +37,13 @@ repeat, through the public functions (import of ``smarttire.pipeline``,
 package (``python -X importtime``). The pipeline is being rewritten, so each
 stage that fails prints ``n/a`` and why.
 
+Before any run the package under test is compiled to bytecode
+(``python -m compileall``), as ``pip install`` does for an installed
+package: an editable checkout under ``PYTHONDONTWRITEBYTECODE=1`` would
+otherwise compile every smarttire module from source in every process (about
+0.2 s of each run). ``--no-compile`` leaves the cache as it is; the table says
+which.
+
 Results go to ``benchmarks/results/NAME.{json,md}`` (``--name``, default
 ``end_to_end``; the folder is git-ignored). No number is asserted: these
 machines are noisy.
@@ -404,7 +411,8 @@ def stages(path: Path, workdir: Path, repeat: int) -> dict[str, Any]:
 def markdown(results: list[dict[str, Any]], stage_times: dict[str, Any], info: dict) -> str:
     lines = [f"# End-to-end: `smarttire estimate` vs the plain reference ({info['date']})", "",
              f"{info['host']}; medians of interleaved runs (runs: how many); smarttire "
-             f"from {info['smarttire']}; measured by {info['measured by']}", "",
+             f"from {info['smarttire']}; measured by {info['measured by']}; bytecode "
+             f"{info['bytecode']}", "",
              "| recording | tool | runs | wall [s] | CPU [s] | peak RSS [MB] | real-time factor |",
              "|---|---|---:|---:|---:|---:|---:|"]
     for res in results:
@@ -435,6 +443,17 @@ def markdown(results: list[dict[str, Any]], stage_times: dict[str, Any], info: d
             lines.append(f"- {name}: n/a ({value})" if isinstance(value, str)
                          else f"- {name}: {value}")
     return "\n".join(lines) + "\n"
+
+
+def compile_bytecode() -> str:
+    """Compile the package under test to bytecode, as an install does; what was done."""
+    done = subprocess.run([sys.executable, "-c", "import smarttire; print(smarttire.__file__)"],
+                          capture_output=True, text=True, check=False)
+    if done.returncode:
+        return "not compiled: smarttire does not import"
+    package = Path(done.stdout.strip()).parent
+    subprocess.run([sys.executable, "-m", "compileall", "-q", str(package)], check=False)
+    return f"compiled to bytecode first ({package})"
 
 
 def code_under_test() -> str:
@@ -475,13 +494,18 @@ def main() -> None:
     parser.add_argument("--no-stages", action="store_true", help="skip the split by stage")
     parser.add_argument("--name", default="end_to_end",
                         help="results file name in benchmarks/results (.json and .md)")
+    parser.add_argument("--no-compile", action="store_true",
+                        help="do not compile the package to bytecode first")
     parser.add_argument("--stages-child", nargs=3, type=Path, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.stages_child:
         stages_child(*args.stages_child)
         return
+    bytecode = "as found" if args.no_compile else compile_bytecode()
+    if os.environ.get("PYTHONDONTWRITEBYTECODE"):
+        bytecode += "; PYTHONDONTWRITEBYTECODE is set"
     files = prepare(args.workdir, args.minutes, args.scenario, args.seed)
-    info = {"date": time.strftime("%Y-%m-%d %H:%M"), "repeat": args.repeat,
+    info = {"bytecode": bytecode, "date": time.strftime("%Y-%m-%d %H:%M"), "repeat": args.repeat,
             "host": f"{platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
                     f"Python {platform.python_version()}",
             "smarttire": code_under_test(),
