@@ -118,7 +118,8 @@ def test_spikes_are_repaired_flagged_and_do_not_move_the_features():
     clean = simulate_drive("cornering", seed=5, duration=3.0)
     spiky = simulate_drive("cornering", seed=5, duration=3.0,
                            sensor=SensorParameters(spike_rate=30.0, spike_amplitude=100.0))
-    repaired, spikes = despike_recording(spiky)
+    despiked = despike_recording(spiky)
+    repaired, spikes = despiked.recording, despiked.spikes
     assert "despike" in repaired.history[-1]
     injected = {name: np.abs(spiky[name] - clean[name]) > 9.81 for name in spikes}
     for name, where in spikes.items():
@@ -127,7 +128,7 @@ def test_spikes_are_repaired_flagged_and_do_not_move_the_features():
         # one in seven); elsewhere almost every one is caught.
         assert caught > (0.8 if name == "acc_radial" else 0.95), (name, caught)
         assert not (where & ~injected[name]).any(), name  # no clean sample touched
-    assert despike_recording(clean)[1] == {}
+    assert despike_recording(clean).spikes == {}
     a, b = extract_features(clean), extract_features(spiky)
     assert len(a) == len(b)
     assert b["flags"].str.contains("spike").sum() > len(b) // 2

@@ -99,7 +99,7 @@ def test_resample_uniform_is_linear_interpolation():
     assert np.allclose(out, [0.0, 0.5, 1.0, 1.5])
 
 
-@pytest.mark.parametrize("name", ["highpass", "lowpass"])
+@pytest.mark.parametrize("name", ["highpass"])
 def test_time_domain_filters_are_scipys_butterworth_forward_and_back(name):
     """scipy.signal is imported lazily; the result is still its sosfiltfilt."""
     import scipy.signal

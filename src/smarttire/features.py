@@ -48,8 +48,10 @@ __all__ = [
     "UNSOUND_FLAGS",
     "WINDOW_CHANNELS",
     "AngleGrid",
+    "Despiked",
     "FeatureSettings",
     "RevolutionData",
+    "RevolutionFlags",
     "WindowSettings",
     "compute_features",
     "compute_flags",
@@ -471,28 +473,53 @@ def _peak_value(profile: np.ndarray, lo: np.ndarray, hi: np.ndarray, signed: boo
     return y0 + 0.25 * (yp - ym) * off
 
 
-def compute_flags(
-    recording: Recording,
-    revs: Revolutions,
-    settings: FeatureSettings,
-    period_history: np.ndarray | None = None,
-    spikes: Mapping[str, np.ndarray] | None = None,
-) -> tuple[list[str], dict[str, np.ndarray]]:
-    """The flags of each revolution, and which axes' features it loses.
+@dataclass(frozen=True)
+class RevolutionFlags:
+    """What :func:`compute_flags` found in each revolution.
 
-    Returns
-    -------
+    Attributes
+    ----------
     flags : list of str
         Comma-separated flags per revolution (empty when clean).
     bad : dict of str to ndarray of bool
         Per acceleration channel: True where that axis's features must not be
         used (a gap, NaN or clipped samples on it, or an odd period).
     """
+
+    flags: list[str]
+    bad: dict[str, np.ndarray]
+
+
+def compute_flags(
+    recording: Recording,
+    revs: Revolutions,
+    settings: FeatureSettings,
+    period_history: np.ndarray | None = None,
+    spikes: Mapping[str, np.ndarray] | None = None,
+) -> RevolutionFlags:
+    """The flags of each revolution, and which axes' features it loses
+    (:class:`RevolutionFlags`)."""
     flags, bad, _, _ = _flags(recording, revs, settings, period_history, spikes)
-    return flags, bad
+    return RevolutionFlags(flags, bad)
 
 
-def despike_recording(recording: Recording) -> tuple[Recording, dict[str, np.ndarray]]:
+@dataclass(frozen=True)
+class Despiked:
+    """What :func:`despike_recording` gives.
+
+    Attributes
+    ----------
+    recording : Recording
+        With the repaired channels (the same object when there were none).
+    spikes : dict of str to ndarray of bool
+        Where the spikes were, per acceleration channel that had any.
+    """
+
+    recording: Recording
+    spikes: dict[str, np.ndarray]
+
+
+def despike_recording(recording: Recording) -> Despiked:
     """The recording with single-sample spikes repaired on every acceleration axis.
 
     :func:`smarttire.signal.despike` on each axis; a spike of 100 g moves a
@@ -502,10 +529,10 @@ def despike_recording(recording: Recording) -> tuple[Recording, dict[str, np.nda
 
     Returns
     -------
-    Recording
-        With the repaired channels (the same object when there were none).
-    dict of str to ndarray of bool
-        Where the spikes were, per acceleration channel that had any.
+    Despiked
+        The recording with the repaired channels (the same object when there
+        were none), and where the spikes were, per acceleration channel that
+        had any.
     """
     repaired: dict[str, np.ndarray] = {}
     spikes: dict[str, np.ndarray] = {}
@@ -515,9 +542,9 @@ def despike_recording(recording: Recording) -> tuple[Recording, dict[str, np.nda
             if where.any():
                 repaired[name], spikes[name] = clean, where
     if not repaired:
-        return recording, spikes
+        return Despiked(recording, spikes)
     step = f"despike: {sum(int(m.sum()) for m in spikes.values())} samples repaired"
-    return recording.with_channels(step, **repaired), spikes
+    return Despiked(recording.with_channels(step, **repaired), spikes)
 
 
 def _flags(
@@ -782,7 +809,8 @@ def _despiked_revolutions(
     recording: Recording,
 ) -> tuple[Recording, dict[str, np.ndarray], Revolutions]:
     """The recording with its spikes repaired, where they were, and its revolutions."""
-    recording, spikes = despike_recording(recording)
+    despiked = despike_recording(recording)
+    recording, spikes = despiked.recording, despiked.spikes
     revs = segment_revolutions(recording.time, recording.acc_radial,
                                recording.acc_tangential, recording.sample_rate)
     return recording, spikes, revs

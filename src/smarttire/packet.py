@@ -324,7 +324,8 @@ class SensorNode(RevolutionStream):
             recording.time, recording.acc_radial, recording.acc_lateral, revs,
             s.n_points, s.n_drop, s.slope_fraction,
         )
-        flags, bad = compute_flags(recording, revs, s, period_history, spikes)
+        found = compute_flags(recording, revs, s, period_history, spikes)
+        flags, bad = found.flags, found.bad
         # The slope per metre rolled needs the speed along the road: the
         # vehicle knows it (circumference / period), so the sensor sends the
         # slope per second and the vehicle divides (see VehicleEstimator).

@@ -15,11 +15,12 @@ harmonic is gravity and offset drift), and divide each remaining harmonic by
 :func:`double_integrate_highpass` is the time-domain filter-and-integrate
 chain of the paper's Figure 7, kept for comparison and for Figure 8.
 
-Only the time-domain filters (:func:`highpass`, :func:`lowpass`, and through
-them :func:`double_integrate_highpass`) need :mod:`scipy.signal`, and they are
-not on the estimation path (Figure 8 of :mod:`smarttire.report` is their one
-user); they import it when first called, so that importing this module, and
-everything that estimates, stays free of its second or so of start-up.
+Only the time-domain filter (:func:`highpass`, and through it
+:func:`double_integrate_highpass`) needs :mod:`scipy.signal`, and it is not
+on the estimation path (Figure 8 of :mod:`smarttire.report` is its one
+user); it imports scipy.signal when first called, so that importing this
+module, and everything that estimates, stays free of its second or so of
+start-up.
 """
 
 from __future__ import annotations
@@ -34,7 +35,6 @@ __all__ = [
     "double_integrate_periodic",
     "highpass",
     "highpass_periodic",
-    "lowpass",
     "resample_uniform",
 ]
 
@@ -60,14 +60,6 @@ def highpass(x: np.ndarray, sample_rate: float, cutoff: float, order: int = 4) -
         The filtered signal, same shape as ``x``.
     """
     return _filtfilt(x, sample_rate, cutoff, order, "highpass")
-
-
-def lowpass(x: np.ndarray, sample_rate: float, cutoff: float, order: int = 4) -> np.ndarray:
-    """Zero-phase Butterworth low-pass filter (arguments as :func:`highpass`).
-
-    Not used by smarttire itself; kept for users' scripts.
-    """
-    return _filtfilt(x, sample_rate, cutoff, order, "lowpass")
 
 
 def _filtfilt(

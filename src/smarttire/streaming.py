@@ -583,7 +583,8 @@ class RevolutionStream:
             if time.size < 3:
                 return []
         self.n_segmented += time.size
-        recording, spikes = despike_recording(Recording(data, self.sample_rate, self.metadata))
+        despiked = despike_recording(Recording(data, self.sample_rate, self.metadata))
+        recording, spikes = despiked.recording, despiked.spikes
         revs = segment_revolutions(
             time, recording.acc_radial, recording.acc_tangential, self.sample_rate
         )
