@@ -7,6 +7,7 @@ Parquet file without metadata was estimated at an inferred rate unannounced.
 
 from __future__ import annotations
 
+import itertools
 from pathlib import Path
 
 import numpy as np
@@ -131,3 +132,31 @@ def test_an_inferred_rate_is_announced(drive, tmp_path, small_model_file) -> Non
     _, stderr = _estimate(tmp_path / "plain.parquet", small_model_file)
     lines = [line for line in stderr.splitlines() if "sample_rate inferred" in line]
     assert len(lines) == 1 and "10000 Hz from the median time step" in lines[0]
+
+
+@settings(max_examples=30, deadline=None)
+@given(jitter=st.floats(0.0, 0.44), seed=st.integers(0, 2**16),
+       offset=st.sampled_from([0.0, 12.5, 1.7e9]),
+       gap=st.one_of(st.just(0), st.integers(3, 40)))
+def test_the_line_fit_is_least_squares(jitter, seed, offset, gap) -> None:
+    """The stretches' lines and scatter (computed with closed forms and few
+    temporaries) are those of a plain least-squares fit of each stretch."""
+    rate = 1e4
+    rng = np.random.default_rng(seed)
+    index = np.arange(2000, dtype=np.float64)
+    index[1200:] += gap  # a step of more than 1.9 samples starts a new stretch
+    stamps = offset + (index + rng.uniform(-jitter, jitter, index.size)) / rate
+    fixed, scatter = regularise(stamps, rate)
+    cuts = [0, 1200, 2000] if gap else [0, 2000]  # steps within 1 ± 0.88 samples
+    expected = 0.0
+    lines = []
+    for lo, hi in itertools.pairwise(cuts):
+        k = np.arange(hi - lo, dtype=np.float64)
+        b, a = np.polyfit(k, stamps[lo:hi] - offset, 1)
+        lines.append(offset + a + b * k)
+        expected = max(expected, float(np.max(np.abs(stamps[lo:hi] - offset - a - b * k))) / b)
+    # The stamps themselves have a precision of 2e-7 s at an epoch offset (0.002 samples).
+    tol = 1e-6 if offset < 1e6 else 5e-3
+    assert scatter == pytest.approx(expected, abs=tol)
+    if fixed is not stamps:
+        assert np.max(np.abs(fixed - np.concatenate(lines))) * rate < tol
