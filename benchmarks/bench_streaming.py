@@ -15,13 +15,22 @@ Run: ``.venv/bin/python benchmarks/bench_streaming.py [--revolutions 10000]``
   grow with the stream.
 - **Frames.** ``push_frame`` (one frame per call, as ``smarttire stream``
   does) in µs per frame.
+- **Start-up.** ``smarttire stream -m MODEL`` started on two seconds of CSV
+  frames waiting on its standard input: the wall time from starting the
+  process to its first line on standard output (interpreter, imports, the
+  model loaded, the first revolution complete), median of ``--startup-runs``.
 """
 
 from __future__ import annotations
 
 import argparse
+import statistics
+import subprocess
+import sys
+import tempfile
 import time
 import tracemalloc
+from pathlib import Path
 
 import numpy as np
 
@@ -101,10 +110,38 @@ def per_frame(m, rec, n: int) -> float:
     return (time.perf_counter() - t0) / len(frames) * 1e6
 
 
+def startup(m, rec, runs: int) -> list[float]:
+    """Seconds from starting ``smarttire stream`` to its first line (see the docstring)."""
+    exe = Path(sys.executable).with_name("smarttire")
+    command = [str(exe)] if exe.exists() else [sys.executable, "-m", "smarttire"]
+    n = int(2.0 * rec.sample_rate)
+    frames = np.column_stack([rec.value(c)[:n] for c in CHANNELS])
+    walls = []
+    with tempfile.TemporaryDirectory() as tmp:
+        model_path, frames_path = Path(tmp) / "model.json", Path(tmp) / "frames.csv"
+        m.save(model_path)
+        np.savetxt(frames_path, frames, delimiter=",", fmt="%.9g")
+        for _ in range(runs):
+            with open(frames_path, "rb") as stdin:
+                t0 = time.perf_counter()
+                child = subprocess.Popen([*command, "stream", "-m", str(model_path)],
+                                         stdin=stdin, stdout=subprocess.PIPE,
+                                         stderr=subprocess.DEVNULL)
+                assert child.stdout is not None
+                line = child.stdout.readline()
+                walls.append(time.perf_counter() - t0)
+                child.kill()
+                child.wait()
+            if not line:
+                raise SystemExit("smarttire stream wrote no line")
+    return walls
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--revolutions", type=int, default=10_000)
     parser.add_argument("--block", type=int, default=10, help="frames per push")
+    parser.add_argument("--startup-runs", type=int, default=5)
     args = parser.parse_args()
     m = model()
     rec = simulate_drive("straight", seed=1, duration=60.0)
@@ -120,6 +157,10 @@ def main() -> None:
         print(f"peak memory over {n:>9,} frames: {peak:6.2f} MB ({rows} revolutions)")
     print(f"push_frame: {per_frame(m, rec, 100_000):.1f} us per frame "
           f"(real time at 10 kHz is 100 us)")
+    if args.startup_runs:
+        walls = startup(m, rec, args.startup_runs)
+        print(f"smarttire stream, start to first line: median {statistics.median(walls):.2f} s "
+              f"of {len(walls)} ({', '.join(f'{w:.2f}' for w in walls)})")
 
 
 if __name__ == "__main__":

@@ -31,17 +31,20 @@ revolution or a million, so streaming and batch share it.
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, fields, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
 
 from smarttire.constants import G
 from smarttire.recording import ACCELERATION_CHANNELS, Recording
 from smarttire.revolutions import Revolutions, parabolic_peak, segment_revolutions
 from smarttire.signal import despike, double_integrate_periodic
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 __all__ = [
     "FAULT_FLAGS",
@@ -639,6 +642,8 @@ def compute_features(
     pandas.DataFrame
         One row per revolution (see the module docstring for the columns).
     """
+    import pandas as pd  # a table for the user: the estimate path has plain columns
+
     return pd.DataFrame(
         feature_columns(recording, revs, settings, rolling_circumference, period_history,
                         spikes)
@@ -946,7 +951,8 @@ class RevolutionData:
     ) -> None:
         if columns is None:
             columns = {}
-        if isinstance(columns, pd.DataFrame):
+        pandas = sys.modules.get("pandas")  # not imported: then it is not a DataFrame
+        if pandas is not None and isinstance(columns, pandas.DataFrame):
             columns = {str(k): columns[k].to_numpy() for k in columns.columns}
         self.columns: dict[str, Any] = dict(columns)
         self.windows: dict[str, np.ndarray] = dict(windows or {})
@@ -967,6 +973,8 @@ class RevolutionData:
     @property
     def table(self) -> pd.DataFrame:
         """The columns as a DataFrame."""
+        import pandas as pd
+
         return pd.DataFrame(self.columns)
 
     def __contains__(self, name: str) -> bool:

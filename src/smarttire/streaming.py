@@ -28,10 +28,9 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
 
 from smarttire.errors import DataError
 from smarttire.estimators.model import CalibratedModel
@@ -47,6 +46,9 @@ from smarttire.revolutions import (
     level_horizon,
     segment_revolutions,
 )
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 __all__ = ["STATE_FORMAT", "StreamingEstimator"]
 
