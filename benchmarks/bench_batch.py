@@ -17,11 +17,15 @@ cluster is started once for many batches).
 Printed: the median wall time of each, the real-time factor (seconds of
 signal / wall second), the speed-up over 1 worker, and for the local runs the
 CPU time [s] of this process and its worker processes together (user +
-system, ``getrusage``): on a machine that other jobs keep busy the wall
-ratios say little, while the CPU time shows what a second worker costs
-(equal CPU time: no overhead, so the speed-up on free cores is the number of
-workers, less the serial part). No number is asserted: this is a
-measurement (the load average is printed before and after).
+system, ``getrusage``); for the Dask runs, the CPU time of this process
+(which holds the LocalCluster's scheduler) and of each Dask worker process
+(asked of the workers themselves, ``client.run``, before and after). On a
+machine that other jobs keep busy the wall ratios say little, while the CPU
+time shows what a second worker costs (equal CPU time: no overhead, so the
+speed-up on free cores is the number of workers, less the serial part; CPU
+time above the 1-worker run's: start-up, threads that spin, or work the
+scheduler does). No number is asserted: this is a measurement (the load
+average is printed before and after).
 """
 
 from __future__ import annotations
@@ -86,12 +90,13 @@ def main() -> None:
           f"{os.getloadavg()[0]:.2f}", flush=True)
     runs: list[tuple[str, dict[str, object]]] = [("1 worker", {"workers": 1}),
                                                   ("2 local processes", {"workers": 2})]
-    cluster = None
+    cluster = client = None
     if not args.no_dask:
-        from dask.distributed import LocalCluster
+        from dask.distributed import Client, LocalCluster
 
         cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                dashboard_address=None)
+        client = Client(cluster)  # only to ask the workers their CPU time
         runs.append(("Dask LocalCluster, 2 workers", {"scheduler": cluster.scheduler_address}))
     walls: dict[str, list[float]] = {name: [] for name, _ in runs}
     cpus: dict[str, list[float]] = {name: [] for name, _ in runs}
@@ -101,16 +106,20 @@ def main() -> None:
             for name, options in order:
                 out = args.workdir / "out"
                 shutil.rmtree(out, ignore_errors=True)
+                dask = "scheduler" in options
+                w0 = _workers_cpu(client) if dask else 0.0
                 c0 = _cpu()
                 t0 = time.perf_counter()
                 result = run_batch([fleet], model, out, **options)  # type: ignore[arg-type]
                 walls[name].append(time.perf_counter() - t0)
-                if "scheduler" not in options:  # Dask's workers are not our children
-                    cpus[name].append(_cpu() - c0)
+                # Dask's workers are not our children: they say their own CPU time.
+                cpus[name].append(_cpu() - c0 + (_workers_cpu(client) - w0 if dask else 0.0))
                 bad = [f for f in result.failed]
                 print(f"  {name:<30} {walls[name][-1]:7.2f} s ({result.n_revolutions} "
                       f"revolutions{', FAILED ' + bad[0] if bad else ''})", flush=True)
     finally:
+        if client is not None:
+            client.close()
         if cluster is not None:
             cluster.close()
     base = statistics.median(walls["1 worker"])
@@ -120,6 +129,19 @@ def main() -> None:
         cpu = f"  CPU {statistics.median(cpus[name]):6.1f} s" if cpus[name] else ""
         print(f"{name:<30} {wall:7.2f} s  {signal / wall:7.0f} x real time  "
               f"{base / wall:5.2f} x 1 worker{cpu}")
+
+
+def _worker_cpu() -> float:
+    """User + system CPU time [s] of the process this runs in (a Dask worker)."""
+    import resource
+
+    own = resource.getrusage(resource.RUSAGE_SELF)
+    return own.ru_utime + own.ru_stime
+
+
+def _workers_cpu(client: object) -> float:
+    """The CPU time [s] of every Dask worker process of ``client``'s cluster, summed."""
+    return float(sum(client.run(_worker_cpu).values()))  # type: ignore[attr-defined]
 
 
 def _cpu() -> float:
