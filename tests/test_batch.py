@@ -1,5 +1,10 @@
 """smarttire batch: many recordings, one model, local processes or a Dask cluster."""
 
+import os
+import platform
+import subprocess
+import sys
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -218,3 +223,34 @@ def test_on_a_cluster_started_from_the_command_line(fleet, small_model_file, tmp
     assert list(index["n_revolutions"]) == list(local["n_revolutions"])
     for a, b in zip(index["table"][:2], local["table"][:2], strict=True):
         pd.testing.assert_frame_equal(pd.read_parquet(a), pd.read_parquet(b))
+
+
+_FAULTS = """
+import resource, sys
+import numpy as np
+from smarttire.batch import set_malloc_thresholds
+if sys.argv[1] == "set":
+    assert set_malloc_thresholds()
+np.ones(1 << 17)  # 1 MiB, once: the heap grows to hold it
+before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+for _ in range(200):
+    a = np.ones(1 << 17)
+    del a
+print(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before)
+"""
+
+
+@pytest.mark.skipif(platform.libc_ver()[0] != "glibc", reason="glibc's mallopt")
+def test_a_worker_reuses_freed_arrays_under_dasks_malloc_setting() -> None:
+    """A Dask nanny's MALLOC_TRIM_THRESHOLD_ makes every freed 1 MiB array go
+    back to the kernel, so each new one page-faults afresh; a batch worker's
+    fixed thresholds keep them in the heap (page faults counted, not timed)."""
+    env = {**os.environ, "MALLOC_TRIM_THRESHOLD_": "65536"}
+
+    def faults(mode: str) -> int:
+        done = subprocess.run([sys.executable, "-c", _FAULTS, mode], env=env,
+                              capture_output=True, text=True, check=True)
+        return int(done.stdout.strip())
+
+    assert faults("plain") > 200 * 100  # about 256 pages a MiB, every time
+    assert faults("set") < 200 * 10

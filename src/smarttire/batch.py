@@ -212,9 +212,46 @@ def process_one(
 THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 
+#: glibc's ``mallopt`` parameters, and the values a batch worker sets: blocks
+#: up to 32 MiB come from the heap and are reused, and up to 64 MiB of freed
+#: heap stay with the process (what glibc's own adaptive thresholds reach
+#: after the first few large frees).
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
+MMAP_THRESHOLD = 32 << 20
+TRIM_THRESHOLD = 64 << 20
+
+
+def set_malloc_thresholds() -> bool:
+    """Fixed glibc malloc thresholds for a worker process; whether they were set.
+
+    A Dask nanny starts its workers with ``MALLOC_TRIM_THRESHOLD_=65536``
+    (its ``distributed.nanny.pre-spawn-environ``), which turns off glibc's
+    adaptive mmap threshold: every array over 128 kB that numpy allocates is
+    then mapped fresh from the kernel and unmapped when freed. A recording's
+    estimate allocates thousands of those, so a task took six times the page
+    faults and about a third more CPU time than in a plain process, and two
+    Dask workers did not scale like two local processes. With
+    :data:`MMAP_THRESHOLD` and :data:`TRIM_THRESHOLD` the heap keeps and
+    reuses them, in any worker. False (nothing done) where the C library is
+    not glibc.
+    """
+    import ctypes
+    import ctypes.util
+
+    name = ctypes.util.find_library("c")
+    try:
+        libc = ctypes.CDLL(name)
+        mallopt = libc.mallopt
+    except (OSError, AttributeError, TypeError):
+        return False
+    return bool(mallopt(_M_MMAP_THRESHOLD, MMAP_THRESHOLD)) and bool(
+        mallopt(_M_TRIM_THRESHOLD, TRIM_THRESHOLD))
+
+
 def init_worker() -> None:
     """Make this process a batch worker: one thread each for BLAS, OpenMP and Arrow,
-    and the pipeline imported before the first task.
+    fixed malloc thresholds (:func:`set_malloc_thresholds`), and the pipeline
+    imported before the first task.
 
     Several worker processes share the cores: a BLAS or Arrow pool of one
     thread per core in each of them would have more threads than cores
@@ -223,6 +260,7 @@ def init_worker() -> None:
     """
     for name in THREAD_VARIABLES:  # for libraries loaded from here on
         os.environ[name] = "1"
+    set_malloc_thresholds()
     try:  # and for those already loaded (a forked worker has numpy's)
         from threadpoolctl import threadpool_limits
 
