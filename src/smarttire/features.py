@@ -31,12 +31,12 @@ revolution or a million, so streaming and batch share it.
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, fields, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
 
 from smarttire.constants import G
 
@@ -54,13 +54,18 @@ from smarttire.recording import ACCELERATION_CHANNELS, Recording
 from smarttire.revolutions import Revolutions, parabolic_peak, segment_revolutions
 from smarttire.signal import despike, double_integrate_periodic
 
+if TYPE_CHECKING:
+    import pandas as pd
+
 __all__ = [
     "FAULT_FLAGS",
     "UNSOUND_FLAGS",
     "WINDOW_CHANNELS",
     "AngleGrid",
+    "Despiked",
     "FeatureSettings",
     "RevolutionData",
+    "RevolutionFlags",
     "WindowSettings",
     "compute_features",
     "compute_flags",
@@ -449,28 +454,53 @@ def _peak_value(profile: np.ndarray, lo: np.ndarray, hi: np.ndarray, signed: boo
     return y0 + 0.25 * (yp - ym) * off
 
 
-def compute_flags(
-    recording: Recording,
-    revs: Revolutions,
-    settings: FeatureSettings,
-    period_history: np.ndarray | None = None,
-    spikes: Mapping[str, np.ndarray] | None = None,
-) -> tuple[list[str], dict[str, np.ndarray]]:
-    """The flags of each revolution, and which axes' features it loses.
+@dataclass(frozen=True)
+class RevolutionFlags:
+    """What :func:`compute_flags` found in each revolution.
 
-    Returns
-    -------
+    Attributes
+    ----------
     flags : list of str
         Comma-separated flags per revolution (empty when clean).
     bad : dict of str to ndarray of bool
         Per acceleration channel: True where that axis's features must not be
         used (a gap, NaN or clipped samples on it, or an odd period).
     """
+
+    flags: list[str]
+    bad: dict[str, np.ndarray]
+
+
+def compute_flags(
+    recording: Recording,
+    revs: Revolutions,
+    settings: FeatureSettings,
+    period_history: np.ndarray | None = None,
+    spikes: Mapping[str, np.ndarray] | None = None,
+) -> RevolutionFlags:
+    """The flags of each revolution, and which axes' features it loses
+    (:class:`RevolutionFlags`)."""
     flags, bad, _, _ = _flags(recording, revs, settings, period_history, spikes)
-    return flags, bad
+    return RevolutionFlags(flags, bad)
 
 
-def despike_recording(recording: Recording) -> tuple[Recording, dict[str, np.ndarray]]:
+@dataclass(frozen=True)
+class Despiked:
+    """What :func:`despike_recording` gives.
+
+    Attributes
+    ----------
+    recording : Recording
+        With the repaired channels (the same object when there were none).
+    spikes : dict of str to ndarray of bool
+        Where the spikes were, per acceleration channel that had any.
+    """
+
+    recording: Recording
+    spikes: dict[str, np.ndarray]
+
+
+def despike_recording(recording: Recording) -> Despiked:
     """The recording with single-sample spikes repaired on every acceleration axis.
 
     :func:`smarttire.signal.despike` on each axis; a spike of 100 g moves a
@@ -480,10 +510,10 @@ def despike_recording(recording: Recording) -> tuple[Recording, dict[str, np.nda
 
     Returns
     -------
-    Recording
-        With the repaired channels (the same object when there were none).
-    dict of str to ndarray of bool
-        Where the spikes were, per acceleration channel that had any.
+    Despiked
+        The recording with the repaired channels (the same object when there
+        were none), and where the spikes were, per acceleration channel that
+        had any.
     """
     repaired: dict[str, np.ndarray] = {}
     spikes: dict[str, np.ndarray] = {}
@@ -493,9 +523,9 @@ def despike_recording(recording: Recording) -> tuple[Recording, dict[str, np.nda
             if where.any():
                 repaired[name], spikes[name] = clean, where
     if not repaired:
-        return recording, spikes
+        return Despiked(recording, spikes)
     step = f"despike: {sum(int(m.sum()) for m in spikes.values())} samples repaired"
-    return recording.with_channels(step, **repaired), spikes
+    return Despiked(recording.with_channels(step, **repaired), spikes)
 
 
 def _flags(
@@ -590,6 +620,8 @@ def compute_features(
     pandas.DataFrame
         One row per revolution (see the module docstring for the columns).
     """
+    import pandas as pd  # a table for the user: the estimate path has plain columns
+
     return pd.DataFrame(
         feature_columns(recording, revs, settings, rolling_circumference, period_history,
                         spikes)
@@ -760,7 +792,8 @@ def _despiked_revolutions(
     recording: Recording,
 ) -> tuple[Recording, dict[str, np.ndarray], Revolutions]:
     """The recording with its spikes repaired, where they were, and its revolutions."""
-    recording, spikes = despike_recording(recording)
+    despiked = despike_recording(recording)
+    recording, spikes = despiked.recording, despiked.spikes
     revs = segment_revolutions(recording.time, recording.acc_radial,
                                recording.acc_tangential, recording.sample_rate)
     return recording, spikes, revs
@@ -889,7 +922,8 @@ class RevolutionData:
     ) -> None:
         if columns is None:
             columns = {}
-        if isinstance(columns, pd.DataFrame):
+        pandas = sys.modules.get("pandas")  # not imported: then it is not a DataFrame
+        if pandas is not None and isinstance(columns, pandas.DataFrame):
             columns = {str(k): columns[k].to_numpy() for k in columns.columns}
         self.columns: dict[str, Any] = dict(columns)
         self.windows: dict[str, np.ndarray] = dict(windows or {})
@@ -910,6 +944,8 @@ class RevolutionData:
     @property
     def table(self) -> pd.DataFrame:
         """The columns as a DataFrame."""
+        import pandas as pd
+
         return pd.DataFrame(self.columns)
 
     def __contains__(self, name: str) -> bool:
