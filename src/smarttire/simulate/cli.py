@@ -176,3 +176,8 @@ def world(outdir: Path, seed: int, quick: bool, fmt: str) -> None:
     from smarttire.simulate.world import write_world
 
     write_world(outdir, seed, quick=quick, fmt=fmt, echo=click.echo)
+
+
+from smarttire.simulate.vehicle_cli import vehicle as _vehicle  # noqa: E402
+
+simulate.add_command(_vehicle)
