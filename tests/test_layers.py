@@ -24,9 +24,10 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("features", "simulate"),  # the one front end; the simulator
     ("estimators",),  # the methods, the tracker, the runner, selection, the model file
     ("streaming",),  # the same runner fed in blocks
-    ("packet", "pipeline"),  # the sensor-side split; calibrate / estimate / evaluate
+    ("packet", "pipeline", "prior", "in_service"),  # the sensor-side split; calibrate /
+    # estimate / evaluate; the size prior and calibration in service beside them
     ("compare", "batch", "report"),
-    ("demo", "compare_cli"),
+    ("demo", "compare_cli", "rigfree_cli"),
     ("cli",),  # parses and prints
 )
 #: Packages whose modules are one room each.

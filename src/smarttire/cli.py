@@ -467,9 +467,13 @@ def _parse_use(text: str | None) -> dict[str, str]:
 
 
 @main.command()
-@click.argument("campaign", nargs=-1, required=True, type=click.Path(path_type=Path))
+@click.argument("campaign", nargs=-1, required=False, type=click.Path(path_type=Path))
 @click.option("-o", "--output", "output", required=True, type=click.Path(path_type=Path),
               help="Model file to write (JSON).")
+@click.option("--prior", default=None, metavar="SIZE",
+              help="No campaign: the model from the tyre's designation (225/60R16) and "
+                   "--pressure (2.4 bar, 35psi, 240kPa), by the size prior.")
+@click.option("--pressure", "prior_pressure", default=None, help="Pressure, with --prior.")
 @click.option("--methods", default="all", show_default=True,
               help="Candidate methods (comma-separated names, or 'all'; see `smarttire "
                    "compare`). Each is fitted and cross-validated.")
@@ -481,9 +485,14 @@ def _parse_use(text: str | None) -> dict[str, str]:
               help="Write the model file even where a CSV recording's sidecar NAME.json is "
                    "(beside NAME.csv).")
 def calibrate(campaign: tuple[Path, ...], output: Path, methods: str, use: str | None,
-              channel_map: Path | None, force: bool) -> None:
+              channel_map: Path | None, force: bool, prior: str | None,
+              prior_pressure: str | None) -> None:
     """Fit every method CAMPAIGN (folders or recording files) supports, choose
     per quantity by grouped cross-validation, and write MODEL.json."""
+    if prior is not None or prior_pressure is not None or not campaign:
+        from smarttire.rigfree_cli import calibrate_prior
+
+        return calibrate_prior(campaign, output, prior, prior_pressure, force)
     from smarttire.pipeline import calibrate as run
     from smarttire.pipeline import campaign_files, campaign_notes
     from smarttire.progress import progress_factory

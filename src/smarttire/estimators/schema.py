@@ -186,6 +186,42 @@ class SettingsSchema(_Strict):
 # -- what the campaign was, and how each method scored ----------------------------------
 
 
+class PriorInfoSchema(_Strict):
+    """``campaign.prior``: a model from the size prior (:mod:`smarttire.prior`)."""
+
+    designation: Text
+    size: Text
+    pressure: number(1.0, 1e4)
+    load_index: integer(0, 300) | None = None
+    outer_radius: number(0.0, 10.0, open_lo=True)
+    n_fit_worlds: Count = 0
+    n_held_out_worlds: Count = 0
+    load_error_mean: NonNegative | None = None
+    load_error_p95: NonNegative | None = None
+    load_bias: number(0.0, 1.0) = 0.0
+
+
+class InServiceInfoSchema(_Strict):
+    """``campaign.in_service``: a model refined in service (:mod:`smarttire.in_service`)."""
+
+    wheel: Text
+    start: Text = ""
+    gain: number(0.01, 100.0)
+    gain_std: NonNegative
+    offset: Coefficient
+    offset_std: NonNegative
+    moved: NonNegative
+    load_error_before: NonNegative | None = None
+    load_error_after: NonNegative | None = None
+    load_bias_before: number(0.0, 1.0) = 0.0
+    load_bias_after: number(0.0, 1.0) = 0.0
+    mass: Positive | None = None
+    mass_std: NonNegative | None = None
+    mass_given: bool = False
+    duration: NonNegative = 0.0
+    files: Annotated[list[Text], Field(max_length=MAX_ITEMS)] = []
+
+
 class CampaignSchema(_Strict):
     n_recordings: Count = 0
     n_revolutions: Count = 0
@@ -195,6 +231,8 @@ class CampaignSchema(_Strict):
     tire: dict[Text, Scalar | Vector] | None = None
     sensor: dict[Text, Scalar | Vector] | None = None
     sample_rate: number(1.0, 1e8) | None = None
+    prior: PriorInfoSchema | None = None
+    in_service: InServiceInfoSchema | None = None
 
 
 class ScoreSchema(_Strict):
