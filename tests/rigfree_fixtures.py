@@ -3,6 +3,8 @@ load transfer, on a world with a low sample rate (fast to simulate)."""
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 #: A world whose sensors sample at 5.1 kHz (a 205/55R16 at 221 kPa).
@@ -37,6 +39,13 @@ def drive(seed: int = 1, vehicle=None, start: float = 0.0, **kwargs):
                             **kwargs)
 
 
+@functools.cache
+def default_drive():
+    """:func:`drive` with its defaults, made once per test session (do not change it)."""
+    return drive()
+
+
+@functools.cache
 def rig_models(wheels=("FL", "FR", "RL", "RR")):
     """Each wheel's model, calibrated on its tyre's quick rig campaign with its own unit."""
     from smarttire.pipeline import calibrate

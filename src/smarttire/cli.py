@@ -641,6 +641,7 @@ def evaluate(recording: Path, model_path: Path, as_json: bool,
 main.add_lazy_command("simulate", "smarttire.simulate.cli:simulate")
 main.add_lazy_command("convert", "smarttire.io.cli:convert")
 main.add_lazy_command("compare", "smarttire.compare_cli:compare")
+main.add_lazy_command("calibrate-in-service", "smarttire.rigfree_cli:calibrate_in_service")
 
 
 # -- report, demo -------------------------------------------------------------------

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import click
 
-__all__ = ["calibrate_prior"]
+__all__ = ["calibrate_in_service", "calibrate_prior"]
 
 
 def _check_model_output(output: Path, force: bool) -> None:
@@ -42,3 +42,112 @@ def calibrate_prior(campaign: tuple[Path, ...], output: Path, designation: str |
     for line in prior_summary(model):
         click.echo(line)
     click.echo(f"wrote {output}")
+
+
+def _starting_models(model: Path | None, designation: str | None, pressure: str | None,
+                     recordings: dict[str, Path]) -> dict[str, object]:
+    """The four starting models: one file for all, a folder of FL.json ..., or the prior."""
+    from smarttire.errors import DataError
+    from smarttire.estimators.model import CalibratedModel
+    from smarttire.in_service import WHEELS
+    from smarttire.prior import parse_designation, parse_pressure, prior_model
+
+    if (model is None) == (designation is None):
+        raise click.UsageError("give the starting models: --model MODEL.json (or a folder of "
+                               "FL.json ... RR.json) or --prior SIZE, one of the two")
+    if model is not None:
+        if pressure is not None:
+            raise click.UsageError("--pressure goes with --prior")
+        if model.is_dir():
+            paths = {w: model / f"{w}.json" for w in WHEELS}
+            missing = [str(p) for p in paths.values() if not p.is_file()]
+            if missing:
+                raise DataError(f"the model folder lacks {', '.join(missing)}", str(model))
+            return {w: CalibratedModel.load(p) for w, p in paths.items()}
+        one = CalibratedModel.load(model)
+        return {w: one for w in WHEELS}
+    assert designation is not None
+    d = parse_designation(designation)
+    if pressure is not None:
+        kpa = parse_pressure(pressure)
+        return {w: prior_model(d, kpa) for w in WHEELS}
+    import numpy as np
+
+    from smarttire.io import read
+
+    out = {}
+    for w, path in recordings.items():
+        rec = read(path)
+        if not rec.has("pressure"):
+            raise DataError("no pressure channel or constant: give --pressure", str(path))
+        p = np.asarray(rec["pressure"], dtype=float) if "pressure" in rec.channels else \
+            np.array([float(rec.metadata["pressure"])])
+        out[w] = prior_model(d, float(np.nanmedian(p)))
+    return out
+
+
+@click.command("calibrate-in-service")
+@click.argument("fl", type=click.Path(path_type=Path))
+@click.argument("fr", type=click.Path(path_type=Path))
+@click.argument("rl", type=click.Path(path_type=Path))
+@click.argument("rr", type=click.Path(path_type=Path))
+@click.option("-o", "--output", "outdir", required=True,
+              type=click.Path(file_okay=False, path_type=Path),
+              help="Folder for the four refined models (FL.json ... RR.json).")
+@click.option("-m", "--model", "model", type=click.Path(path_type=Path), default=None,
+              help="Start from this model for all four wheels, or from a folder of "
+                   "FL.json ... RR.json (an old rig calibration).")
+@click.option("--prior", "designation", default=None, metavar="SIZE",
+              help="Start from the size prior of this designation (225/60R16).")
+@click.option("--pressure", default=None,
+              help="With --prior: the pressure (2.4 bar, 35psi, 240kPa); default: each "
+                   "recording's pressure channel.")
+@click.option("--mass", default=None, metavar="KG[±SIGMA]",
+              help="The vehicle's mass, e.g. 1650±30 (σ 1 % if not given); without it the "
+                   "mass is a state and its scale is not observable.")
+@click.option("--wheelbase", type=click.FloatRange(0.0, min_open=True), default=None,
+              help="Wheelbase [m]: then the centre of gravity's height and position too.")
+@click.option("--json", "as_json", is_flag=True, help="Print the result as JSON.")
+def calibrate_in_service(fl: Path, fr: Path, rl: Path, rr: Path, outdir: Path,
+                         model: Path | None, designation: str | None, pressure: str | None,
+                         mass: str | None, wheelbase: float | None, as_json: bool) -> None:
+    """Refine four wheels' models together from their recordings FL FR RL RR of one
+    drive: the four quasi-static loads carry the vehicle's weight (--mass, when known),
+    and move between the wheels as the bus's accelerations say. Writes
+    OUTPUT/FL.json ... RR.json and says how much each model moved and how far its
+    expected error fell."""
+    import json
+
+    from smarttire.errors import DataError
+    from smarttire.in_service import WHEELS, parse_mass, summary_lines
+    from smarttire.in_service import calibrate_in_service as run
+
+    recordings = dict(zip(WHEELS, (fl, fr, rl, rr), strict=True))
+    known = parse_mass(mass) if mass is not None else None
+    models = _starting_models(model, designation, pressure, recordings)
+    if model is not None and model.is_dir() and model.resolve() == outdir.resolve():
+        raise DataError("the output folder is the starting models' folder: the refined "
+                        "models would replace them; choose another", str(outdir))
+    result, refined = run(recordings, models, known, wheelbase)  # type: ignore[arg-type]
+    try:
+        outdir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise DataError(f"cannot create the folder: {exc.strerror}", str(outdir)) from None
+    written = []
+    for w in WHEELS:
+        path = outdir / f"{w}.json"
+        _check_model_output(path, False)
+        refined[w].save(path)
+        written.append(path)
+    if as_json:
+        click.echo(json.dumps({**result.as_dict(), "files": [str(p) for p in written]},
+                              indent=2, allow_nan=False))
+        return
+    for line in summary_lines(result):
+        click.echo(line)
+    for w, path in zip(WHEELS, written, strict=True):
+        info = refined[w].campaign["in_service"]
+        before, after = info.get("load_error_before"), info.get("load_error_after")
+        fell = (f"expected load error {before:.1f} % -> {after:.1f} %" if before is not None
+                else f"expected load error -> {after:.1f} %")
+        click.echo(f"wrote {path} (moved {result.wheels[w].moved:+.2f} %, {fell})")

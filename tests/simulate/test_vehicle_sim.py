@@ -17,12 +17,12 @@ from smarttire.simulate.vehicle import (
     total_load,
     wheel_loads,
 )
-from tests.rigfree_fixtures import drive, rig_models
+from tests.rigfree_fixtures import default_drive, rig_models
 
 
 @pytest.fixture(scope="module")
 def recordings():
-    return drive()
+    return default_drive()
 
 
 def test_statics_hold_the_weight_whatever_the_accelerations():

@@ -1,0 +1,696 @@
+"""Calibration in service: four wheels' models refined together on one drive.
+
+A model from the size prior (:mod:`smarttire.prior`) or an old rig campaign
+knows its tyre only roughly. On a car the four tyres measure one thing
+together: the four quasi-static loads carry the vehicle's weight, and they
+move between the wheels as the bus's accelerations say (quasi-static rigid
+body on a level road, as in :mod:`smarttire.vehicle`). Each wheel's load
+estimate ``P_i`` from its starting model is taken to be off by a gain and an
+offset, ``F_i = g_i·P_i + o_i``, and over the drive, averaged over short
+bins (:data:`BIN`), every bin ``b`` gives one equation per wheel:
+
+    g_i·P_ib + o_i = S_i + c_i·A·a_x,b + d_i·a_y,b          (+ noise)
+
+with ``S_i`` the wheel's static load, ``A = m·h/(2L)`` the longitudinal
+transfer per wheel and m/s² (``c_i = −1`` front, ``+1`` rear), and the lateral
+transfer per axle ``B_f = m·h·ρ/t``, ``B_r = m·h·(1−ρ)/t`` (``d_i = −B`` on the
+left, ``+B`` on the right); and one for the vehicle:
+
+    S_FL + S_FR + S_RL + S_RR = m·g.
+
+The noise is in the measurement ``P``, so the estimate is made in two steps.
+First, per wheel, ordinary least squares of the binned measurement on the
+bus: ``P_ib = α_i + β_i·a_x,b + γ_i·a_y,b``. Then the physics behind the slopes
+and intercepts — ``β_i = c_i·A/g_i + κ_x``, ``γ_i = d_i·B_axle/g_i + κ_y``,
+``Σ(g_i·α_i + o_i) = m·g`` — is solved for ``φ = (g, o, A, B_f, B_r, m, κ_x,
+κ_y)`` by Gauss–Newton with Gaussian priors. ``κ_x`` and ``κ_y`` are what an
+acceleration does to every wheel's measurement alike beside the load it moves
+(the sensors feel the braking and the slip angle too); the load transfer is
+antisymmetric between the wheels, so the two separate. With the priors —
+the gains about 1 with the starting model's ``load_bias`` (shared between
+the four tyres where they come from one size prior: one tyre type), the
+offsets about 0, the mass ``N(m, σ)`` where it is given
+(``--mass 1650±30``) and a wide state otherwise, the second step is the
+iterated extended Kalman filter's measurement update over the calibration
+parameters (Gauss–Newton on the posterior; Simon, *Optimal State
+Estimation*, 2006, section 13.2); the slopes' covariance comes from the
+first step's residuals.
+
+What the drive can and cannot tell:
+
+- the equations are homogeneous in the gains, offsets, transfers and mass:
+  a car twice as heavy on tyres twice as stiff reads the same. Without a
+  known mass the common scale of the four gains is not observable; it stays
+  where the starting models put it (their prior), and the result says so in
+  words, with no mass;
+- the gains relative to each other, the centre of gravity's height
+  ``h = 2·L·A/m`` and its position behind the front axle
+  ``x = L·(S_RL + S_RR)/ΣS`` are ratios and are observable either way, given
+  longitudinal acceleration (braking, accelerating); the lateral transfer
+  separates left from right;
+- the offsets trade with the static loads; they keep their prior.
+
+The refined model of each wheel is its starting model with the chosen load
+method's equation (1) transformed exactly so that it gives ``g·P + o``
+(``p10, p11 ÷ g``; ``p00 − o·p10/g``, ``p01 − o·p11/g``), its ``load_bias``
+the posterior's relative σ, and its expected error that σ's (what it moved
+and what it expects are in the model file's ``campaign.in_service``).
+
+Refused, naming them: recordings that do not overlap in time
+(:data:`MIN_OVERLAP`), wheels whose mean speeds over the overlap disagree by
+more than :data:`SPEED_AGREEMENT`, a mass outside :data:`MASS_RANGE`.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import os
+import re
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from smarttire.constants import G
+from smarttire.errors import DataError
+from smarttire.estimators.model import CalibratedModel
+from smarttire.recording import Recording
+
+__all__ = [
+    "BIN",
+    "BUS_CHANNELS",
+    "MASS_RANGE",
+    "MIN_OVERLAP",
+    "SPEED_AGREEMENT",
+    "WHEELS",
+    "InServiceResult",
+    "WheelResult",
+    "bus_per_revolution",
+    "calibrate_in_service",
+    "parse_mass",
+    "refine",
+    "refined_model",
+    "wheel_table",
+]
+
+WHEELS = ("FL", "FR", "RL", "RR")
+#: The bus channels read from the recordings: longitudinal and lateral acceleration [m/s²].
+BUS_CHANNELS = ("vehicle_acc_longitudinal", "vehicle_acc_lateral")
+#: Length of the bins the revolutions are averaged over [s].
+BIN = 0.5
+#: Shortest common stretch of the four recordings [s].
+MIN_OVERLAP = 5.0
+#: Largest disagreement of two wheels' mean speeds over the overlap [-].
+SPEED_AGREEMENT = 0.02
+#: Plausible mass of a road vehicle on four wheels [kg].
+MASS_RANGE = (300.0, 10000.0)
+#: Share of the starting models' gain variance that the four tyres share when
+#: they come from one size prior (one tyre type: its stiffness within the size
+#: is common, the sensor units' gains are not); rig models are independent.
+PRIOR_COMMON_SHARE = 0.8
+#: The offset's share of a starting model's relative bias σ (the rest is the
+#: gain's): a tyre stiffer or softer than its model is off in proportion.
+OFFSET_SHARE = 0.3
+#: The polynomial load methods whose equation (1) can be refined.
+REFINABLE = ("deflection_rls", "deflection_tread", "contact_length_rls")
+#: Smallest prior relative σ of a gain (a model that claims no bias still has some).
+MIN_GAIN_PRIOR = 0.005
+#: The mass's posterior σ relative to its prior one (the common scale) above
+#: which the mass is reported as unobservable.
+UNOBSERVABLE = 0.8
+
+
+def parse_mass(text: str) -> tuple[float, float]:
+    """A mass and its σ [kg] from ``1650±30``, ``1650+-30``, ``1650+/-30`` or ``1650``.
+
+    Without a σ it is 1 % of the mass.
+
+    Raises
+    ------
+    DataError
+        For text that is not a mass, a σ that is not positive, or a mass
+        outside :data:`MASS_RANGE`.
+
+    Examples
+    --------
+    >>> parse_mass("1650±30"), parse_mass("1650")
+    ((1650.0, 30.0), (1650.0, 16.5))
+    """
+    m = re.fullmatch(r"\s*([0-9]*\.?[0-9]+)\s*(?:(?:±|\+-|\+/-)\s*([0-9]*\.?[0-9]+))?\s*(?:kg)?\s*",
+                     str(text))
+    if m is None:
+        raise DataError(f"mass {text!r} is not a number of kilograms with an optional σ "
+                        "(1650±30 or 1650+-30)")
+    mass = float(m.group(1))
+    sigma = float(m.group(2)) if m.group(2) else 0.01 * mass
+    if not MASS_RANGE[0] <= mass <= MASS_RANGE[1]:
+        raise DataError(f"mass {mass:g} kg is outside the plausible {MASS_RANGE[0]:g}-"
+                        f"{MASS_RANGE[1]:g} kg of a car or van on four wheels")
+    if not sigma > 0:
+        raise DataError(f"mass {text!r}: its σ must be positive")
+    return mass, sigma
+
+
+def bus_per_revolution(recording: Recording, time: np.ndarray, period: np.ndarray
+                       ) -> dict[str, np.ndarray]:
+    """The bus channels averaged over each revolution (``time ± period/2``), or
+    absent when the recording has none."""
+    t = np.asarray(recording.time, dtype=np.float64)
+    out = {}
+    for name in BUS_CHANNELS:
+        if name not in recording.channels:
+            continue
+        x = np.asarray(recording[name], dtype=np.float64)
+        ok = np.isfinite(x)
+        cum = np.concatenate([[0.0], np.cumsum(np.where(ok, x, 0.0))])
+        cnt = np.concatenate([[0.0], np.cumsum(ok)])
+        half = np.where(np.isfinite(period), period, 0.1) / 2.0
+        lo = np.searchsorted(t, time - half)
+        hi = np.searchsorted(t, time + half)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            out[name] = (cum[hi] - cum[lo]) / (cnt[hi] - cnt[lo])
+    return out
+
+
+def wheel_table(recording: Recording, model: CalibratedModel) -> pd.DataFrame:
+    """A wheel's per-revolution table under ``model`` with the bus channels beside it:
+    ``time``, ``period``, ``speed``, ``load_revolution`` (the starting model's
+    measurement), the bus channels."""
+    from smarttire.pipeline import estimate
+
+    table = estimate(recording, model).table
+    out = table[["time", "period", "speed", "load", "load_revolution"]].copy()
+    for name, values in bus_per_revolution(recording, table["time"].to_numpy(dtype=float),
+                                           table["period"].to_numpy(dtype=float)).items():
+        out[name] = values
+    return out
+
+
+@dataclass
+class WheelResult:
+    """One wheel's refinement.
+
+    Attributes
+    ----------
+    gain, gain_std, offset, offset_std : float
+        ``F = gain·P + offset`` [-], [N].
+    moved : float
+        How much the model's load moved at the wheel's mean load [%].
+    mean_load : float
+        The wheel's mean refined load over the drive [N].
+    bias_before, bias_after : float
+        The model's relative load bias σ before (its ``load_bias``) and after [-].
+    """
+
+    gain: float
+    gain_std: float
+    offset: float
+    offset_std: float
+    moved: float
+    mean_load: float
+    bias_before: float
+    bias_after: float
+
+
+@dataclass
+class InServiceResult:
+    """What :func:`refine` found.
+
+    Attributes
+    ----------
+    wheels : dict of str to WheelResult
+    mass, mass_std : float
+        [kg]; NaN when the mass is not observable (:attr:`mass_observable`).
+    mass_given : bool
+    mass_observable : bool
+    cg_height, cg_height_std : float
+        [m] (NaN without a wheelbase or without longitudinal acceleration).
+    cg_to_front, cg_to_front_std : float
+        Behind the front axle [m] (NaN without a wheelbase).
+    roll_split_front : float
+        The front axle's share of the lateral transfer (NaN without cornering).
+    n_bins : int
+    overlap : tuple of float
+        The drive's common stretch [s].
+    notes : list of str
+        What could not be told, and why.
+    """
+
+    wheels: dict[str, WheelResult]
+    mass: float
+    mass_std: float
+    mass_given: bool
+    mass_observable: bool
+    cg_height: float = math.nan
+    cg_height_std: float = math.nan
+    cg_to_front: float = math.nan
+    cg_to_front_std: float = math.nan
+    roll_split_front: float = math.nan
+    n_bins: int = 0
+    overlap: tuple[float, float] = (math.nan, math.nan)
+    notes: list[str] = field(default_factory=list)
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready (NaN as None)."""
+        def clean(x: Any) -> Any:
+            return None if isinstance(x, float) and not math.isfinite(x) else x
+
+        out: dict[str, Any] = {k: clean(v) for k, v in self.__dict__.items()
+                               if k not in ("wheels", "overlap", "notes")}
+        out["overlap"] = [clean(x) for x in self.overlap]
+        out["notes"] = list(self.notes)
+        out["wheels"] = {w: {k: clean(v) for k, v in r.__dict__.items()}
+                         for w, r in self.wheels.items()}
+        return out
+
+
+def _check_overlap(tables: Mapping[str, pd.DataFrame], names: Mapping[str, str]
+                   ) -> tuple[float, float]:
+    spans = {}
+    for w in WHEELS:
+        t = tables[w]["time"].to_numpy(dtype=np.float64)
+        t = t[np.isfinite(t)]
+        if t.size < 2:
+            raise DataError(f"{names[w]}: fewer than two revolutions")
+        spans[w] = (float(t[0]), float(t[-1]))
+    lo = max(s[0] for s in spans.values())
+    hi = min(s[1] for s in spans.values())
+    if hi - lo < MIN_OVERLAP:
+        # name the recordings that do not overlap the others most
+        apart = []
+        for w in WHEELS:
+            others_lo = max(spans[o][0] for o in WHEELS if o != w)
+            others_hi = min(spans[o][1] for o in WHEELS if o != w)
+            if min(spans[w][1], others_hi) - max(spans[w][0], others_lo) < MIN_OVERLAP:
+                apart.append(w)
+        shown = apart if 0 < len(apart) < 4 else list(WHEELS)
+        spans_text = "; ".join(f"{names[w]} {spans[w][0]:.1f}-{spans[w][1]:.1f} s"
+                               for w in shown)
+        raise DataError(f"the four drives must overlap in time by {MIN_OVERLAP:g} s at least "
+                        f"(one drive, one clock); they overlap by {max(hi - lo, 0.0):.1f} s: "
+                        f"{spans_text}")
+    return lo, hi
+
+
+def _check_speeds(tables: Mapping[str, pd.DataFrame], names: Mapping[str, str], lo: float,
+                  hi: float) -> None:
+    means = {}
+    for w in WHEELS:
+        t = tables[w]["time"].to_numpy(dtype=np.float64)
+        v = tables[w]["speed"].to_numpy(dtype=np.float64)
+        ok = (t >= lo) & (t <= hi) & np.isfinite(v)
+        if not ok.any():
+            raise DataError(f"{names[w]}: no speed over the drive's common stretch")
+        means[w] = float(np.mean(v[ok]))
+    ref = float(np.median(list(means.values())))
+    worst = max(WHEELS, key=lambda w: abs(means[w] / ref - 1.0))
+    fast, slow = max(means, key=lambda w: means[w]), min(means, key=lambda w: means[w])
+    if means[fast] / means[slow] - 1.0 > SPEED_AGREEMENT:
+        odd = [w for w in WHEELS if abs(means[w] / ref - 1.0) > SPEED_AGREEMENT / 2]
+        odd = odd or [worst]
+        raise DataError(
+            f"the four drives' speeds disagree by {100 * (means[fast] / means[slow] - 1):.1f} % "
+            f"(more than {100 * SPEED_AGREEMENT:g} %): "
+            + ", ".join(f"{names[w]} {means[w]:.2f} m/s" for w in odd)
+            + f" against the median {ref:.2f} m/s; are they one vehicle's drive?")
+
+
+def _bins(tables: Mapping[str, pd.DataFrame], lo: float, hi: float, step: float
+          ) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray, list[str]]:
+    """Per bin: each wheel's mean measured load, the bus's a_x and a_y."""
+    edges = np.arange(lo, hi + step, step)
+    nb = edges.size - 1
+    loads = {}
+    notes: list[str] = []
+    ax_sum = np.zeros(nb)
+    ay_sum = np.zeros(nb)
+    ax_n = np.zeros(nb)
+    ay_n = np.zeros(nb)
+    speed_sum = np.zeros(nb)
+    speed_n = np.zeros(nb)
+    has_ay = any(BUS_CHANNELS[1] in tables[w] for w in WHEELS)
+    has_ax = any(BUS_CHANNELS[0] in tables[w] for w in WHEELS)
+    for w in WHEELS:
+        tab = tables[w]
+        t = tab["time"].to_numpy(dtype=np.float64)
+        idx = np.searchsorted(edges, t, side="right") - 1
+        inside = (idx >= 0) & (idx < nb)
+        p = tab["load_revolution"].to_numpy(dtype=np.float64)
+        ok = inside & np.isfinite(p)
+        s = np.bincount(idx[ok], p[ok], nb)
+        n = np.bincount(idx[ok], None, nb)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            loads[w] = s / n
+        v = tab["speed"].to_numpy(dtype=np.float64)
+        okv = inside & np.isfinite(v)
+        speed_sum += np.bincount(idx[okv], v[okv], nb)
+        speed_n += np.bincount(idx[okv], None, nb)
+        for name, acc_sum, acc_n in ((BUS_CHANNELS[0], ax_sum, ax_n),
+                                     (BUS_CHANNELS[1], ay_sum, ay_n)):
+            if name in tab:
+                a = tab[name].to_numpy(dtype=np.float64)
+                oka = inside & np.isfinite(a)
+                acc_sum += np.bincount(idx[oka], a[oka], nb)
+                acc_n += np.bincount(idx[oka], None, nb)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ax = ax_sum / ax_n
+        ay = ay_sum / ay_n if has_ay else np.zeros(nb)
+        if not has_ax:
+            v = speed_sum / speed_n
+            ax = np.gradient(v, step) if nb > 1 else np.zeros(nb)
+            notes.append(f"no {BUS_CHANNELS[0]} channel: the longitudinal acceleration is the "
+                         "derivative of the wheels' mean speed")
+    if not has_ay:
+        notes.append(f"no {BUS_CHANNELS[1]} channel: the lateral load transfer is not "
+                     "modelled (corners then look like noise)")
+    return loads, ax, ay, notes
+
+
+def _prior_gain_cov(models: Mapping[str, CalibratedModel]) -> tuple[np.ndarray, float]:
+    sig = np.array([max(float(models[w].tracking.load_bias), MIN_GAIN_PRIOR) for w in WHEELS])
+    from_prior = all("prior" in models[w].campaign for w in WHEELS)
+    share = PRIOR_COMMON_SHARE if from_prior else 0.0
+    cov = (1.0 - share) * np.diag(sig**2) + share * np.outer(sig, sig)
+    return cov, share
+
+
+def refine(
+    tables: Mapping[str, pd.DataFrame],
+    models: Mapping[str, CalibratedModel],
+    mass: tuple[float, float] | None = None,
+    wheelbase: float | None = None,
+    *,
+    names: Mapping[str, str] | None = None,
+    step: float = BIN,
+) -> InServiceResult:
+    """The joint estimate of the four wheels' gains and offsets (module docstring).
+
+    Parameters
+    ----------
+    tables : mapping
+        By wheel (:data:`WHEELS`): :func:`wheel_table` of its drive under its
+        starting model (``time``, ``speed``, ``load_revolution``, the bus channels).
+    models : mapping
+        The starting models, by wheel.
+    mass : (float, float), optional
+        Known mass and its σ [kg]; None: the mass is a state.
+    wheelbase : float, optional
+        [m], for the centre of gravity's height and position.
+    names : mapping, optional
+        How to name each wheel's drive in messages (default: the wheel).
+    step : float
+        Bin length [s].
+
+    Raises
+    ------
+    DataError
+        Drives that do not overlap or disagree in speed, a wheel missing, a
+        mass outside :data:`MASS_RANGE`, too few bins.
+    """
+    names = {w: (names or {}).get(w, w) for w in WHEELS}
+    missing = [w for w in WHEELS if w not in tables or w not in models]
+    if missing:
+        raise DataError(f"no drive or model for wheel(s) {', '.join(missing)}; need "
+                        f"{', '.join(WHEELS)}")
+    if mass is not None and not MASS_RANGE[0] <= mass[0] <= MASS_RANGE[1]:
+        raise DataError(f"mass {mass[0]:g} kg is outside the plausible {MASS_RANGE[0]:g}-"
+                        f"{MASS_RANGE[1]:g} kg of a car or van on four wheels")
+    lo, hi = _check_overlap(tables, names)
+    _check_speeds(tables, names, lo, hi)
+    loads, ax, ay, notes = _bins(tables, lo, hi, step)
+    use = np.isfinite(ax) & np.isfinite(ay)
+    for w in WHEELS:
+        use &= np.isfinite(loads[w])
+    nb = int(use.sum())
+    if nb < 10:
+        raise DataError(f"only {nb} stretches of {step:g} s where all four wheels measured: "
+                        "too short a common drive")
+    P = np.column_stack([loads[w][use] for w in WHEELS])
+    ax, ay = ax[use], ay[use]
+    mean_p = P.mean(axis=0)
+    scale_load = float(np.mean(mean_p))
+
+    lateral = bool(np.ptp(ay) > 0.5)
+    longitudinal = bool(np.ptp(ax) > 0.5)
+
+    # 1. per wheel, its measured load against the bus: P = α + β·a_x + γ·a_y
+    #    (the noise is in the measurement only: ordinary least squares)
+    X = np.column_stack([np.ones(nb), ax, ay] if lateral else [np.ones(nb), ax])
+    xtx_inv = np.linalg.inv(X.T @ X)
+    coef = np.empty((4, X.shape[1]))
+    coef_cov = []
+    for k in range(4):
+        c, *_ = np.linalg.lstsq(X, P[:, k], rcond=None)
+        resid = P[:, k] - X @ c
+        s2 = float(resid @ resid) / max(nb - X.shape[1], 1)
+        coef[k] = c
+        coef_cov.append(s2 * xtx_inv)
+    alpha = coef[:, 0]
+    alpha_var = np.array([c[0, 0] for c in coef_cov])
+
+    # 2. the physics behind the slopes (module docstring), by Gauss-Newton on
+    #    φ = g(4), o(4), A, Bf, Br, m with the priors: the slopes β_i = c_i·A/g_i,
+    #    γ_i = d_i·B_axle/g_i, and the weight Σ(g_i·α_i + o_i) = m·g
+    ig, io_, iA, iBf, iBr, im, ikx, iky = 0, 4, 8, 9, 10, 11, 12, 13
+    n_par = 14
+    gain_cov, _ = _prior_gain_cov(models)
+    bias = np.sqrt(np.diag(gain_cov))
+    mu = np.zeros(n_par)
+    cov = np.zeros((n_par, n_par))
+    # the starting model's relative bias σ is the gain's and the offset's together
+    cov[ig:ig + 4, ig:ig + 4] = gain_cov * (1.0 - OFFSET_SHARE**2)
+    mu[ig:ig + 4] = 1.0
+    for k in range(4):
+        cov[io_ + k, io_ + k] = (OFFSET_SHARE * bias[k] * mean_p[k]) ** 2
+    c_long = np.array([-1.0 if w[0] == "F" else 1.0 for w in WHEELS])
+    d_lat = np.array([-1.0 if w[1] == "L" else 1.0 for w in WHEELS])
+    A0 = float(np.mean(c_long * coef[:, 1]))
+    mu[iA], cov[iA, iA] = A0, (abs(A0) + 0.1 * scale_load) ** 2
+    if lateral:
+        Bf0 = float(np.mean(d_lat[:2] * coef[:2, 2]))
+        Br0 = float(np.mean(d_lat[2:] * coef[2:, 2]))
+        mu[iBf], mu[iBr] = Bf0, Br0
+        cov[iBf, iBf] = (abs(Bf0) + 0.1 * scale_load) ** 2
+        cov[iBr, iBr] = (abs(Br0) + 0.1 * scale_load) ** 2
+    else:
+        cov[iBf, iBf] = cov[iBr, iBr] = 1.0
+    # what an acceleration does to every wheel's measurement alike, beside the
+    # transfer (the sensors feel the braking and the slip angle, not only the load)
+    cov[ikx, ikx] = (0.1 * abs(A0) + 1.0) ** 2
+    cov[iky, iky] = ((0.1 * abs(mu[iBf] + mu[iBr]) + 1.0) if lateral else 1e-6) ** 2
+    mass_start = float(np.sum(alpha) / G)
+    if mass is not None:
+        mu[im], cov[im, im] = mass[0], mass[1] ** 2
+    else:
+        mu[im], cov[im, im] = mass_start, (0.5 * mass_start) ** 2
+    prior_info = np.linalg.inv(cov)
+
+    def measure(phi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The modelled slopes and weight, their Jacobian, their covariance."""
+        g = phi[ig:ig + 4]
+        rows_h: list[float] = []
+        rows_J: list[np.ndarray] = []
+        for k in range(4):
+            j = np.zeros(n_par)
+            j[iA] = c_long[k] / g[k]
+            j[ig + k] = -c_long[k] * phi[iA] / g[k] ** 2
+            j[ikx] = 1.0
+            rows_h.append(c_long[k] * phi[iA] / g[k] + phi[ikx])
+            rows_J.append(j)
+        blocks = [np.array([[cv[1, 1]]]) for cv in coef_cov]
+        if lateral:
+            for k in range(4):
+                ib = iBf if k < 2 else iBr
+                j = np.zeros(n_par)
+                j[ib] = d_lat[k] / g[k]
+                j[ig + k] = -d_lat[k] * phi[ib] / g[k] ** 2
+                j[iky] = 1.0
+                rows_h.append(d_lat[k] * phi[ib] / g[k] + phi[iky])
+                rows_J.append(j)
+            blocks = [cv[1:3, 1:3] for cv in coef_cov]
+        # the weight: Σ (g_i·α_i + o_i) − m·g, measured 0
+        j = np.zeros(n_par)
+        j[ig:ig + 4] = alpha
+        j[io_:io_ + 4] = 1.0
+        j[im] = -G
+        rows_h.append(float(g @ alpha + phi[io_:io_ + 4].sum() - G * phi[im]))
+        rows_J.append(j)
+        n_s = len(rows_h) - 1
+        R = np.zeros((n_s + 1, n_s + 1))
+        # slopes, ordered β(4) then γ(4): each wheel's 1×1 or 2×2 block
+        order = list(range(4)) if not lateral else [0, 1, 2, 3, 4, 5, 6, 7]
+        for k in range(4):
+            if lateral:
+                idx = [order[k], order[4 + k]]
+            else:
+                idx = [order[k]]
+            R[np.ix_(idx, idx)] = blocks[k]
+        R[n_s, n_s] = float(np.sum(g**2 * alpha_var)) + 1e-6
+        return np.array(rows_h), np.vstack(rows_J), R
+
+    z = [*coef[:, 1]] + ([*coef[:, 2]] if lateral else []) + [0.0]
+    z_arr = np.array(z)
+    phi = mu.copy()
+    for _ in range(20):
+        h, H, R = measure(phi)
+        R_inv = np.linalg.inv(R)
+        info = H.T @ R_inv @ H + prior_info
+        post = np.linalg.inv(info)
+        new = mu + post @ (H.T @ R_inv @ (z_arr - h + H @ (phi - mu)))
+        done = bool(np.max(np.abs(new - phi) / np.sqrt(np.diag(cov))) < 1e-9)
+        phi = new
+        if done:
+            break
+    h, H, R = measure(phi)
+    cov_post = np.linalg.inv(H.T @ np.linalg.inv(R) @ H + prior_info)
+    std = np.sqrt(np.diag(cov_post))
+
+    g, o = phi[ig:ig + 4], phi[io_:io_ + 4]
+    wheels = {}
+    for k, w in enumerate(WHEELS):
+        grad = np.zeros(n_par)
+        grad[ig + k], grad[io_ + k] = mean_p[k], 1.0
+        new_mean = g[k] * mean_p[k] + o[k]
+        rel = float(np.sqrt(grad @ cov_post @ grad)) / max(new_mean, 1.0)
+        wheels[w] = WheelResult(
+            gain=float(g[k]), gain_std=float(std[ig + k]), offset=float(o[k]),
+            offset_std=float(std[io_ + k]), moved=float(100.0 * (new_mean / mean_p[k] - 1.0)),
+            mean_load=float(new_mean), bias_before=float(models[w].tracking.load_bias),
+            bias_after=rel)
+    m, m_std = float(phi[im]), float(std[im])
+    # the mass's σ through the common scale of the gains, had nothing been measured
+    common_prior = float(np.sqrt(np.mean(gain_cov))) * m
+    observable = mass is not None or m_std < UNOBSERVABLE * common_prior
+    if not observable:
+        notes.append(
+            "mass: unobservable from these drives - the four tyres' loads are fixed relative to "
+            "each other, not their common scale (a heavier car on stiffer tyres reads the "
+            "same); give --mass. The models keep their starting common scale "
+            f"(±{100 * np.sqrt(np.mean(gain_cov)):.1f} %)")
+    result = InServiceResult(
+        wheels=wheels, mass=m if observable else math.nan,
+        mass_std=m_std if observable else math.nan, mass_given=mass is not None,
+        mass_observable=observable, n_bins=nb, overlap=(lo, hi), notes=notes)
+    S = g * alpha + o
+    if lateral:
+        bf, br = phi[iBf], phi[iBr]
+        if bf + br > 0:
+            result.roll_split_front = float(bf / (bf + br))
+    if wheelbase is not None:
+        L = float(wheelbase)
+        total = float(np.sum(S))
+        rear = float(S[2] + S[3])
+        # x = L·rear/total, with S_i = g_i·α_i + o_i
+        dS = np.zeros((4, n_par))
+        for k in range(4):
+            dS[k, ig + k], dS[k, io_ + k] = alpha[k], 1.0
+        grad = L * ((dS[2] + dS[3]) / total - rear * dS.sum(axis=0) / total**2)
+        result.cg_to_front = L * rear / total
+        result.cg_to_front_std = float(np.sqrt(grad @ cov_post @ grad))
+        if longitudinal:
+            A = float(phi[iA])
+            hgt = 2.0 * L * A / m
+            grad = np.zeros(n_par)
+            grad[iA], grad[im] = 2.0 * L / m, -hgt / m
+            result.cg_height = hgt
+            result.cg_height_std = float(np.sqrt(grad @ cov_post @ grad))
+        else:
+            notes.append("cg height not identifiable: the drive's longitudinal acceleration "
+                         "spans less than 0.5 m/s² (it needs braking or accelerating)")
+    else:
+        notes.append("no --wheelbase: the centre of gravity's height and position are not given")
+    return result
+
+
+def refined_model(model: CalibratedModel, wheel: WheelResult, *, wheel_name: str = "",
+                  info: Mapping[str, Any] | None = None) -> CalibratedModel:
+    """``model`` with its chosen load method giving ``gain·P + offset``, its bias and
+    expected error the refinement's."""
+    name = model.chosen.get("load")
+    if name not in REFINABLE:
+        raise DataError(f"the model's load method is {name!r}; in service only "
+                        f"{', '.join(REFINABLE)} (equation 1) can be refined: calibrate "
+                        "with --use load=deflection_rls, or start from --prior")
+    new = CalibratedModel.from_dict(copy.deepcopy(model.to_dict()))
+    poly = new.methods[name].model_  # type: ignore[attr-defined]
+    c = poly.coef_
+    g, o = wheel.gain, wheel.offset
+    p10, p11 = c["p10"], c["p11"]
+    c["p00"] = c["p00"] - o * p10 / g
+    c["p01"] = c["p01"] - o * p11 / g
+    c["p10"], c["p11"] = p10 / g, p11 / g
+    new.tracking = replace(new.tracking, load_bias=min(max(wheel.bias_after, 0.0), 1.0))
+    score = dict(new.selection.get(name, {"quantity": "load", "output": "load", "unit": "%"}))
+    before_mean = score.get("cv_error_mean")
+    after = 100.0 * math.sqrt(2.0 / math.pi) * wheel.bias_after
+    score.update({"cv_error_mean": after, "cv_error_p95": 100.0 * 1.96 * wheel.bias_after,
+                  "chosen": True})
+    score.setdefault("n_held_out", 0)
+    score.setdefault("n_folds", 0)
+    new.selection[name] = score
+    new.campaign = dict(new.campaign)
+    new.campaign["in_service"] = {
+        "wheel": wheel_name, "gain": g, "gain_std": wheel.gain_std, "offset": o,
+        "offset_std": wheel.offset_std, "moved": abs(wheel.moved),
+        "load_error_before": before_mean, "load_error_after": after,
+        "load_bias_before": min(max(wheel.bias_before, 0.0), 1.0),
+        "load_bias_after": min(max(wheel.bias_after, 0.0), 1.0),
+        **dict(info or {})}
+    return new
+
+
+def calibrate_in_service(
+    recordings: Mapping[str, Recording | str | os.PathLike[str]],
+    models: Mapping[str, CalibratedModel],
+    mass: tuple[float, float] | None = None,
+    wheelbase: float | None = None,
+) -> tuple[InServiceResult, dict[str, CalibratedModel]]:
+    """Refine four wheels' models on their recordings of one drive.
+
+    Returns the result and the four refined models (by wheel).
+    """
+    from smarttire.io import read
+
+    recs: dict[str, Recording] = {}
+    names: dict[str, str] = {}
+    for w in WHEELS:
+        item = recordings[w]
+        names[w] = f"{w} ({item})" if not isinstance(item, Recording) else w
+        recs[w] = item if isinstance(item, Recording) else read(item)
+    tables = {w: wheel_table(recs[w], models[w]) for w in WHEELS}
+    result = refine(tables, models, mass, wheelbase, names=names)
+    info = {"mass": result.mass if result.mass_observable else None,
+            "mass_std": result.mass_std if result.mass_observable else None,
+            "mass_given": result.mass_given,
+            "duration": float(result.overlap[1] - result.overlap[0]),
+            "files": [str(recordings[w]) for w in WHEELS if not isinstance(recordings[w],
+                                                                             Recording)]}
+    refined = {w: refined_model(models[w], result.wheels[w], wheel_name=w, info=info)
+               for w in WHEELS}
+    return result, refined
+
+
+def summary_lines(result: InServiceResult) -> list[str]:
+    """What ``calibrate-in-service`` prints."""
+    span = result.overlap[1] - result.overlap[0]
+    lines = [f"{result.n_bins} stretches of {BIN:g} s over {span:.0f} s of one drive"]
+    lines.append("wheel  gain            offset [N]   moved   expected bias σ before -> after")
+    for w, r in result.wheels.items():
+        lines.append(f"{w:5}  {r.gain:.4f}±{r.gain_std:.4f}  {r.offset:+7.1f}±{r.offset_std:<5.1f}"
+                     f" {r.moved:+6.2f} %  {100 * r.bias_before:5.2f} % -> "
+                     f"{100 * r.bias_after:.2f} %")
+    if result.mass_observable:
+        given = " (given, refined)" if result.mass_given else ""
+        lines.append(f"mass {result.mass:.0f} ± {result.mass_std:.0f} kg{given}")
+    if math.isfinite(result.cg_height):
+        lines.append(f"cg height {result.cg_height:.3f} ± {result.cg_height_std:.3f} m")
+    if math.isfinite(result.cg_to_front):
+        lines.append(f"cg behind the front axle {result.cg_to_front:.3f} ± "
+                     f"{result.cg_to_front_std:.3f} m")
+    if math.isfinite(result.roll_split_front):
+        lines.append(f"front axle's share of the lateral transfer {result.roll_split_front:.2f}")
+    lines += [f"note: {n}" for n in result.notes]
+    return lines

@@ -1,0 +1,133 @@
+"""Calibration in service: four wheels' models refined together on one drive."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from smarttire.errors import DataError
+from smarttire.in_service import (
+    WHEELS,
+    WheelResult,
+    calibrate_in_service,
+    parse_mass,
+    refine,
+    refined_model,
+    wheel_table,
+)
+from smarttire.recording import Recording
+from smarttire.simulate.vehicle import Vehicle
+from tests.rigfree_fixtures import default_drive, rig_models
+
+#: How far each wheel's starting model is from the known one: known = k · start.
+OFF = {"FL": 1.06, "FR": 0.95, "RL": 1.04, "RR": 0.97}
+
+
+def _scaled(model, k, bias):
+    start = refined_model(model, WheelResult(1.0 / k, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, bias))
+    start.tracking = replace(start.tracking, load_bias=bias)
+    return start
+
+
+@pytest.fixture(scope="module")
+def known():
+    return rig_models()
+
+
+@pytest.fixture(scope="module")
+def tables(known):
+    recs = default_drive()
+    starts = {w: _scaled(known[w], OFF[w], 0.06) for w in WHEELS}
+    return starts, {w: wheel_table(recs[w], starts[w]) for w in WHEELS}
+
+
+def test_mass_text():
+    assert parse_mass("1650±30") == (1650.0, 30.0)
+    assert parse_mass("1650 +- 30 kg") == (1650.0, 30.0)
+    assert parse_mass("1650+/-30") == (1650.0, 30.0)
+    for bad, why in (("heavy", "kilograms"), ("99999", "plausible"), ("12", "plausible"),
+                     ("1650±0", "positive")):
+        with pytest.raises(DataError, match=why):
+            parse_mass(bad)
+
+
+def test_it_converges_to_the_known_models(known, tables):
+    starts, tabs = tables
+    v = Vehicle()
+    result = refine(tabs, starts, (v.mass, 0.01 * v.mass), v.wheelbase)
+    for w in WHEELS:
+        r = result.wheels[w]
+        # the refined gain undoes the starting model's error
+        assert abs(r.gain / OFF[w] - 1.0) < 3.0 * r.gain_std + 0.01, (w, r)
+        assert r.bias_after < 0.06
+        ours = refined_model(starts[w], r).methods["deflection_rls"].model_
+        theirs = known[w].methods["deflection_rls"].model_
+        assert ours.sensitivity(220.0) == pytest.approx(theirs.sensitivity(220.0), rel=0.03)
+    assert result.mass_observable and abs(result.mass - v.mass) < 3 * result.mass_std
+    assert abs(result.cg_height - v.cg_height) < 3 * result.cg_height_std + 0.03
+    assert abs(result.cg_to_front - v.cg_to_front) < 3 * result.cg_to_front_std + 0.03
+
+
+def test_without_the_mass_it_says_the_mass_is_unobservable(tables):
+    starts, tabs = tables
+    v = Vehicle()
+    result = refine(tabs, starts, None, v.wheelbase)
+    assert not result.mass_observable and math.isnan(result.mass)
+    assert any("unobservable" in n for n in result.notes)
+    # the gains relative to each other and the CG height are ratios: still found
+    ratio = result.wheels["FL"].gain / result.wheels["FR"].gain
+    assert ratio == pytest.approx(OFF["FL"] / OFF["FR"], abs=0.04)
+    assert abs(result.cg_height - v.cg_height) < 3 * result.cg_height_std + 0.03
+
+
+def _shifted(rec: Recording, dt: float = 0.0, speed: float = 1.0) -> Recording:
+    channels = {k: np.asarray(rec[k]) for k in rec.channels}
+    channels["time"] = channels["time"] + dt
+    channels["speed"] = channels["speed"] * speed
+    return Recording(channels, rec.sample_rate, dict(rec.metadata), list(rec.history))
+
+
+def test_drives_that_do_not_overlap_or_disagree_in_speed_are_refused(known):
+    recs = dict(default_drive())
+    late = {**recs, "FR": _shifted(recs["FR"], dt=100.0)}
+    with pytest.raises(DataError, match=r"overlap.*FR"):
+        calibrate_in_service(late, known)
+    fast = {**recs, "RL": _shifted(recs["RL"], speed=1.03)}
+    with pytest.raises(DataError, match=r"speeds disagree.*RL"):
+        calibrate_in_service(fast, known)
+    with pytest.raises(DataError, match="plausible"):
+        calibrate_in_service(recs, known, (20000.0, 10.0))
+
+
+def test_the_command(known, tmp_path):
+    from click.testing import CliRunner
+
+    from smarttire.cli import main
+    from smarttire.estimators.model import CalibratedModel
+    from smarttire.io import write
+
+    recs = default_drive()
+    files = [str(write(recs[w], tmp_path / f"{w}.parquet")) for w in WHEELS]
+    model = tmp_path / "rig_FL.json"
+    known["FL"].save(model)
+    runner = CliRunner()
+    out = tmp_path / "models"
+    result = runner.invoke(main, ["calibrate-in-service", *files, "-m", str(model),
+                                  "-o", str(out)])
+    assert result.exit_code == 0, result.output
+    assert "unobservable" in result.output and "mass " not in result.output.split("note")[0]
+    assert "expected load error" in result.output and "moved" in result.output
+    refined = CalibratedModel.load(out / "RR.json")
+    assert refined.campaign["in_service"]["wheel"] == "RR"
+    write(_shifted(recs["RR"], dt=500.0), tmp_path / "RR.parquet")
+    late = runner.invoke(main, ["calibrate-in-service", *files, "-m", str(model),
+                                "-o", str(out), "--mass", "1600±20"])
+    assert late.exit_code == 1 and "RR.parquet" in late.output
+    assert "Traceback" not in late.output and len(late.output.strip().splitlines()) == 1
+    heavy = runner.invoke(main, ["calibrate-in-service", *files, "-m", str(model),
+                                 "-o", str(out), "--mass", "50000"])
+    assert heavy.exit_code == 1 and "plausible" in heavy.output
+    assert len(heavy.output.strip().splitlines()) == 1
