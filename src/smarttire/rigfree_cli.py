@@ -10,8 +10,12 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import click
+
+if TYPE_CHECKING:
+    from smarttire.estimators.model import CalibratedModel
 
 __all__ = ["calibrate_in_service", "calibrate_prior"]
 
@@ -45,7 +49,7 @@ def calibrate_prior(campaign: tuple[Path, ...], output: Path, designation: str |
 
 
 def _starting_models(model: Path | None, designation: str | None, pressure: str | None,
-                     recordings: dict[str, Path]) -> dict[str, object]:
+                     recordings: dict[str, Path]) -> dict[str, CalibratedModel]:
     """The four starting models: one file for all, a folder of FL.json ..., or the prior."""
     from smarttire.errors import DataError
     from smarttire.estimators.model import CalibratedModel
@@ -128,7 +132,7 @@ def calibrate_in_service(fl: Path, fr: Path, rl: Path, rr: Path, outdir: Path,
     if model is not None and model.is_dir() and model.resolve() == outdir.resolve():
         raise DataError("the output folder is the starting models' folder: the refined "
                         "models would replace them; choose another", str(outdir))
-    result, refined = run(recordings, models, known, wheelbase)  # type: ignore[arg-type]
+    result, refined = run(recordings, models, known, wheelbase)
     try:
         outdir.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
