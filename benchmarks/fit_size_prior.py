@@ -26,7 +26,10 @@ Writes ``src/smarttire/size_prior.json`` (the package data
   The model file's expected error is the mean and the 95th percentile of that
   over the held-out worlds; its ``load_bias`` the RMS over worlds of the
   relative mean error; the tracker's noise prior the per-revolution scatter
-  about each recording's mean (pooled).
+  about each recording's mean (pooled); and the error's split into a gain and
+  an offset (per world, the truth's recording means against the prior's over
+  the world's loads, ``F = g·P + o``: RMS of ``g − 1``, of ``o`` and their
+  correlation), which calibration in service takes as its prior.
 """
 
 from __future__ import annotations
@@ -118,7 +121,7 @@ def held_out_score(seed: int, prior_dict: dict[str, Any]) -> dict[str, Any]:
     world, parts = campaign(seed)
     model = prior_model(world.tire.size, 220.0, SizePrior.from_dict(prior_dict))
     runner = ModelRunner(model)
-    errors, biases, scatter = [], [], []
+    errors, biases, scatter, levels = [], [], [], []
     for data in parts:
         if abs(float(np.nanmean(data.column("slip_angle")))) > 0.25:
             continue
@@ -133,11 +136,15 @@ def held_out_score(seed: int, prior_dict: dict[str, Any]) -> dict[str, Any]:
             rel = (meas[ok] - truth[ok]) / truth[ok]
             biases.append(float(np.mean(rel)))
             scatter.append(meas[ok] - np.mean(meas[ok]))
+            levels.append((float(np.mean(meas[ok])), float(np.mean(truth[ok]))))
     err = np.array([e for e in errors if np.isfinite(e)])
+    # the prior's error as a gain and an offset over this world's loads: F = g·P + o
+    lv = np.array(levels)
+    g, o = np.polyfit(lv[:, 0], lv[:, 1], 1)
     pooled = np.concatenate(scatter) if scatter else np.zeros(0)
     return {"seed": seed, "size": world.tire.size, "error": float(np.mean(err)),
             "bias": float(np.mean(biases)), "scatter_ss": float(np.sum(pooled**2)),
-            "scatter_n": int(pooled.size)}
+            "scatter_n": int(pooled.size), "gain": float(g), "offset": float(o)}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -185,6 +192,13 @@ def main(argv: list[str] | None = None) -> int:
             bias**2))), "n_worlds": float(len(scores)),
         "residual_std_deflection_rls": float(np.sqrt(ss / max(n, 1))),
     }
+    gains = np.array([s["gain"] for s in scores])
+    offsets = np.array([s["offset"] for s in scores])
+    prior.held_out["gain_std"] = float(np.sqrt(np.mean((gains - 1.0) ** 2)))
+    prior.held_out["offset_std"] = float(np.sqrt(np.mean(offsets**2)))
+    prior.held_out["gain_offset_correlation"] = float(
+        np.mean((gains - 1.0) * offsets) / (prior.held_out["gain_std"]
+                                            * prior.held_out["offset_std"]))
     data = prior.to_dict()
     SizePrior.from_dict(data)  # it reads back
     args.out.write_text(json.dumps(data, indent=1, allow_nan=False) + "\n")

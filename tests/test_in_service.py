@@ -65,7 +65,8 @@ def test_it_converges_to_the_known_models(known, tables):
         assert r.bias_after < 0.06
         ours = refined_model(starts[w], r).methods["deflection_rls"].model_
         theirs = known[w].methods["deflection_rls"].model_
-        assert ours.sensitivity(220.0) == pytest.approx(theirs.sensitivity(220.0), rel=0.03)
+        ratio = float(ours.sensitivity(220.0) / theirs.sensitivity(220.0))
+        assert abs(ratio - 1.0) < 3.0 * r.gain_std + 0.01, (w, ratio, r)
     assert result.mass_observable and abs(result.mass - v.mass) < 3 * result.mass_std
     assert abs(result.cg_height - v.cg_height) < 3 * result.cg_height_std + 0.03
     assert abs(result.cg_to_front - v.cg_to_front) < 3 * result.cg_to_front_std + 0.03
@@ -131,3 +132,47 @@ def test_the_command(known, tmp_path):
                                  "-o", str(out), "--mass", "50000"])
     assert heavy.exit_code == 1 and "plausible" in heavy.output
     assert len(heavy.output.strip().splitlines()) == 1
+
+
+def _synthetic(gains, offsets, n, seed=0, noise=0.01):
+    """Four wheels' tables of a drive whose measured loads are (F - o)/g + noise."""
+    import pandas as pd
+
+    from smarttire.simulate.vehicle import drive_profile, wheel_loads
+
+    v = Vehicle(mass=1700.0, cg_height=0.5)
+    p = drive_profile(n * 0.5, np.random.default_rng(seed), rate=2.0)
+    loads = wheel_loads(v, p.ax, p.ay)
+    rng = np.random.default_rng(seed + 1)
+    out = {}
+    for w in WHEELS:
+        measured = (loads[w] - offsets[w]) / gains[w]
+        measured = measured * (1.0 + noise * rng.standard_normal(p.time.size))
+        out[w] = pd.DataFrame({"time": p.time, "speed": p.speed, "load_revolution": measured,
+                               "vehicle_acc_longitudinal": p.ax, "vehicle_acc_lateral": p.ay})
+    return v, out
+
+
+def test_on_exact_models_it_converges_as_the_drive_grows():
+    from smarttire.estimators.model import CalibratedModel, TrackingSettings
+
+    gains = {"FL": 1.05, "FR": 0.96, "RL": 1.02, "RR": 0.93}
+    offsets = {"FL": 40.0, "FR": -30.0, "RL": 0.0, "RR": 20.0}
+    start = CalibratedModel(tracking=TrackingSettings(load_bias=0.06))
+    models = {w: start for w in WHEELS}
+    spread, relative = [], []
+    for n in (120, 1200):
+        v, tabs = _synthetic(gains, offsets, n)
+        result = refine(tabs, models, (v.mass, 0.005 * v.mass), v.wheelbase, step=0.5)
+        for w in WHEELS:
+            r = result.wheels[w]
+            assert abs(r.gain - gains[w]) < 3.0 * r.gain_std, (n, w, r)
+        spread.append(max(r.gain_std for r in result.wheels.values()))
+        g = {w: result.wheels[w].gain for w in WHEELS}
+        relative.append(max(abs(g[w] / g["FL"] / (gains[w] / gains["FL"]) - 1.0)
+                            for w in WHEELS))
+        assert abs(result.cg_height - v.cg_height) < 3 * result.cg_height_std
+    # ten times the drive: a narrower estimate, and the wheels' gains relative to
+    # each other (what the load transfer says) to within a few tenths of a per cent
+    assert spread[1] < spread[0]
+    assert relative[1] < 0.01

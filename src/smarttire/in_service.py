@@ -116,6 +116,10 @@ PRIOR_COMMON_SHARE = 0.8
 OFFSET_SHARE = 0.3
 #: The polynomial load methods whose equation (1) can be refined.
 REFINABLE = ("deflection_rls", "deflection_tread", "contact_length_rls")
+#: Prior σ of the acceleration's direct effect on every wheel's measurement
+#: (``κ_x``), relative to the longitudinal transfer per wheel: it trades with
+#: the front axle's gains against the rear's, so it is held near 0.
+DIRECT_X_PRIOR = 0.0
 #: Smallest prior relative σ of a gain (a model that claims no bias still has some).
 MIN_GAIN_PRIOR = 0.005
 #: The mass's posterior σ relative to its prior one (the common scale) above
@@ -319,7 +323,7 @@ def _check_speeds(tables: Mapping[str, pd.DataFrame], names: Mapping[str, str], 
 
 
 def _bins(tables: Mapping[str, pd.DataFrame], lo: float, hi: float, step: float
-          ) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray, list[str]]:
+          ) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray, np.ndarray, list[str]]:
     """Per bin: each wheel's mean measured load, the bus's a_x and a_y."""
     edges = np.arange(lo, hi + step, step)
     nb = edges.size - 1
@@ -366,15 +370,45 @@ def _bins(tables: Mapping[str, pd.DataFrame], lo: float, hi: float, step: float
     if not has_ay:
         notes.append(f"no {BUS_CHANNELS[1]} channel: the lateral load transfer is not "
                      "modelled (corners then look like noise)")
-    return loads, ax, ay, notes
+    with np.errstate(invalid="ignore", divide="ignore"):
+        speed = speed_sum / speed_n
+    return loads, ax, ay, speed, notes
 
 
-def _prior_gain_cov(models: Mapping[str, CalibratedModel]) -> tuple[np.ndarray, float]:
-    sig = np.array([max(float(models[w].tracking.load_bias), MIN_GAIN_PRIOR) for w in WHEELS])
-    from_prior = all("prior" in models[w].campaign for w in WHEELS)
+def _prior_cov(models: Mapping[str, CalibratedModel], mean_p: np.ndarray) -> np.ndarray:
+    """The prior covariance of the gains and offsets ``(g_1..g_4, o_1..o_4)``.
+
+    A size prior's model carries the held-out worlds' spread of its gain and
+    offset and their correlation (``campaign.prior``); the four tyres share
+    :data:`PRIOR_COMMON_SHARE` of it. Otherwise (a rig model) each wheel's
+    ``load_bias`` is split, :data:`OFFSET_SHARE` of it the offset's at the
+    wheel's mean load, and the wheels are independent.
+    """
+    cov = np.zeros((8, 8))
+    infos = [models[w].campaign.get("prior") or {} for w in WHEELS]
+    from_prior = all(infos)
     share = PRIOR_COMMON_SHARE if from_prior else 0.0
-    cov = (1.0 - share) * np.diag(sig**2) + share * np.outer(sig, sig)
-    return cov, share
+    blocks = []
+    for k, w in enumerate(WHEELS):
+        info = infos[k]
+        bias = max(float(models[w].tracking.load_bias), MIN_GAIN_PRIOR)
+        if from_prior and info.get("gain_std") is not None and info.get("offset_std") is not None:
+            sg, so = float(info["gain_std"]), float(info["offset_std"])
+            rho = float(info.get("gain_offset_correlation") or 0.0)
+        else:
+            sg = bias * math.sqrt(1.0 - OFFSET_SHARE**2)
+            so, rho = OFFSET_SHARE * bias * mean_p[k], 0.0
+        blocks.append((sg, so, rho))
+    for i in range(4):
+        for j in range(4):
+            f = 1.0 if i == j else share
+            gi, oi, ri = blocks[i]
+            gj, oj, rj = blocks[j]
+            r = 0.5 * (ri + rj)
+            cov[i, j] = f * gi * gj
+            cov[4 + i, 4 + j] = f * oi * oj
+            cov[i, 4 + j] = cov[4 + j, i] = f * r * gi * oj
+    return cov
 
 
 def refine(
@@ -420,8 +454,8 @@ def refine(
                         f"{MASS_RANGE[1]:g} kg of a car or van on four wheels")
     lo, hi = _check_overlap(tables, names)
     _check_speeds(tables, names, lo, hi)
-    loads, ax, ay, notes = _bins(tables, lo, hi, step)
-    use = np.isfinite(ax) & np.isfinite(ay)
+    loads, ax, ay, speed, notes = _bins(tables, lo, hi, step)
+    use = np.isfinite(ax) & np.isfinite(ay) & np.isfinite(speed)
     for w in WHEELS:
         use &= np.isfinite(loads[w])
     nb = int(use.sum())
@@ -429,7 +463,7 @@ def refine(
         raise DataError(f"only {nb} stretches of {step:g} s where all four wheels measured: "
                         "too short a common drive")
     P = np.column_stack([loads[w][use] for w in WHEELS])
-    ax, ay = ax[use], ay[use]
+    ax, ay, speed = ax[use], ay[use], speed[use]
     mean_p = P.mean(axis=0)
     scale_load = float(np.mean(mean_p))
 
@@ -438,7 +472,14 @@ def refine(
 
     # 1. per wheel, its measured load against the bus: P = α + β·a_x + γ·a_y
     #    (the noise is in the measurement only: ordinary least squares)
-    X = np.column_stack([np.ones(nb), ax, ay] if lateral else [np.ones(nb), ax])
+    # (with each wheel's own speed term: a model's speed dependence is its own,
+    # and braking changes the speed as it moves the load)
+    v2 = (speed / 10.0) ** 2
+    v2 = v2 - float(np.mean(v2))
+    columns = [np.ones(nb), ax, *([ay] if lateral else [])]
+    if np.ptp(v2) > 0.5:
+        columns.append(v2)
+    X = np.column_stack(columns)
     xtx_inv = np.linalg.inv(X.T @ X)
     coef = np.empty((4, X.shape[1]))
     coef_cov = []
@@ -456,15 +497,14 @@ def refine(
     #    γ_i = d_i·B_axle/g_i, and the weight Σ(g_i·α_i + o_i) = m·g
     ig, io_, iA, iBf, iBr, im, ikx, iky = 0, 4, 8, 9, 10, 11, 12, 13
     n_par = 14
-    gain_cov, _ = _prior_gain_cov(models)
-    bias = np.sqrt(np.diag(gain_cov))
     mu = np.zeros(n_par)
     cov = np.zeros((n_par, n_par))
-    # the starting model's relative bias σ is the gain's and the offset's together
-    cov[ig:ig + 4, ig:ig + 4] = gain_cov * (1.0 - OFFSET_SHARE**2)
+    go_cov = _prior_cov(models, mean_p)
+    cov[:8, :8] = go_cov
     mu[ig:ig + 4] = 1.0
-    for k in range(4):
-        cov[io_ + k, io_ + k] = (OFFSET_SHARE * bias[k] * mean_p[k]) ** 2
+    # the common scale's prior relative σ at the mean load (for the mass's observability)
+    lever = np.concatenate([mean_p, np.ones(4)]) / float(np.sum(mean_p))
+    common_rel = float(np.sqrt(lever @ go_cov @ lever))
     c_long = np.array([-1.0 if w[0] == "F" else 1.0 for w in WHEELS])
     d_lat = np.array([-1.0 if w[1] == "L" else 1.0 for w in WHEELS])
     A0 = float(np.mean(c_long * coef[:, 1]))
@@ -479,7 +519,7 @@ def refine(
         cov[iBf, iBf] = cov[iBr, iBr] = 1.0
     # what an acceleration does to every wheel's measurement alike, beside the
     # transfer (the sensors feel the braking and the slip angle, not only the load)
-    cov[ikx, ikx] = (0.1 * abs(A0) + 1.0) ** 2
+    cov[ikx, ikx] = (DIRECT_X_PRIOR * abs(A0) + 1e-6) ** 2
     cov[iky, iky] = ((0.1 * abs(mu[iBf] + mu[iBr]) + 1.0) if lateral else 1e-6) ** 2
     mass_start = float(np.sum(alpha) / G)
     if mass is not None:
@@ -562,14 +602,14 @@ def refine(
             bias_after=rel)
     m, m_std = float(phi[im]), float(std[im])
     # the mass's σ through the common scale of the gains, had nothing been measured
-    common_prior = float(np.sqrt(np.mean(gain_cov))) * m
+    common_prior = common_rel * m
     observable = mass is not None or m_std < UNOBSERVABLE * common_prior
     if not observable:
         notes.append(
             "mass: unobservable from these drives - the four tyres' loads are fixed relative to "
             "each other, not their common scale (a heavier car on stiffer tyres reads the "
             "same); give --mass. The models keep their starting common scale "
-            f"(±{100 * np.sqrt(np.mean(gain_cov)):.1f} %)")
+            f"(±{100 * common_rel:.1f} %)")
     result = InServiceResult(
         wheels=wheels, mass=m if observable else math.nan,
         mass_std=m_std if observable else math.nan, mass_given=mass is not None,

@@ -258,7 +258,11 @@ class SizePrior:
         Measured on the held-out worlds: ``load_error_mean`` and
         ``load_error_p95`` [%] (per world, the mean over its campaign's
         recordings of the tracked load's mean absolute error), ``load_bias``
-        (RMS over worlds of the relative mean error) and ``n_worlds``.
+        (RMS over worlds of the relative mean error), ``n_worlds``, and the
+        spread of the prior's error as a gain and an offset (the truth
+        against the prior's load over each world's loads, ``F = g·P + o``):
+        ``gain_std`` (RMS of ``g − 1``), ``offset_std`` [N] and
+        ``gain_offset_correlation``.
     coefficient_std : dict of str to dict of str to float
         Per method, the RMS difference (1σ) between the prior's and the rig's
         coefficients over the fitted worlds (``deflection_rls``:
@@ -465,7 +469,9 @@ def prior_model(
                   "n_fit_worlds": len(prior.fit_seeds), "n_held_out_worlds": n_worlds,
                   "load_error_mean": selection["deflection_rls"]["cv_error_mean"],
                   "load_error_p95": selection["deflection_rls"]["cv_error_p95"],
-                  "load_bias": tracking.load_bias},
+                  "load_bias": tracking.load_bias,
+                  **{k: float(held[k]) for k in ("gain_std", "offset_std",
+                                                 "gain_offset_correlation") if k in held}},
     }
     return CalibratedModel(methods=fitted, chosen=chosen, tracking=tracking,
                            campaign=campaign, selection=selection, skipped=dict(skipped))

@@ -199,6 +199,9 @@ class PriorInfoSchema(_Strict):
     load_error_mean: NonNegative | None = None
     load_error_p95: NonNegative | None = None
     load_bias: number(0.0, 1.0) = 0.0
+    gain_std: NonNegative | None = None
+    offset_std: NonNegative | None = None
+    gain_offset_correlation: number(-1.0, 1.0) | None = None
 
 
 class InServiceInfoSchema(_Strict):
