@@ -1,0 +1,140 @@
+"""Calibration in service follows wear: a tyre's life compressed into a few drives.
+
+Run: ``.venv/bin/python benchmarks/rig_free_drift.py [--n 3] [--minutes 2] [--jobs 2]``
+
+For each of ``--n`` held-out worlds (the size prior's ``held_out_seeds``,
+from the 11th on, so not the worlds of ``rig_free.py``'s default run), a
+vehicle on four tyres of the world drives :data:`TREADS` — the tread depth
+falling from new to the legal limit, one drive of ``--minutes`` at each (the
+wear of some 50 000 km compressed into a few drives). Three ways to keep the
+models:
+
+- **frozen**: the size prior refined in service (mass known ±2 %) on the
+  first drive, then kept;
+- **followed**: refined again on every drive, each time from the previous
+  drive's refined models, their ``load_bias`` widened by :data:`DRIFT` per
+  drive (the process noise of a Kalman filter over the calibration: wear
+  moves the tyre between drives), with the same mass;
+- **prior**: the size prior alone.
+
+Each is judged, after each drive, on a separate one-minute drive at that
+tread depth: the tracked load's mean absolute error [%] over the four wheels,
+and the tracked tread depth's error [mm] (``contact_length_tread``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+#: Tread depth of each drive [mm].
+TREADS = (8.0, 6.5, 5.0, 3.5, 2.0)
+#: Widening of a refined model's relative load bias σ from one drive to the next [-].
+DRIFT = 0.01
+MASS_SIGMA = 0.02
+WARMUP = 10
+
+
+def _errors(models: dict[str, Any], data: dict[str, Any]) -> tuple[float, float]:
+    from rig_free import table
+    from smarttire.estimators.runner import ModelRunner
+
+    load, tread = [], []
+    for w, m in models.items():
+        t = table(m, data[w])
+        est, truth = t["load"].to_numpy(), t["load_truth"].to_numpy()
+        ok = np.isfinite(est) & np.isfinite(truth) & (np.arange(est.size) >= WARMUP)
+        load.append(100.0 * float(np.mean(np.abs(est[ok] / truth[ok] - 1.0))))
+        out = ModelRunner(m).process(data[w])
+        td, tt = np.asarray(out["tread_depth"]), data[w].column("tread_depth")
+        ok = np.isfinite(td) & np.isfinite(tt) & (np.arange(td.size) >= WARMUP)
+        tread.append(float(np.sqrt(np.mean((td[ok] - tt[ok]) ** 2))) if ok.any() else np.nan)
+    return float(np.mean(load)), float(np.nanmean(tread))
+
+
+def run_world(seed: int, minutes: float) -> list[dict[str, Any]]:
+    import rig_free
+    from smarttire.in_service import refine, refined_model
+    from smarttire.prior import prior_model
+    from smarttire.simulate.vehicle import WHEELS, draw_vehicle
+    from smarttire.simulate.world import draw_world
+
+    world = draw_world(seed)
+    vehicle = draw_vehicle(np.random.default_rng([int(seed), 0xCA2]))
+    rng = np.random.default_rng([seed, 0x3A55])
+    mass = (vehicle.mass * (1.0 + MASS_SIGMA * float(rng.standard_normal())),
+            MASS_SIGMA * vehicle.mass)
+    prior = {w: prior_model(world.tire.size, world.drive.pressure) for w in WHEELS}
+    frozen: dict[str, Any] | None = None
+    followed = prior
+    rows = []
+    for k, tread in enumerate(TREADS):
+        worn = replace(world, drive=replace(world.drive, tread_depth=tread))
+        calib = rig_free.drive_data(worn, vehicle, 60.0 * minutes, seed * 10 + k)
+        evaluation = rig_free.drive_data(worn, vehicle, 60.0, seed * 10 + k + 5_000_000)
+        starts = followed if k == 0 else {
+            w: _widened(m, DRIFT) for w, m in followed.items()}
+        res = refine({w: rig_free.table(starts[w], calib[w]) for w in WHEELS}, starts, mass,
+                     vehicle.wheelbase)
+        followed = {w: refined_model(starts[w], res.wheels[w]) for w in WHEELS}
+        if frozen is None:
+            frozen = followed
+        row: dict[str, Any] = {"seed": seed, "size": world.tire.size, "drive": k + 1,
+                               "tread_depth": tread}
+        for label, models in (("prior", prior), ("frozen", frozen), ("followed", followed)):
+            row[f"{label}_load"], row[f"{label}_tread"] = _errors(models, evaluation)
+        row["followed_gain"] = float(np.mean([r.gain for r in res.wheels.values()]))
+        rows.append(row)
+    return rows
+
+
+def _widened(model: Any, drift: float) -> Any:
+    from copy import deepcopy
+
+    from smarttire.estimators.model import CalibratedModel
+
+    new = CalibratedModel.from_dict(deepcopy(model.to_dict()))
+    bias = float(np.hypot(new.tracking.load_bias, drift))
+    new.tracking = replace(new.tracking, load_bias=min(bias, 1.0))
+    return new
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--n", type=int, default=3)
+    parser.add_argument("--minutes", type=float, default=2.0)
+    parser.add_argument("--jobs", type=int, default=2)
+    args = parser.parse_args(argv)
+    from smarttire.prior import load_prior
+
+    seeds = load_prior().held_out_seeds[10:10 + args.n]
+    start = time.time()
+    with ProcessPoolExecutor(args.jobs) as pool:
+        results = list(pool.map(run_world, seeds, [args.minutes] * len(seeds)))
+    frame = pd.DataFrame([r for rows in results for r in rows])
+    mean = frame.groupby("drive").agg({c: "mean" for c in frame.columns
+                                       if c not in ("seed", "size", "drive")})
+    print(f"{len(seeds)} held-out worlds (seeds {', '.join(map(str, seeds))}), "
+          f"{args.minutes:g} min per drive; mean over worlds")
+    print("| drive | tread [mm] | load error prior / frozen / followed [%] | "
+          "tread error prior / frozen / followed [mm] | followed mean gain |")
+    print("|---|---|---|---|---|")
+    for drive, r in mean.iterrows():
+        print(f"| {drive} | {r['tread_depth']:.1f} | {r['prior_load']:.2f} / "
+              f"{r['frozen_load']:.2f} / {r['followed_load']:.2f} | {r['prior_tread']:.2f} / "
+              f"{r['frozen_tread']:.2f} / {r['followed_tread']:.2f} | "
+              f"{r['followed_gain']:.4f} |")
+    print(f"ran {time.time() - start:.0f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.path.insert(0, __import__("os").path.dirname(__file__))
+    sys.exit(main())
