@@ -176,3 +176,28 @@ def test_on_exact_models_it_converges_as_the_drive_grows():
     # each other (what the load transfer says) to within a few tenths of a per cent
     assert spread[1] < spread[0]
     assert relative[1] < 0.01
+
+
+def test_a_refined_prior_moves_every_load_axis_alike():
+    from smarttire.prior import prior_model
+
+    start = prior_model("225/60R16", 230.0)
+    g, o = 1.08, 60.0
+    new = refined_model(start, WheelResult(g, 0.01, o, 10.0, 8.0, 5000.0, 0.09, 0.02),
+                        wheel_name="FL")
+    old_d = start.methods["deflection_rls"].model_
+    new_d = new.methods["deflection_rls"].model_
+    feature = old_d.predict(5000.0, 230.0, 20.0)
+    assert float(new_d.invert(feature, 230.0, 20.0)) == pytest.approx(g * 5000.0 + o)
+    old_t = start.methods["contact_length_tread"].model_
+    new_t = new.methods["contact_length_tread"].model_
+    # the tread depth model sees the true load where the prior's saw (F - o)/g
+    assert float(new_t.predict(5400.0, 230.0, 20.0, 5.0)) == pytest.approx(
+        float(old_t.predict((5400.0 - o) / g, 230.0, 20.0, 5.0)))
+    assert new.tracking.load_bias == pytest.approx(0.02)
+    assert new.campaign["in_service"]["gain"] == g
+    # a rig model's other methods were fitted on their own: they stay
+    rig = rig_models(("FL",))["FL"]
+    moved = refined_model(rig, WheelResult(g, 0.01, o, 10.0, 8.0, 5000.0, 0.01, 0.01))
+    assert moved.methods["contact_length_rls"].model_.coef_ == \
+        rig.methods["contact_length_rls"].model_.coef_

@@ -51,7 +51,9 @@ What the drive can and cannot tell:
 - the offsets trade with the static loads; they keep their prior.
 
 The refined model of each wheel is its starting model with the chosen load
-method's equation (1) transformed exactly so that it gives ``g·P + o``
+method's equation (1) transformed exactly so that it gives ``g·P + o`` (for a
+size prior's model, every polynomial method's load axis alike, the tread
+depth's included: they share the prior's error)
 (``p10, p11 ÷ g``; ``p00 − o·p10/g``, ``p01 − o·p11/g``), its ``load_bias``
 the posterior's relative σ, and its expected error that σ's (what it moved
 and what it expects are in the model file's ``campaign.in_service``).
@@ -120,6 +122,9 @@ REFINABLE = ("deflection_rls", "deflection_tread", "contact_length_rls")
 #: (``κ_x``), relative to the longitudinal transfer per wheel: it trades with
 #: the front axle's gains against the rear's, so it is held near 0.
 DIRECT_X_PRIOR = 0.0
+#: Methods whose equation (1) has the load as an axis (a feature in load,
+#: pressure, speed and tread depth), which a rescaled load axis moves alike.
+LOAD_AXIS = ("deflection_rls", "deflection_tread", "contact_length_rls", "contact_length_tread")
 #: Smallest prior relative σ of a gain (a model that claims no bias still has some).
 MIN_GAIN_PRIOR = 0.005
 #: The mass's posterior σ relative to its prior one (the common scale) above
@@ -655,13 +660,20 @@ def refined_model(model: CalibratedModel, wheel: WheelResult, *, wheel_name: str
                         f"{', '.join(REFINABLE)} (equation 1) can be refined: calibrate "
                         "with --use load=deflection_rls, or start from --prior")
     new = CalibratedModel.from_dict(copy.deepcopy(model.to_dict()))
-    poly = new.methods[name].model_  # type: ignore[attr-defined]
-    c = poly.coef_
     g, o = wheel.gain, wheel.offset
-    p10, p11 = c["p10"], c["p11"]
-    c["p00"] = c["p00"] - o * p10 / g
-    c["p01"] = c["p01"] - o * p11 / g
-    c["p10"], c["p11"] = p10 / g, p11 / g
+    # A size prior's methods share its error (the tyre's stiffness: every feature
+    # depends on load over stiffness), so the load axis of each of its
+    # polynomial methods moves alike, the tread depth's too; a rig model's
+    # methods were fitted each on its own and only the chosen one moves.
+    names = [name]
+    if "prior" in new.campaign:
+        names += [n for n in LOAD_AXIS if n in new.methods and n != name]
+    for n in names:
+        c = new.methods[n].model_.coef_  # type: ignore[attr-defined]
+        p10, p11 = c["p10"], c["p11"]
+        c["p00"] = c["p00"] - o * p10 / g
+        c["p01"] = c["p01"] - o * p11 / g
+        c["p10"], c["p11"] = p10 / g, p11 / g
     new.tracking = replace(new.tracking, load_bias=min(max(wheel.bias_after, 0.0), 1.0))
     score = dict(new.selection.get(name, {"quantity": "load", "output": "load", "unit": "%"}))
     before_mean = score.get("cv_error_mean")
