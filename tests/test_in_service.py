@@ -1,0 +1,203 @@
+"""Calibration in service: four wheels' models refined together on one drive."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from smarttire.errors import DataError
+from smarttire.in_service import (
+    WHEELS,
+    WheelResult,
+    calibrate_in_service,
+    parse_mass,
+    refine,
+    refined_model,
+    wheel_table,
+)
+from smarttire.recording import Recording
+from smarttire.simulate.vehicle import Vehicle
+from tests.rigfree_fixtures import default_drive, rig_models
+
+#: How far each wheel's starting model is from the known one: known = k · start.
+OFF = {"FL": 1.06, "FR": 0.95, "RL": 1.04, "RR": 0.97}
+
+
+def _scaled(model, k, bias):
+    start = refined_model(model, WheelResult(1.0 / k, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, bias))
+    start.tracking = replace(start.tracking, load_bias=bias)
+    return start
+
+
+@pytest.fixture(scope="module")
+def known():
+    return rig_models()
+
+
+@pytest.fixture(scope="module")
+def tables(known):
+    recs = default_drive()
+    starts = {w: _scaled(known[w], OFF[w], 0.06) for w in WHEELS}
+    return starts, {w: wheel_table(recs[w], starts[w]) for w in WHEELS}
+
+
+def test_mass_text():
+    assert parse_mass("1650±30") == (1650.0, 30.0)
+    assert parse_mass("1650 +- 30 kg") == (1650.0, 30.0)
+    assert parse_mass("1650+/-30") == (1650.0, 30.0)
+    for bad, why in (("heavy", "kilograms"), ("99999", "plausible"), ("12", "plausible"),
+                     ("1650±0", "positive")):
+        with pytest.raises(DataError, match=why):
+            parse_mass(bad)
+
+
+def test_it_converges_to_the_known_models(known, tables):
+    starts, tabs = tables
+    v = Vehicle()
+    result = refine(tabs, starts, (v.mass, 0.01 * v.mass), v.wheelbase)
+    for w in WHEELS:
+        r = result.wheels[w]
+        # the refined gain undoes the starting model's error
+        assert abs(r.gain / OFF[w] - 1.0) < 3.0 * r.gain_std + 0.01, (w, r)
+        assert r.bias_after < 0.06
+        ours = refined_model(starts[w], r).methods["deflection_rls"].model_
+        theirs = known[w].methods["deflection_rls"].model_
+        ratio = float(ours.sensitivity(220.0) / theirs.sensitivity(220.0))
+        assert abs(ratio - 1.0) < 3.0 * r.gain_std + 0.01, (w, ratio, r)
+    assert result.mass_observable and abs(result.mass - v.mass) < 3 * result.mass_std
+    assert abs(result.cg_height - v.cg_height) < 3 * result.cg_height_std + 0.03
+    assert abs(result.cg_to_front - v.cg_to_front) < 3 * result.cg_to_front_std + 0.03
+
+
+def test_without_the_mass_it_says_the_mass_is_unobservable(tables):
+    starts, tabs = tables
+    v = Vehicle()
+    result = refine(tabs, starts, None, v.wheelbase)
+    assert not result.mass_observable and math.isnan(result.mass)
+    assert any("unobservable" in n for n in result.notes)
+    # the gains relative to each other and the CG height are ratios: still found
+    ratio = result.wheels["FL"].gain / result.wheels["FR"].gain
+    assert ratio == pytest.approx(OFF["FL"] / OFF["FR"], abs=0.04)
+    assert abs(result.cg_height - v.cg_height) < 3 * result.cg_height_std + 0.03
+
+
+def _shifted(rec: Recording, dt: float = 0.0, speed: float = 1.0) -> Recording:
+    channels = {k: np.asarray(rec[k]) for k in rec.channels}
+    channels["time"] = channels["time"] + dt
+    channels["speed"] = channels["speed"] * speed
+    return Recording(channels, rec.sample_rate, dict(rec.metadata), list(rec.history))
+
+
+def test_drives_that_do_not_overlap_or_disagree_in_speed_are_refused(known):
+    recs = dict(default_drive())
+    late = {**recs, "FR": _shifted(recs["FR"], dt=100.0)}
+    with pytest.raises(DataError, match=r"overlap.*FR"):
+        calibrate_in_service(late, known)
+    fast = {**recs, "RL": _shifted(recs["RL"], speed=1.03)}
+    with pytest.raises(DataError, match=r"speeds disagree.*RL"):
+        calibrate_in_service(fast, known)
+    with pytest.raises(DataError, match="plausible"):
+        calibrate_in_service(recs, known, (20000.0, 10.0))
+
+
+def test_the_command(known, tmp_path):
+    from click.testing import CliRunner
+
+    from smarttire.cli import main
+    from smarttire.estimators.model import CalibratedModel
+    from smarttire.io import write
+
+    recs = default_drive()
+    files = [str(write(recs[w], tmp_path / f"{w}.parquet")) for w in WHEELS]
+    model = tmp_path / "rig_FL.json"
+    known["FL"].save(model)
+    runner = CliRunner()
+    out = tmp_path / "models"
+    result = runner.invoke(main, ["calibrate-in-service", *files, "-m", str(model),
+                                  "-o", str(out)])
+    assert result.exit_code == 0, result.output
+    assert "unobservable" in result.output and "mass " not in result.output.split("note")[0]
+    assert "expected load error" in result.output and "moved" in result.output
+    refined = CalibratedModel.load(out / "RR.json")
+    assert refined.campaign["in_service"]["wheel"] == "RR"
+    write(_shifted(recs["RR"], dt=500.0), tmp_path / "RR.parquet")
+    late = runner.invoke(main, ["calibrate-in-service", *files, "-m", str(model),
+                                "-o", str(out), "--mass", "1600±20"])
+    assert late.exit_code == 1 and "RR.parquet" in late.output
+    assert "Traceback" not in late.output and len(late.output.strip().splitlines()) == 1
+    heavy = runner.invoke(main, ["calibrate-in-service", *files, "-m", str(model),
+                                 "-o", str(out), "--mass", "50000"])
+    assert heavy.exit_code == 1 and "plausible" in heavy.output
+    assert len(heavy.output.strip().splitlines()) == 1
+
+
+def _synthetic(gains, offsets, n, seed=0, noise=0.01):
+    """Four wheels' tables of a drive whose measured loads are (F - o)/g + noise."""
+    import pandas as pd
+
+    from smarttire.simulate.vehicle import drive_profile, wheel_loads
+
+    v = Vehicle(mass=1700.0, cg_height=0.5)
+    p = drive_profile(n * 0.5, np.random.default_rng(seed), rate=2.0)
+    loads = wheel_loads(v, p.ax, p.ay)
+    rng = np.random.default_rng(seed + 1)
+    out = {}
+    for w in WHEELS:
+        measured = (loads[w] - offsets[w]) / gains[w]
+        measured = measured * (1.0 + noise * rng.standard_normal(p.time.size))
+        out[w] = pd.DataFrame({"time": p.time, "speed": p.speed, "load_revolution": measured,
+                               "vehicle_acc_longitudinal": p.ax, "vehicle_acc_lateral": p.ay})
+    return v, out
+
+
+def test_on_exact_models_it_converges_as_the_drive_grows():
+    from smarttire.estimators.model import CalibratedModel, TrackingSettings
+
+    gains = {"FL": 1.05, "FR": 0.96, "RL": 1.02, "RR": 0.93}
+    offsets = {"FL": 40.0, "FR": -30.0, "RL": 0.0, "RR": 20.0}
+    start = CalibratedModel(tracking=TrackingSettings(load_bias=0.06))
+    models = {w: start for w in WHEELS}
+    spread, relative = [], []
+    for n in (120, 1200):
+        v, tabs = _synthetic(gains, offsets, n)
+        result = refine(tabs, models, (v.mass, 0.005 * v.mass), v.wheelbase, step=0.5)
+        for w in WHEELS:
+            r = result.wheels[w]
+            assert abs(r.gain - gains[w]) < 3.0 * r.gain_std, (n, w, r)
+        spread.append(max(r.gain_std for r in result.wheels.values()))
+        g = {w: result.wheels[w].gain for w in WHEELS}
+        relative.append(max(abs(g[w] / g["FL"] / (gains[w] / gains["FL"]) - 1.0)
+                            for w in WHEELS))
+        assert abs(result.cg_height - v.cg_height) < 3 * result.cg_height_std
+    # ten times the drive: a narrower estimate, and the wheels' gains relative to
+    # each other (what the load transfer says) to within a few tenths of a per cent
+    assert spread[1] < spread[0]
+    assert relative[1] < 0.01
+
+
+def test_a_refined_prior_moves_every_load_axis_alike():
+    from smarttire.prior import prior_model
+
+    start = prior_model("225/60R16", 230.0)
+    g, o = 1.08, 60.0
+    new = refined_model(start, WheelResult(g, 0.01, o, 10.0, 8.0, 5000.0, 0.09, 0.02),
+                        wheel_name="FL")
+    old_d = start.methods["deflection_rls"].model_
+    new_d = new.methods["deflection_rls"].model_
+    feature = old_d.predict(5000.0, 230.0, 20.0)
+    assert float(new_d.invert(feature, 230.0, 20.0)) == pytest.approx(g * 5000.0 + o)
+    old_t = start.methods["contact_length_tread"].model_
+    new_t = new.methods["contact_length_tread"].model_
+    # the tread depth model sees the true load where the prior's saw (F - o)/g
+    assert float(new_t.predict(5400.0, 230.0, 20.0, 5.0)) == pytest.approx(
+        float(old_t.predict((5400.0 - o) / g, 230.0, 20.0, 5.0)))
+    assert new.tracking.load_bias == pytest.approx(0.02)
+    assert new.campaign["in_service"]["gain"] == g
+    # a rig model's other methods were fitted on their own: they stay
+    rig = rig_models(("FL",))["FL"]
+    moved = refined_model(rig, WheelResult(g, 0.01, o, 10.0, 8.0, 5000.0, 0.01, 0.01))
+    assert moved.methods["contact_length_rls"].model_.coef_ == \
+        rig.methods["contact_length_rls"].model_.coef_
