@@ -155,8 +155,10 @@ def test_the_line_fit_is_least_squares(jitter, seed, offset, gap) -> None:
         b, a = np.polyfit(k, stamps[lo:hi] - offset, 1)
         lines.append(offset + a + b * k)
         expected = max(expected, float(np.max(np.abs(stamps[lo:hi] - offset - a - b * k))) / b)
-    # The stamps themselves have a precision of 2e-7 s at an epoch offset (0.002 samples).
-    tol = 1e-6 if offset < 1e6 else 5e-3
+    # The stamps themselves have a precision of 2.4e-7 s at an epoch offset (one ulp,
+    # 0.0024 samples); the two fits round differently by a few ulps (3 seen), so
+    # allow 8 there (0.02 samples, against a jitter tolerance of 0.45).
+    tol = 1e-6 if offset < 1e6 else 2e-2
     assert scatter == pytest.approx(expected, abs=tol)
     if fixed is not stamps:
         assert np.max(np.abs(fixed - np.concatenate(lines))) * rate < tol
