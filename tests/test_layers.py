@@ -26,11 +26,11 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("streaming",),  # the same runner fed in blocks
     ("packet", "pipeline"),  # the sensor-side split; calibrate / estimate / evaluate
     ("compare", "batch", "report"),
-    ("demo", "compare_cli"),
-    ("cli",),  # parses and prints
+    ("demo",),
+    ("cli",),  # the command line, one module per command group: parses and prints
 )
 #: Packages whose modules are one room each.
-PACKAGES = ("io", "estimators", "simulate", "models", "report")
+PACKAGES = ("io", "estimators", "simulate", "models", "report", "cli")
 
 
 def _module(path: Path) -> str:

@@ -20,7 +20,7 @@ FORMATS = [".parquet", ".csv", ".mf4", ".tdms", ".mat"]
 @pytest.fixture(autouse=True)
 def _registered() -> None:
     # What the lead's cli.py does with one line; idempotent.
-    main.add_lazy_command("convert", "smarttire.io.cli:convert")
+    main.add_lazy_command("convert", "smarttire.cli.io:convert")
 
 
 def _convert(*args: object) -> Result:

@@ -7,6 +7,7 @@ import pandas as pd
 import pytest
 from click.testing import CliRunner
 
+from smarttire.cli.simulate import simulate
 from smarttire.simulate import (
     SCENARIOS,
     campaign_design,
@@ -14,7 +15,6 @@ from smarttire.simulate import (
     simulate_drive,
     write_campaign,
 )
-from smarttire.simulate.cli import simulate
 
 
 @pytest.mark.parametrize("scenario", SCENARIOS)

@@ -1,7 +1,6 @@
 """``smarttire compare CAMPAIGN DRIVE... [-o TABLE]``: every Table 1 method on the same data.
 
-Registered by the main command line as
-``main.add_lazy_command("compare", "smarttire.compare_cli:compare")``; the
+Registered in :mod:`smarttire.cli` as a lazy command (imported when used); the
 logic is :func:`smarttire.compare.compare`.
 """
 

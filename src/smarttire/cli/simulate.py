@@ -1,4 +1,8 @@
-"""``smarttire simulate``: campaigns, drives and worlds from the command line (thin layer)."""
+"""``smarttire simulate``: campaigns, drives and worlds from the command line (thin layer).
+
+Registered in :mod:`smarttire.cli` as a lazy command: ``smarttire info`` does
+not import the simulator.
+"""
 
 from __future__ import annotations
 
@@ -7,6 +11,7 @@ from typing import Any
 
 import click
 
+from smarttire.cli.common import FORCE_HELP, check_outputs
 from smarttire.simulate.campaign import DESIGNS, FORMATS, write_campaign
 from smarttire.simulate.scenarios import SCENARIOS, simulate_drive
 
@@ -97,9 +102,10 @@ def _drive_options(fn: Any) -> Any:
 @click.option("--scenario-file", type=click.Path(dir_okay=False, path_type=Path),
               default=None, help="A TOML file of these inputs (the options override it).")
 @_drive_options
+@click.option("--force", is_flag=True, help=FORCE_HELP)
 def drive(outfile: Path, scenario: str | None, seed: int | None, duration: float | None,
           sample_rate: float | None, shoulders: bool | None, scenario_file: Path | None,
-          **inputs: Any) -> None:
+          force: bool, **inputs: Any) -> None:
     """Write one simulated drive to OUTFILE (.parquet, .csv, .mf4, .tdms or .mat).
 
     Every input of the Python API is an option or a key of a TOML scenario
@@ -107,6 +113,16 @@ def drive(outfile: Path, scenario: str | None, seed: int | None, duration: float
     roughness, temperature, camber, tyre size, the sensor part's noise, range
     and static errors, shoulder sensors.
     """
+    from smarttire.io._files import replacing_foreign_files
+
+    check_outputs(outfile, [], "recording", force)
+    with replacing_foreign_files(force):
+        _drive(outfile, scenario, seed, duration, sample_rate, shoulders, scenario_file, inputs)
+
+
+def _drive(outfile: Path, scenario: str | None, seed: int | None, duration: float | None,
+           sample_rate: float | None, shoulders: bool | None, scenario_file: Path | None,
+           inputs: dict[str, Any]) -> None:
     from smarttire import io
     from smarttire.simulate.sensor import SensorParameters
     from smarttire.simulate.shoulders import ShoulderSensors

@@ -1,0 +1,66 @@
+"""``smarttire batch``: every recording of a fleet through one model."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from smarttire.cli.common import CHANNELS_OPTION, load_model
+from smarttire.errors import DataError
+
+__all__ = ["batch"]
+
+
+def _check_scheduler(ctx: click.Context, param: click.Parameter, value: str | None) -> str | None:
+    """A ``--scheduler`` that is an address or a scheduler file, else a usage error."""
+    if value is None:
+        return None
+    from smarttire.batch import parse_scheduler
+
+    try:
+        parse_scheduler(value)
+    except DataError as exc:
+        raise click.BadParameter(f"{value!r}: {exc.message}") from None
+    return value
+
+
+@click.command()
+@click.argument("inputs", nargs=-1, required=True, type=click.Path(path_type=Path))
+@click.option("-m", "--model", "model_path", required=True, type=click.Path(path_type=Path),
+              help="Model file from `smarttire calibrate`.")
+@click.option("-o", "--output", "outdir", required=True, type=click.Path(path_type=Path),
+              help="Folder for the tables, the index batch.csv and revolutions.parquet.")
+@click.option("--scheduler", default=None, metavar="ADDRESS", callback=_check_scheduler,
+              help="Dask scheduler to run on: tcp://host:port, host:port or a scheduler "
+                   "file; default: local processes.")
+@click.option("--workers", type=click.IntRange(1), default=None,
+              help="Local worker processes (default: the CPU count).")
+@CHANNELS_OPTION
+@click.option("--resume", is_flag=True,
+              help="Go on with a batch into OUTDIR that was stopped: skip the recordings it "
+                   "finished (same model, channel map and file), process the others.")
+def batch(inputs: tuple[Path, ...], model_path: Path, outdir: Path, scheduler: str | None,
+          workers: int | None, channel_map: Path | None, resume: bool) -> None:
+    """Estimate every recording in INPUTS (files or folders) with one model:
+    a per-revolution table each, an index and one table of all revolutions.
+    A recording that fails is listed with its error; the others go on."""
+    from smarttire.batch import run_batch
+    from smarttire.progress import progress_factory
+
+    load_model(model_path)  # a bad model file fails before any work
+    result = run_batch(list(inputs), model_path, outdir, scheduler=scheduler,
+                       workers=workers, channels=channel_map,
+                       progress=progress_factory("batch"), resume=resume)
+    index = result.index
+    ok = int((index["status"] == "ok").sum())
+    click.echo(
+        f"{ok} of {len(index)} recordings, {result.n_revolutions} revolutions -> "
+        f"{outdir}/batch.csv, {outdir}/revolutions.parquet"
+    )
+    for note in result.notes:
+        click.echo(f"smarttire: warning: {note}", err=True)
+    for line in result.failed:
+        click.echo(f"smarttire: error: {line}", err=True)
+    if result.failed:
+        raise click.exceptions.Exit(1)

@@ -1,0 +1,66 @@
+"""``smarttire calibrate``: fit every method a campaign supports and write the model file."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from smarttire.cli.common import CHANNELS_OPTION, check_outputs, format_model, warn
+from smarttire.errors import DataError
+
+__all__ = ["calibrate"]
+
+
+def _parse_use(text: str | None) -> dict[str, str]:
+    if not text:
+        return {}
+    out = {}
+    for item in text.split(","):
+        output, sep, name = item.partition("=")
+        if not sep or not output.strip() or not name.strip():
+            raise click.BadParameter(f"{item!r}: expected OUTPUT=METHOD", param_hint="'--use'")
+        out[output.strip()] = name.strip()
+    return out
+
+
+@click.command()
+@click.argument("campaign", nargs=-1, required=True, type=click.Path(path_type=Path))
+@click.option("-o", "--output", "output", required=True, type=click.Path(path_type=Path),
+              help="Model file to write (JSON).")
+@click.option("--methods", default="all", show_default=True,
+              help="Candidate methods (comma-separated names, or 'all'; see `smarttire "
+                   "compare`). Each is fitted and cross-validated.")
+@click.option("--use", default=None, metavar="OUTPUT=METHOD,...",
+              help="Override the cross-validated choice, e.g. "
+                   "'load=deflection_rls,slip_angle=lateral_mlr'.")
+@CHANNELS_OPTION
+@click.option("--force", is_flag=True,
+              help="Write the model file even where a CSV recording's sidecar NAME.json is "
+                   "(beside NAME.csv).")
+def calibrate(campaign: tuple[Path, ...], output: Path, methods: str, use: str | None,
+              channel_map: Path | None, force: bool) -> None:
+    """Fit every method CAMPAIGN (folders or recording files) supports, choose
+    per quantity by grouped cross-validation, and write MODEL.json."""
+    from smarttire.pipeline import calibrate as run
+    from smarttire.pipeline import campaign_files, campaign_notes
+    from smarttire.progress import progress_factory
+
+    choice = _parse_use(use)
+    try:
+        files = campaign_files(list(campaign))
+    except DataError:
+        files = []  # the calibration below says what is wrong with the campaign
+    check_outputs(output, [("the channel map", channel_map),
+                           *(("the recording", f) for f in files)], "model", force)
+    for folder, note in campaign_notes(list(campaign)):
+        warn([note], folder)
+    try:
+        model = run(list(campaign), methods=methods, use=choice,
+                    progress=progress_factory("calibrate"), channels=channel_map)
+    except KeyError as exc:
+        raise click.BadParameter(str(exc.args[0]),
+                                 param_hint="'--use'" if use else "'--methods'") from None
+    model.save(output)
+    click.echo(format_model(model))
+    click.echo(f"wrote {output}")

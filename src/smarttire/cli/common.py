@@ -1,0 +1,245 @@
+"""What the command modules share: argument types, the output checks, tables of text,
+the model file, and the one-line messages.
+
+Nothing here does work on data: it parses, checks paths before any work, and
+formats what the library returns.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any, NoReturn
+
+import click
+
+__all__ = [
+    "CHANNELS_OPTION",
+    "FORCE_HELP",
+    "FORCE_TABLE_HELP",
+    "RECORDING",
+    "check_outputs",
+    "fail",
+    "fmt",
+    "format_model",
+    "format_selection",
+    "is_model_file",
+    "load_model",
+    "model_notes",
+    "number",
+    "table",
+    "warn",
+]
+
+#: The click type of a recording argument. Existence is checked by the reader,
+#: so that a missing file is a failure of the data (exit 1), as the contract says.
+RECORDING = click.Path(path_type=Path)
+
+CHANNELS_OPTION = click.option(
+    "--channels", "channel_map", type=click.Path(path_type=Path), default=None,
+    help="Channel map (TOML) for a logger's own channel names and units.",
+)
+
+FORCE_HELP = ("With a .csv output: replace a NAME.json beside it even if it is not a "
+              "recording's sidecar (a model file, say).")
+FORCE_TABLE_HELP = ("Write the table even over a CSV recording (a NAME.csv whose NAME.json is "
+                    "a recording's sidecar).")
+
+
+def fail(message: str) -> NoReturn:
+    """Print ``smarttire: error: <message>`` (one line) on stderr and exit with status 1."""
+    from smarttire.io._files import plain_message
+
+    click.echo(f"smarttire: error: {plain_message(' '.join(message.split()))}", err=True)
+    raise click.exceptions.Exit(1)
+
+
+def warn(messages: list[str], source: Path | str) -> None:
+    """Print each of ``messages`` as ``smarttire: warning: SOURCE: message`` on stderr."""
+    from smarttire.io._files import plain_message
+
+    for message in messages:
+        click.echo(f"smarttire: warning: {source}: {plain_message(message)}", err=True)
+
+
+# -- outputs never replace what the user has ------------------------------------------
+
+
+def check_outputs(
+    output: Path,
+    inputs: list[tuple[str, Path | None]],
+    kind: str,
+    force: bool,
+) -> None:
+    """Refuse, before any work, an output that would replace what the user has.
+
+    Parameters
+    ----------
+    output : Path
+        The file the command writes.
+    inputs : list of (str, Path or None)
+        What each input is and its path (a CSV's sidecar counts too).
+    kind : str
+        What is written: ``"recording"`` (a CSV also writes its sidecar),
+        ``"table"`` (a per-revolution table), ``"model"`` (JSON) or another
+        word (``"html"``: only the inputs are protected).
+    force : bool
+        ``--force``: replace a foreign sidecar, a CSV recording by a table,
+        a recording's sidecar by a model. Never an input.
+
+    Raises
+    ------
+    DataError
+        Naming the output (or the sidecar it would replace).
+    """
+    from smarttire.io import csv as csv_format
+    from smarttire.io._files import check_not_an_input
+    from smarttire.io.tables import check_table_path
+
+    outputs = [output]
+    csv_output = output.suffix.lower() == ".csv"
+    if kind in ("recording", "table") and csv_output:  # a CSV table has a sidecar too
+        outputs.append(csv_format.sidecar_path(output))
+    check_not_an_input(outputs, inputs)
+    if kind == "recording" and csv_output:
+        csv_format.check_sidecar(output, force)
+    elif kind == "table":
+        check_table_path(output, force)
+    elif kind == "model":
+        csv_format.check_not_a_sidecar(output, force)
+
+
+# -- tables of text -------------------------------------------------------------------
+
+
+def number(value: float | None) -> str:
+    """A value for a table: an integer without decimals, else 6 significant digits."""
+    if value is None:
+        return "all NaN"
+    if math.isfinite(value) and value == int(value) and abs(value) < 1e15:
+        return str(int(value))
+    return f"{value:.6g}"
+
+
+def table(rows: list[list[str]], right: set[int]) -> list[str]:
+    """``rows`` as aligned text lines; the columns in ``right`` aligned right."""
+    widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]
+    return [
+        "  ".join(
+            cell.rjust(w) if i in right else cell.ljust(w)
+            for i, (cell, w) in enumerate(zip(row, widths, strict=True))
+        ).rstrip()
+        for row in rows
+    ]
+
+
+def fmt(value: Any) -> str:
+    """A score for a table: 3 significant digits, ``-`` when there is none."""
+    if not isinstance(value, int | float) or not math.isfinite(value):
+        return "-"
+    return f"{value:.3g}"
+
+
+def _sort_key(value: Any) -> float:
+    return float(value) if isinstance(value, int | float) and math.isfinite(value) else math.inf
+
+
+# -- the model file -------------------------------------------------------------------
+
+
+def load_model(path: Path) -> Any:
+    """The :class:`~smarttire.estimators.model.CalibratedModel` in ``path``."""
+    from smarttire.estimators.model import CalibratedModel
+
+    return CalibratedModel.load(path)
+
+
+def is_model_file(path: Path) -> bool:
+    """Whether ``path`` is a model file of ``smarttire calibrate`` (by its first bytes)."""
+    try:
+        with open(path, encoding="utf-8", errors="replace") as f:  # bytes from anywhere
+            head = f.read(4096)
+    except OSError:
+        return False
+    return '"smarttire-model"' in head
+
+
+def format_selection(model: Any) -> str:
+    """Per method: its quantity, cross-validated error (mean, 95th percentile), chosen."""
+    rows = [["quantity", "method", "CV error mean", "CV p95", "unit", "held out", "chosen"]]
+    chosen_by = {name: out for out, name in model.chosen.items()}
+    order = {"load": 0, "tread_depth": 1, "slip_angle": 2}
+    scored = sorted(model.selection.items(),
+                    key=lambda kv: (order.get(kv[1].get("quantity", ""), 9),
+                                    _sort_key(kv[1].get("cv_error_mean"))))
+    for name, score in scored:
+        rows.append([
+            str(score.get("quantity", "")), name, fmt(score.get("cv_error_mean")),
+            fmt(score.get("cv_error_p95")), str(score.get("unit", "")),
+            str(score.get("n_held_out", "")), chosen_by.get(name, ""),
+        ])
+    for name in model.methods:
+        if name not in model.selection:
+            rows.append([model.methods[name].quantity, name, "-", "-", "", "0",
+                         chosen_by.get(name, "")])
+    lines = table(rows, right={2, 3, 5})
+    for name, why in model.skipped.items():
+        lines.append(f"not fitted: {name}: {why}")
+    return "\n".join(lines)
+
+
+def model_notes(model: Any) -> list[str]:
+    """What each fitted method's calibration could not identify (terms left out)."""
+    from smarttire.report.sections import model_notes as notes
+
+    return notes(model)
+
+
+def format_model(model: Any) -> str:
+    """What a model file holds: per output its method and expected error, the
+    cross-validation table, the paper's fits, and the campaign."""
+    rows = [["output", "method", "expected error (CV mean)", "95th percentile"]]
+    for output in ("load", "tread_depth", "slip_angle", "load_contact_length"):
+        name = model.chosen.get(output)
+        if name is None:
+            rows.append([output, "-", "not available", ""])
+            continue
+        score = model.selection.get(name, {})
+        unit = score.get("unit", "")
+        mean = fmt(score.get("cv_error_mean"))
+        rows.append([output, name, f"{mean} {unit}".strip() if mean != "-" else "not scored",
+                     f"{fmt(score.get('cv_error_p95'))} {unit}".strip()])
+    lines = table(rows, right=set())
+    lines += ["", "cross-validation on held-out campaign conditions:"]
+    lines += ["  " + line for line in format_selection(model).splitlines()]
+    fits = [["paper's fit", "target", "R²", "RMSE", "unit", "n"]]
+    parts = [
+        ("deflection (eq. 1)", "radial_deflection", model.deflection, "mm", 1e3),
+        ("contact_length", "contact_length", model.contact_length, "mm", 1e3),
+        ("slip_angle (MLR)", "slip_angle", model.slip_angle, "deg", 1.0),
+        ("tread_depth", "contact_length", model.tread_depth, "mm", 1e3),
+    ]
+    for name, target, sub, unit, scale in parts:
+        if sub is None:
+            fits.append([name, target, "-", "-", "-", "not fitted"])
+            continue
+        stats = sub.stats_
+        r2, rmse, n = stats.get("r2"), stats.get("rmse"), stats.get("n")
+        fits.append([name, target,
+                     f"{r2:.4f}" if isinstance(r2, int | float) else "-",
+                     f"{rmse * scale:.4g}" if isinstance(rmse, int | float) else "-",
+                     unit, str(n) if isinstance(n, int) else fmt(n)])
+    lines += ["", *table(fits, right={2, 3, 5})]
+    lines += [f"note: {note}" for note in model_notes(model)]
+    campaign = model.campaign
+    lines.append("")
+    lines.append(
+        f"campaign: {campaign.get('n_recordings', '?')} recordings, "
+        f"{campaign.get('n_clean_revolutions', '?')} clean revolutions of "
+        f"{campaign.get('n_revolutions', '?')}"
+    )
+    for name, (lo, hi) in campaign.get("range", {}).items():
+        lines.append(f"  {name}: {number(lo)} .. {number(hi)}")
+    if model.rolling_circumference:
+        lines.append(f"rolling circumference: {model.rolling_circumference * 1e3:.1f} mm")
+    return "\n".join(lines)

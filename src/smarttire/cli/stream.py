@@ -1,0 +1,204 @@
+"""``smarttire stream``: frames on standard input, one JSON line per revolution out."""
+
+from __future__ import annotations
+
+import math
+import re
+from pathlib import Path
+from typing import Any
+
+import click
+import numpy as np
+
+from smarttire.cli.common import load_model
+from smarttire.errors import DataError
+
+__all__ = ["CappedWarnings", "stream"]
+
+
+@click.command()
+@click.option("-m", "--model", "model_path", required=True, type=click.Path(path_type=Path),
+              help="Model file from `smarttire calibrate`.")
+@click.option("--binary", is_flag=True,
+              help="Raw little-endian float32 frames (accelerations [, pressure]) "
+                   "instead of CSV lines; time is frame index / --sample-rate.")
+@click.option("--sample-rate", type=click.FloatRange(0.0, min_open=True), default=None,
+              help="Sample rate [Hz]; needed with --binary, else inferred from the "
+                   "first frames' time stamps.")
+@click.option("--pressure", type=float, default=None,
+              help="Inflation pressure [kPa] when the frames carry none.")
+@click.option("--no-lateral", is_flag=True, help="Frames have no acc_lateral.")
+@click.option("--with-pressure", is_flag=True,
+              help="With --binary: each frame ends with the pressure [kPa].")
+def stream(model_path: Path, binary: bool, sample_rate: float | None, pressure: float | None,
+           no_lateral: bool, with_pressure: bool) -> None:
+    """Blocks in, revolutions out: read frames from standard input and write one
+    JSON line per revolution to standard output the moment it is complete.
+
+    CSV lines are ``time,acc_radial,acc_tangential,acc_lateral[,pressure]``
+    (SI units, kPa), or any columns named by a header line (a CSV written by
+    `smarttire convert` pipes in as it is). Bad lines and frames (time back,
+    NaN) are reported on standard error and skipped, at most 10 of a kind
+    and then counted; a jump forward in time of more than a second is a gap
+    after which the revolutions start anew. The stream goes on. While no
+    contact patch is plausible (noise, a parked car), nothing is segmented
+    and a line ``{"status": "no_patch", ...}`` is written each second of
+    signal, so a consumer knows the stream is alive.
+    """
+    import itertools
+    import sys
+
+    from smarttire.streaming import StreamingEstimator, binary_frames, csv_frames, json_line
+    from smarttire.timebase import SAMPLE_RATE_INFERRED
+
+    if binary and sample_rate is None:
+        raise click.UsageError("--binary needs --sample-rate")
+    model = load_model(model_path)
+    n_acc = 2 if no_lateral else 3
+    metadata = {} if pressure is None else {"pressure": pressure}
+    messages: list[str] = []
+    if binary:
+        assert sample_rate is not None
+        frames = binary_frames(sys.stdin.buffer, n_acc + (1 if with_pressure else 0),
+                               sample_rate, messages)
+    else:
+        channels = ["time", "acc_radial", "acc_tangential", "acc_lateral", "pressure"]
+        if no_lateral:
+            channels.remove("acc_lateral")
+        frames = csv_frames(sys.stdin, (1 + n_acc, 2 + n_acc), messages, channels)
+    out = sys.stdout
+    warn = CappedWarnings("stdin")
+
+    def emit(rows: list[dict[str, Any]]) -> None:
+        for row in rows:
+            out.write(json_line(row) + "\n")
+        if rows:
+            out.flush()
+
+    try:
+        # The first frames: they tell the sample rate (unless given) and whether
+        # the frames carry the pressure.
+        head, steps = stream_head(frames)
+        if len(head) < 2:
+            raise DataError("fewer than two frames on standard input", "stdin")
+        if sample_rate is None:
+            sample_rate = _rate_from_steps(steps, len(head))
+            warn([f"{SAMPLE_RATE_INFERRED}: {sample_rate:.6g} Hz from the time steps of the "
+                  f"first {len(head)} frames (give --sample-rate to declare it)"])
+        elif not binary and (mismatch := _head_mismatch(steps, sample_rate)):
+            warn([mismatch])
+        if pressure is None and len(head[0]) != 2 + n_acc:
+            raise click.UsageError(
+                "the frames carry no pressure: give --pressure KPA"
+                + (" or --with-pressure" if binary else "")
+            )
+        estimator = StreamingEstimator(model, sample_rate, metadata, lateral=not no_lateral)
+        for values in itertools.chain(head, frames):
+            emit(estimator.push_frame(values))
+            if estimator.status:  # alive without a patch: one status line a second
+                emit(estimator.pop_status())
+            if messages or estimator.messages:
+                warn([*messages, *estimator.pop_messages()])
+                messages.clear()
+        emit(estimator.flush())
+        warn([*messages, *estimator.pop_messages()])
+        messages.clear()
+    finally:
+        warn(messages)
+        warn.summary()
+
+
+#: Steps between the first frames' time stamps that give the sample rate.
+HEAD_STEPS = 31
+#: Frames read at most for them.
+HEAD_FRAMES = 4096
+#: Warnings of one kind shown before the others are only counted.
+WARNING_LIMIT = 10
+
+
+def stream_head(frames: Any) -> tuple[list[list[float]], list[float]]:
+    """The first frames, and the steps [s] between their time stamps that count.
+
+    A step counts when both time stamps are finite and it is positive and no
+    longer than the gap limit (:data:`smarttire.streaming.GAP_LIMIT`):
+    repeated, backward, NaN and jumping time stamps give no rate. Reads
+    until :data:`HEAD_STEPS` steps, :data:`HEAD_FRAMES` frames or the end.
+    """
+    from smarttire.streaming import GAP_LIMIT
+
+    head: list[list[float]] = []
+    steps: list[float] = []
+    for values in frames:
+        if head:
+            step = float(values[0]) - float(head[-1][0])
+            if math.isfinite(step) and 0.0 < step <= GAP_LIMIT:
+                steps.append(step)
+        head.append(values)
+        if len(steps) >= HEAD_STEPS or len(head) >= HEAD_FRAMES:
+            break
+    return head, steps
+
+
+def _head_mismatch(steps: list[float], sample_rate: float) -> str | None:
+    """One line when the first frames' steps disagree with the declared rate."""
+    from smarttire.timebase import MIN_STEPS, rate_from_steps, rate_mismatch
+
+    if len(steps) < MIN_STEPS:
+        return None
+    rate = rate_from_steps(np.asarray(steps))
+    return rate_mismatch(np.arange(len(steps) + 1) / rate, sample_rate) if rate > 0 else None
+
+
+def _rate_from_steps(steps: list[float], n_frames: int) -> float:
+    """Sample rate [Hz] from the time steps [s] of the first frames
+    (:func:`smarttire.timebase.rate_from_steps`)."""
+    from smarttire.timebase import rate_from_steps
+
+    rate = rate_from_steps(np.asarray(steps)) if steps else math.nan
+    if not (math.isfinite(rate) and rate > 0):
+        raise DataError(
+            f"cannot infer the sample rate: the time stamps of the first {n_frames} frames "
+            "do not increase (give --sample-rate)",
+            "stdin",
+        )
+    return rate
+
+
+def _warning_kind(message: str) -> str:
+    """``message`` without its numbers and quoted text: what kind of warning it is."""
+    text = re.sub(r"'[^']*'|\"[^\"]*\"", "''", message)
+    return re.sub(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:e[-+]?\d+)?|\bnan\b|\binf\b", "#", text,
+                  flags=re.IGNORECASE)
+
+
+class CappedWarnings:
+    """Print warnings about ``source`` on stderr: the first :data:`WARNING_LIMIT` of
+    each kind, then only count them; :meth:`summary` says how many were not shown."""
+
+    def __init__(self, source: str, limit: int = WARNING_LIMIT) -> None:
+        self.source = source
+        self.limit = limit
+        self.seen: dict[str, int] = {}
+        self.hidden = 0
+
+    def __call__(self, messages: list[str]) -> None:
+        from smarttire.io._files import plain_message
+
+        for message in messages:
+            kind = _warning_kind(message)
+            self.seen[kind] = self.seen.get(kind, 0) + 1
+            if self.seen[kind] <= self.limit:
+                click.echo(f"smarttire: warning: {self.source}: {plain_message(message)}",
+                           err=True)
+            else:
+                self.hidden += 1
+
+    def summary(self) -> None:
+        """One line: how many warnings were counted and not shown (if any)."""
+        if self.hidden:
+            click.echo(
+                f"smarttire: warning: {self.source}: {self.hidden} more warning(s) not shown "
+                f"(only the first {self.limit} of each kind are)",
+                err=True,
+            )
+            self.hidden = 0
