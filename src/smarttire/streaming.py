@@ -48,7 +48,7 @@ from smarttire.revolutions import (
     segment_revolutions,
 )
 
-__all__ = ["STATE_FORMAT", "StreamingEstimator"]
+__all__ = ["STATE_FORMAT", "FrameReader", "StampGrid", "StreamingEstimator"]
 
 STATE_FORMAT = "smarttire-stream-state"
 #: Channels a block may carry, in the order of a plain 2-D array's columns.
@@ -885,3 +885,359 @@ def json_line(row: Mapping[str, Any]) -> str:
     clean = {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
              for k, v in row.items()}
     return json.dumps(clean, separators=(",", ":"))
+
+
+# -- frames in: the head, the sample rate, the time grid (`smarttire stream`) ----------
+#
+# What the command line used to do itself before the first frame reached the
+# estimator: read ahead to learn the sample rate and whether the frames carry
+# the pressure, and, since the batch readers put jittered time stamps back on
+# their grid (smarttire.timebase), do the same one frame at a time.
+
+#: Steps between the first frames' time stamps that give the sample rate (and
+#: check a declared one): with ±0.4 sample of jitter, the rate over 512 steps is
+#: good to 0.2 % (over 31 it was off by up to 3 %, beyond the 0.5 % tolerance).
+HEAD_STEPS = 512
+#: Frames read at most for them.
+HEAD_FRAMES = 4096
+#: Frames in a row on one line that make a time grid: with ±0.4 sample of jitter
+#: its slope is then good to about 0.002 sample per sample (the batch readers'
+#: shortest stretch, 17 frames, gives 0.01: off the grid within 50 frames).
+GRID_FRAMES = 64
+#: Largest relative difference of such a line's rate and the stream's: the
+#: stream's rate is checked on the first frames; this only keeps a line that
+#: is no grid (a few stamps of another clock) from being taken for one.
+GRID_RATE_TOLERANCE = 0.02
+
+
+class StampGrid:
+    """Time stamps put back on their grid one frame at a time: the batch rules of
+    :func:`smarttire.timebase.regularise` for a stream.
+
+    A stamp within :data:`~smarttire.timebase.JITTER_TOLERANCE` (±0.45 sample)
+    of the grid is put on it; within :data:`~smarttire.timebase.ON_GRID`
+    (float rounding) it is left as it is, so stamps on a grid pass unchanged.
+    The grid is the least-squares line of the stamps against their sample
+    number since it was found, as the batch readers fit a line to a stretch
+    (a line is only taken when its rate is within
+    :data:`GRID_RATE_TOLERANCE` of ``sample_rate``; :class:`FrameReader`
+    checks the stream's rate on its first frames).
+
+    A grid is found on :data:`GRID_FRAMES` frames in a row that all lie on
+    one, so the first frames, and those after a stamp off the grid, are held
+    that long (6.4 ms at 10 kHz). Unlike the batch readers, which leave a
+    whole stretch as it is when one stamp is off its line by more than the
+    tolerance, only that stamp is left as it is here (a stream cannot take
+    back what it gave). A stamp off the grid is held too, until the next ones
+    tell what it was: the grid goes on (one bad stamp: it is passed on as it
+    is, for the estimator to drop or take as a gap) or a new grid starts
+    there (a gap, a clock restart). Non-finite stamps pass as they are, and
+    a stamp at or before the last one's grid point is passed on no later
+    than the last stamp given, so the estimator drops it as it did before.
+
+    Parameters
+    ----------
+    sample_rate : float
+        The declared (or inferred) rate [Hz].
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(0)
+    >>> grid = StampGrid(1e4)
+    >>> out = []
+    >>> for i in range(200):
+    ...     out += grid.push([(i + rng.uniform(-0.4, 0.4)) / 1e4, 1.0])
+    >>> out += grid.flush()
+    >>> off = np.array([frame[0] for frame in out]) * 1e4 - np.arange(200)
+    >>> bool(np.all(abs(off[GRID_FRAMES:]) < 0.1)), grid.n_snapped > 150
+    (True, True)
+    """
+
+    def __init__(self, sample_rate: float) -> None:
+        from smarttire.timebase import JITTER_TOLERANCE, ON_GRID
+
+        if not (math.isfinite(sample_rate) and sample_rate > 0):
+            raise ValueError(f"sample_rate must be positive, not {sample_rate!r}")
+        self.sample_rate = float(sample_rate)
+        self.tolerance = JITTER_TOLERANCE
+        self._on_grid = ON_GRID
+        self._rate_tolerance = GRID_RATE_TOLERANCE
+        self._window = GRID_FRAMES
+        self._pending: list[list[float]] = []
+        self._locked = False
+        # the line t = t0 + a + b·k, k the sample number since t0 (running sums)
+        self._t0 = self._a = self._b = math.nan
+        self._n = 0
+        self._mean_k = self._mean_u = self._ckk = self._cku = 0.0
+        self._k_last = 0
+        self._last_out = -math.inf
+        #: Stamps put on the grid so far.
+        self.n_snapped = 0
+        #: Finite stamps passed on as they are because they were off the grid.
+        self.n_off_grid = 0
+        #: Largest distance of a stamp put on the grid from it [samples].
+        self.max_scatter = 0.0
+
+    # the running least-squares line
+    def _add(self, k: float, u: float) -> None:
+        self._n += 1
+        dk = k - self._mean_k
+        self._mean_k += dk / self._n
+        du = u - self._mean_u
+        self._mean_u += du / self._n
+        self._ckk += dk * (k - self._mean_k)
+        self._cku += dk * (u - self._mean_u)
+        if self._ckk > 0:
+            self._b = self._cku / self._ckk
+            self._a = self._mean_u - self._b * self._mean_k
+
+    def _residual(self, t: float) -> tuple[int, float]:
+        """The grid point of ``t`` and its distance from it [samples]."""
+        k = round((t - self._t0 - self._a) / self._b)
+        return k, (t - self._t0 - self._a - self._b * k) / self._b
+
+    def _emit(self, frame: list[float], k: int, residual: float) -> list[float]:
+        """``frame`` on the grid at sample ``k`` (the line includes it)."""
+        t = frame[0]
+        self._add(float(k), t - self._t0)
+        self._k_last = k
+        out = t
+        if abs(residual) > self._on_grid:
+            snapped = self._t0 + self._a + self._b * k
+            if snapped > self._last_out:
+                out = snapped
+                self.n_snapped += 1
+                self.max_scatter = max(self.max_scatter, abs(residual))
+        self._last_out = max(self._last_out, out)
+        return frame if out == t else [out, *frame[1:]]
+
+    def _raw(self, frames: list[list[float]]) -> list[list[float]]:
+        """``frames`` passed on as they are (held off the grid, or no grid found)."""
+        self.n_off_grid += sum(1 for frame in frames if math.isfinite(frame[0]))
+        return frames
+
+    def _lock(self) -> list[list[float]] | None:
+        """A grid on the last frames held, and those frames on it; None if they lie on none."""
+        frames = self._pending[-self._window:]
+        t = np.array([f[0] for f in frames], dtype=np.float64)
+        if not np.isfinite(t).all():
+            return None
+        k = np.round((t - t[0]) * self.sample_rate)
+        if not (np.diff(k) > 0).all():
+            return None
+        kc = k - k.mean()
+        b = float(np.dot(kc, t - t.mean()) / np.dot(kc, kc))
+        if not (b > 0 and abs(1.0 / (b * self.sample_rate) - 1.0) <= self._rate_tolerance):
+            return None
+        a = float(t.mean() - t[0] - b * k.mean())
+        if float(np.max(np.abs(t - t[0] - a - b * k))) / b > self.tolerance:
+            return None
+        out = self._raw(self._pending[: -self._window])
+        self._pending = []
+        self._locked = True
+        self._t0 = float(t[0])
+        self._n = 0
+        self._mean_k = self._mean_u = self._ckk = self._cku = 0.0
+        for kj, tj in zip(k.tolist(), t.tolist(), strict=True):
+            self._add(kj, tj - self._t0)
+        for frame, kj in zip(frames, k.tolist(), strict=True):
+            residual = (frame[0] - self._t0 - self._a - self._b * kj) / self._b
+            out.append(self._emit(frame, int(kj), residual))
+        return out
+
+    def push(self, frame: list[float]) -> list[list[float]]:
+        """Take one frame (time first); return the frames now known, in order."""
+        t = frame[0]
+        if self._locked:
+            if not math.isfinite(t):
+                if not self._pending:
+                    return [frame]
+            else:
+                k, residual = self._residual(t)
+                if abs(residual) <= self.tolerance:
+                    if k > self._k_last:  # on the grid, after the last frame
+                        out = self._raw(self._pending)
+                        self._pending = []
+                        return [*out, self._emit(frame, k, residual)]
+                    if not self._pending:  # on the grid, at or before the last one
+                        return [frame if t <= self._last_out else [self._last_out, *frame[1:]]]
+        self._pending.append(frame)
+        if len(self._pending) >= self._window:
+            locked = self._lock()
+            if locked is not None:
+                return locked
+            return self._raw([self._pending.pop(0)])
+        return []
+
+    def flush(self) -> list[list[float]]:
+        """End of input: the frames still held, as they are."""
+        out, self._pending = self._pending, []
+        return self._raw(out)
+
+
+class FrameReader:
+    """The frames of ``smarttire stream``, ready for :meth:`StreamingEstimator.push_frame`.
+
+    :meth:`start` reads the first frames ahead (up to :data:`HEAD_STEPS`
+    usable time steps or :data:`HEAD_FRAMES` frames): they tell the sample
+    rate when none is declared (:func:`smarttire.timebase.rate_from_steps`),
+    check a declared one against the stamps (a warning beyond
+    :data:`~smarttire.timebase.RATE_TOLERANCE`, 0.5 %), and tell how many
+    values a frame has (:attr:`n_values`: whether the frames carry the
+    pressure). Iterating then gives every frame, the first ones included,
+    with jittered time stamps put back on their grid (:class:`StampGrid`,
+    the batch readers' rules) unless ``stamped`` is false (frames whose time
+    is their index over the rate, as binary frames are) or the stamps run at
+    another rate than the declared one.
+
+    Parameters
+    ----------
+    frames : iterable of list of float
+        Frames, time first (e.g. :func:`csv_frames`, :func:`binary_frames`).
+    sample_rate : float, optional
+        The declared rate [Hz]; inferred from the first frames without it.
+    stamped : bool
+        Whether the time stamps are the logger's (checked and regularised).
+    source : str
+        What the frames are, for the errors.
+
+    Attributes
+    ----------
+    sample_rate : float
+        The declared or inferred rate [Hz] (after :meth:`start`).
+    rate_inferred : bool
+        Whether it was inferred.
+    messages : list of str
+        Warnings for the user (inferred rate, a rate mismatch, stamps left off
+        the grid); :meth:`pop_messages` takes them.
+    grid : StampGrid or None
+        What puts the stamps on the grid (None when they are left as they are).
+
+    Examples
+    --------
+    >>> frames = [[i / 1000.0, 900.0, 0.0, 0.0] for i in range(100)]
+    >>> reader = FrameReader(frames).start()
+    >>> reader.sample_rate, reader.n_values, len(list(reader))
+    (1000.0, 4, 100)
+    """
+
+    def __init__(self, frames: Any, sample_rate: float | None = None, *,
+                 stamped: bool = True, source: str = "stdin") -> None:
+        self._frames = iter(frames)
+        self.declared_rate = sample_rate
+        self.stamped = stamped
+        self.source = source
+        self.sample_rate = math.nan if sample_rate is None else float(sample_rate)
+        self.rate_inferred = False
+        self.messages: list[str] = []
+        self.head: list[list[float]] = []
+        self.steps: list[float] = []
+        self._stamps: list[float] = []  # the head's finite stamps that increase
+        self.grid: StampGrid | None = None
+        self._started = False
+
+    def start(self) -> FrameReader:
+        """Read the first frames; decide the sample rate and the time grid.
+
+        Raises
+        ------
+        DataError
+            Fewer than two frames, or no rate from time stamps that do not
+            increase (naming :attr:`source`).
+        """
+        from smarttire.timebase import SAMPLE_RATE_INFERRED
+
+        self._started = True
+        self._read_head()
+        if len(self.head) < 2:
+            raise DataError("fewer than two frames on standard input (pipe the frames in: "
+                            "`smarttire stream --help` shows their format)", self.source)
+        mismatch = None
+        if self.declared_rate is None:
+            self.sample_rate = self._rate_from_steps()
+            self.rate_inferred = True
+            self.messages.append(
+                f"{SAMPLE_RATE_INFERRED}: {self.sample_rate:.6g} Hz from the time steps of the "
+                f"first {len(self.head)} frames (give --sample-rate to declare it)")
+        elif self.stamped and (mismatch := self._head_mismatch()):
+            self.messages.append(mismatch)
+        if self.stamped and mismatch is None:
+            self.grid = StampGrid(self.sample_rate)
+        return self
+
+    @property
+    def n_values(self) -> int:
+        """Values in the first frame, time included."""
+        return len(self.head[0]) if self.head else 0
+
+    def pop_messages(self) -> list[str]:
+        """The warnings noted since the last call (and forget them)."""
+        out, self.messages = self.messages, []
+        return out
+
+    def __iter__(self) -> Any:
+        if not self._started:
+            self.start()
+        head, self.head = self.head, []
+        grid = self.grid
+        if grid is None:
+            yield from head
+            yield from self._frames
+            return
+        from smarttire.timebase import REGULARISED
+
+        told = False
+        for frames in (head, self._frames):
+            for values in frames:
+                yield from grid.push(values)
+                if grid.n_snapped and not told:  # once, as the batch readers' history does
+                    told = True
+                    self.messages.append(
+                        f"{REGULARISED}: they scatter around a {self.sample_rate:.6g} Hz grid "
+                        f"(within {grid.tolerance} samples) and are put back on it, as the "
+                        "batch readers do")
+        yield from grid.flush()
+
+    def _read_head(self) -> None:
+        """The first frames, and the steps [s] between their time stamps that count.
+
+        A step counts when both time stamps are finite and it is positive and
+        no longer than the gap limit (:data:`GAP_LIMIT`): repeated, backward,
+        NaN and jumping time stamps give no rate.
+        """
+        for values in self._frames:
+            t = float(values[0])
+            if self.head:
+                step = t - float(self.head[-1][0])
+                if math.isfinite(step) and 0.0 < step <= GAP_LIMIT:
+                    self.steps.append(step)
+            if math.isfinite(t) and (not self._stamps or t > self._stamps[-1]):
+                self._stamps.append(t)
+            self.head.append(values)
+            if len(self.steps) >= HEAD_STEPS or len(self.head) >= HEAD_FRAMES:
+                break
+
+    def _head_mismatch(self) -> str | None:
+        """One line when the first frames' stamps disagree with the declared rate
+        (:func:`smarttire.timebase.rate_mismatch`: jitter cancels in its spans)."""
+        from smarttire.timebase import rate_mismatch
+
+        return rate_mismatch(np.asarray(self._stamps), self.sample_rate)
+
+    def _rate_from_steps(self) -> float:
+        """The rate [Hz] of the first frames' steps (:func:`smarttire.timebase.rate_from_steps`),
+        refined on their stamps' spans (:func:`smarttire.timebase.stamps_rate`) as the
+        batch readers infer a rate."""
+        from smarttire.timebase import INFERRED_RATE_DIGITS, rate_from_steps, stamps_rate
+
+        rate = rate_from_steps(np.asarray(self.steps)) if self.steps else math.nan
+        if not (math.isfinite(rate) and rate > 0):
+            raise DataError(
+                f"cannot infer the sample rate: the time stamps of the first {len(self.head)} "
+                "frames do not increase (give --sample-rate)",
+                self.source,
+            )
+        refined = stamps_rate(np.asarray(self._stamps), rate)
+        if math.isfinite(refined) and abs(refined / rate - 1.0) < GRID_RATE_TOLERANCE:
+            rate = float(f"{refined:.{INFERRED_RATE_DIGITS}g}")
+        return rate

@@ -2,16 +2,13 @@
 
 from __future__ import annotations
 
-import math
 import re
 from pathlib import Path
 from typing import Any
 
 import click
-import numpy as np
 
 from smarttire.cli.common import load_model
-from smarttire.errors import DataError
 
 __all__ = ["CappedWarnings", "stream"]
 
@@ -43,13 +40,19 @@ def stream(model_path: Path, binary: bool, sample_rate: float | None, pressure: 
     after which the revolutions start anew. The stream goes on. While no
     contact patch is plausible (noise, a parked car), nothing is segmented
     and a line ``{"status": "no_patch", ...}`` is written each second of
-    signal, so a consumer knows the stream is alive.
+    signal, so a consumer knows the stream is alive. Time stamps that
+    jitter by up to ±0.45 sample are put back on their grid and a declared
+    --sample-rate is checked against them, as the batch readers do.
     """
-    import itertools
     import sys
 
-    from smarttire.streaming import StreamingEstimator, binary_frames, csv_frames, json_line
-    from smarttire.timebase import SAMPLE_RATE_INFERRED
+    from smarttire.streaming import (
+        FrameReader,
+        StreamingEstimator,
+        binary_frames,
+        csv_frames,
+        json_line,
+    )
 
     if binary and sample_rate is None:
         raise click.UsageError("--binary needs --sample-rate")
@@ -76,92 +79,34 @@ def stream(model_path: Path, binary: bool, sample_rate: float | None, pressure: 
             out.flush()
 
     try:
-        # The first frames: they tell the sample rate (unless given) and whether
-        # the frames carry the pressure.
-        head, steps = stream_head(frames)
-        if len(head) < 2:
-            raise DataError("fewer than two frames on standard input", "stdin")
-        if sample_rate is None:
-            sample_rate = _rate_from_steps(steps, len(head))
-            warn([f"{SAMPLE_RATE_INFERRED}: {sample_rate:.6g} Hz from the time steps of the "
-                  f"first {len(head)} frames (give --sample-rate to declare it)"])
-        elif not binary and (mismatch := _head_mismatch(steps, sample_rate)):
-            warn([mismatch])
-        if pressure is None and len(head[0]) != 2 + n_acc:
+        # The first frames tell the sample rate (unless given) and whether the
+        # frames carry the pressure.
+        reader = FrameReader(frames, sample_rate, stamped=not binary).start()
+        warn(reader.pop_messages())
+        if pressure is None and reader.n_values != 2 + n_acc:
             raise click.UsageError(
                 "the frames carry no pressure: give --pressure KPA"
                 + (" or --with-pressure" if binary else "")
             )
-        estimator = StreamingEstimator(model, sample_rate, metadata, lateral=not no_lateral)
-        for values in itertools.chain(head, frames):
+        estimator = StreamingEstimator(model, reader.sample_rate, metadata,
+                                       lateral=not no_lateral)
+        for values in reader:
             emit(estimator.push_frame(values))
             if estimator.status:  # alive without a patch: one status line a second
                 emit(estimator.pop_status())
-            if messages or estimator.messages:
-                warn([*messages, *estimator.pop_messages()])
+            if messages or estimator.messages or reader.messages:
+                warn([*messages, *reader.pop_messages(), *estimator.pop_messages()])
                 messages.clear()
         emit(estimator.flush())
-        warn([*messages, *estimator.pop_messages()])
+        warn([*messages, *reader.pop_messages(), *estimator.pop_messages()])
         messages.clear()
     finally:
         warn(messages)
         warn.summary()
 
 
-#: Steps between the first frames' time stamps that give the sample rate.
-HEAD_STEPS = 31
-#: Frames read at most for them.
-HEAD_FRAMES = 4096
 #: Warnings of one kind shown before the others are only counted.
 WARNING_LIMIT = 10
-
-
-def stream_head(frames: Any) -> tuple[list[list[float]], list[float]]:
-    """The first frames, and the steps [s] between their time stamps that count.
-
-    A step counts when both time stamps are finite and it is positive and no
-    longer than the gap limit (:data:`smarttire.streaming.GAP_LIMIT`):
-    repeated, backward, NaN and jumping time stamps give no rate. Reads
-    until :data:`HEAD_STEPS` steps, :data:`HEAD_FRAMES` frames or the end.
-    """
-    from smarttire.streaming import GAP_LIMIT
-
-    head: list[list[float]] = []
-    steps: list[float] = []
-    for values in frames:
-        if head:
-            step = float(values[0]) - float(head[-1][0])
-            if math.isfinite(step) and 0.0 < step <= GAP_LIMIT:
-                steps.append(step)
-        head.append(values)
-        if len(steps) >= HEAD_STEPS or len(head) >= HEAD_FRAMES:
-            break
-    return head, steps
-
-
-def _head_mismatch(steps: list[float], sample_rate: float) -> str | None:
-    """One line when the first frames' steps disagree with the declared rate."""
-    from smarttire.timebase import MIN_STEPS, rate_from_steps, rate_mismatch
-
-    if len(steps) < MIN_STEPS:
-        return None
-    rate = rate_from_steps(np.asarray(steps))
-    return rate_mismatch(np.arange(len(steps) + 1) / rate, sample_rate) if rate > 0 else None
-
-
-def _rate_from_steps(steps: list[float], n_frames: int) -> float:
-    """Sample rate [Hz] from the time steps [s] of the first frames
-    (:func:`smarttire.timebase.rate_from_steps`)."""
-    from smarttire.timebase import rate_from_steps
-
-    rate = rate_from_steps(np.asarray(steps)) if steps else math.nan
-    if not (math.isfinite(rate) and rate > 0):
-        raise DataError(
-            f"cannot infer the sample rate: the time stamps of the first {n_frames} frames "
-            "do not increase (give --sample-rate)",
-            "stdin",
-        )
-    return rate
 
 
 def _warning_kind(message: str) -> str:
