@@ -17,7 +17,7 @@ ROOT = Path(__file__).resolve().parents[1] / "src" / "smarttire"
 #: Floors from the ground up; a room may import its own floor and those below.
 LAYERS: tuple[tuple[str, ...], ...] = (
     ("constants", "errors", "progress", "signal", "revolutions", "models", "vehicle",
-     "timebase"),  # pure
+     "timebase", "interrupt"),  # pure
     ("recording",),  # the data object
     ("io",),  # one module per file format
     ("smarttire",),  # the package's face: read, write, __version__
@@ -28,6 +28,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("compare", "batch", "report"),
     ("demo",),
     ("cli",),  # the command line, one module per command group: parses and prints
+    ("__main__",),  # the program: SIGINT handled from its first line, then the cli
 )
 #: Packages whose modules are one room each.
 PACKAGES = ("io", "estimators", "simulate", "models", "report", "cli")

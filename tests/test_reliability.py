@@ -6,6 +6,7 @@ Each test here failed before the fix it guards.
 from __future__ import annotations
 
 import json
+import os
 import tracemalloc
 from pathlib import Path
 from types import SimpleNamespace
@@ -746,3 +747,77 @@ def test_metadata_values_computed_with_are_checked(tmp_path, small_model_file, k
     (tmp_path / "d.json").write_text(json.dumps(meta))
     result = _invoke("estimate", path, "-m", small_model_file, "-o", tmp_path / "t.csv")
     _one_error(result, path, f"metadata {key} must be a number above 0")
+
+
+# -- SIGINT at any moment of the program, start-up included -----------------------------
+
+#: Installed in the child as sitecustomize (before the ``smarttire`` script runs):
+#: counts the imports and file opens after the program installed its SIGINT handling,
+#: and sends SIGINT to itself at event number SIGINT_AT (or, without it, prints the
+#: count at the end). So the interrupt lands at a chosen moment, without a clock.
+_SITECUSTOMIZE = """
+import os, signal, sys
+
+_at = int(os.environ.get("SIGINT_AT", "-1"))
+_count = 0
+
+
+def _hook(event, args):
+    global _count
+    if event not in ("import", "open"):
+        return
+    handling = sys.modules.get("smarttire.interrupt")
+    handler = getattr(handling, "_on_sigint", None)
+    if handler is None or signal.getsignal(signal.SIGINT) is not handler:
+        return  # before the program's first line: Python's, and not tested
+    if _count == _at:
+        os.kill(os.getpid(), signal.SIGINT)
+    _count += 1
+
+
+sys.addaudithook(_hook)
+if _at < 0:
+    import atexit
+    atexit.register(lambda: sys.stderr.write(f"events: {_count}\\n"))
+"""
+
+
+def test_sigint_at_any_moment_after_the_first_line_exits_130_silently(tmp_path: Path):
+    import random
+    import signal
+    import subprocess
+    import sys
+
+    from smarttire.simulate import simulate_drive
+
+    smarttire = Path(sys.executable).with_name("smarttire")
+    (tmp_path / "site").mkdir()
+    (tmp_path / "site" / "sitecustomize.py").write_text(_SITECUSTOMIZE)
+    write(simulate_drive("straight", seed=3, duration=0.3), tmp_path / "a.parquet")
+    write(simulate_drive("straight", seed=4, duration=0.2), tmp_path / "old.csv")
+    old = ((tmp_path / "old.csv").read_bytes(), (tmp_path / "old.json").read_bytes())
+
+    def default_sigint() -> None:  # see test_a_real_sigint_exits_130
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+    def convert(at: int) -> subprocess.CompletedProcess[str]:
+        (tmp_path / "out.csv").write_bytes(old[0])
+        (tmp_path / "out.json").write_bytes(old[1])
+        env = {**os.environ, "PYTHONPATH": str(tmp_path / "site"), "SIGINT_AT": str(at)}
+        return subprocess.run([str(smarttire), "convert", "a.parquet", "out.csv"],
+                              cwd=tmp_path, env=env, capture_output=True, text=True,
+                              timeout=120, preexec_fn=default_sigint)
+
+    reference = convert(-1)
+    assert reference.returncode == 0, reference.stderr
+    new = ((tmp_path / "out.csv").read_bytes(), (tmp_path / "out.json").read_bytes())
+    n_events = int(reference.stderr.rsplit("events: ", 1)[1])
+    assert n_events > 100  # the imports of click, numpy, pandas, pyarrow, ...
+    moments = sorted({0, 1, n_events - 1, *random.Random(17).sample(range(n_events), 6)})
+    for at in moments:
+        done = convert(at)
+        assert done.returncode == 130, (at, done.returncode, done.stderr)
+        assert done.stderr in ("", "\nsmarttire: interrupted\n"), (at, done.stderr)
+        pair = ((tmp_path / "out.csv").read_bytes(), (tmp_path / "out.json").read_bytes())
+        assert pair in (old, new), at
+        assert not [p for p in tmp_path.iterdir() if p.name.startswith(".smarttire-")], at

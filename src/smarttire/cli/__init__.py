@@ -24,7 +24,9 @@ sub-group below it:
   missing or unreadable file) prints one line, ``smarttire: error: FILE: what
   is wrong (what to do)``, on stderr and exits with status 1;
 - bad usage is click's: a message and exit status 2;
-- an interrupt (Ctrl-C, SIGINT) exits with status 130;
+- an interrupt (Ctrl-C, SIGINT) exits with status 130: here with ``smarttire:
+  interrupted``, before and after the command (the program's start-up and
+  end) at once and silently (:mod:`smarttire.interrupt`);
 - ``--debug`` (or ``SMARTTIRE_DEBUG=1``) shows the full traceback instead.
 
 No command replaces one of its own inputs (the recording, the model, a
@@ -60,11 +62,9 @@ import click
 from smarttire import __version__
 from smarttire.cli.common import RECORDING, fail, load_model
 from smarttire.errors import DataError
+from smarttire.interrupt import EXIT_INTERRUPTED, command_running
 
 __all__ = ["EXIT_INTERRUPTED", "RECORDING", "SmarttireGroup", "fail", "main"]
-
-#: Exit status after an interrupt (SIGINT): 128 + its number, as shells report it.
-EXIT_INTERRUPTED = 130
 
 #: The old private name of :func:`smarttire.cli.common.load_model` (benchmarks use it).
 _load_model = load_model
@@ -105,7 +105,8 @@ class SmarttireGroup(click.Group):
 
     def invoke(self, ctx: click.Context) -> Any:
         try:
-            return super().invoke(ctx)
+            with command_running():  # a SIGINT is a KeyboardInterrupt here, so cleanups run
+                return super().invoke(ctx)
         except KeyboardInterrupt:
             if ctx.params.get("debug"):
                 raise

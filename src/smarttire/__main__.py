@@ -1,0 +1,23 @@
+"""The ``smarttire`` program (``smarttire ...`` or ``python -m smarttire ...``).
+
+Its first line installs the SIGINT handling (:mod:`smarttire.interrupt`), so
+that an interrupt at any moment after it exits with status 130 and no
+traceback, while click, numpy and the rest are still being imported too; then
+it runs the command line (:mod:`smarttire.cli`).
+"""
+
+from __future__ import annotations
+
+
+def run() -> None:
+    """Run the command line with SIGINT handled from the start (the entry point)."""
+    from smarttire import interrupt
+
+    interrupt.install()
+    from smarttire.cli import main
+
+    main()
+
+
+if __name__ == "__main__":
+    run()

@@ -1,0 +1,61 @@
+"""SIGINT (Ctrl-C) for the ``smarttire`` program: exit status 130, never a traceback.
+
+The entry point (:mod:`smarttire.__main__`) calls :func:`install` before it
+imports anything else of ours. From then on a SIGINT ends the process at once
+with status 130 and nothing on stderr (while the interpreter imports numpy and
+click, say: nothing has been written yet, so there is nothing to clean up),
+except while a command runs (:class:`command_running`, entered by the command
+line's group): there it is a :class:`KeyboardInterrupt`, so that a write in
+progress removes its temporary file, and the group prints ``smarttire:
+interrupted`` and exits with status 130.
+
+A SIGINT before :func:`install` runs is Python's: during the interpreter's own
+start-up (the default action: killed by the signal, no output) or while it
+imports this module (a ``KeyboardInterrupt`` traceback); that window is the
+import of this package's ``__init__`` (which imports only
+:mod:`smarttire.errors`) and of this module, which imports nothing.
+
+A library caller, or a test, that never calls :func:`install` keeps its own
+SIGINT handling: :class:`command_running` changes nothing then.
+"""
+
+from __future__ import annotations
+
+# ``_signal`` rather than ``signal``: the latter imports enum, which the
+# interpreter has not imported yet at this point (3 ms of start-up unguarded).
+import _signal
+import os
+
+__all__ = ["EXIT_INTERRUPTED", "command_running", "install"]
+
+#: Exit status after an interrupt (SIGINT): 128 + its number, as shells report it.
+EXIT_INTERRUPTED = 130
+
+_running = 0
+
+
+def _on_sigint(signum: int, frame: object) -> None:
+    if _running:
+        raise KeyboardInterrupt
+    os._exit(EXIT_INTERRUPTED)
+
+
+def install() -> bool:
+    """Handle SIGINT from now on as the module says; False (nothing done) when
+    SIGINT is ignored, as in a job started in the background by a shell."""
+    if _signal.getsignal(_signal.SIGINT) == _signal.SIG_IGN:
+        return False
+    _signal.signal(_signal.SIGINT, _on_sigint)
+    return True
+
+
+class command_running:
+    """While inside, a SIGINT is a :class:`KeyboardInterrupt` (after :func:`install`)."""
+
+    def __enter__(self) -> None:
+        global _running
+        _running += 1
+
+    def __exit__(self, *exc: object) -> None:
+        global _running
+        _running -= 1
