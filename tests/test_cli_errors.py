@@ -76,3 +76,74 @@ def test_a_folder_without_extension_is_called_a_folder(files, case):
     assert res.exit_code == 1, res.output
     assert res.output.startswith(f"smarttire: error: {bad}: is a folder"), res.output
     assert res.output.count("\n") == 1, res.output
+
+
+# -- every command: `smarttire: error: FILE: what is wrong (what to do)` ----------------
+
+
+@pytest.fixture(scope="module")
+def style_files(files):
+    folder = files["folder"]
+    for name in ("table.csv", "table.parquet"):
+        done = CliRunner().invoke(main, ["estimate", files["drive"], "-m", files["model"],
+                                         "-o", str(folder / name)])
+        assert done.exit_code == 0, done.output
+    (folder / "junk.toml").write_text("not = [toml\n")
+    (folder / "a-file").write_text("a file, not a folder\n")
+    return {**files, "table": str(folder / "table.csv"), "ptable": str(folder / "table.parquet"),
+            "missing": str(folder / "nowhere"), "junk": str(folder / "junk.toml"),
+            "file": str(folder / "a-file"), "dir": str(folder / "dir.parquet")}
+
+
+#: name -> (arguments, the file the message names, words it has); each is data at
+#: fault: exit 1, one line, the requested path, a hint in parentheses at the end.
+STYLE_CASES = {
+    "info-table": (["info", "{table}"], "{table}", "per-revolution table"),
+    "info-parquet-table": (["info", "{ptable}"], "{ptable}", "per-revolution table"),
+    "estimate-table": (["estimate", "{table}", "-m", "{model}", "-o", "{out}.parquet"],
+                       "{table}", "not a recording"),
+    "evaluate-table": (["evaluate", "{ptable}", "-m", "{model}"], "{ptable}", "not a recording"),
+    "convert-table": (["convert", "{table}", "{out}.parquet"], "{table}", "not a recording"),
+    "report-table": (["report", "{table}", "-m", "{model}", "-o", "{out}.html"], "{table}",
+                     "not a recording"),
+    "plot-recording-table": (["plot", "{table}", "{ptable}", "-o", "{out}.html"], "{ptable}",
+                             "not a recording"),
+    "estimate-model-recording": (["estimate", "{drive}", "-m", "{drive}", "-o",
+                                  "{out}.parquet"], "{drive}", "not a model file"),
+    "stream-model-table": (["stream", "-m", "{table}"], "{table}", "not a model file"),
+    "batch-missing": (["batch", "{missing}", "-m", "{model}", "-o", "{out}-batch"],
+                      "{missing}", "no such file or folder"),
+    "calibrate-missing": (["calibrate", "{missing}", "-o", "{out}.json"], "{missing}",
+                          "no such file or folder"),
+    "compare-missing-campaign": (["compare", "{missing}", "{drive}"], "{missing}",
+                                 "no such file or folder"),
+    "compare-missing-drive": (["compare", "{folder}", "{missing}"], "{missing}",
+                              "no such file or folder"),
+    "simulate-drive-folder": (["simulate", "drive", "{dir}"], "{dir}", "is a folder"),
+    "simulate-campaign-file": (["simulate", "campaign", "{file}"], "{file}", "not a folder"),
+    "simulate-scenario-file": (["simulate", "drive", "{out}.parquet", "--scenario-file",
+                                "{junk}"], "{junk}", "not a TOML scenario file"),
+    "simulate-scenario-missing": (["simulate", "drive", "{out}.parquet", "--scenario-file",
+                                   "{missing}"], "{missing}", "no such file"),
+    "vehicle-recording": (["vehicle", "--fl", "{drive}", "--fr", "{table}", "--rl", "{table}",
+                           "--rr", "{table}", "--wheelbase", "2.7", "--track", "1.6"],
+                          "{drive}", "is a recording"),
+    "demo-file": (["demo", "{file}"], "{file}", "not a folder"),
+    "stream-no-frames": (["stream", "-m", "{model}"], "stdin", "fewer than two frames"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(STYLE_CASES))
+def test_each_bad_input_is_one_line_naming_the_file_with_what_to_do(style_files, case):
+    args, named, words = STYLE_CASES[case]
+    values = {k: v for k, v in style_files.items() if isinstance(v, str)}
+    values.update(folder=str(style_files["folder"]), out=str(style_files["out"]))
+    result = CliRunner().invoke(main, [a.format(**values) for a in args], input="")
+    assert result.exit_code == 1, result.output
+    assert result.exception is None or isinstance(result.exception, SystemExit)
+    assert "Traceback" not in result.output and ".smarttire-tmp" not in result.output
+    assert result.stdout == ""
+    (line,) = result.stderr.splitlines()
+    assert line.startswith(f"smarttire: error: {named.format(**values)}: "), line
+    assert words in line, line
+    assert line.endswith(")") and " (" in line, line  # what to do, in parentheses

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from smarttire.cli.common import CHANNELS_OPTION, load_model
+from smarttire.cli.common import CHANNELS_OPTION, check_inputs_exist, load_model
 from smarttire.errors import DataError
 
 __all__ = ["batch"]
@@ -23,6 +23,12 @@ def _check_scheduler(ctx: click.Context, param: click.Parameter, value: str | No
     except DataError as exc:
         raise click.BadParameter(f"{value!r}: {exc.message}") from None
     return value
+
+
+def _named_once(line: str) -> str:
+    """``FILE: FILE: what`` (the index's file, then its error naming it) as ``FILE: what``."""
+    name, _, rest = line.partition(": ")
+    return rest if rest.startswith(f"{name}: ") else line
 
 
 @click.command()
@@ -48,6 +54,7 @@ def batch(inputs: tuple[Path, ...], model_path: Path, outdir: Path, scheduler: s
     from smarttire.batch import run_batch
     from smarttire.progress import progress_factory
 
+    check_inputs_exist(list(inputs), "give recordings, or folders of them")
     load_model(model_path)  # a bad model file fails before any work
     result = run_batch(list(inputs), model_path, outdir, scheduler=scheduler,
                        workers=workers, channels=channel_map,
@@ -61,6 +68,6 @@ def batch(inputs: tuple[Path, ...], model_path: Path, outdir: Path, scheduler: s
     for note in result.notes:
         click.echo(f"smarttire: warning: {note}", err=True)
     for line in result.failed:
-        click.echo(f"smarttire: error: {line}", err=True)
+        click.echo(f"smarttire: error: {_named_once(line)}", err=True)
     if result.failed:
         raise click.exceptions.Exit(1)

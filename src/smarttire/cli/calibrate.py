@@ -6,7 +6,13 @@ from pathlib import Path
 
 import click
 
-from smarttire.cli.common import CHANNELS_OPTION, check_outputs, format_model, warn
+from smarttire.cli.common import (
+    CHANNELS_OPTION,
+    check_inputs_exist,
+    check_outputs,
+    format_model,
+    warn,
+)
 from smarttire.errors import DataError
 
 __all__ = ["calibrate"]
@@ -47,6 +53,7 @@ def calibrate(campaign: tuple[Path, ...], output: Path, methods: str, use: str |
     from smarttire.progress import progress_factory
 
     choice = _parse_use(use)
+    check_inputs_exist(list(campaign), "give the campaign folder, or its recordings")
     try:
         files = campaign_files(list(campaign))
     except DataError:
@@ -61,6 +68,8 @@ def calibrate(campaign: tuple[Path, ...], output: Path, methods: str, use: str |
     except KeyError as exc:
         raise click.BadParameter(str(exc.args[0]),
                                  param_hint="'--use'" if use else "'--methods'") from None
+    except DataError as exc:  # about the campaign as a whole: name what was given
+        raise exc.with_source(", ".join(map(str, campaign))) from None
     model.save(output)
     click.echo(format_model(model))
     click.echo(f"wrote {output}")

@@ -8,16 +8,23 @@ formats what the library returns.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, NoReturn
 
 import click
 
+from smarttire.errors import DataError
+
 __all__ = [
     "CHANNELS_OPTION",
     "FORCE_HELP",
     "FORCE_TABLE_HELP",
+    "MODEL_HINT",
     "RECORDING",
+    "check_folder_output",
+    "check_inputs_exist",
     "check_outputs",
     "fail",
     "fmt",
@@ -27,6 +34,7 @@ __all__ = [
     "load_model",
     "model_notes",
     "number",
+    "reading_recording",
     "table",
     "warn",
 ]
@@ -60,6 +68,51 @@ def warn(messages: list[str], source: Path | str) -> None:
 
     for message in messages:
         click.echo(f"smarttire: warning: {source}: {plain_message(message)}", err=True)
+
+
+# -- inputs: named, and what they are when they are not what was asked for ------------
+
+
+def check_inputs_exist(paths: list[Path], hint: str) -> None:
+    """A path of ``paths`` that does not exist is an error naming it, ending in ``hint``."""
+    for path in paths:
+        if not path.exists():
+            raise DataError(f"no such file or folder ({hint})", str(path))
+
+
+def check_folder_output(path: Path, what: str) -> None:
+    """An output folder ``path`` that is a file is an error saying so (``what``: what goes in)."""
+    if path.exists() and not path.is_dir():
+        raise DataError(f"is a file, not a folder (give a folder to write {what} into)",
+                        str(path))
+
+
+def is_estimate_table(path: Path) -> bool:
+    """Whether ``path`` is a per-revolution table of ``smarttire estimate`` (it has a
+    ``revolution`` column and no accelerations; read only on an error path)."""
+    from smarttire.io.tables import read_table
+
+    if not path.is_file():
+        return False
+    try:
+        return "revolution" in read_table(path).columns
+    except (DataError, OSError, ValueError):
+        return False
+
+
+@contextmanager
+def reading_recording(path: Path | None) -> Iterator[None]:
+    """Inside, an error reading the recording ``path`` that is an estimate's table
+    says so (the reader would say a column or the sidecar is wrong)."""
+    try:
+        yield
+    except DataError:
+        if path is not None and is_estimate_table(path):
+            raise DataError(
+                "is a per-revolution table of `smarttire estimate`, not a recording (give the "
+                f"recording it was estimated from; `smarttire plot {path} -o PLOT.html` draws "
+                "the table)", str(path)) from None
+        raise
 
 
 # -- outputs never replace what the user has ------------------------------------------
@@ -147,11 +200,24 @@ def _sort_key(value: Any) -> float:
 # -- the model file -------------------------------------------------------------------
 
 
+#: What to do about a file given as the model that is not one.
+MODEL_HINT = "-m takes the MODEL.json that `smarttire calibrate` writes"
+
+
 def load_model(path: Path) -> Any:
-    """The :class:`~smarttire.estimators.model.CalibratedModel` in ``path``."""
+    """The :class:`~smarttire.estimators.model.CalibratedModel` in ``path``; an error
+    about the file ends in what to give instead."""
     from smarttire.estimators.model import CalibratedModel
 
-    return CalibratedModel.load(path)
+    try:
+        return CalibratedModel.load(path)
+    except DataError as exc:
+        if "smarttire calibrate" in exc.message:
+            raise
+        message = exc.message
+        if path.suffix.lower() in (".parquet", ".csv", ".mf4", ".mdf", ".tdms", ".mat"):
+            message = "is a recording or a table, not a model file"
+        raise type(exc)(f"{message} ({MODEL_HINT})", exc.source or str(path)) from None
 
 
 def is_model_file(path: Path) -> bool:

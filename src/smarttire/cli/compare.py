@@ -14,8 +14,8 @@ __all__ = ["compare"]
 
 
 @click.command("compare")
-@click.argument("campaign", type=click.Path(exists=True, path_type=Path))
-@click.argument("drives", nargs=-1, required=True, type=click.Path(exists=True, path_type=Path))
+@click.argument("campaign", type=click.Path(path_type=Path))
+@click.argument("drives", nargs=-1, required=True, type=click.Path(path_type=Path))
 @click.option("-o", "--output", type=click.Path(path_type=Path), default=None,
               help="Table to write, a row per method and drive (.csv or .parquet).")
 @click.option("--figure", "figure", type=click.Path(path_type=Path), default=None,
@@ -39,10 +39,13 @@ def compare(
     [revolutions], the calibration's cross-validated error and choice, and
     cost [µs per revolution]. Methods the data cannot support are listed with
     the input they lack."""
+    from smarttire.cli.common import check_inputs_exist
     from smarttire.compare import compare as run
     from smarttire.estimators import base
     from smarttire.io.tables import TABLE_EXTENSIONS, write_table
 
+    check_inputs_exist([campaign], "give the campaign folder")
+    check_inputs_exist(list(drives), "give recordings with labels, not in the campaign")
     if output is not None and output.suffix.lower() not in TABLE_EXTENSIONS:
         raise click.BadParameter(
             f"{output}: the table is written as .csv, .parquet or .mf4", param_hint="'-o'"

@@ -11,7 +11,7 @@ __all__ = ["demo"]
 
 @click.command()
 @click.argument("outdir", required=False, default=Path("demo-output"),
-                type=click.Path(file_okay=False, path_type=Path))
+                type=click.Path(path_type=Path))
 @click.option("--quick", is_flag=True,
               help="A shorter report: the same campaign and drives (so the same table), "
                    "without each drive's own sections.")
@@ -21,8 +21,10 @@ def demo(outdir: Path, quick: bool, seed: int) -> None:
     and evaluate drives the model never saw, print the table "paper vs
     smarttire", and write the figures and report.html to OUTDIR (default
     demo-output)."""
+    from smarttire.cli.common import check_folder_output
     from smarttire.demo import run_demo
 
+    check_folder_output(outdir, "the demo's report, figures and tables")
     result = run_demo(outdir, quick=quick, seed=seed, progress=True, log=click.echo)
     click.echo("")
     click.echo("paper vs smarttire (drives the model never saw)")

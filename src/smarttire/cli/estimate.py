@@ -15,6 +15,7 @@ from smarttire.cli.common import (
     RECORDING,
     check_outputs,
     load_model,
+    reading_recording,
     table,
     warn,
 )
@@ -72,7 +73,7 @@ def estimate(recording: Path, model_path: Path, output: Path, method: str | None
         from smarttire.pipeline import estimate_chunked_result
 
         try:
-            with TableWriter(output, force=force) as table_out:
+            with reading_recording(recording), TableWriter(output, force=force) as table_out:
                 result = estimate_chunked_result(recording, model, channels=channel_map,
                                                  method=method, sink=table_out.write,
                                                  progress=progress_factory("estimate"))
@@ -81,7 +82,8 @@ def estimate(recording: Path, model_path: Path, output: Path, method: str | None
     else:
         with stages(["read", "estimate", "write"], "estimate") as step:
             step("read")
-            rec = read(recording, channel_map, columns=estimate_channels(model, method))
+            with reading_recording(recording):
+                rec = read(recording, channel_map, columns=estimate_channels(model, method))
             step("estimate")
             try:
                 result = run(rec, model, method)
@@ -129,7 +131,8 @@ def evaluate(recording: Path, model_path: Path, as_json: bool,
     model = load_model(model_path)
     with stages(["read", "estimate and evaluate"], "evaluate") as step:
         step("read")
-        rec = read(recording, channel_map)
+        with reading_recording(recording):
+            rec = read(recording, channel_map)
         step("estimate and evaluate")
         try:
             evaluation = run(rec, model)

@@ -21,6 +21,7 @@ from smarttire.cli.common import (
     is_model_file,
     load_model,
     number,
+    reading_recording,
     table,
 )
 
@@ -90,7 +91,8 @@ def info(recording: Path, as_json: bool, channel_map: Path | None) -> None:
         else:
             click.echo(format_model(model))
         return
-    summary = read(recording, channel_map).summary()
+    with reading_recording(recording):
+        summary = read(recording, channel_map).summary()
     if as_json:
         click.echo(json.dumps({"file": str(recording), **summary}, indent=2))
     else:
@@ -121,7 +123,8 @@ def convert(source: Path, destination: Path, channel_map: Path | None, force: bo
         format_module(destination)  # an unknown output extension fails before reading
         with stages(["read", "write"], "convert") as step:
             step("read")
-            recording = read(source, channels=channel_map)
+            with reading_recording(source):
+                recording = read(source, channels=channel_map)
             step("write")
             write(recording, destination)
     click.echo(

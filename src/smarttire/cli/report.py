@@ -7,7 +7,13 @@ from pathlib import Path
 
 import click
 
-from smarttire.cli.common import CHANNELS_OPTION, RECORDING, check_outputs, load_model
+from smarttire.cli.common import (
+    CHANNELS_OPTION,
+    RECORDING,
+    check_outputs,
+    load_model,
+    reading_recording,
+)
 from smarttire.errors import DataError
 
 __all__ = ["plot", "report"]
@@ -36,7 +42,8 @@ def report(source: Path, model_path: Path, output: Path) -> None:
     else:
         from smarttire.io import read
 
-        rec = read(source)
+        with reading_recording(source):
+            rec = read(source)
         try:
             write_report(output, model, recording=rec, name=source.name)
         except DataError as exc:
@@ -68,7 +75,8 @@ def plot(table: Path, recording: Path | None, output: Path,
     if recording is not None:
         from smarttire.io import read
 
-        labels = label_columns(read(recording, channel_map), frame)
+        with reading_recording(recording):
+            labels = label_columns(read(recording, channel_map), frame)
         if labels.empty:
             click.echo(f"smarttire: warning: {recording}: no labels (load, slip_angle, "
                        "tread_depth) to overlay", err=True)

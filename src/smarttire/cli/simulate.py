@@ -11,7 +11,8 @@ from typing import Any
 
 import click
 
-from smarttire.cli.common import FORCE_HELP, check_outputs
+from smarttire.cli.common import FORCE_HELP, check_folder_output, check_outputs
+from smarttire.errors import DataError
 from smarttire.simulate.campaign import DESIGNS, FORMATS, write_campaign
 from smarttire.simulate.scenarios import SCENARIOS, simulate_drive
 
@@ -30,7 +31,7 @@ def simulate() -> None:
 
 
 @simulate.command()
-@click.argument("outdir", type=click.Path(file_okay=False, path_type=Path))
+@click.argument("outdir", type=click.Path(path_type=Path))
 @click.option("--seed", type=int, default=0, show_default=True, help="Seed of every draw.")
 @click.option("--format", "fmt", type=click.Choice(list(FORMATS)), default="parquet",
               show_default=True, help="File format of the recordings.")
@@ -40,6 +41,7 @@ def simulate() -> None:
               callback=_positive, help="Samples per second [Hz].")
 def campaign(outdir: Path, seed: int, fmt: str, design: str, sample_rate: float) -> None:
     """Write a campaign of steady conditions to OUTDIR (and OUTDIR/campaign.csv)."""
+    check_folder_output(outdir, "the campaign")
     paths = write_campaign(outdir, seed=seed, fmt=fmt, design=design, sample_rate=sample_rate)
     click.echo(f"wrote {len(paths)} recordings and campaign.csv to {outdir}")
 
@@ -67,10 +69,15 @@ def _scenario_file(path: Path | None) -> dict[str, Any]:
         return {}
     import tomllib
 
+    hint = "(give a TOML file of the options of `smarttire simulate drive`: load = 4500, say)"
+    if path.is_dir():
+        raise DataError(f"is a folder, not a scenario file {hint}", str(path))
+    if not path.exists():
+        raise DataError(f"no such file {hint}", str(path))
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (OSError, tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise click.BadParameter(f"{path}: {exc}", param_hint="'--scenario-file'") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise DataError(f"not a TOML scenario file: {exc} {hint}", str(path)) from None
     out = {str(k).replace("-", "_"): v for k, v in data.items()}
     known = {*DRIVE_INPUTS, "scenario", "seed", "duration", "sample_rate", "shoulders"}
     unknown = sorted(set(out) - known)
@@ -89,7 +96,7 @@ def _drive_options(fn: Any) -> Any:
 
 
 @simulate.command()
-@click.argument("outfile", type=click.Path(dir_okay=False, path_type=Path))
+@click.argument("outfile", type=click.Path(path_type=Path))
 @click.option("--scenario", type=click.Choice(list(SCENARIOS)), default=None,
               help="Named drive (default mixed).")
 @click.option("--seed", type=int, default=None, help="Seed of every draw (default 0).")
@@ -99,7 +106,7 @@ def _drive_options(fn: Any) -> Any:
               help="Samples per second [Hz] (default 10000).")
 @click.option("--shoulders", is_flag=True, default=None,
               help="Add radial sensors on both shoulders.")
-@click.option("--scenario-file", type=click.Path(dir_okay=False, path_type=Path),
+@click.option("--scenario-file", type=click.Path(path_type=Path), metavar="FILE",
               default=None, help="A TOML file of these inputs (the options override it).")
 @_drive_options
 @click.option("--force", is_flag=True, help=FORCE_HELP)
@@ -115,7 +122,10 @@ def drive(outfile: Path, scenario: str | None, seed: int | None, duration: float
     """
     from smarttire.io._files import replacing_foreign_files
 
-    check_outputs(outfile, [], "recording", force)
+    if outfile.is_dir():
+        raise DataError("is a folder, not a file to write (give a file name ending in "
+                        f"{', '.join('.' + f for f in FORMATS)})", str(outfile))
+    check_outputs(outfile, [("the scenario file", scenario_file)], "recording", force)
     with replacing_foreign_files(force):
         _drive(outfile, scenario, seed, duration, sample_rate, shoulders, scenario_file, inputs)
 
@@ -176,7 +186,7 @@ def _drive(outfile: Path, scenario: str | None, seed: int | None, duration: floa
 
 
 @simulate.command()
-@click.argument("outdir", type=click.Path(file_okay=False, path_type=Path))
+@click.argument("outdir", type=click.Path(path_type=Path))
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
               help="Seed of the world (tyre, sensor part, road, vehicle, rig) and its drives.")
 @click.option("--quick", is_flag=True,
@@ -191,4 +201,5 @@ def world(outdir: Path, seed: int, quick: bool, fmt: str) -> None:
     """
     from smarttire.simulate.world import write_world
 
+    check_folder_output(outdir, "the world")
     write_world(outdir, seed, quick=quick, fmt=fmt, echo=click.echo)
