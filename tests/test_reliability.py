@@ -821,3 +821,14 @@ def test_sigint_at_any_moment_after_the_first_line_exits_130_silently(tmp_path: 
         pair = ((tmp_path / "out.csv").read_bytes(), (tmp_path / "out.json").read_bytes())
         assert pair in (old, new), at
         assert not [p for p in tmp_path.iterdir() if p.name.startswith(".smarttire-")], at
+
+
+def test_the_program_s_first_line_runs_before_numpy_and_click_are_imported() -> None:
+    import subprocess
+    import sys
+
+    code = ("import sys; import smarttire.__main__; "
+            "print(sorted(m for m in ('numpy', 'click', 'pandas') if m in sys.modules))")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=60, check=True)
+    assert done.stdout.strip() == "[]"

@@ -931,7 +931,8 @@ class StampGrid:
     back what it gave). A stamp off the grid is held too, until the next ones
     tell what it was: the grid goes on (one bad stamp: it is passed on as it
     is, for the estimator to drop or take as a gap) or a new grid starts
-    there (a gap, a clock restart). Non-finite stamps pass as they are, and
+    there (a gap, a clock restart); so is one more than :data:`GRID_FRAMES`
+    samples ahead of the last. Non-finite stamps pass as they are, and
     a stamp at or before the last one's grid point is passed on no later
     than the last stamp given, so the estimator drops it as it did before.
 
@@ -945,12 +946,12 @@ class StampGrid:
     >>> rng = np.random.default_rng(0)
     >>> grid = StampGrid(1e4)
     >>> out = []
-    >>> for i in range(200):
+    >>> for i in range(1000):
     ...     out += grid.push([(i + rng.uniform(-0.4, 0.4)) / 1e4, 1.0])
     >>> out += grid.flush()
-    >>> off = np.array([frame[0] for frame in out]) * 1e4 - np.arange(200)
-    >>> bool(np.all(abs(off[GRID_FRAMES:]) < 0.1)), grid.n_snapped > 150
-    (True, True)
+    >>> off = np.array([frame[0] for frame in out]) * 1e4 - np.arange(1000)  # [samples]
+    >>> round(float(np.abs(off[200:]).max()), 2), grid.n_snapped > 950
+    (0.06, True)
     """
 
     def __init__(self, sample_rate: float) -> None:
@@ -993,23 +994,28 @@ class StampGrid:
 
     def _residual(self, t: float) -> tuple[int, float]:
         """The grid point of ``t`` and its distance from it [samples]."""
-        k = round((t - self._t0 - self._a) / self._b)
-        return k, (t - self._t0 - self._a - self._b * k) / self._b
+        x = (t - self._t0 - self._a) / self._b
+        k = round(x)
+        return k, x - k
 
-    def _emit(self, frame: list[float], k: int, residual: float) -> list[float]:
-        """``frame`` on the grid at sample ``k`` (the line includes it)."""
+    def _emit(self, frame: list[float], k: int, residual: float,
+              add: bool = True) -> list[float]:
+        """``frame`` on the grid at sample ``k`` (and, with ``add``, in the line)."""
         t = frame[0]
-        self._add(float(k), t - self._t0)
+        if add:
+            self._add(float(k), t - self._t0)
         self._k_last = k
-        out = t
-        if abs(residual) > self._on_grid:
-            snapped = self._t0 + self._a + self._b * k
-            if snapped > self._last_out:
-                out = snapped
-                self.n_snapped += 1
-                self.max_scatter = max(self.max_scatter, abs(residual))
-        self._last_out = max(self._last_out, out)
-        return frame if out == t else [out, *frame[1:]]
+        if -self._on_grid <= residual <= self._on_grid:
+            self._last_out = max(self._last_out, t)
+            return frame
+        snapped = self._t0 + self._a + self._b * k
+        if not snapped > self._last_out:
+            self._last_out = max(self._last_out, t)
+            return frame
+        self._last_out = snapped
+        self.n_snapped += 1
+        self.max_scatter = max(self.max_scatter, abs(residual))
+        return [snapped, *frame[1:]]
 
     def _raw(self, frames: list[list[float]]) -> list[list[float]]:
         """``frames`` passed on as they are (held off the grid, or no grid found)."""
@@ -1042,7 +1048,7 @@ class StampGrid:
             self._add(kj, tj - self._t0)
         for frame, kj in zip(frames, k.tolist(), strict=True):
             residual = (frame[0] - self._t0 - self._a - self._b * kj) / self._b
-            out.append(self._emit(frame, int(kj), residual))
+            out.append(self._emit(frame, int(kj), residual, add=False))
         return out
 
     def push(self, frame: list[float]) -> list[list[float]]:
@@ -1054,13 +1060,25 @@ class StampGrid:
                     return [frame]
             else:
                 k, residual = self._residual(t)
-                if abs(residual) <= self.tolerance:
-                    if k > self._k_last:  # on the grid, after the last frame
+                step = k - self._k_last
+                if -self.tolerance <= residual <= self.tolerance:
+                    if 0 < step <= self._window:  # on the grid, after the last frame
                         out = self._raw(self._pending)
                         self._pending = []
                         return [*out, self._emit(frame, k, residual)]
-                    if not self._pending:  # on the grid, at or before the last one
+                    if step <= 0 and not self._pending:  # at or before the last one
                         return [frame if t <= self._last_out else [self._last_out, *frame[1:]]]
+                    # far ahead: held until the next frames tell a gap from a bad stamp
+                elif -0.5 < residual < 0.5 and step == 1:
+                    # its grid point is plain, but it is further from it than the
+                    # tolerance: left as it is, and in the line (leaving it out of
+                    # the line would bias the line away from it)
+                    out = self._raw([*self._pending, frame])
+                    self._pending = []
+                    self._add(float(k), t - self._t0)
+                    self._k_last = k
+                    self._last_out = max(self._last_out, t)
+                    return out
         self._pending.append(frame)
         if len(self._pending) >= self._window:
             locked = self._lock()
