@@ -53,13 +53,13 @@ def calibrate(campaign: tuple[Path, ...], output: Path, methods: str, use: str |
     from smarttire.progress import progress_factory
 
     choice = _parse_use(use)
-    check_inputs_exist(list(campaign), "give the campaign folder, or its recordings")
     try:
         files = campaign_files(list(campaign))
     except DataError:
         files = []  # the calibration below says what is wrong with the campaign
     check_outputs(output, [("the channel map", channel_map),
                            *(("the recording", f) for f in files)], "model", force)
+    check_inputs_exist(list(campaign), "give the campaign folder, or its recordings")
     for folder, note in campaign_notes(list(campaign)):
         warn([note], folder)
     try:
