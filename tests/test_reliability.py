@@ -782,6 +782,7 @@ if _at < 0:
 """
 
 
+@pytest.mark.slow  # nine runs of the program: about 15 s
 def test_sigint_at_any_moment_after_the_first_line_exits_130_silently(tmp_path: Path):
     import random
     import signal
