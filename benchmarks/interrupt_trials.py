@@ -9,8 +9,19 @@ writes). It also runs ``smarttire estimate ... -o table.parquet`` the same
 way every fourth trial. Hidden temporary files left by a SIGKILL are counted
 and must be gone after the next write into the folder.
 
-Run: ``.venv/bin/python benchmarks/interrupt_trials.py [--trials 200]``
-(a measurement, not part of ``make test``: it takes minutes).
+Then ``--startup-trials`` more trials send SIGINT within the program's
+start-up and the command's first imports (a random delay up to three times
+what ``smarttire --version`` takes: the interpreter, the entry point, click
+and the command line), where before the entry
+point installed its handling first an interrupt printed a KeyboardInterrupt
+traceback. A SIGINT that arrives before the entry point's first line is
+Python's (the interpreter's own start-up: killed by the signal, no output,
+``exit-2``) and is counted apart. The first stderr line of any other outcome
+than 0 or 130 without a traceback is printed.
+
+Run: ``.venv/bin/python benchmarks/interrupt_trials.py [--trials 200]
+[--startup-trials 100]`` (a measurement, not part of ``make test``: it takes
+minutes).
 """
 
 from __future__ import annotations
@@ -37,6 +48,13 @@ def _run(args: list[str], cwd: Path) -> float:
     return time.perf_counter() - start
 
 
+def _default_sigint() -> None:
+    # Started in the background by a non-interactive shell, this script (and so each
+    # child) would inherit SIGINT ignored, and every SIGINT trial would run to the end:
+    # each child starts with the default disposition, as from a terminal.
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _hidden(folder: Path) -> list[Path]:
     prefixes = (".smarttire-tmp-", ".smarttire-backup-")
     return [p for p in folder.iterdir() if p.name.startswith(prefixes)]
@@ -45,6 +63,7 @@ def _hidden(folder: Path) -> list[Path]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--trials", type=int, default=200)
+    parser.add_argument("--startup-trials", type=int, default=100)
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
     rng = random.Random(args.seed)
@@ -67,6 +86,7 @@ def main() -> None:
         new_table = (work / "t.parquet").read_bytes()
         old_table = b"PAR1 an older table, not a Parquet file, that must survive"
         outcomes: Counter[str] = Counter()
+        odd: list[str] = []
         for trial in range(args.trials):
             table = trial % 4 == 3
             sig = rng.choice([signal.SIGINT, signal.SIGKILL])
@@ -80,7 +100,8 @@ def main() -> None:
                 command = ["convert", "a.parquet", "out.csv"]
                 delay = rng.uniform(0.0, 1.2 * duration)
             proc = subprocess.Popen([_smarttire(), *command], cwd=work,
-                                    stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+                                    stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                                    preexec_fn=_default_sigint)
             time.sleep(delay)
             proc.send_signal(sig)
             _, err = proc.communicate()
@@ -94,6 +115,8 @@ def main() -> None:
                 state += f"+exit{proc.returncode}"
             if b"Traceback" in err:
                 state += "+traceback"
+            if "+" in state:
+                odd.append(f"{state}: {err.decode(errors='replace').strip().splitlines()[-1:]}")
             outcomes[state] += 1
             if _hidden(work):
                 outcomes[f"a temp file left by the trial or one before ({sig.name})"] += 1
@@ -106,6 +129,29 @@ def main() -> None:
                   f"{k}: {v}" for k, v in sorted(outcomes.items())))
         print(f"stale temporary files before the next write: {stale}, after it: "
               f"{len(_hidden(work))}")
+        startup = min(_run(["--version"], work) for _ in range(5))
+        early: Counter[str] = Counter()
+        for _ in range(args.startup_trials):
+            (work / "out.csv").write_bytes(old[0])
+            (work / "out.json").write_bytes(old[1])
+            proc = subprocess.Popen([_smarttire(), "convert", "a.parquet", "out.csv"], cwd=work,
+                                    stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                                    preexec_fn=_default_sigint)
+            time.sleep(rng.uniform(0.0, 3.0 * startup))
+            proc.send_signal(signal.SIGINT)
+            _, err = proc.communicate()
+            pair = ((work / "out.csv").read_bytes(), (work / "out.json").read_bytes())
+            state = "old" if pair == old else "new" if pair == new else "corrupt"
+            state += f"+exit{proc.returncode}" if proc.returncode not in (0, 130) else ""
+            state += "+traceback" if b"Traceback" in err else ""
+            if "+" in state and proc.returncode != -signal.SIGINT:
+                odd.append(f"{state}: {err.decode(errors='replace').strip().splitlines()[-1:]}")
+            early[state] += 1
+        print(f"{args.startup_trials} trials (SIGINT within 3 x the start-up, {startup:.2f} s): "
+              + ", ".join(f"{k}: {v}" for k, v in sorted(early.items()))
+              + " (exit-2: killed before the interpreter ran any of ours)")
+        for line in odd:
+            print(f"  {line}")
 
 
 if __name__ == "__main__":

@@ -1,7 +1,7 @@
 """smarttire: tyre states from an in-tyre tri-axial accelerometer.
 
-The top level is kept light: ``import smarttire`` imports only
-:mod:`smarttire.errors`; :func:`read`, :func:`write` and :class:`Recording`
+The top level is kept light: ``import smarttire`` imports nothing;
+:class:`DataError`, :func:`read`, :func:`write` and :class:`Recording`
 (with numpy) are imported when first used, file formats, pandas and the
 command line later still. So the ``smarttire`` program installs its SIGINT
 handling (:mod:`smarttire.interrupt`) before numpy is imported.
@@ -11,10 +11,9 @@ handling (:mod:`smarttire.interrupt`) before numpy is imported.
 ['DataError', 'Recording', '__version__', 'read', 'write']
 """
 
-from smarttire.errors import DataError
-
 TYPE_CHECKING = False
 if TYPE_CHECKING:
+    from smarttire.errors import DataError
     from smarttire.io import read, write
     from smarttire.recording import Recording
 
@@ -23,7 +22,8 @@ __version__ = "0.1.0"
 __all__ = ["DataError", "Recording", "__version__", "read", "write"]
 
 #: The names imported on first use, and their module.
-_LAZY = {"read": "smarttire.io", "write": "smarttire.io", "Recording": "smarttire.recording"}
+_LAZY = {"DataError": "smarttire.errors", "read": "smarttire.io", "write": "smarttire.io",
+         "Recording": "smarttire.recording"}
 
 
 def __getattr__(name: str) -> object:
