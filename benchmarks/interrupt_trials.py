@@ -143,13 +143,17 @@ def main() -> None:
             pair = ((work / "out.csv").read_bytes(), (work / "out.json").read_bytes())
             state = "old" if pair == old else "new" if pair == new else "corrupt"
             state += f"+exit{proc.returncode}" if proc.returncode not in (0, 130) else ""
-            state += "+traceback" if b"Traceback" in err else ""
+            if b"init_import_site" in err:  # SIGINT while the interpreter imports site
+                state += "+python-start-up"
+            elif b"Traceback" in err:  # "in run": after the entry point's first line
+                state += "+traceback" + ("-ours" if b", in run\n" in err else "-before-ours")
             if "+" in state and proc.returncode != -signal.SIGINT:
                 odd.append(f"{state}: {err.decode(errors='replace').strip().splitlines()[-1:]}")
             early[state] += 1
         print(f"{args.startup_trials} trials (SIGINT within 3 x the start-up, {startup:.2f} s): "
               + ", ".join(f"{k}: {v}" for k, v in sorted(early.items()))
-              + " (exit-2: killed before the interpreter ran any of ours)")
+              + " (exit-2: killed by the signal's default action, before the interpreter's "
+              "handler or after its end; python-start-up: a fatal error importing site)")
         for line in odd:
             print(f"  {line}")
 

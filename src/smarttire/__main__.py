@@ -11,6 +11,11 @@ from __future__ import annotations
 
 def run() -> None:
     """Run the command line with SIGINT handled from the start (the entry point)."""
+    import _signal  # both are loaded by the interpreter already: imported at no cost
+    import os
+
+    if _signal.getsignal(_signal.SIGINT) != _signal.SIG_IGN:  # until the handler is in
+        _signal.signal(_signal.SIGINT, lambda signum, frame: os._exit(130))
     from smarttire import interrupt
 
     interrupt.install()
