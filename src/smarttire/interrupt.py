@@ -9,11 +9,13 @@ line's group): there it is a :class:`KeyboardInterrupt`, so that a write in
 progress removes its temporary file, and the group prints ``smarttire:
 interrupted`` and exits with status 130.
 
-A SIGINT before :func:`install` runs is Python's: during the interpreter's own
-start-up (the default action: killed by the signal, no output) or while it
-imports this module (a ``KeyboardInterrupt`` traceback); that window is the
-import of this package's ``__init__`` (which imports only
-:mod:`smarttire.errors`) and of this module, which imports nothing.
+A SIGINT before the entry point's first statement (which sets SIGINT to
+exit 130 with what the interpreter has loaded already, before this module
+is imported) is Python's: during the interpreter's own start-up (killed by
+the signal, no output; or, while it imports ``site``, "Fatal Python error"
+and status 1) or while it imports the package's ``__init__`` and
+``__main__`` (a ``KeyboardInterrupt`` traceback). Neither can be helped
+from here.
 
 A library caller, or a test, that never calls :func:`install` keeps its own
 SIGINT handling: :class:`command_running` changes nothing then.
