@@ -10,11 +10,12 @@ from pathlib import Path
 
 import click
 import numpy as np
+import pandas as pd
 import pytest
 from click.testing import CliRunner, Result
 
 import smarttire
-from smarttire import DataError, Recording
+from smarttire import DataError, Recording, read
 from smarttire.cli import SmarttireGroup, main
 
 #: A recording written by hand in the contract's columns: 1 kHz with one gap
@@ -252,3 +253,18 @@ def test_installed_command(tmp_path: Path) -> None:
                          capture_output=True, text=True, timeout=60)
     assert bad.returncode == 1
     assert bad.stderr == f"smarttire: error: {tmp_path / 'absent.parquet'}: no such file\n"
+
+
+def test_simulate_campaign_adds_camber_conditions(tmp_path: Path) -> None:
+    out = tmp_path / "campaign"
+    result = CliRunner().invoke(main, ["simulate", "campaign", str(out), "--design", "small",
+                                       "--sample-rate", "2000", "--camber", "-2,2"])
+    assert result.exit_code == 0, result.output
+    index = pd.read_csv(out / "campaign.csv")
+    assert len(index) == 17 and index["camber"].tolist()[-2:] == [-2.0, 2.0]
+    rec = read(out / index["file"].iloc[-1])
+    assert rec.constant("camber") == 2.0
+    assert read(out / index["file"].iloc[0]).constant("camber") == 0.0
+    bad = CliRunner().invoke(main, ["simulate", "campaign", str(tmp_path / "x"), "--camber",
+                                    "two"])
+    assert bad.exit_code == 2 and "expected degrees" in bad.output

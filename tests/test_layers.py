@@ -17,7 +17,7 @@ ROOT = Path(__file__).resolve().parents[1] / "src" / "smarttire"
 #: Floors from the ground up; a room may import its own floor and those below.
 LAYERS: tuple[tuple[str, ...], ...] = (
     ("constants", "errors", "flags", "ranges", "progress", "signal", "revolutions",
-     "models", "vehicle", "timebase"),  # pure
+     "models", "vehicle", "timebase", "interrupt"),  # pure
     ("recording",),  # the data object
     ("io",),  # one module per file format
     ("smarttire",),  # the package's face: read, write, __version__
@@ -27,11 +27,12 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("packet", "pipeline", "prior", "in_service"),  # the sensor-side split; calibrate /
     # estimate / evaluate; the size prior and calibration in service beside them
     ("compare", "batch", "report", "sample_data"),  # sample_data: the examples' data
-    ("demo", "compare_cli", "rigfree_cli"),
-    ("cli",),  # parses and prints
+    ("demo",),
+    ("cli",),  # the command line, one module per command group: parses and prints
+    ("__main__",),  # the program: SIGINT handled from its first line, then the cli
 )
 #: Packages whose modules are one room each.
-PACKAGES = ("io", "estimators", "simulate", "models", "report")
+PACKAGES = ("io", "estimators", "simulate", "models", "report", "cli")
 
 
 def _module(path: Path) -> str:

@@ -23,7 +23,7 @@ FORMATS = [fmt.extensions[0] for fmt in formats()]
 @pytest.fixture(autouse=True)
 def _registered() -> None:
     # What the lead's cli.py does with one line; idempotent.
-    main.add_lazy_command("convert", "smarttire.io.cli:convert")
+    main.add_lazy_command("convert", "smarttire.cli.io:convert")
 
 
 def _convert(*args: object) -> Result:

@@ -1,4 +1,8 @@
-"""``smarttire simulate``: campaigns, drives and worlds from the command line (thin layer)."""
+"""``smarttire simulate``: campaigns, drives and worlds from the command line (thin layer).
+
+Registered in :mod:`smarttire.cli` as a lazy command: ``smarttire info`` does
+not import the simulator.
+"""
 
 from __future__ import annotations
 
@@ -7,10 +11,31 @@ from typing import Any
 
 import click
 
+from smarttire.cli.common import FORCE_HELP, check_folder_output, check_outputs
+from smarttire.errors import DataError
 from smarttire.simulate.campaign import DESIGNS, FORMATS, write_campaign
 from smarttire.simulate.scenarios import SCENARIOS, simulate_drive
 
 __all__ = ["simulate"]
+
+
+def _cambers(ctx: click.Context, param: click.Parameter, value: str | None) -> tuple[float, ...]:
+    """``-2,2`` -> (-2.0, 2.0): cambers [deg] of conditions added to a rig campaign."""
+    if not value:
+        return ()
+    try:
+        out = tuple(float(v) for v in value.split(",") if v.strip())
+    except ValueError:
+        raise click.BadParameter(f"{value!r}: expected degrees separated by commas, "
+                                 "e.g. -2,2") from None
+    if any(not -10.0 <= c <= 10.0 for c in out):
+        raise click.BadParameter("cambers must lie within -10..10 deg")
+    return out
+
+
+CAMBER_HELP = ("Add conditions at these cambers [deg], comma-separated (e.g. -2,2), at "
+               "the middle load, 220 kPa, 8 mm and zero slip, as a flat-track rig tilts "
+               "the wheel: calibration then measures camber's share of the slip angle.")
 
 
 def _positive(ctx: click.Context, param: click.Parameter, value: float | None) -> float | None:
@@ -25,7 +50,7 @@ def simulate() -> None:
 
 
 @simulate.command()
-@click.argument("outdir", type=click.Path(file_okay=False, path_type=Path))
+@click.argument("outdir", type=click.Path(path_type=Path))
 @click.option("--seed", type=int, default=0, show_default=True, help="Seed of every draw.")
 @click.option("--format", "fmt", type=click.Choice(list(FORMATS)), default="parquet",
               show_default=True, help="File format of the recordings.")
@@ -33,9 +58,14 @@ def simulate() -> None:
               show_default=True, help="Design of experiments.")
 @click.option("--sample-rate", type=float, default=10000.0, show_default=True,
               callback=_positive, help="Samples per second [Hz].")
-def campaign(outdir: Path, seed: int, fmt: str, design: str, sample_rate: float) -> None:
+@click.option("--camber", "cambers", default=None, metavar="DEG,DEG", callback=_cambers,
+              help=CAMBER_HELP)
+def campaign(outdir: Path, seed: int, fmt: str, design: str, sample_rate: float,
+             cambers: tuple[float, ...]) -> None:
     """Write a campaign of steady conditions to OUTDIR (and OUTDIR/campaign.csv)."""
-    paths = write_campaign(outdir, seed=seed, fmt=fmt, design=design, sample_rate=sample_rate)
+    check_folder_output(outdir, "the campaign")
+    paths = write_campaign(outdir, seed=seed, fmt=fmt, design=design, sample_rate=sample_rate,
+                           cambers=cambers)
     click.echo(f"wrote {len(paths)} recordings and campaign.csv to {outdir}")
 
 
@@ -62,10 +92,15 @@ def _scenario_file(path: Path | None) -> dict[str, Any]:
         return {}
     import tomllib
 
+    hint = "(give a TOML file of the options of `smarttire simulate drive`: load = 4500, say)"
+    if path.is_dir():
+        raise DataError(f"is a folder, not a scenario file {hint}", str(path))
+    if not path.exists():
+        raise DataError(f"no such file {hint}", str(path))
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (OSError, tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise click.BadParameter(f"{path}: {exc}", param_hint="'--scenario-file'") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise DataError(f"not a TOML scenario file: {exc} {hint}", str(path)) from None
     out = {str(k).replace("-", "_"): v for k, v in data.items()}
     known = {*DRIVE_INPUTS, "scenario", "seed", "duration", "sample_rate", "shoulders"}
     unknown = sorted(set(out) - known)
@@ -84,7 +119,7 @@ def _drive_options(fn: Any) -> Any:
 
 
 @simulate.command()
-@click.argument("outfile", type=click.Path(dir_okay=False, path_type=Path))
+@click.argument("outfile", type=click.Path(path_type=Path))
 @click.option("--scenario", type=click.Choice(list(SCENARIOS)), default=None,
               help="Named drive (default mixed).")
 @click.option("--seed", type=int, default=None, help="Seed of every draw (default 0).")
@@ -94,12 +129,13 @@ def _drive_options(fn: Any) -> Any:
               help="Samples per second [Hz] (default 10000).")
 @click.option("--shoulders", is_flag=True, default=None,
               help="Add radial sensors on both shoulders.")
-@click.option("--scenario-file", type=click.Path(dir_okay=False, path_type=Path),
+@click.option("--scenario-file", type=click.Path(path_type=Path), metavar="FILE",
               default=None, help="A TOML file of these inputs (the options override it).")
 @_drive_options
+@click.option("--force", is_flag=True, help=FORCE_HELP)
 def drive(outfile: Path, scenario: str | None, seed: int | None, duration: float | None,
           sample_rate: float | None, shoulders: bool | None, scenario_file: Path | None,
-          **inputs: Any) -> None:
+          force: bool, **inputs: Any) -> None:
     """Write one simulated drive to OUTFILE (.parquet, .csv, .mf4, .tdms or .mat).
 
     Every input of the Python API is an option or a key of a TOML scenario
@@ -107,6 +143,19 @@ def drive(outfile: Path, scenario: str | None, seed: int | None, duration: float
     roughness, temperature, camber, tyre size, the sensor part's noise, range
     and static errors, shoulder sensors.
     """
+    from smarttire.io._files import replacing_foreign_files
+
+    if outfile.is_dir():
+        raise DataError("is a folder, not a file to write (give a file name ending in "
+                        f"{', '.join('.' + f for f in FORMATS)})", str(outfile))
+    check_outputs(outfile, [("the scenario file", scenario_file)], "recording", force)
+    with replacing_foreign_files(force):
+        _drive(outfile, scenario, seed, duration, sample_rate, shoulders, scenario_file, inputs)
+
+
+def _drive(outfile: Path, scenario: str | None, seed: int | None, duration: float | None,
+           sample_rate: float | None, shoulders: bool | None, scenario_file: Path | None,
+           inputs: dict[str, Any]) -> None:
     from smarttire import io
     from smarttire.simulate.sensor import SensorParameters
     from smarttire.simulate.shoulders import ShoulderSensors
@@ -160,14 +209,16 @@ def drive(outfile: Path, scenario: str | None, seed: int | None, duration: float
 
 
 @simulate.command()
-@click.argument("outdir", type=click.Path(file_okay=False, path_type=Path))
+@click.argument("outdir", type=click.Path(path_type=Path))
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
               help="Seed of the world (tyre, sensor part, road, vehicle, rig) and its drives.")
 @click.option("--quick", is_flag=True,
               help="A small campaign design and short drives (a world in seconds).")
 @click.option("--format", "fmt", type=click.Choice(list(FORMATS)), default="parquet",
               show_default=True, help="File format of the recordings.")
-def world(outdir: Path, seed: int, quick: bool, fmt: str) -> None:
+@click.option("--rig-camber", "cambers", default=None, metavar="DEG,DEG", callback=_cambers,
+              help=CAMBER_HELP)
+def world(outdir: Path, seed: int, quick: bool, fmt: str, cambers: tuple[float, ...]) -> None:
     """Write a randomized world to OUTDIR: world.json, its rig campaign in
     OUTDIR/campaign/ and every scenario's drive in OUTDIR/drives/.
 
@@ -175,9 +226,10 @@ def world(outdir: Path, seed: int, quick: bool, fmt: str) -> None:
     """
     from smarttire.simulate.world import write_world
 
-    write_world(outdir, seed, quick=quick, fmt=fmt, echo=click.echo)
+    check_folder_output(outdir, "the world")
+    write_world(outdir, seed, quick=quick, fmt=fmt, echo=click.echo, rig_cambers=cambers)
 
 
-from smarttire.simulate.vehicle_cli import vehicle as _vehicle  # noqa: E402
+from smarttire.cli.simulate_vehicle import vehicle as _vehicle  # noqa: E402
 
 simulate.add_command(_vehicle)
