@@ -147,3 +147,26 @@ def test_each_bad_input_is_one_line_naming_the_file_with_what_to_do(style_files,
     assert line.startswith(f"smarttire: error: {named.format(**values)}: "), line
     assert words in line, line
     assert line.endswith(")") and " (" in line, line  # what to do, in parentheses
+
+
+@pytest.mark.parametrize("command", ["info", "convert"])
+def test_a_truncated_mdf_file_is_one_line_in_a_real_process(tmp_path, command) -> None:
+    """asammdf's half-built object of a failed open prints "Exception ignored in"
+    when collected, after the command's message: only a real process shows it."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from smarttire.io import write
+    from smarttire.simulate import simulate_drive
+
+    path = write(simulate_drive("straight", seed=2, duration=0.5, sample_rate=2000.0),
+                 tmp_path / "drive.mf4")
+    path.write_bytes(path.read_bytes()[:40000])
+    smarttire = Path(sys.executable).with_name("smarttire")
+    args = [str(smarttire), command, str(path)] + (
+        [str(tmp_path / "out.parquet")] if command == "convert" else [])
+    done = subprocess.run(args, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 1
+    assert done.stderr.count("\n") == 1, done.stderr
+    assert "drive.mf4: not a readable MDF file" in done.stderr

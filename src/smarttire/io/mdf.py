@@ -96,6 +96,24 @@ def _disarm(exc: BaseException) -> None:
         tb = tb.tb_next
 
 
+def open_mdf(path: Path) -> Any:
+    """``asammdf.MDF(path)`` with its log silenced and a failed open disarmed.
+
+    Raises
+    ------
+    DataError
+        If asammdf cannot read the file (naming it, asammdf's reason in brackets).
+    """
+    asammdf = _asammdf()
+    try:
+        with _quiet():
+            return asammdf.MDF(str(path))
+    except Exception as exc:  # asammdf raises many kinds on a corrupt file
+        _disarm(exc)
+        raise DataError(f"not a readable MDF file (truncated or corrupt?): "
+                        f"{' '.join(str(exc).split())[:200]}", str(path)) from None
+
+
 def _header_text(mdf: Any) -> str:
     header = mdf.header
     text = getattr(header, "description", None)

@@ -25,7 +25,7 @@ from smarttire.errors import DataError
 from smarttire.io._files import atomic_paths, foreign_files_allowed
 from smarttire.io.csv import TABLE_SIDECAR_FORMAT, check_csv_recording, sidecar_path
 from smarttire.io.formats import named
-from smarttire.io.mdf import MDF_VERSION, _asammdf, _quiet
+from smarttire.io.mdf import MDF_VERSION, _asammdf, _quiet, open_mdf
 
 __all__ = [
     "ATTACH_PREFIX",
@@ -244,13 +244,7 @@ def attach_table(table: pd.DataFrame, source: str | os.PathLike[str],
     """
     check_attach(source, path)
     source, path = Path(source), Path(path)
-    asammdf = _asammdf()
-    try:
-        with _quiet():
-            mdf = asammdf.MDF(str(source))
-    except Exception as exc:  # asammdf's own error: not a readable MDF file
-        raise DataError(f"cannot be read as MDF ({' '.join(str(exc).split())[:200]})",
-                        str(source)) from None
+    mdf = open_mdf(source)
     try:
         with _quiet():
             mdf.append(_table_signals(table, ATTACH_PREFIX), acq_name="smarttire estimates",
@@ -573,9 +567,7 @@ def _float_columns(table: pd.DataFrame) -> pd.DataFrame:
 
 def _read_mdf_table(path: Path) -> pd.DataFrame:
     """A table written by :func:`write_table` as MDF 4."""
-    asammdf = _asammdf()
-    with _quiet():
-        mdf = asammdf.MDF(str(path))
+    mdf = open_mdf(path)
     try:
         columns: dict[str, object] = {}
         names = [ch.name for group in mdf.groups for ch in group.channels]
