@@ -320,20 +320,34 @@ class MultipleModelTracker(TrackerBase):
         hist.append([z, r])
 
     def _mix_predict(self, dt: float) -> None:
+        """The IMM's mixing and prediction, in O(m) per model instead of O(m²).
+
+        With the Markov matrix ``stay`` on the diagonal and ``move`` elsewhere,
+        model j's mixing weights are ``a·μ_i`` (i ≠ j) and ``b·μ_j``, with
+        ``c_j = (move·Σμ + (stay − move)·μ_j)/Σμ``, ``a = move/(Σμ·c_j)`` and
+        ``b = stay/(Σμ·c_j)``; so the mixed mean and variance need only the
+        sums ``Σ μ_i·x_i`` and ``Σ μ_i·(p_i + x_i²)`` (taken about the mixture's
+        mean, so nothing large cancels).
+        """
         m, mu, x, p = self._m, self._mu, self._x, self._p
         switch = 1.0 - math.exp(-self._switch * dt) if m > 1 else 0.0
-        stay, move = 1.0 - switch, switch / (m - 1)
+        stay, move = 1.0 - switch, switch / (m - 1) if m > 1 else 0.0
         total = sum(mu)
+        centre = sum(mi * xi for mi, xi in zip(mu, x, strict=True)) / total
+        d = [xi - centre for xi in x]
+        s1 = sum(mi * di for mi, di in zip(mu, d, strict=True))
+        s2 = sum(mi * (pi + di * di) for mi, pi, di in zip(mu, p, d, strict=True))
         new_mu, new_x, new_p = [], [], []
+        q = self._q
         for j in range(m):
-            c = sum(mu[i] * (stay if i == j else move) for i in range(m)) / total
-            c = max(c, _TINY)
-            w = [mu[i] * (stay if i == j else move) / total / c for i in range(m)]
-            xj = sum(w[i] * x[i] for i in range(m))
-            pj = sum(w[i] * (p[i] + (x[i] - xj) ** 2) for i in range(m))
+            c = max((move * total + (stay - move) * mu[j]) / total, _TINY)
+            a, b = move / (total * c), stay / (total * c)
+            own = (b - a) * mu[j]
+            dj = a * s1 + own * d[j]
+            pj = a * s2 + own * (p[j] + d[j] * d[j]) - dj * dj
             new_mu.append(c)
-            new_x.append(xj)
-            new_p.append(pj + self._q[j] * dt)
+            new_x.append(centre + dj)
+            new_p.append(max(pj, 0.0) + q[j] * dt)
         self._mu, self._x, self._p = new_mu, new_x, new_p
 
     def _start(self, value: float, variance: float) -> None:
