@@ -111,6 +111,18 @@ def read(
         error names the file.
     FileNotFoundError
         If the file does not exist (other ``OSError`` if it cannot be read).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from smarttire.simulate import simulate_condition
+    >>> folder = tempfile.TemporaryDirectory()
+    >>> path = write(simulate_condition(5000.0, 220.0, n_revolutions=2, sample_rate=2000.0),
+    ...              Path(folder.name) / "run.parquet")
+    >>> rec = read(path, columns=["acc_lateral"])
+    >>> rec.channel_names, rec.sample_rate
+    (['time', 'acc_radial', 'acc_tangential', 'acc_lateral'], 2000.0)
+    >>> folder.cleanup()
     """
     path = Path(path)
     fmt = readable_format(path)
@@ -156,6 +168,19 @@ def write(recording: Recording, path: str | os.PathLike[str], *, force: bool = F
         If the extension is unknown, the recording cannot be written in that
         format, or a CSV's ``NAME.json`` is not a recording's sidecar; the
         error names the file.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from smarttire.simulate import simulate_condition
+    >>> rec = simulate_condition(5000.0, 220.0, n_revolutions=2, sample_rate=2000.0)
+    >>> folder = tempfile.TemporaryDirectory()
+    >>> path = write(rec, Path(folder.name) / "run.csv")
+    >>> sorted(p.name for p in Path(folder.name).iterdir())   # the CSV and its sidecar
+    ['run.csv', 'run.json']
+    >>> read(path).equals(rec)
+    True
+    >>> folder.cleanup()
     """
     path = Path(path)
     fmt = format_for(path)
