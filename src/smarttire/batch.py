@@ -329,6 +329,22 @@ def run_batch(
     Returns
     -------
     BatchResult
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from smarttire import sample_data, write
+    >>> folder = tempfile.TemporaryDirectory()
+    >>> fleet = Path(folder.name)
+    >>> _ = write(sample_data.drive(), fleet / "car1_fl.parquet")
+    >>> _ = write(sample_data.drive("load-steps", 4.0), fleet / "car1_fr.parquet")
+    >>> _ = sample_data.model().save(fleet / "model.json")
+    >>> done = run_batch([fleet], fleet / "model.json", fleet / "out", workers=1)
+    >>> done.index["status"].tolist(), done.failed
+    (['ok', 'ok'], [])
+    >>> sorted(p.name for p in (fleet / "out").iterdir())
+    ['batch-journal.jsonl', 'batch.csv', 'revolutions.parquet', 'tables']
+    >>> folder.cleanup()
     """
     from smarttire.estimators.model import CalibratedModel
 

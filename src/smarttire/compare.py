@@ -237,6 +237,16 @@ def compare(
     Returns
     -------
     Comparison
+
+    Examples
+    --------
+    Every method of a model calibrated already, on one drive it never saw:
+
+    >>> from smarttire import sample_data
+    >>> result = compare(sample_data.model(), {"straight": sample_data.drive()}, repeat=1)
+    >>> row = result.summary.set_index("method").loc["deflection_rls"]   # the paper's
+    >>> row["quantity"], row["unit"], bool(row["error_mean"] < 5.0)
+    ('load', '%', True)
     """
     if isinstance(campaign, CalibratedModel):
         model = campaign

@@ -155,6 +155,24 @@ def estimate_vehicle(
     ------
     DataError
         If a wheel is missing, lacks a column, or the tables do not overlap.
+
+    Examples
+    --------
+    Four wheels of a 1600 kg car (CG 1.2 m behind the front axle, 0.55 m
+    high) braking at 4 m/s² and accelerating at 2 m/s², as tables:
+
+    >>> import pandas as pd
+    >>> t = np.arange(0.0, 30.0, 0.1)
+    >>> ax = np.where((t > 10) & (t < 14), -4.0, 0.0) + np.where((t > 18) & (t < 22), 2.0, 0.0)
+    >>> m, L, a, h = 1600.0, 2.7, 1.2, 0.55
+    >>> front = m * 9.81 * (L - a) / L / 2 - m * ax * h / L / 2
+    >>> rear = m * 9.81 * a / L / 2 + m * ax * h / L / 2
+    >>> speed = 25.0 + np.cumsum(ax) * 0.1
+    >>> tables = {w: pd.DataFrame({"time": t, "load": f, "speed": speed})
+    ...           for w, f in (("FL", front), ("FR", front), ("RL", rear), ("RR", rear))}
+    >>> est = estimate_vehicle(tables, VehicleGeometry(wheelbase=L, track=1.6))
+    >>> round(est.mass), round(est.x_cg, 2), round(est.h_cg, 2)
+    (1601, 1.2, 0.55)
     """
     missing = [w for w in WHEELS if w not in tables]
     if missing:
