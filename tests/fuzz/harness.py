@@ -6,11 +6,13 @@ click's :class:`~click.testing.CliRunner`, and classifies the outcome:
 
 - ``ok`` (exit 0), ``refused`` (exit 1 or 2 with a message): both fine;
 - ``traceback``: an exception escaped the command (anything but its exit);
-- ``hang``: under ``make fuzz`` (``FUZZ_CASES`` set), the case ran over
-  :data:`HANG_SECONDS` (stopped by an alarm). In ``make test`` the few cases
-  are not timed: a busy machine is no hang. The alarm is then only a guard,
-  at :data:`GUARD_SECONDS`, so that a case that never ends fails the suite
-  instead of stalling it;
+- ``hang``: under ``make fuzz`` (``FUZZ_CASES`` set: the counted run, a
+  measurement), the case ran over :data:`HANG_SECONDS` (stopped by an alarm,
+  and checked against the clock afterwards in case the alarm was swallowed).
+  In ``make test`` the few cases are not timed at all and the clock is never
+  read: a busy machine is no hang. Only an alarm at :data:`GUARD_SECONDS`
+  stays armed, so that a case that never ends fails the suite instead of
+  stalling it;
 - ``rss``: the process's peak resident memory passed :data:`RSS_LIMIT` during it.
 
 The counts are kept in :data:`COUNTS` for the session's report.
@@ -40,9 +42,14 @@ HANG_SECONDS = 10
 GUARD_SECONDS = 600
 
 
+def _timed() -> bool:
+    """Whether this is the counted fuzz run (``make fuzz``), where hangs are measured."""
+    return bool(os.environ.get("FUZZ_CASES"))
+
+
 def _limit() -> int:
     """The alarm of one case [s]: the hang limit under ``make fuzz``, else the guard."""
-    return HANG_SECONDS if os.environ.get("FUZZ_CASES") else GUARD_SECONDS
+    return HANG_SECONDS if _timed() else GUARD_SECONDS
 #: Peak resident memory [bytes] above which a case is counted.
 RSS_LIMIT = 1 << 30
 #: Outcome → number of cases, for the whole session.
@@ -78,7 +85,8 @@ def run_case(entry: str, args: list[str], stdin: bytes | str | None = None,
              what: str = "") -> str:
     """Run ``smarttire ARGS`` once and count its outcome (see the module docstring)."""
     limit = _limit()
-    start = time.perf_counter()
+    timed = _timed()
+    start = time.perf_counter() if timed else 0.0
     before = _peak_rss()
     try:
         with _alarm(limit):
@@ -99,7 +107,7 @@ def run_case(entry: str, args: list[str], stdin: bytes | str | None = None,
             outcome, message = "traceback", result.output[-300:]
     if outcome in ("ok", "refused") and _peak_rss() > RSS_LIMIT >= before:
         outcome, message = "rss", f"peak RSS {_peak_rss() / 2**20:.0f} MB"
-    if outcome in ("ok", "refused") and time.perf_counter() - start > limit:
+    if timed and outcome in ("ok", "refused") and time.perf_counter() - start > limit:
         outcome, message = "hang", f"{time.perf_counter() - start:.1f} s"
     COUNTS[outcome] += 1
     COUNTS["cases"] += 1
