@@ -538,23 +538,22 @@ def refine(
         g = phi[ig:ig + 4]
         rows_h: list[float] = []
         rows_J: list[np.ndarray] = []
-        for k in range(4):
+
+        def slope(k: int, c: float, transfer: int, direct: int) -> None:
+            """Wheel k's modelled slope c·T/g_k + d, and its Jacobian row."""
             j = np.zeros(n_par)
-            j[iA] = c_long[k] / g[k]
-            j[ig + k] = -c_long[k] * phi[iA] / g[k] ** 2
-            j[ikx] = 1.0
-            rows_h.append(c_long[k] * phi[iA] / g[k] + phi[ikx])
+            j[transfer] = c / g[k]
+            j[ig + k] = -c * phi[transfer] / g[k] ** 2
+            j[direct] = 1.0
+            rows_h.append(c * phi[transfer] / g[k] + phi[direct])
             rows_J.append(j)
+
+        for k in range(4):
+            slope(k, c_long[k], iA, ikx)
         blocks = [np.array([[cv[1, 1]]]) for cv in coef_cov]
         if lateral:
             for k in range(4):
-                ib = iBf if k < 2 else iBr
-                j = np.zeros(n_par)
-                j[ib] = d_lat[k] / g[k]
-                j[ig + k] = -d_lat[k] * phi[ib] / g[k] ** 2
-                j[iky] = 1.0
-                rows_h.append(d_lat[k] * phi[ib] / g[k] + phi[iky])
-                rows_J.append(j)
+                slope(k, d_lat[k], iBf if k < 2 else iBr, iky)
             blocks = [cv[1:3, 1:3] for cv in coef_cov]
         # the weight: Σ (g_i·α_i + o_i) − m·g, measured 0
         j = np.zeros(n_par)
@@ -566,12 +565,8 @@ def refine(
         n_s = len(rows_h) - 1
         R = np.zeros((n_s + 1, n_s + 1))
         # slopes, ordered β(4) then γ(4): each wheel's 1×1 or 2×2 block
-        order = list(range(4)) if not lateral else [0, 1, 2, 3, 4, 5, 6, 7]
         for k in range(4):
-            if lateral:
-                idx = [order[k], order[4 + k]]
-            else:
-                idx = [order[k]]
+            idx = [k, 4 + k] if lateral else [k]
             R[np.ix_(idx, idx)] = blocks[k]
         R[n_s, n_s] = float(np.sum(g**2 * alpha_var)) + 1e-6
         return np.array(rows_h), np.vstack(rows_J), R
