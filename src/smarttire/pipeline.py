@@ -54,6 +54,7 @@ from smarttire.features import (
     WindowSettings,
     front_end,
 )
+from smarttire.io import read
 from smarttire.io.chunked import iter_blocks
 from smarttire.recording import CHANNEL_UNITS, Recording, notices
 from smarttire.streaming import StreamingEstimator
@@ -157,8 +158,6 @@ def campaign_notes(inputs: Sequence[str | os.PathLike[str]]) -> list[tuple[Path,
     ``smarttire simulate campaign`` writes none); each is named, so a model
     is never calibrated on part of a campaign without a word.
     """
-    import pandas as pd
-
     out: list[tuple[Path, str]] = []
     for item in inputs:
         folder = Path(item)
@@ -228,8 +227,6 @@ def campaign_data(
     Files are read through the channel map ``channels`` when given
     (:func:`smarttire.io.read`).
     """
-    from smarttire.io import read
-
     items: list[Recording | Path] = []
     for item in campaign:
         if isinstance(item, Recording):
@@ -629,6 +626,9 @@ def estimate_channels(model: CalibratedModel, method: str | None = None) -> tupl
     return tuple(dict.fromkeys([*ESTIMATE_INPUT_CHANNELS, *inputs]))
 
 
+#: The error of a recording without a pressure, which every load method needs.
+NO_PRESSURE = ("no 'pressure' (neither a column nor a metadata constant): the load "
+               "models need the inflation pressure [kPa]")
 #: The warning of a recording without a revolution.
 NO_REVOLUTION = ("no complete revolution found (a recording needs at least three contact "
                  "patches, about two revolutions)")
@@ -772,10 +772,7 @@ def estimate(
     True
     """
     if not recording.has("pressure"):
-        raise MissingInputError(
-            "no 'pressure' (neither a column nor a metadata constant): the load "
-            "models need the inflation pressure [kPa]"
-        )
+        raise MissingInputError(NO_PRESSURE)
     override = _check_method(model, method)
     runner = ModelRunner(model, override)
     data = front_end(recording, model.features, model.window, model.rolling_circumference,
@@ -958,11 +955,7 @@ def estimate_chunked_result(
         blocks.close()  # a channel the stream does not carry: the whole recording
         return _estimate_whole(path, model, channels, method, needed, sink)
     if not first.has("pressure"):
-        raise MissingInputError(
-            "no 'pressure' (neither a column nor a metadata constant): the load "
-            "models need the inflation pressure [kPa]",
-            str(path),
-        )
+        raise MissingInputError(NO_PRESSURE, str(path))
     lateral = first.acc_lateral is not None
     has_camber = first.has("camber")
     told = notices(first.history)  # what the reader assumed (an inferred rate, say)
@@ -1006,8 +999,6 @@ def _estimate_whole(path: str | os.PathLike[str], model: CalibratedModel, channe
     """:func:`estimate_chunked_result` for a model whose methods read a channel the
     stream does not carry (a second sensor's, outside the contract): the recording
     read whole and :func:`estimate` run on it."""
-    from smarttire.io import read
-
     try:
         recording = read(path, channels, columns=needed)
         result = estimate(recording, model, method)
