@@ -123,12 +123,6 @@ def method_axes(method: Estimator) -> set[str]:
     return {INPUT_AXES[name] for name in method.required_inputs() if name in INPUT_AXES}
 
 
-def _spiked(flags: list[str]) -> np.ndarray:
-    prefix = FLAG_SPIKE + "_"
-    return np.array([bool(f) and any(item.startswith(prefix) for item in f.split(","))
-                     for f in flags], dtype=bool)
-
-
 def _out_of_range(values: np.ndarray, rng: Any, margin: float) -> np.ndarray:
     if not rng:
         return np.zeros(values.size, dtype=bool)
