@@ -46,6 +46,16 @@ from smarttire.revolutions import (
     level_horizon,
     segment_revolutions,
 )
+from smarttire.timebase import (
+    INFERRED_RATE_DIGITS,
+    JITTER_TOLERANCE,
+    ON_GRID,
+    REGULARISED,
+    SAMPLE_RATE_INFERRED,
+    rate_from_steps,
+    rate_mismatch,
+    stamps_rate,
+)
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -958,8 +968,6 @@ class StampGrid:
     """
 
     def __init__(self, sample_rate: float) -> None:
-        from smarttire.timebase import JITTER_TOLERANCE, ON_GRID
-
         if not (math.isfinite(sample_rate) and sample_rate > 0):
             raise ValueError(f"sample_rate must be positive, not {sample_rate!r}")
         self.sample_rate = float(sample_rate)
@@ -1166,8 +1174,6 @@ class FrameReader:
             Fewer than two frames, or no rate from time stamps that do not
             increase (naming :attr:`source`).
         """
-        from smarttire.timebase import SAMPLE_RATE_INFERRED
-
         self._started = True
         self._read_head()
         if len(self.head) < 2:
@@ -1205,8 +1211,6 @@ class FrameReader:
             yield from head
             yield from self._frames
             return
-        from smarttire.timebase import REGULARISED
-
         told = False
         for frames in (head, self._frames):
             for values in frames:
@@ -1241,16 +1245,12 @@ class FrameReader:
     def _head_mismatch(self) -> str | None:
         """One line when the first frames' stamps disagree with the declared rate
         (:func:`smarttire.timebase.rate_mismatch`: jitter cancels in its spans)."""
-        from smarttire.timebase import rate_mismatch
-
         return rate_mismatch(np.asarray(self._stamps), self.sample_rate)
 
     def _rate_from_steps(self) -> float:
         """The rate [Hz] of the first frames' steps (:func:`smarttire.timebase.rate_from_steps`),
         refined on their stamps' spans (:func:`smarttire.timebase.stamps_rate`) as the
         batch readers infer a rate."""
-        from smarttire.timebase import INFERRED_RATE_DIGITS, rate_from_steps, stamps_rate
-
         rate = rate_from_steps(np.asarray(self.steps)) if self.steps else math.nan
         if not (math.isfinite(rate) and rate > 0):
             raise DataError(
