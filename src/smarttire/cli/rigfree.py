@@ -14,16 +14,12 @@ from typing import TYPE_CHECKING
 
 import click
 
+from smarttire.cli.common import check_outputs
+
 if TYPE_CHECKING:
     from smarttire.estimators.model import CalibratedModel
 
 __all__ = ["calibrate_in_service", "calibrate_prior"]
-
-
-def _check_model_output(output: Path, force: bool) -> None:
-    from smarttire.io import csv as csv_format
-
-    csv_format.check_not_a_sidecar(output, force)
 
 
 def calibrate_prior(campaign: tuple[Path, ...], output: Path, designation: str | None,
@@ -40,7 +36,7 @@ def calibrate_prior(campaign: tuple[Path, ...], output: Path, designation: str |
         raise click.UsageError("--prior SIZE and --pressure P go together")
     d = parse_designation(designation)
     p = parse_pressure(pressure)
-    _check_model_output(output, force)
+    check_outputs(output, [], "model", force)
     model = prior_model(d, p)
     model.save(output)
     for line in prior_summary(model):
@@ -81,7 +77,7 @@ def _starting_models(model: Path | None, designation: str | None, pressure: str 
 
     out = {}
     for w, path in recordings.items():
-        rec = read(path)
+        rec = read(path, columns=["pressure"])  # the drive itself is read by the refinement
         if not rec.has("pressure"):
             raise DataError("no pressure channel or constant: give --pressure", str(path))
         p = np.asarray(rec["pressure"], dtype=float) if "pressure" in rec.channels else \
@@ -129,18 +125,21 @@ def calibrate_in_service(fl: Path, fr: Path, rl: Path, rr: Path, outdir: Path,
     recordings = dict(zip(WHEELS, (fl, fr, rl, rr), strict=True))
     known = parse_mass(mass) if mass is not None else None
     models = _starting_models(model, designation, pressure, recordings)
-    if model is not None and model.is_dir() and model.resolve() == outdir.resolve():
-        raise DataError("the output folder is the starting models' folder: the refined "
-                        "models would replace them; choose another", str(outdir))
+    inputs: list[tuple[str, Path | None]] = [
+        (f"the {w} recording", p) for w, p in recordings.items()]
+    if model is not None:
+        inputs += ([(f"the {w} starting model", model / f"{w}.json") for w in WHEELS]
+                   if model.is_dir() else [("the starting model", model)])
+    paths = [outdir / f"{w}.json" for w in WHEELS]
+    for path in paths:  # before any work: never over an input
+        check_outputs(path, inputs, "model", False)
     result, refined = run(recordings, models, known, wheelbase)
     try:
         outdir.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise DataError(f"cannot create the folder: {exc.strerror}", str(outdir)) from None
     written = []
-    for w in WHEELS:
-        path = outdir / f"{w}.json"
-        _check_model_output(path, False)
+    for w, path in zip(WHEELS, paths, strict=True):
         refined[w].save(path)
         written.append(path)
     if as_json:
