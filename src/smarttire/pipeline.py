@@ -24,10 +24,9 @@ import os
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
 
 from smarttire.constants import G
 from smarttire.errors import DataError, MissingInputError
@@ -58,6 +57,9 @@ from smarttire.io import read
 from smarttire.io.chunked import iter_blocks
 from smarttire.recording import CHANNEL_UNITS, Recording, notices
 from smarttire.streaming import StreamingEstimator
+
+if TYPE_CHECKING:  # pandas is imported where a DataFrame is made: `estimate FILE` makes none
+    import pandas as pd
 
 __all__ = [
     "ESTIMATE_COLUMNS",
@@ -169,6 +171,8 @@ def campaign_notes(inputs: Sequence[str | os.PathLike[str]]) -> list[tuple[Path,
                                 "it is complete cannot be told (an interrupted `smarttire "
                                 "simulate campaign` leaves none)"))
             continue
+        import pandas as pd
+
         try:
             listed = [str(f) for f in pd.read_csv(manifest, usecols=["file"])["file"]]
         except (ValueError, OSError, pd.errors.ParserError, pd.errors.EmptyDataError):
@@ -662,33 +666,35 @@ class TableSummary:
         default_factory=lambda: {"load": [0.0, 0], "slip_angle": [0.0, 0]})
 
     @classmethod
-    def of(cls, table: pd.DataFrame) -> TableSummary:
+    def of(cls, table: pd.DataFrame | Columns) -> TableSummary:
         """The summary of a whole table."""
         summary = cls()
         summary.add(table)
         return summary
 
-    def add(self, table: pd.DataFrame) -> None:
-        """Count the rows of ``table`` (the next rows of the table, in order)."""
-        if len(table) == 0:
+    def add(self, table: pd.DataFrame | Columns) -> None:
+        """Count the rows of ``table`` (the next rows of the table, in order): a
+        DataFrame or a block of columns (:data:`Columns`)."""
+        n = n_rows(table)
+        if n == 0:
             return
-        flags = table["flags"].astype(str).tolist()
-        self.n_revolutions += len(table)
+        flags = [str(f) for f in table["flags"]]
+        self.n_revolutions += n
         self.n_flagged += sum(1 for f in flags if f)
         flag_counts(flags, self.flag_counts)
-        time = table["time"].to_numpy(dtype=np.float64)
-        if self.n_revolutions == len(table):
+        time = np.asarray(table["time"], dtype=np.float64)
+        if self.n_revolutions == n:
             self.time_first = float(time[0])
         self.time_last = float(time[-1])
         for name in self.ranges:
             if name in table:
-                new = _finite_range(table[name].to_numpy(dtype=np.float64))
+                new = _finite_range(np.asarray(table[name], dtype=np.float64))
                 old = self.ranges[name]
                 if new is not None:
                     self.ranges[name] = new if old is None else (
                         min(old[0], new[0]), max(old[1], new[1]))
         for name, acc in self._sums.items():
-            values = table[name].to_numpy(dtype=np.float64)
+            values = np.asarray(table[name], dtype=np.float64)
             ok = np.isfinite(values)
             acc[0] += float(values[ok].sum())
             acc[1] += int(ok.sum())
@@ -706,23 +712,78 @@ class TableSummary:
         return total / n if n else float("nan")
 
 
-@dataclass
+#: A block of the per-revolution table as columns: each column's name to its
+#: values, one per revolution, in the table's order (numbers as float64 arrays,
+#: ``revolution`` as int64, ``flags`` as a list of str). What
+#: :func:`estimate_chunked_result` hands a ``column_sink``, and what
+#: :class:`smarttire.io.tables.TableWriter` writes without pandas.
+Columns = Mapping[str, Any]
+
+
+def n_rows(table: pd.DataFrame | Columns) -> int:
+    """Rows of a DataFrame or of a block of :data:`Columns`."""
+    if isinstance(table, Mapping):
+        return len(next(iter(table.values()))) if table else 0
+    return len(table)
+
+
+def columns_of(rows: Sequence[Mapping[str, Any]], names: Sequence[str]) -> dict[str, Any]:
+    """The streaming estimator's rows (dicts of plain values) as :data:`Columns`,
+    with the dtypes :class:`pandas.DataFrame` gives the same rows."""
+    out: dict[str, Any] = {}
+    for name in names:
+        values = [row[name] for row in rows]
+        if name == "flags":
+            out[name] = [str(v) for v in values]
+        elif name == "revolution":
+            out[name] = np.array(values, dtype=np.int64)
+        else:
+            out[name] = np.array(values, dtype=np.float64)
+    return out
+
+
 class EstimateResult:
     """What :func:`estimate` gives: the table, what could not be computed, and
     the front end's revolutions it came from (with the labels' means).
 
     When :func:`estimate_chunked_result` wrote the rows to a sink, ``table``
     has the columns and no rows, and ``table_summary`` counts what was written.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame or Columns
+        The per-revolution table. Given as columns, the DataFrame is made (and
+        pandas imported) only when ``table`` is first asked for.
+    warnings : list of str
+    data : RevolutionData
+    table_summary : TableSummary, optional
+        Counted from ``table`` when not given.
     """
 
-    table: pd.DataFrame
-    warnings: list[str] = field(default_factory=list)
-    data: RevolutionData = field(default_factory=RevolutionData)
-    table_summary: TableSummary | None = None
+    def __init__(self, table: pd.DataFrame | Columns, warnings: list[str] | None = None,
+                 data: RevolutionData | None = None,
+                 table_summary: TableSummary | None = None) -> None:
+        self._table = table
+        self.warnings = [] if warnings is None else warnings
+        self.data = RevolutionData() if data is None else data
+        self.table_summary = TableSummary.of(table) if table_summary is None else table_summary
 
-    def __post_init__(self) -> None:
-        if self.table_summary is None:
-            self.table_summary = TableSummary.of(self.table)
+    @property
+    def table(self) -> pd.DataFrame:
+        """The per-revolution table (a DataFrame)."""
+        if isinstance(self._table, Mapping):
+            import pandas as pd
+
+            self._table = pd.DataFrame(dict(self._table))
+        return self._table
+
+    @table.setter
+    def table(self, value: pd.DataFrame) -> None:
+        self._table = value
+
+    def __repr__(self) -> str:
+        return (f"EstimateResult({self.n_revolutions} revolutions, {self.n_flagged} "
+                f"flagged, {len(self.warnings)} warnings)")
 
     @property
     def features(self) -> pd.DataFrame:
@@ -788,6 +849,8 @@ def estimate(
     flag_note = flag_warning(columns["flags"], recording)
     if flag_note is not None:
         warnings.append(flag_note)
+    import pandas as pd  # the in-memory estimate's table is a DataFrame
+
     table = pd.DataFrame(columns)
     if method is not None:
         warnings.append(f"the {model.methods[method].quantity} column is from method {method}")
@@ -903,6 +966,7 @@ def estimate_chunked_result(
     method: str | None = None,
     sink: Callable[[pd.DataFrame], None] | None = None,
     progress: ProgressFactory | None = None,
+    column_sink: Callable[[Columns], None] | None = None,
 ) -> EstimateResult:
     """:func:`estimate_chunked` with the warnings and a summary (an ``EstimateResult``).
 
@@ -924,6 +988,11 @@ def estimate_chunked_result(
         ``progress(iterable, total)`` wrapping the loop over blocks, for a
         format that says how many samples it holds without reading them
         (Parquet, MDF 4).
+    column_sink : callable, optional
+        As ``sink``, with each block's rows as :data:`Columns` instead of a
+        DataFrame (what ``smarttire estimate`` writes with
+        :class:`~smarttire.io.tables.TableWriter`): pandas is then not
+        imported at all. Give one of ``sink`` and ``column_sink``.
 
     Other parameters are :func:`estimate_chunked`'s.
     """
@@ -934,26 +1003,34 @@ def estimate_chunked_result(
     block = int(block_samples or CHUNK_SAMPLES)
     sizes: list[int] = []
     blocks = iter_blocks(path, block, channels, columns=needed, sizes=sizes)
+    if sink is not None and column_sink is not None:
+        raise ValueError("give sink or column_sink, not both")
     columns = [*ESTIMATE_COLUMNS, *EXTRA_COLUMNS]
-    kept: list[pd.DataFrame] = []
+    kept: list[Columns] = []
     summary = TableSummary()
+
+    def give(part: Columns) -> None:
+        if column_sink is not None:
+            column_sink(part)
+        elif sink is not None:
+            sink(_frame(part))
 
     def take(rows: list[dict[str, object]]) -> None:
         if not rows:
             return
-        part = pd.DataFrame(rows, columns=columns)
+        part = columns_of(rows, columns)
         summary.add(part)
-        if sink is None:
+        if sink is None and column_sink is None:
             kept.append(part)
         else:
-            sink(part)
+            give(part)
 
     first = next(blocks, None)  # opens the file: its size is known from here on
     if first is None:  # pragma: no cover - iter_blocks yields at least one block or raises
         raise MissingInputError("the file holds no samples", str(path))
     if any(name not in CHANNEL_UNITS for name in first.channel_names):
         blocks.close()  # a channel the stream does not carry: the whole recording
-        return _estimate_whole(path, model, channels, method, needed, sink)
+        return _estimate_whole(path, model, channels, method, needed, sink, column_sink)
     if not first.has("pressure"):
         raise MissingInputError(NO_PRESSURE, str(path))
     lateral = first.acc_lateral is not None
@@ -970,8 +1047,8 @@ def estimate_chunked_result(
         peak = max(peak, _acc_peak(rec))
         take(stream.push(rec))
     take(stream.flush())
-    if sink is not None and summary.n_revolutions == 0:
-        sink(pd.DataFrame(columns=columns))  # no revolution: the table's columns all the same
+    if summary.n_revolutions == 0:
+        give(_empty_columns(columns))  # no revolution: the table's columns all the same
     runner: ModelRunner = stream._estimator  # the stream's runner: its counts and trackers
     warnings = told + runner.warnings(lateral) + stream.input_warnings()
     if summary.n_revolutions == 0:
@@ -985,17 +1062,35 @@ def estimate_chunked_result(
     if method is not None:
         warnings.append(f"the {model.methods[method].quantity} column is from method {method}")
     warnings += _outlier_warning(runner)
-    if kept:
-        table = pd.concat(kept, ignore_index=True) if len(kept) > 1 else kept[0]
-    else:
-        table = pd.DataFrame({c: pd.Series(dtype=object if c == "flags" else np.float64)
-                              for c in columns})
+    table = _joined(kept) if kept else _empty_columns(columns)
     return EstimateResult(table, warnings, table_summary=summary)
+
+
+def _empty_columns(names: Sequence[str]) -> dict[str, Any]:
+    """:data:`Columns` of no revolution (numbers float64, ``flags`` str)."""
+    return {name: [] if name == "flags" else np.empty(0) for name in names}
+
+
+def _joined(parts: Sequence[Columns]) -> Columns:
+    """Blocks of :data:`Columns`, one after the other."""
+    if len(parts) == 1:
+        return parts[0]
+    return {name: ([v for part in parts for v in part[name]] if name == "flags"
+                   else np.concatenate([part[name] for part in parts]))
+            for name in parts[0]}
+
+
+def _frame(columns: Columns) -> pd.DataFrame:
+    """:data:`Columns` as a DataFrame."""
+    import pandas as pd
+
+    return pd.DataFrame(dict(columns))
 
 
 def _estimate_whole(path: str | os.PathLike[str], model: CalibratedModel, channels: Any,
                     method: str | None, needed: Sequence[str],
-                    sink: Callable[[pd.DataFrame], None] | None) -> EstimateResult:
+                    sink: Callable[[pd.DataFrame], None] | None,
+                    column_sink: Callable[[Columns], None] | None = None) -> EstimateResult:
     """:func:`estimate_chunked_result` for a model whose methods read a channel the
     stream does not carry (a second sensor's, outside the contract): the recording
     read whole and :func:`estimate` run on it."""
@@ -1004,10 +1099,15 @@ def _estimate_whole(path: str | os.PathLike[str], model: CalibratedModel, channe
         result = estimate(recording, model, method)
     except DataError as exc:
         raise exc.with_source(str(path)) from None
-    if sink is not None:
-        sink(result.table)
-        result = EstimateResult(result.table.iloc[:0], result.warnings, result.data,
-                                TableSummary.of(result.table))
+    if sink is not None or column_sink is not None:
+        table = result.table
+        if column_sink is not None:
+            column_sink({str(name): table[name].to_numpy() for name in table.columns})
+        else:
+            assert sink is not None
+            sink(table)
+        result = EstimateResult(table.iloc[:0], result.warnings, result.data,
+                                TableSummary.of(table))
     return result
 
 

@@ -75,7 +75,7 @@ def estimate(recording: Path, model_path: Path, output: Path, method: str | None
         try:
             with reading_recording(recording), TableWriter(output, force=force) as table_out:
                 result = estimate_chunked_result(recording, model, channels=channel_map,
-                                                 method=method, sink=table_out.write,
+                                                 method=method, column_sink=table_out.write,
                                                  progress=progress_factory("estimate"))
         except DataError as exc:
             raise exc.with_source(str(recording)) from None

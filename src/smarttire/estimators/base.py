@@ -48,12 +48,12 @@ from __future__ import annotations
 
 import importlib
 import inspect
+import sys
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any, ClassVar, Self
 
 import numpy as np
-import pandas as pd
 
 from smarttire.errors import DataError, MissingInputError, ModelFileError
 from smarttire.features import RevolutionData, WindowSettings
@@ -120,7 +120,8 @@ def as_data(X: Any) -> RevolutionData:
     """``X`` as :class:`RevolutionData` (a DataFrame becomes its columns)."""
     if isinstance(X, RevolutionData):
         return X
-    if isinstance(X, pd.DataFrame):
+    pandas = sys.modules.get("pandas")  # not imported: then X is not a DataFrame
+    if pandas is not None and isinstance(X, pandas.DataFrame):
         return RevolutionData(X)
     raise TypeError(
         f"expected RevolutionData or a pandas DataFrame of revolutions, not {type(X).__name__}"

@@ -22,15 +22,17 @@ import json
 import os
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
 
 from smarttire.errors import DataError
 from smarttire.io._files import atomic_paths, check_not_empty, foreign_files_allowed
 from smarttire.io.sources import Source, read_source
 from smarttire.recording import FORMAT_NAME, PARTIAL_ROW, Recording, metadata_from_text
+
+if TYPE_CHECKING:  # pandas is imported when a CSV is read: writing a table needs none
+    import pandas as pd
 
 __all__ = [
     "CsvSource",
@@ -53,10 +55,12 @@ _CHUNK = 65536
 _SIDECAR_MAX_BYTES = 16 << 20
 #: How every CSV is parsed (whole or in chunks): spaces after a comma skipped;
 #: exact floats (pandas before 3.0 parses them exactly only when asked to).
-_READ_OPTIONS: dict[str, Any] = {
-    "skipinitialspace": True,
-    **({"float_precision": "round_trip"} if int(pd.__version__.split(".")[0]) < 3 else {}),
-}
+def _read_options() -> dict[str, Any]:
+    import pandas as pd
+
+    return {"skipinitialspace": True,
+            **({"float_precision": "round_trip"} if int(pd.__version__.split(".")[0]) < 3
+               else {})}
 
 
 def sidecar_path(path: Path) -> Path:
@@ -262,8 +266,10 @@ class CsvSource(Source):
     def __init__(self, path: Path) -> None:
         super().__init__(path)
         check_not_empty(path)
+        import pandas as pd
+
         with _csv_errors():
-            header = pd.read_csv(path, nrows=0, **_READ_OPTIONS)
+            header = pd.read_csv(path, nrows=0, **_read_options())
         for i, name in enumerate(header.columns):
             if str(name).startswith("Unnamed: "):
                 raise DataError(f"a column has no name (column {i + 1})")
@@ -285,15 +291,17 @@ class CsvSource(Source):
     def blocks(self, block_samples: int | None) -> Iterator[dict[str, np.ndarray]]:
         # Every column read: pandas then also refuses a row with more fields than
         # the header (with usecols it would drop them without a word).
+        import pandas as pd
+
         usecols = None if self.selected == self.columns else self.selected
         with _csv_errors():
             chunks: Iterator[pd.DataFrame] | list[pd.DataFrame]
             if block_samples is None:
                 chunks = [pd.read_csv(self.path, usecols=usecols, nrows=self.nrows,
-                                      **_READ_OPTIONS)]
+                                      **_read_options())]
             else:
                 chunks = pd.read_csv(self.path, usecols=usecols, chunksize=block_samples,
-                                     nrows=self.nrows, **_READ_OPTIONS)
+                                     nrows=self.nrows, **_read_options())
             for df in chunks:
                 yield {name: _float_column(df[name], name) for name in self.selected}
 
@@ -301,6 +309,8 @@ class CsvSource(Source):
 @contextlib.contextmanager
 def _csv_errors() -> Iterator[None]:
     """pandas' errors on a file that is not CSV as one DataError line."""
+    import pandas as pd
+
     try:
         yield
     except pd.errors.EmptyDataError:
@@ -313,6 +323,8 @@ def _csv_errors() -> Iterator[None]:
 
 def _float_column(column: pd.Series, name: str) -> np.ndarray:
     """A numeric column as float64 (empty fields NaN), or a DataError saying what it holds."""
+    import pandas as pd
+
     if len(column) and not pd.api.types.is_numeric_dtype(column):
         sample = column.dropna().iloc[0] if column.notna().any() else ""
         raise DataError(f"column {name!r} is not numeric (it holds {sample!r})")

@@ -13,12 +13,12 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
-import pyarrow as pa  # pandas imports it anyway
+import pyarrow as pa
 import pyarrow.parquet as pq
 
 from smarttire.errors import DataError
@@ -26,6 +26,9 @@ from smarttire.io._files import atomic_paths, foreign_files_allowed
 from smarttire.io.csv import TABLE_SIDECAR_FORMAT, check_csv_recording, sidecar_path
 from smarttire.io.formats import named
 from smarttire.io.mdf import MDF_VERSION, _asammdf, _quiet, open_mdf
+
+if TYPE_CHECKING:  # pandas is imported where a DataFrame is read or made: a Parquet
+    import pandas as pd  # table written from columns (``smarttire estimate``) needs none
 
 __all__ = [
     "ATTACH_PREFIX",
@@ -357,6 +360,7 @@ class TableWriter:
     Examples
     --------
     >>> import tempfile, pathlib
+    >>> import pandas as pd
     >>> with tempfile.TemporaryDirectory() as tmp:
     ...     path = pathlib.Path(tmp) / "t.parquet"
     ...     with TableWriter(path) as out:
@@ -364,6 +368,16 @@ class TableWriter:
     ...         out.write(pd.DataFrame({"time": [0.3], "flags": [""]}))
     ...     len(read_table(path))
     3
+
+    A block may also be a mapping of column names to values (numbers as
+    arrays, ``flags`` as str), written to Parquet without pandas:
+
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = pathlib.Path(tmp) / "t.parquet"
+    ...     with TableWriter(path) as out:
+    ...         out.write({"time": np.array([0.1, 0.2]), "flags": ["", "gap"]})
+    ...     read_table(path)["flags"].tolist()
+    ['', 'gap']
     """
 
     def __init__(self, path: str | os.PathLike[str], force: bool | None = None) -> None:
@@ -371,7 +385,7 @@ class TableWriter:
         self.force = force
         self.suffix = self.path.suffix.lower()
         self.n_rows = 0
-        self._pending: list[pd.DataFrame] = []
+        self._pending: list[pd.DataFrame | Mapping[str, Any]] = []
         self._n_pending = 0
         self._columns: list[str] | None = None
         self._stack: contextlib.ExitStack | None = None
@@ -397,43 +411,52 @@ class TableWriter:
         self._tmps = list(stack.enter_context(atomic_paths(*paths)))
         self._stack = stack
 
-    def write(self, table: pd.DataFrame) -> None:
-        """Add rows (the same columns every time)."""
+    def write(self, table: pd.DataFrame | Mapping[str, Any]) -> None:
+        """Add rows (the same columns every time): a DataFrame, or a mapping of
+        column names to values (numbers as arrays, ``flags`` as str)."""
+        names = [str(c) for c in (table.keys() if isinstance(table, Mapping)
+                                  else table.columns)]
         if self._columns is None:
-            self._columns = [str(c) for c in table.columns]
-        elif [str(c) for c in table.columns] != self._columns:
-            raise ValueError(f"a block has columns {list(table.columns)}; the table has "
-                             f"{self._columns}")
-        if len(table) == 0:
+            self._columns = names
+        elif names != self._columns:
+            raise ValueError(f"a block has columns {names}; the table has {self._columns}")
+        n = _n_rows(table)
+        if n == 0:
             return
         self._open()
         self._pending.append(table)
-        self._n_pending += len(table)
-        self.n_rows += len(table)
+        self._n_pending += n
+        self.n_rows += n
         if self.suffix != ".mf4" and self._n_pending >= ROW_GROUP_ROWS:
             self._flush()
 
     def _joined(self) -> pd.DataFrame:
+        import pandas as pd
+
         parts, self._pending, self._n_pending = self._pending, [], 0
-        return parts[0] if len(parts) == 1 else pd.concat(parts, ignore_index=True)
+        frames = [pd.DataFrame(dict(p)) if isinstance(p, Mapping) else p for p in parts]
+        return frames[0] if len(frames) == 1 else pd.concat(frames, ignore_index=True)
 
     def _flush(self) -> None:
         if not self._pending:
             return
-        table = self._joined()
         tmp = self._tmps[0]
         if self.suffix == ".csv":
+            table = self._joined()
             first = self._writer is None
             if first:
                 self._writer = open(tmp, "w", encoding="utf-8", newline="")
             table.to_csv(self._writer, index=False, header=first, float_format="%.17g")
-        else:
-            if self._writer is None:
-                self._schema = _with_units(pa.Schema.from_pandas(table, preserve_index=False))
-                self._writer = pq.ParquetWriter(tmp, self._schema)
-            self._writer.write_table(
-                pa.Table.from_pandas(table, schema=self._schema, preserve_index=False),
-                row_group_size=max(len(table), 1))
+            return
+        parts, self._pending, self._n_pending = self._pending, [], 0
+        arrow = [_arrow(part) for part in parts]
+        if self._writer is None:
+            self._schema = _with_units(arrow[0].schema)
+            self._writer = pq.ParquetWriter(tmp, self._schema)
+        joined = arrow[0] if len(arrow) == 1 else pa.concat_tables(
+            [a.cast(arrow[0].schema) for a in arrow])
+        self._writer.write_table(joined.cast(self._schema),
+                                 row_group_size=max(joined.num_rows, 1))
 
     def close(self) -> Path:
         """Write what is left and put the table (and a CSV's sidecar) in place."""
@@ -444,7 +467,7 @@ class TableWriter:
         stack, self._stack = self._stack, None
         if stack is None:
             if exc is None:  # nothing written yet, nothing opened: an empty table
-                write_table(pd.DataFrame(columns=self._columns or []), self.path, self.force)
+                write_table(_no_rows(self._columns or []), self.path, self.force)
             return
         try:
             if exc is None:
@@ -463,20 +486,20 @@ class TableWriter:
     def _write_rest(self) -> None:
         columns = self._columns or []
         if self.suffix == ".mf4":
-            table = self._joined() if self._pending else pd.DataFrame(columns=columns)
-            _mdf_with_units(table, self._tmps[0])
+            _mdf_with_units(self._joined() if self._pending else _no_rows(columns),
+                            self._tmps[0])
             return
         if self._pending:
             self._flush()
         if self._writer is None:  # no rows at all: the table of no revolutions
-            empty = pd.DataFrame(columns=columns)
+            empty = _no_rows(columns)
             if self.suffix == ".csv":
                 empty.to_csv(self._tmps[0], index=False)
             else:
                 _parquet_with_units(empty, self._tmps[0])
         if self.suffix == ".csv":
             self._close_writer()
-            sidecar = table_sidecar(pd.DataFrame(columns=columns))
+            sidecar = table_sidecar(_no_rows(columns))
             sidecar["n_revolutions"] = self.n_rows
             self._tmps[1].write_text(json.dumps(sidecar, indent=2) + "\n", encoding="utf-8")
             check_table_path(self.path, self.force)  # just before the renames
@@ -490,6 +513,57 @@ class TableWriter:
 #: Rows of a per-revolution table written at a time by :class:`TableWriter`
 #: (a Parquet row group): about 20 minutes of driving at 60 km/h, under 2 MB.
 ROW_GROUP_ROWS = 1 << 13
+
+
+def _no_rows(columns: list[str]) -> pd.DataFrame:
+    """A table of these columns and no rows."""
+    import pandas as pd
+
+    return pd.DataFrame(columns=columns)
+
+
+def _n_rows(table: pd.DataFrame | Mapping[str, Any]) -> int:
+    """Rows of a DataFrame or of a mapping of columns."""
+    if isinstance(table, Mapping):
+        return len(next(iter(table.values()))) if table else 0
+    return len(table)
+
+
+def _arrow(table: pd.DataFrame | Mapping[str, Any]) -> Any:
+    """A block of the table as a :class:`pyarrow.Table`.
+
+    A DataFrame goes through pyarrow's own conversion. A mapping of columns is
+    built from its buffers (:func:`_arrow_column`): ``pyarrow.array`` would
+    import pandas (about a quarter of a second) to ask whether its input is a
+    pandas object, and the result is the same: numbers with NaN as null, text
+    (``flags``) as ``large_string``.
+    """
+    if not isinstance(table, Mapping):
+        return pa.Table.from_pandas(table, preserve_index=False)
+    return pa.Table.from_arrays([_arrow_column(name, values) for name, values in table.items()],
+                                names=[str(name) for name in table])
+
+
+def _arrow_column(name: str, values: Any) -> Any:
+    """One column as a pyarrow array, as ``pyarrow.Table.from_pandas`` makes it."""
+    array = values if isinstance(values, np.ndarray) else None
+    if name == "flags" or array is None or array.dtype.kind not in "fiub":
+        encoded = [str(v).encode() for v in values]
+        offsets = np.zeros(len(encoded) + 1, dtype=np.int64)
+        np.cumsum([len(e) for e in encoded], out=offsets[1:])
+        return pa.Array.from_buffers(pa.large_string(), len(encoded),
+                                     [None, pa.py_buffer(offsets), pa.py_buffer(b"".join(encoded))])
+    if array.dtype.kind == "b":
+        array = array.astype(np.float64)  # not in the table; kept numeric all the same
+    array = np.ascontiguousarray(array, dtype=np.float64 if array.dtype.kind == "f"
+                                 else np.int64)
+    kind = pa.float64() if array.dtype.kind == "f" else pa.int64()
+    missing = np.isnan(array) if array.dtype.kind == "f" else None
+    if missing is None or not missing.any():
+        return pa.Array.from_buffers(kind, array.size, [None, pa.py_buffer(array)])
+    valid = np.packbits(~missing, bitorder="little")
+    return pa.Array.from_buffers(kind, array.size, [pa.py_buffer(valid), pa.py_buffer(array)],
+                                 null_count=int(missing.sum()))
 
 
 def _with_units(schema: Any) -> Any:
@@ -513,6 +587,8 @@ def read_table(path: str | os.PathLike[str]) -> pd.DataFrame:
         Naming ``path``: missing, a folder, empty, unreadable in its format,
         a recording (acceleration channels), or without a ``time`` column.
     """
+    import pandas as pd
+
     path = Path(path)
     if path.is_dir():
         raise DataError("is a folder, not a per-revolution table (give the table file "
@@ -558,6 +634,8 @@ def _float_columns(table: pd.DataFrame) -> pd.DataFrame:
     """``table`` with each numeric column float64 but :data:`INTEGER_COLUMNS`: CSV
     text does not say ``4000`` is a float, and pandas would read an integer,
     where the table written (and Parquet and MDF 4 read back) has float64."""
+    import pandas as pd
+
     for name in table.columns:
         if name not in INTEGER_COLUMNS and pd.api.types.is_numeric_dtype(table[name]) \
                 and not pd.api.types.is_bool_dtype(table[name]):
@@ -567,6 +645,8 @@ def _float_columns(table: pd.DataFrame) -> pd.DataFrame:
 
 def _read_mdf_table(path: Path) -> pd.DataFrame:
     """A table written by :func:`write_table` as MDF 4."""
+    import pandas as pd
+
     mdf = open_mdf(path)
     try:
         columns: dict[str, object] = {}
