@@ -392,6 +392,7 @@ class TableWriter:
         self._tmps: list[Path] = []
         self._writer: Any = None
         self._schema: Any = None
+        self._empty: pd.DataFrame | Mapping[str, Any] | None = None
 
     def __enter__(self) -> TableWriter:
         self._open()
@@ -422,6 +423,8 @@ class TableWriter:
             raise ValueError(f"a block has columns {names}; the table has {self._columns}")
         n = _n_rows(table)
         if n == 0:
+            if self._empty is None:
+                self._empty = table  # the columns' types, for a table of no rows
             return
         self._open()
         self._pending.append(table)
@@ -492,11 +495,13 @@ class TableWriter:
         if self._pending:
             self._flush()
         if self._writer is None:  # no rows at all: the table of no revolutions
-            empty = _no_rows(columns)
             if self.suffix == ".csv":
-                empty.to_csv(self._tmps[0], index=False)
+                _no_rows(columns).to_csv(self._tmps[0], index=False)
+            elif isinstance(self._empty, Mapping):  # typed columns, and no pandas
+                arrow = _arrow(self._empty)
+                pq.write_table(arrow.cast(_with_units(arrow.schema)), self._tmps[0])
             else:
-                _parquet_with_units(empty, self._tmps[0])
+                _parquet_with_units(_no_rows(columns), self._tmps[0])
         if self.suffix == ".csv":
             self._close_writer()
             sidecar = table_sidecar(_no_rows(columns))
