@@ -171,7 +171,7 @@ def _parquet(tmp_path: Path) -> Path:
 def test_truncated_parquet(tmp_path: Path) -> None:
     path = _parquet(tmp_path)
     path.write_bytes(path.read_bytes()[:-100])
-    _assert_one_line_error(_info(path), path, "not a readable Parquet file")
+    _assert_one_line_error(_info(path), path, "a Parquet file without its footer")
 
 
 def test_empty_parquet(tmp_path: Path) -> None:

@@ -93,7 +93,7 @@ def test_truncated_mid_block(tmp_path: Path, drive: Recording) -> None:
     path = smarttire.write(drive, tmp_path / "drive.parquet")
     data = path.read_bytes()
     path.write_bytes(data[: len(data) - 5000])
-    with pytest.raises(DataError, match=r"drive\.parquet: .*truncated or corrupt"):
+    with pytest.raises(DataError, match=r"drive\.parquet: a Parquet file without its footer"):
         list(iter_blocks(path, block_samples=10_000))
 
 

@@ -73,9 +73,17 @@ def test_truncated_file(tmp_path: Path) -> None:
     path = smarttire.write(_recording(), tmp_path / "run.parquet")
     data = path.read_bytes()
     path.write_bytes(data[: len(data) // 2])
-    with pytest.raises(DataError, match="not a readable Parquet file") as info:
+    with pytest.raises(DataError, match="a Parquet file without its footer: a logger still "
+                                        "writing it, or a copy cut short") as info:
         smarttire.read(path)
     assert info.value.source == str(path)
+
+
+def test_a_file_that_is_not_parquet_at_all(tmp_path: Path) -> None:
+    path = tmp_path / "run.parquet"
+    path.write_bytes(b"not parquet, not at all")
+    with pytest.raises(DataError, match="not a readable Parquet file"):
+        smarttire.read(path)
 
 
 def test_empty_file(tmp_path: Path) -> None:

@@ -24,6 +24,7 @@ reader, :class:`ParquetSource`.
 from __future__ import annotations
 
 import json
+import os
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 
@@ -76,6 +77,12 @@ class ParquetSource(Source):
         try:
             self._file = pq.ParquetFile(path)
         except pa.ArrowException as exc:
+            if _footer_missing(path):
+                raise DataError(
+                    "a Parquet file without its footer: a logger still writing it, or a "
+                    "copy cut short (Parquet lists its row groups only in the footer, "
+                    "written when the file is closed: read it once its writer has "
+                    "closed it, or have the logger write one file per block)") from None
             reason = str(exc).replace(f"'{path}': ", "").replace(f"{path}: ", "")
             raise DataError(
                 f"not a readable Parquet file (truncated or corrupt?): {reason}") from None
@@ -127,6 +134,17 @@ class ParquetSource(Source):
                 yield {n: column_to_float64(batch.column(n)) for n in self.selected}
         except (pa.ArrowException, OSError) as exc:
             raise DataError(f"cannot read the data (truncated or corrupt?): {exc}") from None
+
+
+def _footer_missing(path: Path) -> bool:
+    """Whether ``path`` starts as Parquet (``PAR1``) and does not end as it."""
+    try:
+        with open(path, "rb") as f:
+            head = f.read(4)
+            f.seek(-4, os.SEEK_END)
+            return head == b"PAR1" and f.read(4) != b"PAR1"
+    except OSError:
+        return False
 
 
 #: Bytes read from a Parquet file at a time by the block-wise reader.
