@@ -264,3 +264,14 @@ def test_load_std_covers_the_quasi_static_load_on_a_rough_road(small_model, seed
     summary = evaluate(rec, small_model).summary["load"]
     assert 0.45 <= summary["coverage_1sigma"] <= 0.95
     assert 0.80 <= summary["coverage_2sigma"] <= 1.0
+
+
+def test_estimate_channels_cover_the_load_fallbacks(small_model) -> None:
+    from smarttire.estimators.runner import ModelRunner
+    from smarttire.pipeline import estimate_channels
+
+    channels = set(estimate_channels(small_model))
+    fallbacks = ModelRunner(small_model).fallbacks
+    for name in fallbacks:
+        method = small_model.methods[name]
+        assert {i for i in method.required_inputs() if i != method.depends_on} <= channels

@@ -619,11 +619,14 @@ def estimate_channels(model: CalibratedModel, method: str | None = None) -> tupl
     """The channels a recording needs to be read with for :func:`estimate`.
 
     :data:`ESTIMATE_INPUT_CHANNELS` and every input the chosen methods (and
-    ``method``) name, except the quantity each is fed by the trackers: the
-    labels (``load``, ``slip_angle``, ``tread_depth``, ...) are left in the
-    file, which saves reading them and averaging them per revolution.
+    ``method``) and the load fallbacks that stand in for them
+    (:meth:`ModelRunner.load_fallbacks`) name, except the quantity each is fed
+    by the trackers: the labels (``load``, ``slip_angle``, ``tread_depth``,
+    ...) are left in the file, which saves reading them and averaging them
+    per revolution.
     """
     names = set(model.chosen.values()) | ({method} if method else set())
+    names |= set(ModelRunner(model, _check_method(model, method)).fallbacks)
     inputs = [i for name in sorted(names) if name in model.methods
               for i in model.methods[name].required_inputs()
               if i != model.methods[name].depends_on]
