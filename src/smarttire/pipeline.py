@@ -53,6 +53,17 @@ from smarttire.features import (
     WindowSettings,
     front_end,
 )
+from smarttire.flags import (
+    FLAG_FALLBACK,
+    FLAG_GAP,
+    FLAG_NAN,
+    FLAG_NO_EDGES,
+    FLAG_OUT_OF_RANGE,
+    FLAG_OUTLIER,
+    FLAG_PERIOD,
+    FLAG_SATURATION,
+    FLAG_SPIKE,
+)
 from smarttire.io import read
 from smarttire.io.chunked import iter_blocks
 from smarttire.recording import CHANNEL_UNITS, Recording, notices
@@ -471,19 +482,19 @@ def calibrate(
 
 #: Likely causes of a flag that marks most revolutions of a drive.
 _FLAG_CAUSES = {
-    "saturation": "the sensor range in the metadata (or the channel map's [sensor] range) "
+    FLAG_SATURATION: "the sensor range in the metadata (or the channel map's [sensor] range) "
                   "is below the signal's peaks: check it",
-    "gap": "time stamps with gaps: check the logger's sample rate and dropped frames",
-    "period": "patches missed or invented: check the sample rate and the radial channel",
-    "no_edges": "no contact edges on the tangential axis: check the channel map's axes "
+    FLAG_GAP: "time stamps with gaps: check the logger's sample rate and dropped frames",
+    FLAG_PERIOD: "patches missed or invented: check the sample rate and the radial channel",
+    FLAG_NO_EDGES: "no contact edges on the tangential axis: check the channel map's axes "
                 "and signs",
-    "nan": "NaN samples on an axis",
-    "spike": "spikes on an axis: check the sensor's wiring and mounting",
-    "out_of_range": "the drive is outside what the campaign saw (load, pressure or slip "
+    FLAG_NAN: "NaN samples on an axis",
+    FLAG_SPIKE: "spikes on an axis: check the sensor's wiring and mounting",
+    FLAG_OUT_OF_RANGE: "the drive is outside what the campaign saw (load, pressure or slip "
                     "angle)",
-    "outlier": "the load tracker refused most measurements: the model may not fit this "
+    FLAG_OUTLIER: "the load tracker refused most measurements: the model may not fit this "
                "tyre or sensor",
-    "fallback": "the chosen load method's sensor axis was lost on them (NaN or saturated), "
+    FLAG_FALLBACK: "the chosen load method's sensor axis was lost on them (NaN or saturated), "
                 "and a method on another axis measured the load",
 }
 
