@@ -111,8 +111,12 @@ _RECENT = 0.8
 _SUSTAINED = 0.3
 #: Forgetting of the innovation statistics (memory about 100 measurements).
 _STAT_FORGETTING = 0.99
+_RECENT_GAIN = 1.0 - _RECENT
 _NAN = math.nan
+_INF = math.inf
 _TINY = 1e-300
+#: A second difference's cap over the median of the latest squares.
+_CAP_SCALE = DIFFERENCE_CAP / _MEDIAN_CHI2_1
 
 _STATE_KEYS = (
     "x", "p", "mu", "lam_sum", "lam_weight", "noise_started", "hist", "recent_d2",
@@ -159,6 +163,9 @@ class MultipleModelTracker(TrackerBase):
         self._gate2 = settings.gate * settings.gate
         self._lo, self._hi = settings.lower, settings.upper
         self._switch = settings.switch_rate
+        self._bounded = self._lo > -math.inf or self._hi < math.inf
+        self._mix_dt = _NAN
+        self._mix = (_NAN, _NAN, _NAN)
         self.reset()
 
     def reset(self) -> MultipleModelTracker:
@@ -304,51 +311,30 @@ class MultipleModelTracker(TrackerBase):
             own = r + 4.0 * r1 + r0
             d2 = d * d
             recent = self._recent_d2
+            capped = d2
             if cap and len(recent) == DIFFERENCE_MEDIAN:
-                median = sorted(recent)[DIFFERENCE_MEDIAN // 2]
-                capped = min(d2, DIFFERENCE_CAP / _MEDIAN_CHI2_1 * median)
-            else:
-                capped = d2
+                limit = _CAP_SCALE * sorted(recent)[DIFFERENCE_MEDIAN // 2]
+                if limit < d2:  # min(d2, limit)
+                    capped = limit
             recent.append(d2)
             if len(recent) > DIFFERENCE_MEDIAN:
-                recent.pop(0)
-            term = (capped - own) / 6.0
+                del recent[0]
             rho = self._rho
-            self._lam_sum = rho * self._lam_sum + term
+            self._lam_sum = rho * self._lam_sum + (capped - own) / 6.0
             self._lam_weight = rho * self._lam_weight + 1.0
-            hist.pop(0)
-        hist.append([z, r])
+            hist[0] = hist[1]
+            hist[1] = [z, r]
+        else:
+            hist.append([z, r])
 
-    def _mix_predict(self, dt: float) -> None:
-        """The IMM's mixing and prediction, in O(m) per model instead of O(m²).
-
-        With the Markov matrix ``stay`` on the diagonal and ``move`` elsewhere,
-        model j's mixing weights are ``a·μ_i`` (i ≠ j) and ``b·μ_j``, with
-        ``c_j = (move·Σμ + (stay − move)·μ_j)/Σμ``, ``a = move/(Σμ·c_j)`` and
-        ``b = stay/(Σμ·c_j)``; so the mixed mean and variance need only the
-        sums ``Σ μ_i·x_i`` and ``Σ μ_i·(p_i + x_i²)`` (taken about the mixture's
-        mean, so nothing large cancels).
-        """
-        m, mu, x, p = self._m, self._mu, self._x, self._p
-        switch = 1.0 - math.exp(-self._switch * dt) if m > 1 else 0.0
-        stay, move = 1.0 - switch, switch / (m - 1) if m > 1 else 0.0
-        total = sum(mu)
-        centre = sum(mi * xi for mi, xi in zip(mu, x, strict=True)) / total
-        d = [xi - centre for xi in x]
-        s1 = sum(mi * di for mi, di in zip(mu, d, strict=True))
-        s2 = sum(mi * (pi + di * di) for mi, pi, di in zip(mu, p, d, strict=True))
-        new_mu, new_x, new_p = [], [], []
-        q = self._q
-        for j in range(m):
-            c = max((move * total + (stay - move) * mu[j]) / total, _TINY)
-            a, b = move / (total * c), stay / (total * c)
-            own = (b - a) * mu[j]
-            dj = a * s1 + own * d[j]
-            pj = a * s2 + own * (p[j] + d[j] * d[j]) - dj * dj
-            new_mu.append(c)
-            new_x.append(centre + dj)
-            new_p.append(max(pj, 0.0) + q[j] * dt)
-        self._mu, self._x, self._p = new_mu, new_x, new_p
+    def _mixing(self, dt: float) -> tuple[float, float, float]:
+        """The Markov chain's ``stay``, ``move`` and ``stay - move`` over ``dt``
+        (kept while ``dt`` repeats)."""
+        switch = 1.0 - math.exp(-self._switch * dt)
+        stay, move = 1.0 - switch, switch / (self._m - 1)
+        self._mix_dt = dt
+        self._mix = (stay, move, stay - move)
+        return self._mix
 
     def _start(self, value: float, variance: float) -> None:
         m = self._m
@@ -356,58 +342,357 @@ class MultipleModelTracker(TrackerBase):
         self._p = [variance] * m
         self._mu = [1.0 / m] * m
 
+    # The revolution's step is written out in one function with the state in
+    # local variables (it runs twice per revolution: the load and the contact
+    # length, where the calls and look-ups of small methods would cost more
+    # than the arithmetic): mixing and prediction, the gate, each model's
+    # Kalman update, the modes' likelihoods and the output; :meth:`_step4`
+    # again with the models unrolled, for a bank of four (calibrate's). Every
+    # sum is accumulated from 0.0 in the models' order (as ``sum`` does), and
+    # every ``max``/``min`` is written with the builtins' comparison (the first
+    # argument kept unless the second is larger, or smaller), so that the
+    # numbers are bit for bit those of the step-by-step code, NaN included.
+    #
+    # Mixing and prediction take O(m) per model instead of O(m²). With the
+    # Markov matrix ``stay`` on the diagonal and ``move`` elsewhere, model j's
+    # mixing weights are ``a·μ_i`` (i ≠ j) and ``b·μ_j``, with ``c_j =
+    # (move·Σμ + (stay − move)·μ_j)/Σμ``, ``a = move/(Σμ·c_j)`` and ``b =
+    # stay/(Σμ·c_j)``; so the mixed mean and variance need only the sums
+    # ``Σ μ_i·x_i`` and ``Σ μ_i·(p_i + x_i²)`` (taken about the mixture's
+    # mean, so nothing large cancels).
+
     def _update(self, z: float, dt: float, r: float | None,
                 valid: bool) -> tuple[float, float, float, float, bool, bool]:
         own = 0.0
         if r is not None:
             own = float(r)
-            if not (own > 0.0 and math.isfinite(own)):
+            if not 0.0 < own < _INF:  # > 0 and finite
                 valid = False
-        measured = valid and math.isfinite(z)
+        measured = valid and -_INF < z < _INF
         if measured and not self._noise_started:
             self._start_noise(r is not None)
         if self._x[0] != self._x[0]:
             return self._before_start(z, own, measured)
-        self._mix_predict(dt)
+        if self._m == 4:
+            return self._step4(z, dt, own, measured)
+        return self._step(z, dt, own, measured)
+
+    def _step(self, z: float, dt: float, own: float,
+              measured: bool) -> tuple[float, float, float, float, bool, bool]:
+        """Mix, predict and take ``z`` (if ``measured``): any number of models."""
+        m, x, mu, p = self._m, self._x, self._mu, self._p
+        lo, hi, bounded = self._lo, self._hi, self._bounded
+        stay, move, stay_move = self._mix if dt == self._mix_dt else self._mixing(dt)
+        q = self._q
+        total = sum(mu)
+        sx = 0.0
+        for mi, xi in zip(mu, x, strict=True):
+            sx += mi * xi
+        centre = sx / total
+        s1 = s2 = 0.0
+        for mi, xi, pi in zip(mu, x, p, strict=True):
+            di = xi - centre
+            s1 += mi * di
+            s2 += mi * (pi + di * di)
+        move_total = move * total
+        sx = 0.0
+        for j in range(m):
+            mj = mu[j]
+            dj = x[j] - centre
+            c = (move_total + stay_move * mj) / total
+            if _TINY > c:
+                c = _TINY
+            tc = total * c
+            a = move / tc
+            own_j = (stay / tc - a) * mj
+            shift = a * s1 + own_j * dj
+            pj = a * s2 + own_j * (p[j] + dj * dj) - shift * shift
+            xj = centre + shift
+            mu[j] = c
+            x[j] = xj
+            p[j] = (0.0 if 0.0 > pj else pj) + q[j] * dt
+            sx += c * xj
+        mean = sx
+        if bounded:
+            mean = lo if lo > mean else mean
+            mean = hi if hi < mean else mean
+        var = 0.0
+        for mi, pi, xi in zip(mu, p, x, strict=True):
+            var += mi * (pi + (xi - mean) ** 2)
         if not measured:
-            return self._output(_NAN, False, False)
-        rr = self._noise(own)
-        self._last_r = rr
-        mean = self._mean()
+            return (mean, math.sqrt(var), self.measurement_std, _NAN, False, False)
+
+        rr = self._r(own)
         nu = z - mean
-        nis = nu * nu / (self._variance(mean) + rr)
+        nis = nu * nu / (var + rr)
         # An outlier is a measurement that no model finds plausible: a step
         # that the fastest model can follow is not refused.
-        gated = nis > self._gate2 and all(
-            (z - x) ** 2 > self._gate2 * (p + rr)
-            for x, p in zip(self._x, self._p, strict=True))
-        self._gate_sum = _STAT_FORGETTING * self._gate_sum + float(gated)
-        self._gate_weight = _STAT_FORGETTING * self._gate_weight + 1.0
-        self._recent = _RECENT * self._recent + (1.0 - _RECENT) * float(gated)
-        if gated:
+        gate2 = self._gate2
+        gated = nis > gate2 and all(
+            (z - xi) ** 2 > gate2 * (pi + rr) for xi, pi in zip(x, p, strict=True))
+        if self._gate_statistics(gated, nis):
             return self._refused(z, own, nu, rr)
+
+        log, exp = math.log, math.exp
+        logs = []
+        for j in range(m):
+            pj = p[j]
+            sj = pj + rr
+            nj = z - x[j]
+            logs.append(-0.5 * (nj * nj / sj + log(sj)))
+            k = pj / sj
+            xj = x[j] + k * nj
+            if bounded:
+                xj = lo if lo > xj else xj
+                xj = hi if hi < xj else xj
+            x[j] = xj
+            pj *= 1.0 - k
+            p[j] = _TINY if _TINY > pj else pj
+        top = max(logs)
+        total = 0.0
+        for j in range(m):
+            w = mu[j] * exp(logs[j] - top)
+            mu[j] = w
+            total += w
+        sx = 0.0
+        for j in range(m):
+            mj = mu[j] / total
+            mu[j] = mj
+            sx += mj * x[j]
+        self._learn_noise(z, own)
+        self.n_updates += 1
+        mean = sx
+        if bounded:
+            mean = lo if lo > mean else mean
+            mean = hi if hi < mean else mean
+        var = 0.0
+        for mi, pi, xi in zip(mu, p, x, strict=True):
+            var += mi * (pi + (xi - mean) ** 2)
+        return (mean, math.sqrt(var), math.sqrt(rr) if rr == rr else _NAN, nu, False, False)
+
+    def _step4(self, z: float, dt: float, own: float,
+               measured: bool) -> tuple[float, float, float, float, bool, bool]:
+        """:meth:`_step` for four models, unrolled."""
+        x0, x1, x2, x3 = self._x
+        m0, m1, m2, m3 = self._mu
+        p0, p1, p2, p3 = self._p
+        lo, hi, bounded, tiny = self._lo, self._hi, self._bounded, _TINY
+        if dt == self._mix_dt:
+            stay, move, stay_move = self._mix
+        else:  # _mixing(dt), written out
+            switch = 1.0 - math.exp(-self._switch * dt)
+            stay, move = 1.0 - switch, switch / 3
+            stay_move = stay - move
+            self._mix_dt, self._mix = dt, (stay, move, stay_move)
+        q0, q1, q2, q3 = self._q
+        total = 0.0 + m0 + m1 + m2 + m3
+        centre = (0.0 + m0 * x0 + m1 * x1 + m2 * x2 + m3 * x3) / total
+        d0, d1, d2, d3 = x0 - centre, x1 - centre, x2 - centre, x3 - centre
+        s1 = 0.0 + m0 * d0 + m1 * d1 + m2 * d2 + m3 * d3
+        e0, e1, e2, e3 = p0 + d0 * d0, p1 + d1 * d1, p2 + d2 * d2, p3 + d3 * d3
+        s2 = 0.0 + m0 * e0 + m1 * e1 + m2 * e2 + m3 * e3
+        move_total = move * total
+
+        c = (move_total + stay_move * m0) / total
+        if tiny > c:
+            c = tiny
+        tc = total * c
+        a = move / tc
+        b = (stay / tc - a) * m0
+        shift = a * s1 + b * d0
+        v = a * s2 + b * e0 - shift * shift
+        m0, x0, p0 = c, centre + shift, (0.0 if 0.0 > v else v) + q0 * dt
+
+        c = (move_total + stay_move * m1) / total
+        if tiny > c:
+            c = tiny
+        tc = total * c
+        a = move / tc
+        b = (stay / tc - a) * m1
+        shift = a * s1 + b * d1
+        v = a * s2 + b * e1 - shift * shift
+        m1, x1, p1 = c, centre + shift, (0.0 if 0.0 > v else v) + q1 * dt
+
+        c = (move_total + stay_move * m2) / total
+        if tiny > c:
+            c = tiny
+        tc = total * c
+        a = move / tc
+        b = (stay / tc - a) * m2
+        shift = a * s1 + b * d2
+        v = a * s2 + b * e2 - shift * shift
+        m2, x2, p2 = c, centre + shift, (0.0 if 0.0 > v else v) + q2 * dt
+
+        c = (move_total + stay_move * m3) / total
+        if tiny > c:
+            c = tiny
+        tc = total * c
+        a = move / tc
+        b = (stay / tc - a) * m3
+        shift = a * s1 + b * d3
+        v = a * s2 + b * e3 - shift * shift
+        m3, x3, p3 = c, centre + shift, (0.0 if 0.0 > v else v) + q3 * dt
+
+        mean = 0.0 + m0 * x0 + m1 * x1 + m2 * x2 + m3 * x3
+        if bounded:
+            mean = lo if lo > mean else mean
+            mean = hi if hi < mean else mean
+        var = (0.0 + m0 * (p0 + (x0 - mean) ** 2) + m1 * (p1 + (x1 - mean) ** 2)
+               + m2 * (p2 + (x2 - mean) ** 2) + m3 * (p3 + (x3 - mean) ** 2))
+        if not measured:
+            self._x, self._mu, self._p = [x0, x1, x2, x3], [m0, m1, m2, m3], [p0, p1, p2, p3]
+            return (mean, math.sqrt(var), self.measurement_std, _NAN, False, False)
+
+        lam_weight = self._lam_weight  # _r, written out
+        if lam_weight <= 0.0:
+            rr = _NAN
+        else:
+            rr = self._lam_sum / lam_weight
+            if 0.0 > rr:
+                rr = 0.0
+            rr += own
+            if tiny > rr:
+                rr = tiny
+        self._last_r = rr
+        nu = z - mean
+        nis = nu * nu / (var + rr)
+        gate2 = self._gate2
+        gated = (nis > gate2 and (z - x0) ** 2 > gate2 * (p0 + rr)
+                 and (z - x1) ** 2 > gate2 * (p1 + rr) and (z - x2) ** 2 > gate2 * (p2 + rr)
+                 and (z - x3) ** 2 > gate2 * (p3 + rr))
+        if gated:
+            self._gate_statistics(True, nis)
+            self._x, self._mu, self._p = [x0, x1, x2, x3], [m0, m1, m2, m3], [p0, p1, p2, p3]
+            return self._refused(z, own, nu, rr)
+        # _gate_statistics(False, nis), written out
+        self._gate_sum = _STAT_FORGETTING * self._gate_sum + 0.0
+        self._gate_weight = _STAT_FORGETTING * self._gate_weight + 1.0
+        self._recent = _RECENT * self._recent + _RECENT_GAIN * 0.0
+        if self._run:
+            self._run = []
+        self._run_side = 0
+        self._nis_sum = _STAT_FORGETTING * self._nis_sum + nis
+        self._nis_weight = _STAT_FORGETTING * self._nis_weight + 1.0
+
+        log = math.log
+        s = p0 + rr
+        n = z - x0
+        g0 = -0.5 * (n * n / s + log(s))
+        k = p0 / s
+        v = x0 + k * n
+        if bounded:
+            v = lo if lo > v else v
+            v = hi if hi < v else v
+        x0 = v
+        v = p0 * (1.0 - k)
+        p0 = tiny if tiny > v else v
+
+        s = p1 + rr
+        n = z - x1
+        g1 = -0.5 * (n * n / s + log(s))
+        k = p1 / s
+        v = x1 + k * n
+        if bounded:
+            v = lo if lo > v else v
+            v = hi if hi < v else v
+        x1 = v
+        v = p1 * (1.0 - k)
+        p1 = tiny if tiny > v else v
+
+        s = p2 + rr
+        n = z - x2
+        g2 = -0.5 * (n * n / s + log(s))
+        k = p2 / s
+        v = x2 + k * n
+        if bounded:
+            v = lo if lo > v else v
+            v = hi if hi < v else v
+        x2 = v
+        v = p2 * (1.0 - k)
+        p2 = tiny if tiny > v else v
+
+        s = p3 + rr
+        n = z - x3
+        g3 = -0.5 * (n * n / s + log(s))
+        k = p3 / s
+        v = x3 + k * n
+        if bounded:
+            v = lo if lo > v else v
+            v = hi if hi < v else v
+        x3 = v
+        v = p3 * (1.0 - k)
+        p3 = tiny if tiny > v else v
+
+        exp = math.exp
+        top = g0  # max(g0, g1, g2, g3)
+        if g1 > top:
+            top = g1
+        if g2 > top:
+            top = g2
+        if g3 > top:
+            top = g3
+        m0, m1, m2, m3 = (m0 * exp(g0 - top), m1 * exp(g1 - top), m2 * exp(g2 - top),
+                          m3 * exp(g3 - top))
+        total = 0.0 + m0 + m1 + m2 + m3
+        m0, m1, m2, m3 = m0 / total, m1 / total, m2 / total, m3 / total
+        self._x, self._mu, self._p = [x0, x1, x2, x3], [m0, m1, m2, m3], [p0, p1, p2, p3]
+        hist = self._hist  # _learn_noise(z, own), written out
+        if len(hist) == 2:
+            (z0, r0), (z1, r1) = hist
+            d = z - 2.0 * z1 + z0
+            d2 = d * d
+            recent = self._recent_d2
+            capped = d2
+            if len(recent) == DIFFERENCE_MEDIAN:
+                limit = _CAP_SCALE * sorted(recent)[DIFFERENCE_MEDIAN // 2]
+                if limit < d2:
+                    capped = limit
+            recent.append(d2)
+            if len(recent) > DIFFERENCE_MEDIAN:
+                del recent[0]
+            rho = self._rho
+            self._lam_sum = rho * self._lam_sum + (capped - (own + 4.0 * r1 + r0)) / 6.0
+            self._lam_weight = rho * self._lam_weight + 1.0
+            hist[0] = hist[1]
+            hist[1] = [z, own]
+        else:
+            hist.append([z, own])
+        self.n_updates += 1
+        mean = 0.0 + m0 * x0 + m1 * x1 + m2 * x2 + m3 * x3
+        if bounded:
+            mean = lo if lo > mean else mean
+            mean = hi if hi < mean else mean
+        var = (0.0 + m0 * (p0 + (x0 - mean) ** 2) + m1 * (p1 + (x1 - mean) ** 2)
+               + m2 * (p2 + (x2 - mean) ** 2) + m3 * (p3 + (x3 - mean) ** 2))
+        return (mean, math.sqrt(var), math.sqrt(rr) if rr == rr else _NAN, nu, False, False)
+
+    def _r(self, own: float) -> float:
+        """:meth:`_noise`, kept as the latest measurement's."""
+        lam_weight = self._lam_weight
+        if lam_weight <= 0.0:
+            rr = _NAN
+        else:
+            rr = self._lam_sum / lam_weight
+            if 0.0 > rr:
+                rr = 0.0
+            rr += own
+            if _TINY > rr:
+                rr = _TINY
+        self._last_r = rr
+        return rr
+
+    def _gate_statistics(self, gated: bool, nis: float) -> bool:
+        """The forgotten counts of refusals and of ``ν²/S``; returns ``gated``."""
+        g = 1.0 if gated else 0.0
+        self._gate_sum = _STAT_FORGETTING * self._gate_sum + g
+        self._gate_weight = _STAT_FORGETTING * self._gate_weight + 1.0
+        self._recent = _RECENT * self._recent + _RECENT_GAIN * g
+        if gated:
+            return True
         self._run, self._run_side = [], 0
         self._nis_sum = _STAT_FORGETTING * self._nis_sum + nis
         self._nis_weight = _STAT_FORGETTING * self._nis_weight + 1.0
-        self._take(z, rr)
-        self._learn_noise(z, own)
-        self.n_updates += 1
-        return self._output(nu, False, False)
-
-    def _take(self, z: float, rr: float) -> None:
-        """Each model's Kalman update and the modes' likelihoods."""
-        logs = []
-        for j in range(self._m):
-            sj = self._p[j] + rr
-            nu = z - self._x[j]
-            logs.append(-0.5 * (nu * nu / sj + math.log(sj)))
-            k = self._p[j] / sj
-            self._x[j] = self._bound(self._x[j] + k * nu)
-            self._p[j] = max(self._p[j] * (1.0 - k), _TINY)
-        top = max(logs)
-        weights = [mu * math.exp(lg - top) for mu, lg in zip(self._mu, logs, strict=True)]
-        total = sum(weights)
-        self._mu = [w / total for w in weights]
+        return False
 
     def _refused(self, z: float, own: float, nu: float,
                  rr: float) -> tuple[float, float, float, float, bool, bool]:
