@@ -109,6 +109,7 @@ import math
 import sys
 from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass, fields
+from itertools import chain
 from typing import Any
 
 import numpy as np
@@ -405,25 +406,52 @@ def _noise_update(
     lam0 = lam
     if not (0.0 <= p < _INF and 0.0 < r < _INF):
         return alpha, lam0
+    # Written with local names and comparisons for min/max (the builtins'
+    # choice of argument, NaN included): it runs once per revolution, with a
+    # few Newton steps each.
+    exp, tiny, huge, tolerance = math.exp, _TINY, _HUGE, _VB_TOLERANCE
+    neg_alpha = -alpha
     for _ in range(_VB_ITERATIONS):
-        big_s = max(p + r * lam, _TINY)
-        w = min(r * lam / big_s, 1.0)  # share of the innovation variance due to the noise
+        rl = r * lam
+        big_s = p + rl
+        if tiny > big_s:
+            big_s = tiny
+        w = rl / big_s  # share of the innovation variance due to the noise
+        if 1.0 < w:
+            w = 1.0
         t = nu2 / big_s
         ratio = lam0 / lam  # β/(αλ)
-        f1 = alpha * (ratio - 1.0) + 0.5 * w * (t - 1.0)
-        f2 = -alpha * ratio + 0.5 * w * ((1.0 - 2.0 * w) * t - (1.0 - w))
+        half_w = 0.5 * w
+        f1 = alpha * (ratio - 1.0) + half_w * (t - 1.0)
+        f2 = neg_alpha * ratio + half_w * ((1.0 - 2.0 * w) * t - (1.0 - w))
         dy = -f1 / f2 if f2 < 0.0 else math.copysign(1.0, f1)
         if not dy == dy:
             return alpha, lam0
-        dy = min(max(dy, -2.0), 2.0)
-        lam = min(max(lam * math.exp(dy), _TINY), _HUGE)
-        if abs(dy) <= _VB_TOLERANCE:
+        if -2.0 > dy:
+            dy = -2.0
+        if 2.0 < dy:
+            dy = 2.0
+        lam *= exp(dy)
+        if tiny > lam:
+            lam = tiny
+        if huge < lam:
+            lam = huge
+        if -tolerance <= dy <= tolerance:
             break
-    big_s = max(p + r * lam, _TINY)
-    w = min(r * lam / big_s, 1.0)
+    rl = r * lam
+    big_s = p + rl
+    if tiny > big_s:
+        big_s = tiny
+    w = rl / big_s
+    if 1.0 < w:
+        w = 1.0
     t = nu2 / big_s
     # Curvature at the mode: α + w(1 - w/2) - w(1 - w)t, at most α + 1/2.
-    alpha_new = max(alpha + w * (1.0 - 0.5 * w) - w * (1.0 - w) * t, alpha, _ALPHA_MIN)
+    alpha_new = alpha + w * (1.0 - 0.5 * w) - w * (1.0 - w) * t
+    if alpha > alpha_new:  # max(alpha_new, alpha, _ALPHA_MIN)
+        alpha_new = alpha
+    if _ALPHA_MIN > alpha_new:
+        alpha_new = _ALPHA_MIN
     if not alpha_new < _INF:  # not a number
         return alpha, lam0
     return alpha_new, lam
@@ -436,7 +464,10 @@ def _run_add(
     total, mean, mean_time = run
     total += weight
     f = weight / total
-    return total, _finite(mean + f * (z - mean)), mean_time + f * (time - mean_time)
+    mean += f * (z - mean)  # _finite, written out
+    if -_MAX_FLOAT > mean:
+        mean = -_MAX_FLOAT
+    return total, _MAX_FLOAT if _MAX_FLOAT < mean else mean, mean_time + f * (time - mean_time)
 
 
 def _as_run(values: tuple[float, ...]) -> tuple[float, float, float]:
@@ -585,7 +616,9 @@ class TrackerBase:
         step = self._update
         rows = [step(zi, di, ri, vi) for zi, di, ri, vi in zip(zs.tolist(), dts.tolist(), rs,
                                                                  vs, strict=True)]
-        out = np.array(rows, dtype=np.float64).reshape(-1, 6)
+        # The rows' numbers in one pass (np.array on a list of tuples costs more).
+        out = np.fromiter(chain.from_iterable(rows), dtype=np.float64,
+                          count=6 * n).reshape(n, 6)
         return TrackerRun(
             value=out[:, 0],
             std=out[:, 1],
@@ -840,7 +873,10 @@ class KalmanTracker(TrackerBase):
     ) -> _Row:
         if not 0.0 < dt < _INF:
             raise ValueError(f"dt must be finite and > 0 [s], not {dt}")
-        self._clock = _finite(self._clock + dt)
+        clock = self._clock + dt  # _finite, written out
+        if -_MAX_FLOAT > clock:
+            clock = -_MAX_FLOAT
+        self._clock = _MAX_FLOAT if _MAX_FLOAT < clock else clock
         ok = valid and -_INF < z < _INF
         rr = 1.0
         if ok:
@@ -852,7 +888,8 @@ class KalmanTracker(TrackerBase):
                 if self._mode == "plain":
                     raise ValueError("r was not given on earlier revolutions: give it on none")
                 if 0.0 < r < _INF:
-                    rr = min(max(r, _TINY), _HUGE)
+                    rr = _TINY if _TINY > r else r
+                    rr = _HUGE if _HUGE < rr else rr
                 else:
                     ok = False
             if ok and self._alpha is None and self._buffer is None:
@@ -863,7 +900,11 @@ class KalmanTracker(TrackerBase):
             self._last_r = rr
         phase = self._phase
         if phase == _TRACKING:
-            self._predict(dt)
+            if self._rate:
+                self._predict(dt)
+            else:  # _predict, written out
+                p00 = self._p00 + self._q * dt
+                self._p00 = _HUGE if _HUGE < p00 else p00
             if ok:
                 return self._measure(z, rr, dt)
         elif phase == _RATE_PENDING:
@@ -1026,8 +1067,13 @@ class KalmanTracker(TrackerBase):
 
     def _measure(self, z: float, rr: float, dt: float) -> _Row:
         """Gate, CUSUM, variational-Bayes noise update and Kalman update."""
-        alpha, lam = self._noise()
-        big_r = _clip_variance(lam * rr)
+        alpha, lam = self._alpha, self._noise_factor
+        assert alpha is not None and lam is not None
+        big_r = lam * rr  # _clip_variance, written out
+        if _TINY > big_r:
+            big_r = _TINY
+        if _HUGE < big_r:
+            big_r = _HUGE
         p00 = self._p00
         s = p00 + big_r
         nu = z - self._m0
@@ -1041,7 +1087,7 @@ class KalmanTracker(TrackerBase):
         down -= u + self._k
         up_run = _run_add(self._up_run, z, weight, self._clock) if up > 0.0 else _EMPTY_RUN
         down_run = _run_add(self._down_run, z, weight, self._clock) if down > 0.0 else _EMPTY_RUN
-        cusum = (max(up, 0.0), max(down, 0.0), up_run, down_run)
+        cusum = (0.0 if 0.0 > up else up, 0.0 if 0.0 > down else down, up_run, down_run)
         if up > self._h or down > self._h:
             # Take the measurement (R as it is), then open the gain by the shift the
             # measurements since the statistic last left 0 point to (Page 1954).
@@ -1058,10 +1104,15 @@ class KalmanTracker(TrackerBase):
             return self._accept(z, rr, dt, nu, nis, cusum, big_r, (alpha, lam))
         # S = P⁻ + λr depends on λ also through P⁻ (slope d00): S ≈ p' + r'λ near λ.
         d00 = self._d00
+        p_fixed = p00 - d00 * lam
         alpha_new, lam = _noise_update(
-            self._rho * alpha, lam, nu * nu, max(p00 - d00 * lam, 0.0), rr + d00
+            self._rho * alpha, lam, nu * nu, 0.0 if 0.0 > p_fixed else p_fixed, rr + d00
         )
-        big_r = _clip_variance(lam * rr)
+        big_r = lam * rr
+        if _TINY > big_r:
+            big_r = _TINY
+        if _HUGE < big_r:
+            big_r = _HUGE
         return self._accept(z, rr, dt, nu, nis, cusum, big_r, (alpha_new, lam))
 
     def _accept(
@@ -1075,7 +1126,11 @@ class KalmanTracker(TrackerBase):
         big_r: float,
         noise: tuple[float, float],
     ) -> _Row:
-        """Kalman update with the measurement variance ``big_r``; new CUSUM and noise sums."""
+        """Kalman update with the measurement variance ``big_r``; new CUSUM and noise sums.
+
+        The statistics, the bound and the output are written out (this runs
+        once per revolution), with the builtins' choice of ``min``/``max``.
+        """
         p00 = self._p00
         s = p00 + big_r
         k0 = p00 / s
@@ -1083,20 +1138,34 @@ class KalmanTracker(TrackerBase):
         p01 = self._p01
         m0 = self._m0 + k0 * nu
         m1 = self._m1 + p01 / s * nu
-        if not (math.isfinite(m0) and math.isfinite(m1) and math.isfinite(noise[0] * noise[1])):
+        alpha, lam = noise
+        if not (math.isfinite(m0) and math.isfinite(m1) and math.isfinite(alpha * lam)):
             return self._refused(z, nu, big_r, self._noise()[1], rr, dt)
-        self._alpha, self._noise_factor = noise
+        self._alpha, self._noise_factor = alpha, lam
         self._cusum = cusum[:2]
         self._up_run, self._down_run = cusum[2], cusum[3]
         self._gated_run = _EMPTY_RUN
         self._run_n = 0
         self._run_side = 0
         self._gate_recent *= _RECENT
-        self._statistics(nis, False)
+        f = _STAT_FORGETTING  # _statistics(nis, False)
+        self._gate_sum = f * self._gate_sum + 0.0
+        self._gate_weight = f * self._gate_weight + 1.0
+        nis_sum = f * self._nis_sum + nis
+        if -_MAX_FLOAT > nis_sum:
+            nis_sum = -_MAX_FLOAT
+        self._nis_sum = _MAX_FLOAT if _MAX_FLOAT < nis_sum else nis_sum
+        self._nis_weight = f * self._nis_weight + 1.0
         self._m0, self._m1 = m0, m1
         self._p00 = p00 * g
         d00 = self._d00
-        self._d00 = _slope(d00 * g * g + k0 * k0 * rr)
+        slope = d00 * g * g + k0 * k0 * rr  # _slope, written out
+        if slope == slope:
+            if -_MAX_FLOAT > slope:
+                slope = -_MAX_FLOAT
+            self._d00 = _MAX_FLOAT if _MAX_FLOAT < slope else slope
+        else:
+            self._d00 = 0.0
         if self._rate:
             d01 = self._d01
             self._d01 = _slope((d01 * big_r + p01 * rr * k0 - p01 * g * d00) / s)
@@ -1107,8 +1176,15 @@ class KalmanTracker(TrackerBase):
             self._p01 = min(max(p01, -limit), limit)
             self._p11 = p11
         self.n_updates += 1
-        self._bound()
-        return self._output(nu, False, False)
+        if not self._lo <= m0 <= self._hi:
+            self._bound()
+        # _output: the phase is _TRACKING.
+        lam_r = lam * self._last_r
+        if _TINY > lam_r:
+            lam_r = _TINY
+        if _HUGE < lam_r:
+            lam_r = _HUGE
+        return self._m0, math.sqrt(self._p00), math.sqrt(lam_r), nu, False, False
 
     def _refused(
         self, z: float, nu: float, big_r: float, lam: float, rr: float, dt: float
