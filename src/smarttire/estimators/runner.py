@@ -404,10 +404,9 @@ class ModelRunner:
         cols = {name: np.full(n, np.nan) for name in
                 ("load", "load_std", "load_revolution", "load_revolution_std",
                  "tread_depth", "tread_depth_std")}
-        gated = np.zeros(n, dtype=bool)
-        used = np.zeros(n, dtype=bool)
         if load_m is None:
-            return {"columns": cols, "gated": gated, "fallback": used}
+            return {"columns": cols, "gated": np.zeros(n, dtype=bool),
+                    "fallback": np.zeros(n, dtype=bool)}
         bias = self.model.tracking.load_bias
         la, lb = load_m.value.tolist(), load_m.slope.tolist()
         # A method's own per-revolution σ tells the tracker which revolutions
@@ -432,75 +431,106 @@ class ModelRunner:
             tread_init = 0.5 * (tread_method.range_[0] + tread_method.range_[1])
         if tread_init is None:
             tread_init = math.nan
-        load_tracker, tread_tracker = self.load_tracker, self.tread_tracker
+        tread_tracker = self.tread_tracker
+        # The trackers' step itself, which gives the tuple TrackerStep is made
+        # of (update() would only wrap it: the arguments are floats already).
+        load_update, tread_update = self.load_tracker._update, tread_tracker._update
         dts, ok = dt.tolist(), valid.tolist()
-        load, load_std = cols["load"], cols["load_std"]
-        meas, meas_std = cols["load_revolution"], cols["load_revolution_std"]
-        tread, tread_std = cols["tread_depth"], cols["tread_depth_std"]
+        # Each revolution's numbers, as columns once the loop is done.
+        meas, meas_std, load, load_std, gated_l, used_l = [], [], [], [], [], []
+        tread, tread_std = [], []
         sxx, sxy, e_prev = self._corr
         rho = CORRELATION_FORGETTING
+        nan, inf, sqrt = math.nan, math.inf, math.sqrt
+        # Without tread depth measurements the tracker never moves: its value is fixed.
+        t_fixed = tread_tracker.value
+        if t_fixed != t_fixed:
+            t_fixed = tread_init
         for k in range(n):
-            t_now = tread_tracker.value
-            if t_now != t_now:
-                t_now = tread_init
+            if use_tread:
+                t_now = tread_tracker.value
+                if t_now != t_now:
+                    t_now = tread_init
+            else:
+                t_now = t_fixed
             b = lb[k]
             z = la[k] + b * t_now if b != 0.0 else la[k]
-            r = lr[k] if lr[k] == lr[k] and lr[k] > 0 else None
-            if fbs and ok[k]:
+            lr_k = lr[k]
+            r = lr_k if lr_k == lr_k and lr_k > 0 else None
+            ok_k = ok[k]
+            used = False
+            if fbs and ok_k:
                 z_chosen = z
                 for _, fa, fslope, cv_extra, st in fbs:
                     zf = fa[k] + fslope[k] * t_now if fslope[k] != 0.0 else fa[k]
-                    if not (zf == zf and zf != 0.0 and abs(zf) < math.inf):
+                    if not (zf == zf and zf != 0.0 and abs(zf) < inf):
                         continue
                     if z_chosen == z_chosen:
                         x = z_chosen / zf - 1.0
                         st[0], st[1], st[2] = (rho_off * st[0] + 1.0, rho_off * st[1] + x,
                                                rho_off * st[2] + x * x)
-                    elif not used[k]:
+                    elif not used:
                         w = st[0]
                         mean = st[1] / w if w > 0.0 else 0.0
                         var = (max(st[2] / w - mean * mean, 0.0) if w >= OFFSET_MIN_WEIGHT
                                else cv_extra)
                         z = zf * (1.0 + mean)
-                        used[k] = True
+                        used = True
                         if additive:
                             r = (r or 0.0) + var * z * z
-            step = load_tracker.update(z, dts[k], r, ok[k])
-            meas[k] = z
-            meas_std[k] = step.measurement_std
-            load[k] = step.value
+            value, std, m_std, e, gated, _ = load_update(z, dts[k], r, ok_k)
+            meas.append(z)
+            meas_std.append(m_std)
+            load.append(value)
             # The filter takes the measurement noise as white; a road's dynamic
             # load is correlated from one revolution to the next (1-15 Hz against
             # 8-14 revolutions a second), and then the mean of n revolutions is
             # worth fewer. With lag-1 correlation φ of the innovations and gain K,
             # the variance of the smoothed value grows by (1 + a)/(1 - a), a =
             # φ(1 - K) (an exponential smoother of AR(1) noise).
-            e = step.innovation
-            if ok[k] and not step.gated and e == e:
+            if ok_k and not gated and e == e:
                 if e_prev == e_prev:
                     sxx = rho * sxx + e_prev * e_prev
                     sxy = rho * sxy + e * e_prev
                 e_prev = e
-            elif not ok[k]:
-                e_prev = math.nan
-            phi = min(max(sxy / sxx, 0.0), MAX_CORRELATION) if sxx > 0.0 else 0.0
-            r_now = step.measurement_std**2
-            gain = min(step.std**2 / r_now, 1.0) if r_now > 0.0 else 1.0
+            elif not ok_k:
+                e_prev = nan
+            if sxx > 0.0:  # min(max(sxy / sxx, 0.0), MAX_CORRELATION), written out
+                phi = sxy / sxx
+                phi = 0.0 if 0.0 > phi else phi
+                phi = MAX_CORRELATION if MAX_CORRELATION < phi else phi
+            else:
+                phi = 0.0
+            r_now = m_std**2
+            var = std**2
+            if r_now > 0.0:
+                gain = var / r_now
+                gain = 1.0 if 1.0 < gain else gain
+            else:
+                gain = 1.0
             a = phi * (1.0 - gain)
             inflate = (1.0 + a) / (1.0 - a)
-            load_std[k] = math.sqrt(step.std**2 * inflate + (bias * step.value) ** 2)
-            gated[k] = step.gated
+            load_std.append(sqrt(var * inflate + (bias * value) ** 2))
+            gated_l.append(gated)
+            used_l.append(used)
             if use_tread:
-                known = step.value == step.value
-                zt = ta[k] + tb[k] * step.value if known else math.nan
-                rt = tr[k] if tr[k] == tr[k] and tr[k] > 0 else None
-                ts = tread_tracker.update(zt, dts[k], rt,
-                                          ok[k] and known and not step.gated and not used[k])
+                known = value == value
+                zt = ta[k] + tb[k] * value if known else nan
+                tr_k = tr[k]
+                rt = tr_k if tr_k == tr_k and tr_k > 0 else None
+                t_row = tread_update(zt, dts[k], rt, ok_k and known and not gated and not used)
                 # Nothing before the first measurement: a start value is not an estimate.
-                tread[k], tread_std[k] = ts.value, ts.std
+                tread.append(t_row[0])
+                tread_std.append(t_row[1])
         self._corr = [sxx, sxy, e_prev]
-        self.n_outliers += int(gated.sum())
-        return {"columns": cols, "gated": gated, "fallback": used}
+        for name, column in (("load", load), ("load_std", load_std),
+                             ("load_revolution", meas), ("load_revolution_std", meas_std),
+                             ("tread_depth", tread), ("tread_depth_std", tread_std)):
+            if column:
+                cols[name] = np.array(column, dtype=np.float64)
+        refused = np.array(gated_l, dtype=bool)
+        self.n_outliers += int(refused.sum())
+        return {"columns": cols, "gated": refused, "fallback": np.array(used_l, dtype=bool)}
 
     # -- state ---------------------------------------------------------------------------
     def get_state(self) -> dict[str, Any]:
