@@ -346,8 +346,8 @@ class MultipleModelTracker(TrackerBase):
     # local variables (it runs twice per revolution: the load and the contact
     # length, where the calls and look-ups of small methods would cost more
     # than the arithmetic): mixing and prediction, the gate, each model's
-    # Kalman update, the modes' likelihoods and the output; :meth:`_step4`
-    # again with the models unrolled, for a bank of four (calibrate's). Every
+    # Kalman update, the modes' likelihoods and the output; in :meth:`_update`
+    # itself with the models unrolled, for a bank of four (calibrate's). Every
     # sum is accumulated from 0.0 in the models' order (as ``sum`` does), and
     # every ``max``/``min`` is written with the builtins' comparison (the first
     # argument kept unless the second is larger, or smaller), so that the
@@ -373,110 +373,15 @@ class MultipleModelTracker(TrackerBase):
             self._start_noise(r is not None)
         if self._x[0] != self._x[0]:
             return self._before_start(z, own, measured)
-        if self._m == 4:
-            return self._step4(z, dt, own, measured)
-        return self._step(z, dt, own, measured)
-
-    def _step(self, z: float, dt: float, own: float,
-              measured: bool) -> tuple[float, float, float, float, bool, bool]:
-        """Mix, predict and take ``z`` (if ``measured``): any number of models."""
-        m, x, mu, p = self._m, self._x, self._mu, self._p
-        lo, hi, bounded = self._lo, self._hi, self._bounded
-        stay, move, stay_move = self._mix if dt == self._mix_dt else self._mixing(dt)
-        q = self._q
-        total = sum(mu)
-        sx = 0.0
-        for mi, xi in zip(mu, x, strict=True):
-            sx += mi * xi
-        centre = sx / total
-        s1 = s2 = 0.0
-        for mi, xi, pi in zip(mu, x, p, strict=True):
-            di = xi - centre
-            s1 += mi * di
-            s2 += mi * (pi + di * di)
-        move_total = move * total
-        sx = 0.0
-        for j in range(m):
-            mj = mu[j]
-            dj = x[j] - centre
-            c = (move_total + stay_move * mj) / total
-            if _TINY > c:
-                c = _TINY
-            tc = total * c
-            a = move / tc
-            own_j = (stay / tc - a) * mj
-            shift = a * s1 + own_j * dj
-            pj = a * s2 + own_j * (p[j] + dj * dj) - shift * shift
-            xj = centre + shift
-            mu[j] = c
-            x[j] = xj
-            p[j] = (0.0 if 0.0 > pj else pj) + q[j] * dt
-            sx += c * xj
-        mean = sx
-        if bounded:
-            mean = lo if lo > mean else mean
-            mean = hi if hi < mean else mean
-        var = 0.0
-        for mi, pi, xi in zip(mu, p, x, strict=True):
-            var += mi * (pi + (xi - mean) ** 2)
-        if not measured:
-            return (mean, math.sqrt(var), self.measurement_std, _NAN, False, False)
-
-        rr = self._r(own)
-        nu = z - mean
-        nis = nu * nu / (var + rr)
-        # An outlier is a measurement that no model finds plausible: a step
-        # that the fastest model can follow is not refused.
-        gate2 = self._gate2
-        gated = nis > gate2 and all(
-            (z - xi) ** 2 > gate2 * (pi + rr) for xi, pi in zip(x, p, strict=True))
-        if self._gate_statistics(gated, nis):
-            return self._refused(z, own, nu, rr)
-
-        log, exp = math.log, math.exp
-        logs = []
-        for j in range(m):
-            pj = p[j]
-            sj = pj + rr
-            nj = z - x[j]
-            logs.append(-0.5 * (nj * nj / sj + log(sj)))
-            k = pj / sj
-            xj = x[j] + k * nj
-            if bounded:
-                xj = lo if lo > xj else xj
-                xj = hi if hi < xj else xj
-            x[j] = xj
-            pj *= 1.0 - k
-            p[j] = _TINY if _TINY > pj else pj
-        top = max(logs)
-        total = 0.0
-        for j in range(m):
-            w = mu[j] * exp(logs[j] - top)
-            mu[j] = w
-            total += w
-        sx = 0.0
-        for j in range(m):
-            mj = mu[j] / total
-            mu[j] = mj
-            sx += mj * x[j]
-        self._learn_noise(z, own)
-        self.n_updates += 1
-        mean = sx
-        if bounded:
-            mean = lo if lo > mean else mean
-            mean = hi if hi < mean else mean
-        var = 0.0
-        for mi, pi, xi in zip(mu, p, x, strict=True):
-            var += mi * (pi + (xi - mean) ** 2)
-        return (mean, math.sqrt(var), math.sqrt(rr) if rr == rr else _NAN, nu, False, False)
-
-    def _step4(self, z: float, dt: float, own: float,
-               measured: bool) -> tuple[float, float, float, float, bool, bool]:
-        """:meth:`_step` for four models, unrolled."""
+        if self._m != 4:
+            return self._step(z, dt, own, measured)
+        # _step for four models, unrolled.
         x0, x1, x2, x3 = self._x
         m0, m1, m2, m3 = self._mu
         p0, p1, p2, p3 = self._p
-        lo, hi, bounded, tiny = self._lo, self._hi, self._bounded, _TINY
+        bounded, tiny = self._bounded, _TINY
+        if bounded:
+            lo, hi = self._lo, self._hi
         if dt == self._mix_dt:
             stay, move, stay_move = self._mix
         else:  # _mixing(dt), written out
@@ -664,6 +569,100 @@ class MultipleModelTracker(TrackerBase):
             mean = hi if hi < mean else mean
         var = (0.0 + m0 * (p0 + (x0 - mean) ** 2) + m1 * (p1 + (x1 - mean) ** 2)
                + m2 * (p2 + (x2 - mean) ** 2) + m3 * (p3 + (x3 - mean) ** 2))
+        return (mean, math.sqrt(var), math.sqrt(rr) if rr == rr else _NAN, nu, False, False)
+
+
+    def _step(self, z: float, dt: float, own: float,
+              measured: bool) -> tuple[float, float, float, float, bool, bool]:
+        """Mix, predict and take ``z`` (if ``measured``): any number of models."""
+        m, x, mu, p = self._m, self._x, self._mu, self._p
+        lo, hi, bounded = self._lo, self._hi, self._bounded
+        stay, move, stay_move = self._mix if dt == self._mix_dt else self._mixing(dt)
+        q = self._q
+        total = sum(mu)
+        sx = 0.0
+        for mi, xi in zip(mu, x, strict=True):
+            sx += mi * xi
+        centre = sx / total
+        s1 = s2 = 0.0
+        for mi, xi, pi in zip(mu, x, p, strict=True):
+            di = xi - centre
+            s1 += mi * di
+            s2 += mi * (pi + di * di)
+        move_total = move * total
+        sx = 0.0
+        for j in range(m):
+            mj = mu[j]
+            dj = x[j] - centre
+            c = (move_total + stay_move * mj) / total
+            if _TINY > c:
+                c = _TINY
+            tc = total * c
+            a = move / tc
+            own_j = (stay / tc - a) * mj
+            shift = a * s1 + own_j * dj
+            pj = a * s2 + own_j * (p[j] + dj * dj) - shift * shift
+            xj = centre + shift
+            mu[j] = c
+            x[j] = xj
+            p[j] = (0.0 if 0.0 > pj else pj) + q[j] * dt
+            sx += c * xj
+        mean = sx
+        if bounded:
+            mean = lo if lo > mean else mean
+            mean = hi if hi < mean else mean
+        var = 0.0
+        for mi, pi, xi in zip(mu, p, x, strict=True):
+            var += mi * (pi + (xi - mean) ** 2)
+        if not measured:
+            return (mean, math.sqrt(var), self.measurement_std, _NAN, False, False)
+
+        rr = self._r(own)
+        nu = z - mean
+        nis = nu * nu / (var + rr)
+        # An outlier is a measurement that no model finds plausible: a step
+        # that the fastest model can follow is not refused.
+        gate2 = self._gate2
+        gated = nis > gate2 and all(
+            (z - xi) ** 2 > gate2 * (pi + rr) for xi, pi in zip(x, p, strict=True))
+        if self._gate_statistics(gated, nis):
+            return self._refused(z, own, nu, rr)
+
+        log, exp = math.log, math.exp
+        logs = []
+        for j in range(m):
+            pj = p[j]
+            sj = pj + rr
+            nj = z - x[j]
+            logs.append(-0.5 * (nj * nj / sj + log(sj)))
+            k = pj / sj
+            xj = x[j] + k * nj
+            if bounded:
+                xj = lo if lo > xj else xj
+                xj = hi if hi < xj else xj
+            x[j] = xj
+            pj *= 1.0 - k
+            p[j] = _TINY if _TINY > pj else pj
+        top = max(logs)
+        total = 0.0
+        for j in range(m):
+            w = mu[j] * exp(logs[j] - top)
+            mu[j] = w
+            total += w
+        sx = 0.0
+        for j in range(m):
+            mj = mu[j] / total
+            mu[j] = mj
+            sx += mj * x[j]
+        self._learn_noise(z, own)
+        self.n_updates += 1
+        mean = sx
+        if bounded:
+            mean = lo if lo > mean else mean
+            mean = hi if hi < mean else mean
+        var = 0.0
+        for mi, pi, xi in zip(mu, p, x, strict=True):
+            var += mi * (pi + (xi - mean) ** 2)
         return (mean, math.sqrt(var), math.sqrt(rr) if rr == rr else _NAN, nu, False, False)
 
     def _r(self, own: float) -> float:
