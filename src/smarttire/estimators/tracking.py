@@ -410,7 +410,7 @@ def _noise_update(
     # choice of argument, NaN included): it runs once per revolution, with a
     # few Newton steps each.
     exp, tiny, huge, tolerance = math.exp, _TINY, _HUGE, _VB_TOLERANCE
-    neg_alpha = -alpha
+    neg_alpha, neg_tolerance = -alpha, -_VB_TOLERANCE
     for _ in range(_VB_ITERATIONS):
         rl = r * lam
         big_s = p + rl
@@ -436,7 +436,7 @@ def _noise_update(
             lam = tiny
         if huge < lam:
             lam = huge
-        if -tolerance <= dy <= tolerance:
+        if dy <= tolerance and dy >= neg_tolerance:  # abs(dy) <= tolerance: dy is a number
             break
     rl = r * lam
     big_s = p + rl
@@ -1087,11 +1087,11 @@ class KalmanTracker(TrackerBase):
         down -= u + self._k
         up_run = _run_add(self._up_run, z, weight, self._clock) if up > 0.0 else _EMPTY_RUN
         down_run = _run_add(self._down_run, z, weight, self._clock) if down > 0.0 else _EMPTY_RUN
-        cusum = (0.0 if 0.0 > up else up, 0.0 if 0.0 > down else down, up_run, down_run)
+        cusum = (0.0 if 0.0 > up else up, 0.0 if 0.0 > down else down)
         if up > self._h or down > self._h:
             # Take the measurement (R as it is), then open the gain by the shift the
             # measurements since the statistic last left 0 point to (Page 1954).
-            row = self._accept(z, rr, dt, nu, nis, cusum, big_r, (alpha, lam))
+            row = self._accept(z, rr, dt, nu, nis, cusum, up_run, down_run, big_r, alpha, lam)
             if row[4]:  # refused after all (not finite)
                 return row
             weight, mean, time = up_run if up > self._h else down_run
@@ -1101,7 +1101,8 @@ class KalmanTracker(TrackerBase):
             self._inflate(max(shift * shift, big_r), _square(shift / (age + dt)))
             return self._output(nu, False, True)
         if self._frozen_noise:
-            return self._accept(z, rr, dt, nu, nis, cusum, big_r, (alpha, lam))
+            return self._accept(z, rr, dt, nu, nis, cusum, up_run, down_run, big_r, alpha,
+                                lam)
         # S = P⁻ + λr depends on λ also through P⁻ (slope d00): S ≈ p' + r'λ near λ.
         d00 = self._d00
         p_fixed = p00 - d00 * lam
@@ -1113,7 +1114,8 @@ class KalmanTracker(TrackerBase):
             big_r = _TINY
         if _HUGE < big_r:
             big_r = _HUGE
-        return self._accept(z, rr, dt, nu, nis, cusum, big_r, (alpha_new, lam))
+        return self._accept(z, rr, dt, nu, nis, cusum, up_run, down_run, big_r, alpha_new,
+                            lam)
 
     def _accept(
         self,
@@ -1122,11 +1124,15 @@ class KalmanTracker(TrackerBase):
         dt: float,
         nu: float,
         nis: float,
-        cusum: tuple[float, float, tuple[float, float, float], tuple[float, float, float]],
+        cusum: tuple[float, float],
+        up_run: tuple[float, float, float],
+        down_run: tuple[float, float, float],
         big_r: float,
-        noise: tuple[float, float],
+        alpha: float,
+        lam: float,
     ) -> _Row:
-        """Kalman update with the measurement variance ``big_r``; new CUSUM and noise sums.
+        """Kalman update with the measurement variance ``big_r``; new CUSUM and
+        its runs, new noise posterior ``alpha``, ``lam``.
 
         The statistics, the bound and the output are written out (this runs
         once per revolution), with the builtins' choice of ``min``/``max``.
@@ -1138,12 +1144,11 @@ class KalmanTracker(TrackerBase):
         p01 = self._p01
         m0 = self._m0 + k0 * nu
         m1 = self._m1 + p01 / s * nu
-        alpha, lam = noise
         if not (math.isfinite(m0) and math.isfinite(m1) and math.isfinite(alpha * lam)):
             return self._refused(z, nu, big_r, self._noise()[1], rr, dt)
         self._alpha, self._noise_factor = alpha, lam
-        self._cusum = cusum[:2]
-        self._up_run, self._down_run = cusum[2], cusum[3]
+        self._cusum = cusum
+        self._up_run, self._down_run = up_run, down_run
         self._gated_run = _EMPTY_RUN
         self._run_n = 0
         self._run_side = 0
