@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
+from itertools import chain
 from typing import Any
 
 import numpy as np
@@ -437,8 +438,8 @@ class ModelRunner:
         load_update, tread_update = self.load_tracker._update, tread_tracker._update
         dts, ok = dt.tolist(), valid.tolist()
         # Each revolution's numbers, as columns once the loop is done.
-        meas, meas_std, load, load_std, gated_l, used_l = [], [], [], [], [], []
-        tread, tread_std = [], []
+        rows: list[tuple[float, ...]] = []
+        add = rows.append
         sxx, sxy, e_prev = self._corr
         rho = CORRELATION_FORGETTING
         nan, inf, sqrt = math.nan, math.inf, math.sqrt
@@ -479,9 +480,6 @@ class ModelRunner:
                         if additive:
                             r = (r or 0.0) + var * z * z
             value, std, m_std, e, gated, _ = load_update(z, dts[k], r, ok_k)
-            meas.append(z)
-            meas_std.append(m_std)
-            load.append(value)
             # The filter takes the measurement noise as white; a road's dynamic
             # load is correlated from one revolution to the next (1-15 Hz against
             # 8-14 revolutions a second), and then the mean of n revolutions is
@@ -510,27 +508,27 @@ class ModelRunner:
                 gain = 1.0
             a = phi * (1.0 - gain)
             inflate = (1.0 + a) / (1.0 - a)
-            load_std.append(sqrt(var * inflate + (bias * value) ** 2))
-            gated_l.append(gated)
-            used_l.append(used)
+            v_std = sqrt(var * inflate + (bias * value) ** 2)
             if use_tread:
                 known = value == value
                 zt = ta[k] + tb[k] * value if known else nan
                 tr_k = tr[k]
                 rt = tr_k if tr_k == tr_k and tr_k > 0 else None
-                t_row = tread_update(zt, dts[k], rt, ok_k and known and not gated and not used)
                 # Nothing before the first measurement: a start value is not an estimate.
-                tread.append(t_row[0])
-                tread_std.append(t_row[1])
+                t_value, t_std, *_ = tread_update(zt, dts[k], rt,
+                                                  ok_k and known and not gated and not used)
+                add((value, v_std, z, m_std, t_value, t_std, gated, used))
+            else:
+                add((value, v_std, z, m_std, nan, nan, gated, used))
         self._corr = [sxx, sxy, e_prev]
-        for name, column in (("load", load), ("load_std", load_std),
-                             ("load_revolution", meas), ("load_revolution_std", meas_std),
-                             ("tread_depth", tread), ("tread_depth_std", tread_std)):
-            if column:
-                cols[name] = np.array(column, dtype=np.float64)
-        refused = np.array(gated_l, dtype=bool)
+        table = np.fromiter(chain.from_iterable(rows), dtype=np.float64,
+                            count=8 * n).reshape(n, 8)
+        for j, name in enumerate(("load", "load_std", "load_revolution", "load_revolution_std",
+                                  "tread_depth", "tread_depth_std")):
+            cols[name] = table[:, j].copy()
+        refused = table[:, 6] != 0.0
         self.n_outliers += int(refused.sum())
-        return {"columns": cols, "gated": refused, "fallback": np.array(used_l, dtype=bool)}
+        return {"columns": cols, "gated": refused, "fallback": table[:, 7] != 0.0}
 
     # -- state ---------------------------------------------------------------------------
     def get_state(self) -> dict[str, Any]:
