@@ -515,8 +515,8 @@ class ModelRunner:
                 tr_k = tr[k]
                 rt = tr_k if tr_k == tr_k and tr_k > 0 else None
                 # Nothing before the first measurement: a start value is not an estimate.
-                t_value, t_std, *_ = tread_update(zt, dts[k], rt,
-                                                  ok_k and known and not gated and not used)
+                t_value, t_std, _, _, _, _ = tread_update(
+                    zt, dts[k], rt, ok_k and known and not gated and not used)
                 add((value, v_std, z, m_std, t_value, t_std, gated, used))
             else:
                 add((value, v_std, z, m_std, nan, nan, gated, used))

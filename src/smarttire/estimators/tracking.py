@@ -1144,8 +1144,8 @@ class KalmanTracker(TrackerBase):
         p01 = self._p01
         m0 = self._m0 + k0 * nu
         m1 = self._m1 + p01 / s * nu
-        if not (math.isfinite(m0) and math.isfinite(m1) and math.isfinite(alpha * lam)):
-            return self._refused(z, nu, big_r, self._noise()[1], rr, dt)
+        if not (-_INF < m0 < _INF and -_INF < m1 < _INF and -_INF < alpha * lam < _INF):
+            return self._refused(z, nu, big_r, self._noise()[1], rr, dt)  # not finite
         self._alpha, self._noise_factor = alpha, lam
         self._cusum = cusum
         self._up_run, self._down_run = up_run, down_run
