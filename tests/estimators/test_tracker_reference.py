@@ -73,7 +73,8 @@ def measurements(draw, own: bool):
     z = level + sigma * rng.standard_normal(n)
     p_out = draw(st.sampled_from([0.0, 0.05, 0.2]))
     out = rng.random(n) < p_out
-    z[out] += rng.choice([-1.0, 1.0], size=int(out.sum())) * 20.0 * sigma
+    z[out] += (rng.choice([-1.0, 1.0], size=int(out.sum()))
+               * draw(st.sampled_from([20.0, 100.0])) * sigma)
     z[rng.random(n) < draw(st.sampled_from([0.0, 0.05, 0.2]))] = np.nan
     if draw(st.booleans()):
         z[rng.integers(0, n)] = rng.choice([np.inf, -np.inf])
@@ -88,13 +89,21 @@ def measurements(draw, own: bool):
     return list(zip(z.tolist(), dt.tolist(), r, valid.tolist(), strict=True))
 
 
+#: calibrate's bank for a 5 kN load (its LOAD_BANDWIDTHS), and the docs' example.
+BANKS = (tuple((b * 5000.0) ** 2 for b in (0.001, 0.0055, 0.03, 0.17)),
+         (5.0**2, 30.0**2, 170.0**2, 1000.0**2))
+
+
 @st.composite
 def bank_settings(draw):
     m = draw(st.sampled_from([2, 3, 4, 4, 4, 5]))
     lower, upper = draw(st.sampled_from([(-INF, INF), (0.0, INF), (4800.0, 5600.0)]))
+    qs = tuple(draw(st.lists(st.floats(1e-2, 1e7), min_size=m, max_size=m)))
+    if m == 4 and draw(st.booleans()):
+        qs = draw(st.sampled_from(BANKS))
     return TrackerSettings(
         process_noise=0.0,
-        process_noises=tuple(draw(st.lists(st.floats(1e-2, 1e7), min_size=m, max_size=m))),
+        process_noises=qs,
         measurement_noise=draw(st.one_of(st.none(), st.floats(1.0, 1e6))),
         noise_weight=draw(st.floats(0.5, 100.0)),
         noise_forgetting=draw(st.floats(0.9, 1.0)),
@@ -139,6 +148,29 @@ def test_the_multiple_model_tracker_equals_the_reference(s, data):
     assert (old.n_updates, old.n_gated, old.n_steps) == (new.n_updates, new.n_gated,
                                                          new.n_steps)
     assert old.mode_probabilities == new.mode_probabilities
+
+
+@pytest.mark.parametrize("own", [False, True])
+@pytest.mark.parametrize("bank", BANKS)
+def test_outliers_steps_and_gaps_of_a_four_model_bank_equal_the_reference(bank, own):
+    # Planted: refused outliers, steps that restart the models, NaN
+    # measurements, invalid revolutions, a resume from JSON state mid-drive.
+    rng = np.random.default_rng(5)
+    n = 400
+    z = np.where(np.arange(n) < 150, 5000.0, 6500.0) + 100.0 * rng.standard_normal(n)
+    z[250:] -= 2500.0
+    z[[60, 61, 90, 200, 300]] += np.array([5e4, -5e4, 4e4, -4e4, 6e4])
+    z[rng.integers(0, n, 20)] = np.nan
+    valid = rng.random(n) > 0.05
+    r = (100.0**2 * rng.uniform(0.5, 2.0, n)).tolist() if own else [None] * n
+    dt = rng.uniform(0.07, 0.12, n).tolist()
+    steps = list(zip(z.tolist(), dt, r, valid.tolist(), strict=True))
+    s = TrackerSettings(process_noise=0.0, process_noises=bank,
+                        measurement_noise=None if own else 100.0**2)
+    old, new = run_both(ref.MultipleModelTracker(s), MultipleModelTracker(s), steps, 220, -1)
+    assert new.n_gated >= 5 and new.n_steps >= 1
+    assert (old.n_updates, old.n_gated, old.n_steps) == (new.n_updates, new.n_gated,
+                                                         new.n_steps)
 
 
 @settings(max_examples=40, deadline=None)
