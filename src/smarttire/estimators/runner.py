@@ -464,7 +464,7 @@ class ModelRunner:
                 z_chosen = z
                 for _, fa, fslope, cv_extra, st in fbs:
                     zf = fa[k] + fslope[k] * t_now if fslope[k] != 0.0 else fa[k]
-                    if not (zf == zf and zf != 0.0 and abs(zf) < inf):
+                    if not (zf == zf and zf != 0.0 and -inf < zf < inf):
                         continue
                     if z_chosen == z_chosen:
                         x = z_chosen / zf - 1.0
