@@ -899,21 +899,150 @@ class KalmanTracker(TrackerBase):
         if ok:
             self._last_r = rr
         phase = self._phase
-        if phase == _TRACKING:
+        if phase != _TRACKING:
+            if phase == _RATE_PENDING:
+                self._pending_dt = _finite(self._pending_dt + dt)
+                if ok:
+                    return self._measure_rate(z, rr)
+            elif ok:
+                return self._first(z, rr)
+            return self._output(_NAN, False, False)
+        if self._rate:
+            self._predict(dt)
+        else:  # _predict, written out
+            p00 = self._p00 + self._q * dt
+            self._p00 = _HUGE if _HUGE < p00 else p00
+        if not ok:
+            return self._output(_NAN, False, False)
+        # The measurement: gate, CUSUM, variational-Bayes noise update and
+        # Kalman update, the statistics, the bound and the output, written out
+        # here (this runs once per revolution) with the builtins' choice of
+        # min/max.
+        alpha, lam = self._alpha, self._noise_factor
+        assert alpha is not None and lam is not None
+        big_r = lam * rr  # _clip_variance, written out
+        if _TINY > big_r:
+            big_r = _TINY
+        if _HUGE < big_r:
+            big_r = _HUGE
+        p00 = self._p00
+        s = p00 + big_r
+        nu = z - self._m0
+        nis = nu * nu / s
+        if not nis <= self._gate2 or nis == _INF:
+            return self._refused(z, nu, big_r, lam, rr, dt)
+        u = nu / math.sqrt(s)
+        up, down = self._cusum
+        weight = 1.0 / rr
+        up += u - self._k
+        down -= u + self._k
+        clock = self._clock
+        if up > 0.0:  # _run_add(self._up_run, z, weight, clock), written out
+            total, mean, mean_time = self._up_run
+            total += weight
+            f = weight / total
+            mean += f * (z - mean)
+            if -_MAX_FLOAT > mean:
+                mean = -_MAX_FLOAT
+            up_run = (total, _MAX_FLOAT if _MAX_FLOAT < mean else mean,
+                      mean_time + f * (clock - mean_time))
+        else:
+            up_run = _EMPTY_RUN
+        if down > 0.0:  # _run_add(self._down_run, z, weight, clock)
+            total, mean, mean_time = self._down_run
+            total += weight
+            f = weight / total
+            mean += f * (z - mean)
+            if -_MAX_FLOAT > mean:
+                mean = -_MAX_FLOAT
+            down_run = (total, _MAX_FLOAT if _MAX_FLOAT < mean else mean,
+                        mean_time + f * (clock - mean_time))
+        else:
+            down_run = _EMPTY_RUN
+        h = self._h
+        alarm = up > h or down > h
+        if alarm or self._frozen_noise:
+            # An alarm: take the measurement with R as it is, then open the gain.
+            new_alpha, new_lam, new_r = alpha, lam, big_r
+        else:
+            # S = P⁻ + λr depends on λ also through P⁻ (slope d00): S ≈ p' + r'λ near λ.
+            p_fixed = p00 - self._d00 * lam
+            new_alpha, new_lam = _noise_update(
+                self._rho * alpha, lam, nu * nu, 0.0 if 0.0 > p_fixed else p_fixed,
+                rr + self._d00)
+            new_r = new_lam * rr
+            if _TINY > new_r:
+                new_r = _TINY
+            if _HUGE < new_r:
+                new_r = _HUGE
+
+        # The Kalman update with the measurement variance new_r.
+        s = p00 + new_r
+        k0 = p00 / s
+        g = new_r / s
+        p01 = self._p01
+        m0 = self._m0 + k0 * nu
+        m1 = self._m1 + p01 / s * nu
+        if not (-_INF < m0 < _INF and -_INF < m1 < _INF and -_INF < new_alpha * new_lam < _INF):
+            row = self._refused(z, nu, new_r, lam, rr, dt)  # not finite
+            if row[4] or not alarm:
+                return row
+            # A run of refusals restarted the value: the alarm still opens the gain.
+        else:
+            self._alpha, self._noise_factor = new_alpha, new_lam
+            self._cusum = (0.0 if 0.0 > up else up, 0.0 if 0.0 > down else down)
+            self._up_run, self._down_run = up_run, down_run
+            self._gated_run = _EMPTY_RUN
+            self._run_n = 0
+            self._run_side = 0
+            self._gate_recent *= _RECENT
+            f = _STAT_FORGETTING  # _statistics(nis, False)
+            self._gate_sum = f * self._gate_sum + 0.0
+            self._gate_weight = f * self._gate_weight + 1.0
+            nis_sum = f * self._nis_sum + nis
+            if -_MAX_FLOAT > nis_sum:
+                nis_sum = -_MAX_FLOAT
+            self._nis_sum = _MAX_FLOAT if _MAX_FLOAT < nis_sum else nis_sum
+            self._nis_weight = f * self._nis_weight + 1.0
+            self._m0, self._m1 = m0, m1
+            self._p00 = p00 * g
+            d00 = self._d00
+            slope = d00 * g * g + k0 * k0 * rr  # _slope, written out
+            if slope == slope:
+                if -_MAX_FLOAT > slope:
+                    slope = -_MAX_FLOAT
+                self._d00 = _MAX_FLOAT if _MAX_FLOAT < slope else slope
+            else:
+                self._d00 = 0.0
             if self._rate:
-                self._predict(dt)
-            else:  # _predict, written out
-                p00 = self._p00 + self._q * dt
-                self._p00 = _HUGE if _HUGE < p00 else p00
-            if ok:
-                return self._measure(z, rr, dt)
-        elif phase == _RATE_PENDING:
-            self._pending_dt = _finite(self._pending_dt + dt)
-            if ok:
-                return self._measure_rate(z, rr)
-        elif ok:
-            return self._first(z, rr)
-        return self._output(_NAN, False, False)
+                d01 = self._d01
+                self._d01 = _slope((d01 * new_r + p01 * rr * k0 - p01 * g * d00) / s)
+                self._d11 = _slope(self._d11
+                                   + (p01 * p01 * (d00 + rr) / s - 2.0 * p01 * d01) / s)
+                p11 = max(self._p11 - p01 * p01 / s, 0.0)
+                p01 *= g
+                limit = math.sqrt(self._p00 * p11)
+                self._p01 = min(max(p01, -limit), limit)
+                self._p11 = p11
+            self.n_updates += 1
+            if not self._lo <= m0 <= self._hi:
+                self._bound()
+            if not alarm:
+                # _output: the phase is _TRACKING.
+                lam_r = new_lam * self._last_r
+                if _TINY > lam_r:
+                    lam_r = _TINY
+                if _HUGE < lam_r:
+                    lam_r = _HUGE
+                return self._m0, math.sqrt(self._p00), math.sqrt(lam_r), nu, False, False
+        # The alarm: open the gain by the shift the measurements since the
+        # statistic last left 0 point to (Page 1954).
+        weight, mean, time = up_run if up > h else down_run
+        age = self._clock - time
+        shift = mean + self._m1 * age - self._m0
+        # The rate took part of the shift on over the run: let it move as much.
+        self._inflate(max(shift * shift, big_r), _square(shift / (age + dt)))
+        return self._output(nu, False, True)
 
     def _start_noise(self, r: float | None) -> None:
         """At the first valid measurement: the noise prior, or the warm-up buffer."""
@@ -1064,139 +1193,6 @@ class KalmanTracker(TrackerBase):
         self._statistics(None, False)
         self._bound()
         return self._output(innovation, False, False)
-
-    def _measure(self, z: float, rr: float, dt: float) -> _Row:
-        """Gate, CUSUM, variational-Bayes noise update and Kalman update.
-
-        Written out in one function (it runs once per revolution), the
-        statistics, the bound and the output included, with the builtins'
-        choice of ``min``/``max``.
-        """
-        alpha, lam = self._alpha, self._noise_factor
-        assert alpha is not None and lam is not None
-        big_r = lam * rr  # _clip_variance, written out
-        if _TINY > big_r:
-            big_r = _TINY
-        if _HUGE < big_r:
-            big_r = _HUGE
-        p00 = self._p00
-        s = p00 + big_r
-        nu = z - self._m0
-        nis = nu * nu / s
-        if not nis <= self._gate2 or nis == _INF:
-            return self._refused(z, nu, big_r, lam, rr, dt)
-        u = nu / math.sqrt(s)
-        up, down = self._cusum
-        weight = 1.0 / rr
-        up += u - self._k
-        down -= u + self._k
-        clock = self._clock
-        if up > 0.0:  # _run_add(self._up_run, z, weight, clock), written out
-            total, mean, mean_time = self._up_run
-            total += weight
-            f = weight / total
-            mean += f * (z - mean)
-            if -_MAX_FLOAT > mean:
-                mean = -_MAX_FLOAT
-            up_run = (total, _MAX_FLOAT if _MAX_FLOAT < mean else mean,
-                      mean_time + f * (clock - mean_time))
-        else:
-            up_run = _EMPTY_RUN
-        if down > 0.0:  # _run_add(self._down_run, z, weight, clock)
-            total, mean, mean_time = self._down_run
-            total += weight
-            f = weight / total
-            mean += f * (z - mean)
-            if -_MAX_FLOAT > mean:
-                mean = -_MAX_FLOAT
-            down_run = (total, _MAX_FLOAT if _MAX_FLOAT < mean else mean,
-                        mean_time + f * (clock - mean_time))
-        else:
-            down_run = _EMPTY_RUN
-        h = self._h
-        alarm = up > h or down > h
-        if alarm or self._frozen_noise:
-            # An alarm: take the measurement with R as it is, then open the gain.
-            new_alpha, new_lam, new_r = alpha, lam, big_r
-        else:
-            # S = P⁻ + λr depends on λ also through P⁻ (slope d00): S ≈ p' + r'λ near λ.
-            p_fixed = p00 - self._d00 * lam
-            new_alpha, new_lam = _noise_update(
-                self._rho * alpha, lam, nu * nu, 0.0 if 0.0 > p_fixed else p_fixed,
-                rr + self._d00)
-            new_r = new_lam * rr
-            if _TINY > new_r:
-                new_r = _TINY
-            if _HUGE < new_r:
-                new_r = _HUGE
-
-        # The Kalman update with the measurement variance new_r.
-        s = p00 + new_r
-        k0 = p00 / s
-        g = new_r / s
-        p01 = self._p01
-        m0 = self._m0 + k0 * nu
-        m1 = self._m1 + p01 / s * nu
-        if not (-_INF < m0 < _INF and -_INF < m1 < _INF and -_INF < new_alpha * new_lam < _INF):
-            row = self._refused(z, nu, new_r, lam, rr, dt)  # not finite
-            if row[4] or not alarm:
-                return row
-            # A run of refusals restarted the value: the alarm still opens the gain.
-        else:
-            self._alpha, self._noise_factor = new_alpha, new_lam
-            self._cusum = (0.0 if 0.0 > up else up, 0.0 if 0.0 > down else down)
-            self._up_run, self._down_run = up_run, down_run
-            self._gated_run = _EMPTY_RUN
-            self._run_n = 0
-            self._run_side = 0
-            self._gate_recent *= _RECENT
-            f = _STAT_FORGETTING  # _statistics(nis, False)
-            self._gate_sum = f * self._gate_sum + 0.0
-            self._gate_weight = f * self._gate_weight + 1.0
-            nis_sum = f * self._nis_sum + nis
-            if -_MAX_FLOAT > nis_sum:
-                nis_sum = -_MAX_FLOAT
-            self._nis_sum = _MAX_FLOAT if _MAX_FLOAT < nis_sum else nis_sum
-            self._nis_weight = f * self._nis_weight + 1.0
-            self._m0, self._m1 = m0, m1
-            self._p00 = p00 * g
-            d00 = self._d00
-            slope = d00 * g * g + k0 * k0 * rr  # _slope, written out
-            if slope == slope:
-                if -_MAX_FLOAT > slope:
-                    slope = -_MAX_FLOAT
-                self._d00 = _MAX_FLOAT if _MAX_FLOAT < slope else slope
-            else:
-                self._d00 = 0.0
-            if self._rate:
-                d01 = self._d01
-                self._d01 = _slope((d01 * new_r + p01 * rr * k0 - p01 * g * d00) / s)
-                self._d11 = _slope(self._d11
-                                   + (p01 * p01 * (d00 + rr) / s - 2.0 * p01 * d01) / s)
-                p11 = max(self._p11 - p01 * p01 / s, 0.0)
-                p01 *= g
-                limit = math.sqrt(self._p00 * p11)
-                self._p01 = min(max(p01, -limit), limit)
-                self._p11 = p11
-            self.n_updates += 1
-            if not self._lo <= m0 <= self._hi:
-                self._bound()
-            if not alarm:
-                # _output: the phase is _TRACKING.
-                lam_r = new_lam * self._last_r
-                if _TINY > lam_r:
-                    lam_r = _TINY
-                if _HUGE < lam_r:
-                    lam_r = _HUGE
-                return self._m0, math.sqrt(self._p00), math.sqrt(lam_r), nu, False, False
-        # The alarm: open the gain by the shift the measurements since the
-        # statistic last left 0 point to (Page 1954).
-        weight, mean, time = up_run if up > h else down_run
-        age = self._clock - time
-        shift = mean + self._m1 * age - self._m0
-        # The rate took part of the shift on over the run: let it move as much.
-        self._inflate(max(shift * shift, big_r), _square(shift / (age + dt)))
-        return self._output(nu, False, True)
 
     def _refused(
         self, z: float, nu: float, big_r: float, lam: float, rr: float, dt: float
