@@ -86,13 +86,27 @@ def _plausible_level(radial: np.ndarray) -> bool | None:
     level (median) positive and above :data:`PLAUSIBLE_SNR` times its noise (σ of
     the sample-to-sample steps, from their median absolute deviation). None when
     there are too few samples to judge."""
-    finite = radial[np.isfinite(radial)]
+    return _plausible_finite(radial[np.isfinite(radial)])
+
+
+def _plausible_finite(finite: np.ndarray, level: float | None = None) -> bool | None:
+    """:func:`_plausible_level` of the finite readings ``finite``; ``level`` is
+    their median when the caller has it."""
     if finite.size < LEVEL_SAMPLES:
         return None
-    level = float(np.median(finite))
+    if level is None:
+        level = float(np.median(finite))
     steps = np.diff(finite)
     sigma = 1.4826 * float(np.median(np.abs(steps - np.median(steps)))) / math.sqrt(2)
     return level > 0.0 and level > PLAUSIBLE_SNR * sigma
+
+
+def _last_block(time: np.ndarray, radial: np.ndarray) -> np.ndarray:
+    """The finite radial readings of the last :data:`LEVEL_BLOCK` of ``time``
+    (increasing): those at or after ``time[-1] - LEVEL_BLOCK``."""
+    recent = radial[int(np.searchsorted(time, time[-1] - LEVEL_BLOCK, side="left")):]
+    finite = np.isfinite(recent)
+    return recent if finite.all() else recent[finite]
 
 
 def _end_of_noise(time: np.ndarray, radial: np.ndarray, since: float) -> float:
@@ -107,6 +121,93 @@ def _end_of_noise(time: np.ndarray, radial: np.ndarray, since: float) -> float:
             return t
         t -= NOISE_STEP
     return cut
+
+
+#: Blocks of up to this many frames are checked in a Python loop (cheaper than
+#: the fixed cost of the numpy calls); longer ones with numpy, with the same result.
+_SHORT = 32
+
+
+def _as_column(values: Any) -> np.ndarray:
+    """``values`` as a 1-D float64 array (a 1-D float64 array as it is)."""
+    if type(values) is np.ndarray and values.dtype == np.float64 and values.ndim == 1:
+        return values
+    return np.atleast_1d(np.asarray(values, dtype=np.float64))
+
+
+def _in_order(t: np.ndarray, last: float) -> bool:
+    """Whether the times ``t`` are finite and increase from ``last`` without a step
+    beyond :data:`GAP_LIMIT` (the first step only counts after a finite ``last``)."""
+    if t.size <= _SHORT:
+        previous = last
+        for x in t.tolist():
+            step = x - previous
+            if not (step > 0 and math.isfinite(x)):
+                return False
+            if step > GAP_LIMIT and math.isfinite(previous):
+                return False
+            previous = x
+        return True
+    with np.errstate(invalid="ignore"):
+        steps = np.diff(t)
+        return bool(np.isfinite(t).all() and (steps > 0).all()
+                    and not (steps > GAP_LIMIT).any()
+                    and t[0] - last > 0
+                    and not (math.isfinite(last) and t[0] - last > GAP_LIMIT))
+
+
+class _Buffer:
+    """The buffered samples: one row per channel of a 2-D array, filled in place.
+
+    A block is copied into the free columns after the samples held; dropping
+    the oldest samples moves only where the samples start. The array is
+    replaced (never written over where samples were) when it is full, so the
+    views :meth:`data` gave stay as they were.
+    """
+
+    def __init__(self) -> None:
+        self.names: tuple[str, ...] = ()
+        self._store = np.zeros((0, 0))
+        self._lo = 0  # first sample held
+        self.size = 0  # samples held
+
+    def __bool__(self) -> bool:
+        return bool(self.names)
+
+    def __iter__(self) -> Any:
+        return iter(self.names)
+
+    def append(self, names: Sequence[str], columns: Sequence[np.ndarray]) -> None:
+        """Add samples of the channels ``names`` (all the same length)."""
+        if not self.names:
+            self.names = tuple(names)
+            index: Sequence[int] = range(len(names))
+        else:
+            where = {name: i for i, name in enumerate(self.names)}
+            index = [where[name] for name in names]
+        k = int(columns[0].size) if columns else 0
+        end = self._lo + self.size + k
+        if end > self._store.shape[1] or self._store.shape[0] != len(self.names):
+            store = np.empty((len(self.names), max(2 * (self.size + k), 4096)))
+            if self.size:
+                store[:, : self.size] = self._store[:, self._lo : self._lo + self.size]
+            self._store, self._lo = store, 0
+            end = self.size + k
+        at = self._lo + self.size
+        for i, column in zip(index, columns, strict=True):
+            self._store[i, at:end] = column
+        self.size += k
+
+    def data(self) -> dict[str, np.ndarray]:
+        """Each channel's samples held (views, not to be written to)."""
+        hi = self._lo + self.size
+        return {name: self._store[i, self._lo : hi] for i, name in enumerate(self.names)}
+
+    def drop(self, i: int) -> None:
+        """Forget the first ``i`` samples."""
+        i = min(i, self.size)
+        self._lo += i
+        self.size -= i
 
 
 class RevolutionStream:
@@ -161,10 +262,9 @@ class RevolutionStream:
     # -- state ------------------------------------------------------------------
     def reset(self) -> RevolutionStream:
         """Forget everything: an empty buffer (and, in subclasses, fresh trackers)."""
-        self._buffer: dict[str, list[np.ndarray]] = {}
+        self._buffer = _Buffer()
         self._frames: list[tuple[float, ...]] = []  # push_frame's, not yet in _buffer
         self._frame_names: tuple[str, ...] = ()
-        self._n_buffered = 0
         self._last_time = -math.inf
         self._last_centre = -math.inf
         self._periods: list[float] = []
@@ -191,7 +291,8 @@ class RevolutionStream:
         out, self.status = self.status, []
         return out
 
-    def _plausible(self, time: np.ndarray, radial: np.ndarray) -> bool:
+    def _plausible(self, time: np.ndarray, recent: np.ndarray,
+                   level: float | None = None) -> bool:
         """Can the last level block hold a contact patch? (O(block), no segmentation.)
 
         A patch is the radial reading dipping from its level ``v²/R`` to about
@@ -199,9 +300,11 @@ class RevolutionStream:
         times the noise (σ of the sample-to-sample steps, from their median
         absolute deviation), the half-level crossings are noise, so there is
         nothing to segment. While so, a ``no_patch`` status line is given
-        each :data:`STATUS_INTERVAL` of signal.
+        each :data:`STATUS_INTERVAL` of signal. ``recent`` holds the finite
+        radial readings of the last block (:func:`_last_block`), ``level``
+        their median.
         """
-        if _plausible_level(radial[time >= time[-1] - LEVEL_BLOCK]) is not False:
+        if _plausible_finite(recent, level) is not False:
             return True
         now = float(time[-1])
         self._last_noise = now
@@ -260,11 +363,11 @@ class RevolutionStream:
         self.reset()
         buffer = state["buffer"]
         if buffer and len(buffer.get("time", [])):
-            self._buffer = {
-                k: [np.array([np.nan if v is None else v for v in values], dtype=np.float64)]
-                for k, values in buffer.items()
-            }
-            self._n_buffered = len(buffer["time"])
+            self._buffer.append(
+                list(buffer),
+                [np.array([np.nan if v is None else v for v in values], dtype=np.float64)
+                 for values in buffer.values()],
+            )
         self._last_time = num(state["last_time"], -math.inf)
         self._last_centre = num(state["last_centre"], -math.inf)
         self._periods = [num(p, math.nan) for p in state["periods"]]
@@ -292,8 +395,7 @@ class RevolutionStream:
         if isinstance(block, Recording):
             block = block.channels
         if isinstance(block, Mapping):
-            cols = {str(k): np.atleast_1d(np.asarray(v, dtype=np.float64))
-                    for k, v in block.items()}
+            cols = {str(k): _as_column(v) for k, v in block.items()}
         else:
             arr = np.asarray(block, dtype=np.float64)
             if arr.ndim == 1:
@@ -338,12 +440,7 @@ class RevolutionStream:
         """
         t = cols["time"]
         last = self._last_time
-        with np.errstate(invalid="ignore"):
-            steps = np.diff(np.r_[last, t])
-            clean = bool(np.isfinite(t).all() and (steps > 0).all()
-                         and not (steps[1:] > GAP_LIMIT).any()
-                         and not (math.isfinite(last) and steps[0] > GAP_LIMIT))
-        if clean:
+        if _in_order(t, last):
             return [(cols, False)]
         n = t.size
         keep = np.zeros(n, dtype=bool)
@@ -461,9 +558,7 @@ class RevolutionStream:
                 f"a block has channels {', '.join(sorted(cols))}; the stream so far had "
                 f"{', '.join(sorted(self._buffer))}"
             )
-        for name, column in cols.items():
-            self._buffer.setdefault(name, []).append(column)
-        self._n_buffered += n
+        self._buffer.append(list(cols), list(cols.values()))
         self._last_time = float(cols["time"][-1])
         if self._patch_end_in(cols["acc_radial"], cols["time"]):
             self._next_check = min(self._next_check, self._last_time + 2 * SMOOTHING)
@@ -511,7 +606,6 @@ class RevolutionStream:
             return []
         self._frame_names = names
         self._frames.append(tuple(float(v) for v in values))
-        self._n_buffered += 1
         self._last_time = t
         radial = float(values[1])
         if math.isfinite(self._level):
@@ -537,8 +631,7 @@ class RevolutionStream:
             self._frames = []
             raise DataError("no pressure: give it in the frames or as metadata constant")
         columns = np.array(self._frames, dtype=np.float64).T
-        for name, column in zip(names, columns, strict=True):
-            self._buffer.setdefault(name, []).append(column)
+        self._buffer.append(names, list(columns))
         self._frames = []
 
     def flush(self) -> list[dict[str, Any]]:
@@ -556,20 +649,22 @@ class RevolutionStream:
         if not math.isfinite(self._level):
             return False
         threshold = DIP_THRESHOLD * self._level
-        x = np.r_[self._prev_radial, radial]
-        self._prev_radial = float(radial[-1])
+        previous, self._prev_radial = self._prev_radial, float(radial[-1])
+        if radial.size <= _SHORT:  # a few frames: a loop costs less than numpy's calls
+            for x in radial.tolist():
+                if previous < threshold <= x:
+                    return True
+                previous = x
+            return False
+        if previous < threshold <= radial[0]:
+            return True
         with np.errstate(invalid="ignore"):
-            return bool(np.any((x[:-1] < threshold) & (x[1:] >= threshold)))
+            return bool(np.any((radial[:-1] < threshold) & (radial[1:] >= threshold)))
 
     # -- processing -------------------------------------------------------------
     def _data(self) -> dict[str, np.ndarray]:
         self._move_frames()
-        out = {}
-        for name, parts in self._buffer.items():
-            if len(parts) > 1:
-                parts[:] = [np.concatenate(parts)]
-            out[name] = parts[0] if parts else np.zeros(0)
-        return out
+        return self._buffer.data()
 
     def _process(self, final: bool) -> list[dict[str, Any]]:
         data = self._data()
@@ -578,7 +673,11 @@ class RevolutionStream:
         time = data["time"]
         self._last_processed = self._last_time
         self._next_check = math.inf
-        if not self._plausible(time, data["acc_radial"]):
+        # The radial level of the last block: for the plausibility check, and
+        # for the next trigger.
+        recent = _last_block(time, data["acc_radial"])
+        level = float(np.median(recent)) if recent.size else math.nan
+        if not self._plausible(time, recent, level if recent.size else None):
             # Bounded cost on noise: no segmentation, no trigger until the next
             # fallback check (the level is unknown), the buffer trimmed.
             self._level = math.nan
@@ -594,6 +693,8 @@ class RevolutionStream:
             self._no_patch_since = math.nan
             if time.size < 3:
                 return []
+            recent = _last_block(time, data["acc_radial"])
+            level = float(np.median(recent)) if recent.size else math.nan
         self.n_segmented += time.size
         despiked = despike_recording(Recording(data, self.sample_rate, self.metadata))
         recording, spikes = despiked.recording, despiked.spikes
@@ -622,10 +723,8 @@ class RevolutionStream:
             del self._periods[:-PERIOD_HISTORY]
             self._last_centre = float(chosen.centre[-1])
         # The radial level for the next trigger: the median of the last block.
-        recent = data["acc_radial"][time >= time[-1] - LEVEL_BLOCK]
-        finite = recent[np.isfinite(recent)]
-        if finite.size:
-            self._level = float(np.median(finite))
+        if recent.size:
+            self._level = level
         self._trim(time)
         if final:
             self.reset_buffer()
@@ -643,18 +742,15 @@ class RevolutionStream:
 
     def reset_buffer(self) -> None:
         """Empty the buffer (after the end of input, or a gap), keeping the trackers."""
-        self._buffer = {}
+        self._buffer = _Buffer()
         self._frames = []
-        self._n_buffered = 0
 
     def _trim_before(self, t: float) -> None:
         """Drop the buffered samples before time ``t`` [s]."""
         data = self._data()
         i = int(np.searchsorted(data["time"], t, side="left")) if data else 0
         if i > 0:
-            for parts in self._buffer.values():
-                parts[:] = [np.concatenate(parts)[i:]]
-            self._n_buffered -= i
+            self._buffer.drop(i)
 
     def _trim(self, time: np.ndarray) -> None:
         """Keep two level blocks before the last reported patch, at most BUFFER_CAP."""
@@ -668,14 +764,12 @@ class RevolutionStream:
         # Cut on a level block boundary (the blocks are aligned on time 0).
         i = int(np.searchsorted(time, keep_from, side="left"))
         if i > 0:
-            for parts in self._buffer.values():
-                parts[:] = [parts[0][i:]]
-            self._n_buffered -= i
+            self._buffer.drop(i)
 
     @property
     def n_buffered(self) -> int:
         """Samples held in the buffer now."""
-        return self._n_buffered
+        return self._buffer.size + len(self._frames)
 
 
 class StreamingEstimator(RevolutionStream):
