@@ -31,9 +31,11 @@ revolution or a million, so streaming and batch share it.
 
 from __future__ import annotations
 
+import functools
+import math
 import sys
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass, fields, replace
+from dataclasses import asdict, dataclass, fields
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -281,6 +283,8 @@ def period_flags(
     if period.size == 0:
         return np.zeros(0, dtype=bool)
     past = past[-h:]
+    if period.size <= _FEW:
+        return _period_flags_few(period, tolerance, past)
     allp = np.concatenate([np.full(h - past.size, np.nan), past, period])
     windows = np.lib.stride_tricks.sliding_window_view(allp[:-1], h)  # row k: before k
     finite = np.isfinite(windows)
@@ -292,6 +296,32 @@ def period_flags(
         reference[k] = np.median(windows[k][finite[k]])
     with np.errstate(invalid="ignore"):
         return np.abs(period / reference - 1.0) > tolerance
+
+
+#: Up to this many revolutions, :func:`period_flags` runs as a loop over plain
+#: floats (a stream's one or two revolutions): numpy's fixed cost per call is
+#: then most of the work. The loop gives the same medians, so the same flags.
+_FEW = 16
+
+
+def _period_flags_few(period: np.ndarray, tolerance: float, past: np.ndarray) -> np.ndarray:
+    """:func:`period_flags` one revolution at a time (``past``: at most
+    ``PERIOD_HISTORY`` periods before). The median of the finite ones among the
+    ``PERIOD_HISTORY`` before each (three or more), as :func:`numpy.median`
+    takes it: the middle one, or the mean of the two middle ones."""
+    h = PERIOD_HISTORY
+    before = [math.nan] * (h - past.size) + past.tolist()
+    out = np.zeros(period.size, dtype=bool)
+    with np.errstate(all="ignore"):  # numpy's float rules (p / 0 is inf, not an error)
+        for k, p in enumerate(period):
+            known = sorted(v for v in before[-h:] if math.isfinite(v))
+            m = len(known)
+            if m >= 3:
+                half = m // 2
+                reference = known[half] if m % 2 else (known[half - 1] + known[half]) / 2.0
+                out[k] = abs(p / reference - 1.0) > tolerance
+            before.append(float(p))
+    return out
 
 
 class AngleGrid:
@@ -310,7 +340,7 @@ class AngleGrid:
         self.revs = revs
         self.time = time
         self.n_points = n_points
-        self._frac = np.arange(n_points) / n_points
+        self._frac = _grid_fractions(n_points)
         self._t: np.ndarray | None = None
         shape = (revs.n_revolutions, n_points)
         flat = (revs.start[:, None] + revs.period[:, None] * self._frac[None, :]).ravel()
@@ -351,6 +381,15 @@ class AngleGrid:
         slope = _finite_or_zero((at_stop - at_start) / revs.period)
         acc_grid -= (slope * revs.period)[:, None] * self._frac[None, :]
         return double_integrate_periodic(acc_grid, revs.period, n_drop)
+
+
+@functools.lru_cache(maxsize=16)
+def _grid_fractions(n_points: int) -> np.ndarray:
+    """``arange(n_points) / n_points``: where each grid point lies in its
+    revolution (made once per grid; read-only)."""
+    frac = np.arange(n_points) / n_points
+    frac.flags.writeable = False
+    return frac
 
 
 def _bracket(time: np.ndarray, query: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -427,8 +466,8 @@ def _column_windows(
         known = np.isfinite(lo) & np.isfinite(hi)
         first = np.where(known, np.ceil(np.where(known, lo, 0.0)), 0.0).astype(np.intp)
         last = np.where(known, np.floor(np.where(known, hi, -1.0)), -1.0).astype(np.intp)
-    first = np.clip(first, 0, n)
-    last = np.clip(last, -1, n - 1)
+    first = np.minimum(np.maximum(first, 0), n)
+    last = np.minimum(np.maximum(last, -1), n - 1)
     count = np.maximum(last - first + 1, 0)
     width = max(int(count.max()) if count.size else 0, 1)
     offsets = np.arange(width)
@@ -447,7 +486,7 @@ def _peak_value(profile: np.ndarray, lo: np.ndarray, hi: np.ndarray, signed: boo
     # The first largest in the window, as argmax over the masked row gives.
     pick = np.argmax(key, axis=1)
     i = np.where(valid[:, 0], cols[rows, pick], 0)
-    i = np.clip(i, 1, n - 2)
+    i = np.minimum(np.maximum(i, 1), n - 2)
     # Parabolic refinement of the peak's value.
     off = parabolic_peak(profile, i)
     ym, y0, yp = profile[rows, i - 1], profile[rows, i], profile[rows, i + 1]
@@ -674,8 +713,8 @@ def _feature_columns(
     with np.errstate(invalid="ignore"):
         centre_col = np.round((revs.centre - revs.start) / period * n)
         half = np.where(np.isfinite(duration), duration, 0.1 * period) / period * n
-    lo = np.clip(centre_col - 1.0 * half, 1, n - 2)
-    hi = np.clip(centre_col + 1.0 * half, 1, n - 2)
+    lo = np.minimum(np.maximum(centre_col - 1.0 * half, 1), n - 2)
+    hi = np.minimum(np.maximum(centre_col + 1.0 * half, 1), n - 2)
     grid = AngleGrid(time, revs, n) if n_rev else None
     radial_deflection = np.full(n_rev, np.nan)
     if grid is not None:
@@ -744,7 +783,7 @@ def _initial_slope(
     each point's time).
     """
     n = lat.shape[1]
-    frac = np.arange(n) / n
+    frac = _grid_fractions(n)
     start, period = revs.start, revs.period
     t0 = revs.leading
     t1 = t0 + settings.slope_fraction * duration
@@ -1066,8 +1105,9 @@ def signal_windows(
     if revs.n_revolutions == 0:
         return {name: np.zeros((0, m)) for name in present}
     hw = m / (2.0 * window.n_points)
-    span = replace(revs, start=revs.centre - hw * revs.period,
-                   stop=revs.centre + hw * revs.period)
+    period = revs.period
+    span = Revolutions(revs.centre, revs.centre - hw * period, revs.centre + hw * period,
+                       revs.leading, revs.trailing, revs.spans_gap, revs.next_end)
     grid = AngleGrid(recording.time, span, m)
     out: dict[str, np.ndarray] = {}
     for name in present:

@@ -158,7 +158,8 @@ def _blocks(
         last = int(np.floor((stretch[-1] - t_ref) / LEVEL_BLOCK))
         ids = np.arange(first, last + 1)  # at most MAX_PERIOD / LEVEL_BLOCK per sample
         cuts = np.searchsorted(stretch, t_ref + ids[1:] * LEVEL_BLOCK, side="left")
-        edges = np.r_[0, cuts, stretch.size]
+        edges = np.empty(cuts.size + 2, dtype=np.intp)
+        edges[0], edges[1:-1], edges[-1] = 0, cuts, stretch.size
         # Block ids[j] holds samples edges[j] .. edges[j+1]-1; keep the non-empty ones.
         keep = edges[1:] > edges[:-1]
         starts.append(edges[:-1][keep] + lo)
@@ -193,7 +194,9 @@ def _block_levels(
     smooth, so that is as good as all of them, and much cheaper.
     """
     starts, ids = _blocks(time, t_ref, contiguous)
-    sizes = np.diff(np.r_[starts, time.size])
+    sizes = np.empty(starts.size, dtype=np.intp)
+    sizes[:-1] = starts[1:] - starts[:-1]
+    sizes[-1] = time.size - starts[-1]
     offsets = (np.arange(LEVEL_SAMPLES)[None, :] * sizes[:, None]) // LEVEL_SAMPLES
     values = x[starts[:, None] + offsets]
     finite = np.isfinite(values)
@@ -203,8 +206,11 @@ def _block_levels(
         medians = np.array([np.median(v[f]) if f.any() else np.nan
                             for v, f in zip(values, finite, strict=True)])
     full = 0.5 * LEVEL_BLOCK * sample_rate
-    causal = np.r_[False, (ids[1:] == ids[:-1] + 1) & (sizes[:-1] >= full)]
-    level = np.where(causal, np.r_[medians[:1], medians[:-1]], medians)
+    causal = np.zeros(ids.size, dtype=bool)
+    causal[1:] = (ids[1:] == ids[:-1] + 1) & (sizes[:-1] >= full)
+    before = np.empty_like(medians)
+    before[:1], before[1:] = medians[:1], medians[:-1]
+    level = np.where(causal, before, medians)
     return level, sizes
 
 
@@ -333,7 +339,8 @@ def _crossing_time(
     # r0 == r1 (both 0, as in flat or clipped noise): the crossing is at the first
     # sample; infinite readings (a corrupt frame) give NaN, and no warning
     with np.errstate(invalid="ignore", divide="ignore"):
-        frac = np.clip(np.divide(r0, span, out=np.zeros_like(r0), where=span != 0), 0.0, 1.0)
+        frac = np.minimum(np.maximum(
+            np.divide(r0, span, out=np.zeros_like(r0), where=span != 0), 0.0), 1.0)
     return time[i] + frac * (time[i + 1] - time[i])
 
 
@@ -369,7 +376,7 @@ def parabolic_peak(y: np.ndarray, i: np.ndarray) -> np.ndarray:
     denom = ym - 2.0 * y0 + yp
     with np.errstate(divide="ignore", invalid="ignore"):
         offset = np.where(denom != 0, 0.5 * (ym - yp) / denom, 0.0)
-    return np.clip(offset, -0.5, 0.5)
+    return np.minimum(np.maximum(offset, -0.5), 0.5)
 
 
 def contact_edges(
@@ -416,7 +423,7 @@ def contact_edges(
     offsets = np.arange(-m, m + 1)
     idx = mid[:, None] + offsets[None, :]
     inside = (idx >= 0) & (idx < time.size)
-    idx_c = np.clip(idx, 0, time.size - 1)
+    idx_c = np.minimum(np.maximum(idx, 0), time.size - 1)
     window = acc_tangential[idx_c]
     within = inside & (np.abs(time[idx_c] - centres[:, None]) <= half[:, None])
     window = np.where(within & np.isfinite(window), window, np.nan)
@@ -424,8 +431,8 @@ def contact_edges(
     safe = np.where(np.isfinite(window), window, 0.0)
     hi_val = np.where(np.isfinite(window), window, -np.inf)
     lo_val = np.where(np.isfinite(window), window, np.inf)
-    i_max = np.clip(np.argmax(hi_val, axis=1), 1, 2 * m - 1)
-    i_min = np.clip(np.argmin(lo_val, axis=1), 1, 2 * m - 1)
+    i_max = np.minimum(np.maximum(np.argmax(hi_val, axis=1), 1), 2 * m - 1)
+    i_min = np.minimum(np.maximum(np.argmin(lo_val, axis=1), 1), 2 * m - 1)
     t_max = _refined_time(time, idx_c, safe, i_max, dt)
     t_min = _refined_time(time, idx_c, safe, i_min, dt)
     leading = np.where(ok, np.minimum(t_max, t_min), np.nan)

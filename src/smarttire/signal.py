@@ -35,6 +35,7 @@ __all__ = [
     "double_integrate_periodic",
     "highpass",
     "highpass_periodic",
+    "median_1d",
     "resample_uniform",
 ]
 
@@ -193,16 +194,46 @@ def double_integrate_periodic(
     if n_drop < 0:
         raise ValueError("n_drop must be 0 or more")
     spectrum = np.fft.rfft(acc, axis=-1)
-    k = np.arange(spectrum.shape[-1], dtype=np.float64)
     period_arr = np.asarray(period, dtype=np.float64)
     if period_arr.ndim:
         period_arr = period_arr[..., np.newaxis]
-    # -1/ω² = -(period / 2πk)²: the harmonic's factor times the row's period².
-    with np.errstate(divide="ignore"):
-        per_harmonic = np.where(k > n_drop, -1.0 / (2.0 * np.pi * k) ** 2, 0.0)
+    per_harmonic = _per_harmonic(spectrum.shape[-1], n_drop)
     with np.errstate(invalid="ignore"):
         spectrum *= period_arr**2 * per_harmonic
     return np.fft.irfft(spectrum, n=n, axis=-1)
+
+
+@functools.lru_cache(maxsize=16)
+def _per_harmonic(n_harmonics: int, n_drop: int) -> np.ndarray:
+    """-1/(2πk)² for harmonics k above ``n_drop``, 0 for the others (read-only).
+
+    Times a revolution's period² it is -1/ω², the factor that integrates
+    harmonic k twice; it depends only on the grid, so it is made once.
+    """
+    k = np.arange(n_harmonics, dtype=np.float64)
+    # -1/ω² = -(period / 2πk)²: the harmonic's factor times the row's period².
+    with np.errstate(divide="ignore"):
+        per_harmonic = np.where(k > n_drop, -1.0 / (2.0 * np.pi * k) ** 2, 0.0)
+    per_harmonic.flags.writeable = False
+    return per_harmonic
+
+
+def median_1d(x: np.ndarray) -> float:
+    """``float(numpy.median(x))`` of a 1-D array without NaN, at a fraction of
+    its fixed cost (one partition; the same two middle values and the same
+    mean of them, so the same float).
+
+    >>> median_1d(np.array([3.0, 1.0, 2.0, 10.0]))
+    2.5
+    """
+    n = x.size
+    if n == 0:
+        return float("nan")
+    h = n // 2
+    if n % 2:
+        return float(np.partition(x, h)[h])
+    part = np.partition(x, (h - 1, h))
+    return float((part[h - 1] + part[h]) / 2.0)
 
 
 def double_integrate_highpass(
@@ -245,6 +276,37 @@ def double_integrate_highpass(
 
     acc = np.asarray(acc, dtype=np.float64)
     return filt(integrate(filt(integrate(filt(acc)))))
+
+
+def _jump_pairs(x: np.ndarray, floor: float) -> np.ndarray:
+    """Samples ``i`` with a jump of more than ``floor`` into them and one of the
+    opposite sign back out (``|x[i] - x[i-1]| > floor``, ``|x[i+1] - x[i]| > floor``).
+
+    The steps larger than ``floor`` are found in one pass (their absolute
+    value, in place); the sign is looked at only for those few.
+    """
+    step = np.diff(x)
+    if not floor >= 0:  # a negative floor: every step is "up" or "down", both
+        with np.errstate(invalid="ignore"):
+            up, down = step > floor, step < -floor
+        return np.flatnonzero((up[:-1] & down[1:]) | (down[:-1] & up[1:])) + 1
+    np.abs(step, out=step)
+    with np.errstate(invalid="ignore"):
+        big = np.flatnonzero(step > floor)
+    if big.size < 2:
+        return np.zeros(0, dtype=np.intp)
+    j = big[:-1][big[1:] == big[:-1] + 1]  # steps j and j + 1 both large
+    rising_in = x[j + 1] - x[j] > 0
+    rising_out = x[j + 2] - x[j + 1] > 0
+    return j[rising_in != rising_out] + 1
+
+
+@functools.lru_cache(maxsize=8)
+def _neighbour_offsets(half_window: int) -> np.ndarray:
+    """Offsets of the ``half_window`` samples on each side (read-only)."""
+    offsets = np.concatenate([np.arange(-half_window, 0), np.arange(1, half_window + 1)])
+    offsets.flags.writeable = False
+    return offsets
 
 
 def despike(
@@ -300,14 +362,11 @@ def despike(
         return x, spikes
     # Candidates: a jump of more than ``floor`` into the sample and one back out
     # of it, the shape of a one-sample spike (two cheap passes over the signal).
-    step = np.diff(x)
-    with np.errstate(invalid="ignore"):
-        up, down = step > floor, step < -floor
-    candidates = np.flatnonzero((up[:-1] & down[1:]) | (down[:-1] & up[1:])) + 1
+    candidates = _jump_pairs(x, floor)
     candidates = candidates[(candidates >= half_window) & (candidates < n - half_window)]
     if candidates.size == 0:
         return x, spikes
-    offsets = np.r_[np.arange(-half_window, 0), np.arange(1, half_window + 1)]
+    offsets = _neighbour_offsets(half_window)
     around = x[candidates[:, None] + offsets[None, :]]  # the neighbours, not the sample
     with np.errstate(invalid="ignore"):
         median = np.nanmedian(around, axis=1) if np.isnan(around).any() else np.median(

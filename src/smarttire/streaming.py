@@ -46,6 +46,7 @@ from smarttire.revolutions import (
     level_horizon,
     segment_revolutions,
 )
+from smarttire.signal import median_1d
 from smarttire.timebase import (
     INFERRED_RATE_DIGITS,
     JITTER_TOLERANCE,
@@ -95,9 +96,9 @@ def _plausible_finite(finite: np.ndarray, level: float | None = None) -> bool | 
     if finite.size < LEVEL_SAMPLES:
         return None
     if level is None:
-        level = float(np.median(finite))
+        level = median_1d(finite)
     steps = np.diff(finite)
-    sigma = 1.4826 * float(np.median(np.abs(steps - np.median(steps)))) / math.sqrt(2)
+    sigma = 1.4826 * median_1d(np.abs(steps - median_1d(steps))) / math.sqrt(2)
     return level > 0.0 and level > PLAUSIBLE_SNR * sigma
 
 
@@ -540,7 +541,7 @@ class RevolutionStream:
                     f"a block has channels {', '.join(sorted(cols))}; the stream so far had "
                     f"{', '.join(sorted(held))}"
                 )
-            cols = {k: np.r_[held[k], v] for k, v in cols.items()}
+            cols = {k: np.concatenate([held[k], v]) for k, v in cols.items()}
         rows: list[Any] = []
         for piece, after_gap in self._accept(cols):
             if after_gap:
@@ -676,7 +677,7 @@ class RevolutionStream:
         # The radial level of the last block: for the plausibility check, and
         # for the next trigger.
         recent = _last_block(time, data["acc_radial"])
-        level = float(np.median(recent)) if recent.size else math.nan
+        level = median_1d(recent)
         if not self._plausible(time, recent, level if recent.size else None):
             # Bounded cost on noise: no segmentation, no trigger until the next
             # fallback check (the level is unknown), the buffer trimmed.
@@ -694,7 +695,7 @@ class RevolutionStream:
             if time.size < 3:
                 return []
             recent = _last_block(time, data["acc_radial"])
-            level = float(np.median(recent)) if recent.size else math.nan
+            level = median_1d(recent)
         self.n_segmented += time.size
         despiked = despike_recording(Recording(data, self.sample_rate, self.metadata))
         recording, spikes = despiked.recording, despiked.spikes

@@ -1,0 +1,160 @@
+"""The cheap paths of the front end and the stream against what they replace.
+
+Each kernel below gives, for inputs small or large, exactly what the plain
+numpy computation it stands in for gives (the same floats, the same flags):
+a stream runs them on one revolution at a time, batch on thousands.
+"""
+
+import math
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+
+from smarttire.features import PERIOD_HISTORY, period_flags
+from smarttire.signal import _jump_pairs, despike, median_1d
+from smarttire.streaming import GAP_LIMIT, _Buffer, _in_order
+
+finite = st.floats(-1e6, 1e6, allow_nan=False)
+anything = st.floats(allow_nan=True, allow_infinity=True)
+
+
+def _median_plain(x):
+    return float(np.median(x))
+
+
+@given(arrays(np.float64, st.integers(1, 300), elements=finite))
+def test_median_1d_is_numpys_median(x):
+    assert median_1d(x) == _median_plain(x)
+
+
+def _period_flags_plain(period, tolerance, history):
+    """period_flags as it was: one sliding window of the history per revolution."""
+    past = np.zeros(0) if history is None else np.asarray(history, dtype=np.float64)
+    h = PERIOD_HISTORY
+    past = past[-h:]
+    allp = np.concatenate([np.full(h - past.size, np.nan), past, period])
+    windows = np.lib.stride_tricks.sliding_window_view(allp[:-1], h)
+    reference = np.full(period.size, np.nan)
+    for k in range(period.size):
+        known = windows[k][np.isfinite(windows[k])]
+        if known.size >= 3:
+            reference[k] = np.median(known)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.abs(period / reference - 1.0) > tolerance
+
+
+period_values = st.one_of(st.floats(0.05, 0.3), st.just(math.nan), st.floats(0.0, 1.0))
+
+
+@given(
+    period=st.lists(period_values, min_size=1, max_size=40),
+    history=st.one_of(st.none(), st.lists(period_values, max_size=12)),
+    tolerance=st.floats(0.05, 0.5),
+)
+def test_period_flags_few_and_many_equal_the_sliding_window(period, history, tolerance):
+    p = np.array(period)
+    expected = _period_flags_plain(p, tolerance, history)
+    np.testing.assert_array_equal(period_flags(p, tolerance, history), expected)
+    # one revolution at a time, the history growing: the stream's way
+    past = list(history or [])
+    for k in range(p.size):
+        got = period_flags(p[k : k + 1], tolerance, np.array(past))
+        assert bool(got[0]) == bool(expected[k])
+        past.append(period[k])
+
+
+def _jump_pairs_plain(x, floor):
+    step = np.diff(x)
+    with np.errstate(invalid="ignore"):
+        up, down = step > floor, step < -floor
+    return np.flatnonzero((up[:-1] & down[1:]) | (down[:-1] & up[1:])) + 1
+
+
+spiky = st.one_of(st.floats(-200.0, 200.0), st.sampled_from([0.0, 49.0, -49.0, 1e3, -1e3]),
+                  anything)
+
+
+@given(arrays(np.float64, st.integers(0, 200), elements=spiky),
+       st.sampled_from([0.0, 5.0 * 9.80665, 100.0, -1.0]))
+def test_jump_pairs_equal_the_up_and_down_masks(x, floor):
+    np.testing.assert_array_equal(_jump_pairs(x, floor), _jump_pairs_plain(x, floor))
+
+
+def _despike_plain(x, half_window=3, n_sigmas=6.0, floor=5.0 * 9.80665):
+    """despike as it was, with the up and down masks."""
+    n = x.size
+    spikes = np.zeros(n, dtype=bool)
+    if n < 2 * half_window + 1:
+        return x, spikes
+    candidates = _jump_pairs_plain(x, floor)
+    candidates = candidates[(candidates >= half_window) & (candidates < n - half_window)]
+    if candidates.size == 0:
+        return x, spikes
+    offsets = np.r_[np.arange(-half_window, 0), np.arange(1, half_window + 1)]
+    around = x[candidates[:, None] + offsets[None, :]]
+    with np.errstate(invalid="ignore"):
+        median = np.nanmedian(around, axis=1) if np.isnan(around).any() else np.median(
+            around, axis=1)
+        mad = np.median(np.abs(around - median[:, None]), axis=1)
+        deviation = np.abs(x[candidates] - median)
+        hit = (deviation > n_sigmas * 1.4826 * mad) & (deviation > floor)
+    cleaned = x.copy()
+    cleaned[candidates[hit]] = median[hit]
+    spikes[candidates[hit]] = True
+    return cleaned, spikes
+
+
+@settings(max_examples=200)
+@given(arrays(np.float64, st.integers(0, 400), elements=spiky))
+def test_despike_marks_and_repairs_as_before(x):
+    with np.errstate(all="ignore"):  # all-NaN neighbourhoods warn in both
+        clean, where = despike(x)
+        clean_plain, where_plain = _despike_plain(x)
+    np.testing.assert_array_equal(where, where_plain)
+    np.testing.assert_array_equal(clean, clean_plain)
+
+
+def _in_order_plain(t, last):
+    if t.size == 0:  # nothing out of order (the plain check indexed a step that is not there)
+        return True
+    with np.errstate(invalid="ignore"):
+        steps = np.diff(np.concatenate([[last], t]))
+        return bool(np.isfinite(t).all() and (steps > 0).all()
+                    and not (steps[1:] > GAP_LIMIT).any()
+                    and not (math.isfinite(last) and steps[0] > GAP_LIMIT))
+
+
+times = st.one_of(st.floats(0.0, 10.0), st.sampled_from([math.nan, math.inf, -math.inf]))
+
+
+@given(st.lists(st.one_of(st.floats(-0.1, 2.5), st.sampled_from([math.nan, math.inf])),
+                max_size=80),
+       st.one_of(st.just(-math.inf), times))
+def test_in_order_short_and_long_blocks_agree_with_the_steps(steps, last):
+    start = 0.0 if not math.isfinite(last) else last
+    t = start + np.cumsum(np.array(steps, dtype=np.float64)) if steps else np.zeros(0)
+    assert _in_order(t, last) == _in_order_plain(t, last)
+
+
+@given(st.lists(st.tuples(st.integers(0, 3000), st.integers(0, 4000)), max_size=20))
+def test_buffer_holds_what_was_appended_and_not_dropped(ops):
+    buf = _Buffer()
+    held = np.zeros((2, 0))
+    n = 0
+    views = []
+    for add, drop in ops:
+        block = np.arange(n, n + add, dtype=np.float64)
+        buf.append(("time", "x"), [block, -block])
+        held = np.concatenate([held, np.stack([block, -block])], axis=1)
+        n += add
+        data = buf.data()
+        np.testing.assert_array_equal(data["time"], held[0])
+        np.testing.assert_array_equal(data["x"], held[1])
+        views.append((data["time"], held[0].copy()))
+        buf.drop(drop)
+        held = held[:, drop:]
+        assert buf.size == held.shape[1]
+    for view, was in views:  # what was given out never changes
+        np.testing.assert_array_equal(view, was)
