@@ -158,3 +158,10 @@ def test_buffer_holds_what_was_appended_and_not_dropped(ops):
         assert buf.size == held.shape[1]
     for view, was in views:  # what was given out never changes
         np.testing.assert_array_equal(view, was)
+
+
+@given(arrays(np.float64, st.tuples(st.integers(0, 30), st.integers(1, 9)), elements=finite))
+def test_row_medians_are_numpys(a):
+    from smarttire.signal import _row_medians
+
+    np.testing.assert_array_equal(_row_medians(a), np.median(a, axis=1))

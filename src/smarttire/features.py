@@ -242,7 +242,9 @@ def _saturation_counts(
     if x.size < 3 or start.size == 0:
         return zeros
     if limit is not None:
-        hi, lo = np.nanmax(x), np.nanmin(x)
+        hi, lo = x.max(), x.min()  # NaN when there is one: then leave the NaNs out
+        if hi != hi or lo != lo:
+            hi, lo = np.nanmax(x), np.nanmin(x)
         if not np.isfinite(hi) or max(hi, -lo) < 0.999 * limit:
             return zeros  # the common case: nothing near the range
         return _window_counts(time, np.abs(x) >= 0.999 * limit, start, stop)
@@ -349,13 +351,21 @@ class AngleGrid:
         self._i = i
         self._i1 = i + 1 if time.size > 1 else i
         self._w = w
-        # The drift windows around each start and stop (see profiles), found
-        # once for every channel.
-        dw = DRIFT_WINDOW * revs.period
-        self._drift_windows = (
-            _window_index(time, revs.start - dw, revs.start + dw),
-            _window_index(time, revs.stop - dw, revs.stop + dw),
-        )
+        self._drift: tuple[tuple[np.ndarray, np.ndarray], ...] | None = None
+
+    @property
+    def _drift_windows(self) -> tuple[tuple[np.ndarray, np.ndarray], ...]:
+        """The drift windows around each start and stop (see :func:`profiles`),
+        found once for every channel integrated (and not for a grid that is only
+        resampled)."""
+        if self._drift is None:
+            revs, time = self.revs, self.time
+            dw = DRIFT_WINDOW * revs.period
+            self._drift = (
+                _window_index(time, revs.start - dw, revs.start + dw),
+                _window_index(time, revs.stop - dw, revs.stop + dw),
+            )
+        return self._drift
 
     @property
     def t(self) -> np.ndarray:
@@ -475,12 +485,14 @@ def _column_windows(
     return cols, offsets[None, :] < count[:, None]
 
 
-def _peak_value(profile: np.ndarray, lo: np.ndarray, hi: np.ndarray, signed: bool):
-    """Value of each row's largest (or largest absolute) point in columns [lo, hi]."""
+def _peak_value(profile: np.ndarray, lo: np.ndarray, hi: np.ndarray, signed: bool,
+                windows: tuple[np.ndarray, np.ndarray] | None = None):
+    """Value of each row's largest (or largest absolute) point in columns [lo, hi]
+    (``windows``: their :func:`_column_windows`, when the caller has them)."""
     n_rev, n = profile.shape
     rows = np.arange(n_rev)
-    cols, valid = _column_windows(n, lo, hi)
-    inside = np.take_along_axis(profile, cols, axis=1)
+    cols, valid = _column_windows(n, lo, hi) if windows is None else windows
+    inside = profile[rows[:, None], cols]
     key = np.abs(inside) if signed else inside
     key = np.where(valid, key, -np.inf)
     # The first largest in the window, as argmax over the masked row gives.
@@ -719,13 +731,15 @@ def _feature_columns(
     radial_deflection = np.full(n_rev, np.nan)
     if grid is not None:
         radial_profile = grid.displacement(recording.acc_radial, settings.n_drop)
-        radial_deflection = _peak_value(_finite_or_zero(radial_profile), lo, hi, signed=False)
+        patch_columns = _column_windows(n, lo, hi)
+        radial_deflection = _peak_value(_finite_or_zero(radial_profile), lo, hi, signed=False,
+                                        windows=patch_columns)
 
     lateral_deflection = np.full(n_rev, np.nan)
     lateral_slope = np.full(n_rev, np.nan)
     if recording.acc_lateral is not None and grid is not None:
         lat = _finite_or_zero(grid.displacement(recording.acc_lateral, settings.n_drop))
-        lateral_deflection = _peak_value(lat, lo, hi, signed=True)
+        lateral_deflection = _peak_value(lat, lo, hi, signed=True, windows=patch_columns)
         lateral_slope = _initial_slope(lat, revs, duration, speed, settings)
 
     radial_deflection = np.where(bad["acc_radial"], np.nan, radial_deflection)

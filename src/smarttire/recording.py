@@ -136,6 +136,25 @@ class Recording:
         self.metadata = _validate_metadata(metadata or {})
         self.history: list[str] = list(history)
 
+    @classmethod
+    def _validated(
+        cls,
+        channels: dict[str, np.ndarray],
+        sample_rate: float,
+        metadata: dict[str, Any],
+        history: Sequence[str] = (),
+    ) -> Recording:
+        """A recording of parts that have passed the checks already (a stream's
+        buffer: float64 columns of one length in the contract's order, times
+        finite and increasing, ``metadata`` as :func:`_validate_metadata`
+        returns it), taken as they are: no check, no copy."""
+        rec = cls.__new__(cls)
+        rec._channels = channels
+        rec.sample_rate = sample_rate
+        rec.metadata = metadata
+        rec.history = list(history)
+        return rec
+
     # -- access ---------------------------------------------------------------
     @property
     def channels(self) -> dict[str, np.ndarray]:

@@ -301,6 +301,20 @@ def _jump_pairs(x: np.ndarray, floor: float) -> np.ndarray:
     return j[rising_in != rising_out] + 1
 
 
+def _row_medians(a: np.ndarray) -> np.ndarray:
+    """``numpy.median(a, axis=1)`` of a 2-D array without NaN, by a sort of the
+    rows (numpy's median partitions them, then takes the same middle values
+    and their mean: the same floats, for less fixed cost on a few rows)."""
+    m = a.shape[1]
+    if m == 0:
+        return np.median(a, axis=1)
+    s = np.sort(a, axis=1)
+    h = m // 2
+    if m % 2:
+        return s[:, h]
+    return (s[:, h - 1] + s[:, h]) / 2.0
+
+
 @functools.lru_cache(maxsize=8)
 def _neighbour_offsets(half_window: int) -> np.ndarray:
     """Offsets of the ``half_window`` samples on each side (read-only)."""
@@ -369,10 +383,12 @@ def despike(
     offsets = _neighbour_offsets(half_window)
     around = x[candidates[:, None] + offsets[None, :]]  # the neighbours, not the sample
     with np.errstate(invalid="ignore"):
-        median = np.nanmedian(around, axis=1) if np.isnan(around).any() else np.median(
-            around, axis=1
-        )
-        mad = np.median(np.abs(around - median[:, None]), axis=1)
+        if np.isnan(around).any():
+            median = np.nanmedian(around, axis=1)
+            mad = np.median(np.abs(around - median[:, None]), axis=1)
+        else:
+            median = _row_medians(around)
+            mad = _row_medians(np.abs(around - median[:, None]))
         deviation = np.abs(x[candidates] - median)
         hit = (deviation > n_sigmas * 1.4826 * mad) & (deviation > floor)
     if not hit.any():

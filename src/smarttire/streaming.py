@@ -26,6 +26,7 @@ hundred microseconds per revolution, whatever the block size.
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any
@@ -264,6 +265,9 @@ class RevolutionStream:
     def reset(self) -> RevolutionStream:
         """Forget everything: an empty buffer (and, in subclasses, fresh trackers)."""
         self._buffer = _Buffer()
+        # The metadata as given and as checked; None: the next buffer is
+        # checked whole (see _recording).
+        self._checked_metadata: tuple[dict[str, Any], dict[str, Any]] | None = None
         self._frames: list[tuple[float, ...]] = []  # push_frame's, not yet in _buffer
         self._frame_names: tuple[str, ...] = ()
         self._last_time = -math.inf
@@ -697,7 +701,7 @@ class RevolutionStream:
             recent = _last_block(time, data["acc_radial"])
             level = median_1d(recent)
         self.n_segmented += time.size
-        despiked = despike_recording(Recording(data, self.sample_rate, self.metadata))
+        despiked = despike_recording(self._recording(data))
         recording, spikes = despiked.recording, despiked.spikes
         revs = segment_revolutions(
             time, recording.acc_radial, recording.acc_tangential, self.sample_rate
@@ -730,6 +734,22 @@ class RevolutionStream:
         if final:
             self.reset_buffer()
         return rows
+
+    def _recording(self, data: dict[str, np.ndarray]) -> Recording:
+        """The buffer as a :class:`Recording`, without checking it again.
+
+        The frames were checked on the way in (times finite and increasing,
+        one length); the columns are put in the contract's order, as the
+        constructor does, and the metadata is checked (and normalised) as
+        the constructor does, once: again only when it has changed.
+        """
+        if self._checked_metadata is None or self.metadata != self._checked_metadata[0]:
+            checked = Recording(data, self.sample_rate, self.metadata).metadata
+            self._checked_metadata = (copy.deepcopy(self.metadata), checked)
+        order = [n for n in CHANNEL_UNITS if n in data] + [
+            n for n in data if n not in CHANNEL_UNITS]
+        return Recording._validated({n: data[n] for n in order}, self.sample_rate,
+                                    self._checked_metadata[1])
 
     def _emit(
         self,
