@@ -8,6 +8,7 @@ a stream runs them on one revolution at a time, batch on thousands.
 import math
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
@@ -165,3 +166,23 @@ def test_row_medians_are_numpys(a):
     from smarttire.signal import _row_medians
 
     np.testing.assert_array_equal(_row_medians(a), np.median(a, axis=1))
+
+
+@pytest.mark.parametrize("block", [1, 3, 4])
+def test_features_block_by_block_equal_the_whole_table(monkeypatch, block):
+    from smarttire import features
+    from tests.toy_signal import toy_recording
+
+    rec, _ = toy_recording(duration=1.5, speed=(14.0, 22.0), noise=3.0, seed=4,
+                           lateral_gain=0.05)
+    whole = features.front_end(rec)
+    monkeypatch.setattr(features, "REVOLUTION_BLOCK", block)
+    blocks = features.front_end(rec)
+    assert len(whole) > block
+    for name, column in whole.columns.items():
+        if name == "flags":
+            assert list(blocks.columns[name]) == list(column)
+        else:
+            np.testing.assert_array_equal(blocks.columns[name], column, err_msg=name)
+    for name, values in whole.windows.items():
+        np.testing.assert_array_equal(blocks.windows[name], values, err_msg=name)

@@ -326,31 +326,14 @@ def _period_flags_few(period: np.ndarray, tolerance: float, past: np.ndarray) ->
     return out
 
 
-class AngleGrid:
-    """Where each revolution's angle grid falls among the samples.
+class _DriftWindows:
+    """The drift windows of revolutions (see :func:`profiles`) and the drift
+    slope of a channel over each, found once for every channel integrated
+    (for all revolutions at once where their grid is made block by block)."""
 
-    Point ``j`` of revolution ``k`` lies at ``start[k] + period[k]·j/n``; it is
-    found once and shared by every channel resampled on it, each then costing
-    two gathers and one multiply-add. The sample before each point is guessed
-    from the mean sample step and checked against ``time`` itself; only the
-    points where the guess is off (after a gap, say) take a binary search, so
-    the result is that of ``numpy.searchsorted`` (and of
-    :func:`numpy.interp`) exactly.
-    """
-
-    def __init__(self, time: np.ndarray, revs: Revolutions, n_points: int) -> None:
-        self.revs = revs
+    def __init__(self, time: np.ndarray, revs: Revolutions) -> None:
         self.time = time
-        self.n_points = n_points
-        self._frac = _grid_fractions(n_points)
-        self._t: np.ndarray | None = None
-        shape = (revs.n_revolutions, n_points)
-        flat = (revs.start[:, None] + revs.period[:, None] * self._frac[None, :]).ravel()
-        i, w = _bracket(time, flat)
-        self._shape = shape
-        self._i = i
-        self._i1 = i + 1 if time.size > 1 else i
-        self._w = w
+        self.revs = revs
         self._drift: tuple[tuple[np.ndarray, np.ndarray], ...] | None = None
 
     @property
@@ -366,6 +349,39 @@ class AngleGrid:
                 _window_index(time, revs.stop - dw, revs.stop + dw),
             )
         return self._drift
+
+    def drift(self, acc: np.ndarray) -> np.ndarray:
+        """Slope of the linear drift of ``acc`` over each revolution [m/s³]:
+        the mean over a short window at its end less that at its start, over
+        the period (0 where either is unknown)."""
+        at_start, at_stop = (_means_at(acc, lo, hi) for lo, hi in self._drift_windows)
+        return _finite_or_zero((at_stop - at_start) / self.revs.period)
+
+
+class AngleGrid(_DriftWindows):
+    """Where each revolution's angle grid falls among the samples.
+
+    Point ``j`` of revolution ``k`` lies at ``start[k] + period[k]·j/n``; it is
+    found once and shared by every channel resampled on it, each then costing
+    two gathers and one multiply-add. The sample before each point is guessed
+    from the mean sample step and checked against ``time`` itself; only the
+    points where the guess is off (after a gap, say) take a binary search, so
+    the result is that of ``numpy.searchsorted`` (and of
+    :func:`numpy.interp`) exactly.
+    """
+
+    def __init__(self, time: np.ndarray, revs: Revolutions, n_points: int) -> None:
+        super().__init__(time, revs)
+        self.n_points = n_points
+        self._frac = _grid_fractions(n_points)
+        self._t: np.ndarray | None = None
+        shape = (revs.n_revolutions, n_points)
+        flat = (revs.start[:, None] + revs.period[:, None] * self._frac[None, :]).ravel()
+        i, w = _bracket(time, flat)
+        self._shape = shape
+        self._i = i
+        self._i1 = i + 1 if time.size > 1 else i
+        self._w = w
 
     @property
     def t(self) -> np.ndarray:
@@ -383,14 +399,18 @@ class AngleGrid:
         out += x0
         return out.reshape(self._shape)
 
-    def displacement(self, acc: np.ndarray, n_drop: int) -> np.ndarray:
-        """Displacement profile [m] of every revolution (see :func:`profiles`)."""
+    def displacement(
+        self, acc: np.ndarray, n_drop: int, drift: np.ndarray | None = None
+    ) -> np.ndarray:
+        """Displacement profile [m] of every revolution (see :func:`profiles`);
+        ``drift``: the drift slope of each revolution [m/s³], when the caller
+        has it (:meth:`drift`)."""
         revs = self.revs
+        period = revs.period
         acc_grid = self.resample(acc)
-        at_start, at_stop = (_means_at(acc, lo, hi) for lo, hi in self._drift_windows)
-        slope = _finite_or_zero((at_stop - at_start) / revs.period)
-        acc_grid -= (slope * revs.period)[:, None] * self._frac[None, :]
-        return double_integrate_periodic(acc_grid, revs.period, n_drop)
+        slope = self.drift(acc) if drift is None else drift
+        acc_grid -= (slope * period)[:, None] * self._frac[None, :]
+        return double_integrate_periodic(acc_grid, period, n_drop)
 
 
 @functools.lru_cache(maxsize=16)
@@ -464,13 +484,14 @@ def profiles(
 
 
 def _column_windows(
-    n: int, lo: np.ndarray, hi: np.ndarray
+    n: int, lo: np.ndarray, hi: np.ndarray, width: int | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
     """Columns ``first[k] + m`` for ``m < width``, covering [lo[k], hi[k]] of each row.
 
     Returns ``cols`` (n_rows, width), clipped to the row, and ``valid``: which
     entries lie in [lo, hi] (a NaN bound gives an empty window). A row's
     feature then needs only these few columns, not the whole revolution.
+    ``width``: the number of columns (by default the widest window's).
     """
     with np.errstate(invalid="ignore"):
         known = np.isfinite(lo) & np.isfinite(hi)
@@ -479,7 +500,8 @@ def _column_windows(
     first = np.minimum(np.maximum(first, 0), n)
     last = np.minimum(np.maximum(last, -1), n - 1)
     count = np.maximum(last - first + 1, 0)
-    width = max(int(count.max()) if count.size else 0, 1)
+    if width is None:  # else the caller's, at least as wide (a block of a longer table)
+        width = max(int(count.max()) if count.size else 0, 1)
     offsets = np.arange(width)
     cols = np.minimum(first[:, None] + offsets[None, :], n - 1)
     return cols, offsets[None, :] < count[:, None]
@@ -727,20 +749,8 @@ def _feature_columns(
         half = np.where(np.isfinite(duration), duration, 0.1 * period) / period * n
     lo = np.minimum(np.maximum(centre_col - 1.0 * half, 1), n - 2)
     hi = np.minimum(np.maximum(centre_col + 1.0 * half, 1), n - 2)
-    grid = AngleGrid(time, revs, n) if n_rev else None
-    radial_deflection = np.full(n_rev, np.nan)
-    if grid is not None:
-        radial_profile = grid.displacement(recording.acc_radial, settings.n_drop)
-        patch_columns = _column_windows(n, lo, hi)
-        radial_deflection = _peak_value(_finite_or_zero(radial_profile), lo, hi, signed=False,
-                                        windows=patch_columns)
-
-    lateral_deflection = np.full(n_rev, np.nan)
-    lateral_slope = np.full(n_rev, np.nan)
-    if recording.acc_lateral is not None and grid is not None:
-        lat = _finite_or_zero(grid.displacement(recording.acc_lateral, settings.n_drop))
-        lateral_deflection = _peak_value(lat, lo, hi, signed=True, windows=patch_columns)
-        lateral_slope = _initial_slope(lat, revs, duration, speed, settings)
+    radial_deflection, lateral_deflection, lateral_slope = _profile_features(
+        recording, revs, settings, lo, hi, duration, speed)
 
     radial_deflection = np.where(bad["acc_radial"], np.nan, radial_deflection)
     if "acc_lateral" in bad:
@@ -782,29 +792,105 @@ def _feature_columns(
     return table, bad, sound
 
 
-def _initial_slope(
-    lat: np.ndarray,
-    revs: Revolutions,
-    duration: np.ndarray,
-    speed: np.ndarray,
-    settings: FeatureSettings,
-) -> np.ndarray:
-    """Least-squares slope of the lateral profile against rolled distance [m/m].
-
-    Over the grid points whose time lies from the leading edge to
-    ``slope_fraction`` of the patch after it; only the columns around that
-    stretch are touched (a margin of two each side, then the exact test on
-    each point's time).
-    """
-    n = lat.shape[1]
-    frac = _grid_fractions(n)
+def _slope_bounds(
+    revs: Revolutions, duration: np.ndarray, settings: FeatureSettings, n: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The times and the grid columns (with a margin of two) of the stretch
+    :func:`_initial_slope` fits: ``t0, t1, lo, hi``."""
     start, period = revs.start, revs.period
     t0 = revs.leading
     t1 = t0 + settings.slope_fraction * duration
     with np.errstate(invalid="ignore", divide="ignore"):
         lo = np.floor((t0 - start) / period * n) - 2.0
         hi = np.ceil((t1 - start) / period * n) + 2.0
-    cols, valid = _column_windows(n, lo, hi)
+    return t0, t1, lo, hi
+
+
+def _column_width(n: int, lo: np.ndarray, hi: np.ndarray) -> int:
+    """The width :func:`_column_windows` gives the windows [lo, hi]."""
+    return int(_column_windows(n, lo, hi)[0].shape[1])
+
+
+#: Revolutions resampled, integrated and measured at a time: the arrays of a
+#: block (256 × 512 points, 1 MB) stay in the cache between the steps, where
+#: those of a whole drive (10⁵ revolutions and more) would go through memory
+#: at each. Each revolution's numbers are the same whatever the block.
+REVOLUTION_BLOCK = 256
+
+
+def _profile_features(
+    recording: Recording,
+    revs: Revolutions,
+    settings: FeatureSettings,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    duration: np.ndarray,
+    speed: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``radial_deflection``, ``lateral_deflection`` and ``lateral_slope`` of
+    every revolution (NaN without a lateral channel), from the profiles on the
+    angle grid, :data:`REVOLUTION_BLOCK` revolutions at a time.
+
+    What spans the revolutions is found once for all of them: the drift
+    slopes (as :meth:`AngleGrid.displacement` takes them) and the width of the
+    slope's columns (so each row's sums run over the same columns as they
+    would for the whole table at once).
+    """
+    n_rev = revs.n_revolutions
+    n = settings.n_points
+    radial = np.full(n_rev, np.nan)
+    lateral = np.full(n_rev, np.nan)
+    slope = np.full(n_rev, np.nan)
+    if n_rev == 0:
+        return radial, lateral, slope
+    time = recording.time
+    acc_lateral = recording.acc_lateral
+    whole = AngleGrid(time, revs, n) if n_rev <= REVOLUTION_BLOCK else None
+    drift_grid = whole if whole is not None else _DriftWindows(time, revs)
+    radial_drift = drift_grid.drift(recording.acc_radial)
+    lateral_drift = drift_grid.drift(acc_lateral) if acc_lateral is not None else None
+    slope_width = None
+    if acc_lateral is not None and whole is None:
+        slope_width = _column_width(n, *_slope_bounds(revs, duration, settings, n)[2:])
+    for first in range(0, n_rev, REVOLUTION_BLOCK):
+        rows = slice(first, first + REVOLUTION_BLOCK)
+        block = revs if whole is not None else revs.subset(rows)
+        grid = whole if whole is not None else AngleGrid(time, block, n)
+        patch = _column_windows(n, lo[rows], hi[rows])
+        profile = grid.displacement(recording.acc_radial, settings.n_drop, radial_drift[rows])
+        radial[rows] = _peak_value(_finite_or_zero(profile), lo[rows], hi[rows], signed=False,
+                                   windows=patch)
+        if acc_lateral is not None and lateral_drift is not None:
+            lat = _finite_or_zero(
+                grid.displacement(acc_lateral, settings.n_drop, lateral_drift[rows]))
+            lateral[rows] = _peak_value(lat, lo[rows], hi[rows], signed=True, windows=patch)
+            slope[rows] = _initial_slope(lat, block, duration[rows], speed[rows], settings,
+                                         slope_width)
+    return radial, lateral, slope
+
+
+def _initial_slope(
+    lat: np.ndarray,
+    revs: Revolutions,
+    duration: np.ndarray,
+    speed: np.ndarray,
+    settings: FeatureSettings,
+    width: int | None = None,
+) -> np.ndarray:
+    """Least-squares slope of the lateral profile against rolled distance [m/m].
+
+    Over the grid points whose time lies from the leading edge to
+    ``slope_fraction`` of the patch after it; only the columns around that
+    stretch are touched (a margin of two each side, then the exact test on
+    each point's time). ``width``: the columns per row (by default the
+    widest stretch's; a block of a longer table is given the table's, so
+    that its sums run over the same columns).
+    """
+    n = lat.shape[1]
+    frac = _grid_fractions(n)
+    start, period = revs.start, revs.period
+    t0, t1, lo, hi = _slope_bounds(revs, duration, settings, n)
+    cols, valid = _column_windows(n, lo, hi, width)
     rows = np.arange(lat.shape[0])[:, None]
     t = start[:, None] + period[:, None] * frac[cols]
     with np.errstate(invalid="ignore"):
@@ -928,8 +1014,7 @@ class WindowSettings:
 
     def angle(self) -> np.ndarray:
         """Angle of each window point from the patch centre [rad]."""
-        m = self.n_window
-        return 2.0 * np.pi * (np.arange(m) - m // 2) / self.n_points
+        return _window_angle(self.n_window, self.n_points).copy()
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict."""
@@ -942,6 +1027,13 @@ class WindowSettings:
         if unknown:
             raise ValueError(f"unknown window settings: {', '.join(sorted(unknown))}")
         return cls(**checked_settings(data, WINDOW_LIMITS, asdict(cls())))
+
+
+@functools.lru_cache(maxsize=16)
+def _window_angle(m: int, n_points: int) -> np.ndarray:
+    """:meth:`WindowSettings.angle`, made once per window (the methods ask for
+    it several times a revolution)."""
+    return 2.0 * np.pi * (np.arange(m) - m // 2) / n_points
 
 
 class RevolutionData:
@@ -1122,15 +1214,23 @@ def signal_windows(
     period = revs.period
     span = Revolutions(revs.centre, revs.centre - hw * period, revs.centre + hw * period,
                        revs.leading, revs.trailing, revs.spans_gap, revs.next_end)
-    grid = AngleGrid(recording.time, span, m)
-    out: dict[str, np.ndarray] = {}
+    n_rev = revs.n_revolutions
+    if n_rev <= REVOLUTION_BLOCK:
+        grid = AngleGrid(recording.time, span, m)
+        out = {name: grid.resample(recording[name]) for name in present}
+    else:  # block by block (see REVOLUTION_BLOCK): the grid's indices stay in the cache
+        out = {name: np.empty((n_rev, m)) for name in present}
+        for first in range(0, n_rev, REVOLUTION_BLOCK):
+            rows = slice(first, first + REVOLUTION_BLOCK)
+            grid = AngleGrid(recording.time, span.subset(rows), m)
+            for name in present:
+                out[name][rows] = grid.resample(recording[name])
     for name in present:
-        values = grid.resample(recording[name])
+        values = out[name]
         rows_bad = ~sound | ~np.isfinite(values).all(axis=1)
         if name in bad:
             rows_bad |= bad[name]
         values[rows_bad] = np.nan
-        out[name] = values
     return out
 
 
