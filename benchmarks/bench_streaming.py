@@ -7,7 +7,8 @@ Run: ``.venv/bin/python benchmarks/bench_streaming.py [--revolutions 10000]``
   revolution: the compute time of the ``push`` that returned it (wall clock,
   one core), and the signal time from the revolution's last sample to the end
   of that block (inherent: the next patch must be seen whole). p50 and p99
-  over at least ``--revolutions`` revolutions. The drive is a 60 s simulated
+  over at least ``--revolutions`` revolutions; the compute time also as the
+  thread's CPU time, which another load on the machine disturbs less. The drive is a 60 s simulated
   recording repeated with its time shifted, so memory for the input stays
   small.
 - **Memory.** Peak memory allocated by the estimator (tracemalloc, the input
@@ -67,19 +68,22 @@ def latency(m, rec, n_rev: int, block: int) -> dict[str, float]:
     per_rev = rec.duration / (2 * np.pi * 0.331 / 16.7)
     repeats = int(np.ceil(n_rev / per_rev)) + 1
     se = StreamingEstimator(m, rec.sample_rate, {"sensor": rec.metadata["sensor"]})
-    compute, delay = [], []
+    compute, cpu, delay = [], [], []
     for b in blocks(rec, block, repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         rows = se.push(b)
-        dt = time.perf_counter() - t0
+        dt, dc = time.perf_counter() - t0, time.thread_time() - c0
         for row in rows:
             compute.append(dt)
+            cpu.append(dc)
             delay.append(b["time"][-1] - (row["time"] + 0.5 * row["period"]))
         if len(compute) >= n_rev:
             break
-    c, d = np.array(compute) * 1e6, np.array(delay) * 1e3
+    c, d, u = np.array(compute) * 1e6, np.array(delay) * 1e3, np.array(cpu) * 1e6
     return {"n": len(c), "compute_p50_us": float(np.percentile(c, 50)),
             "compute_p99_us": float(np.percentile(c, 99)),
+            "cpu_p50_us": float(np.percentile(u, 50)),
+            "cpu_p99_us": float(np.percentile(u, 99)),
             "delay_p50_ms": float(np.percentile(d, 50)),
             "delay_p99_ms": float(np.percentile(d, 99))}
 
@@ -142,6 +146,8 @@ def main() -> None:
     parser.add_argument("--revolutions", type=int, default=10_000)
     parser.add_argument("--block", type=int, default=10, help="frames per push")
     parser.add_argument("--startup-runs", type=int, default=5)
+    parser.add_argument("--latency-only", action="store_true",
+                        help="only the latency (no memory, frames or start-up)")
     args = parser.parse_args()
     m = model()
     rec = simulate_drive("straight", seed=1, duration=60.0)
@@ -149,7 +155,11 @@ def main() -> None:
     print(f"latency over {lat['n']} revolutions, blocks of {args.block} frames "
           f"({args.block / rec.sample_rate * 1e3:g} ms):")
     print(f"  compute time of the push that returns a revolution: "
-          f"p50 {lat['compute_p50_us']:.0f} us, p99 {lat['compute_p99_us']:.0f} us")
+          f"p50 {lat['compute_p50_us']:.0f} us, p99 {lat['compute_p99_us']:.0f} us "
+          f"(wall clock); CPU time of the thread p50 {lat['cpu_p50_us']:.0f} us, "
+          f"p99 {lat['cpu_p99_us']:.0f} us (less sensitive to a busy machine)")
+    if args.latency_only:
+        return
     print(f"  signal time from a revolution's last sample to its result: "
           f"p50 {lat['delay_p50_ms']:.1f} ms, p99 {lat['delay_p99_ms']:.1f} ms")
     for n in (100_000, 1_000_000):

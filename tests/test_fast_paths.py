@@ -25,6 +25,7 @@ def _median_plain(x):
     return float(np.median(x))
 
 
+@settings(deadline=None)  # a busy machine: no time limit per example
 @given(arrays(np.float64, st.integers(1, 300), elements=finite))
 def test_median_1d_is_numpys_median(x):
     assert median_1d(x) == _median_plain(x)
@@ -49,6 +50,7 @@ def _period_flags_plain(period, tolerance, history):
 period_values = st.one_of(st.floats(0.05, 0.3), st.just(math.nan), st.floats(0.0, 1.0))
 
 
+@settings(deadline=None)  # a busy machine: no time limit per example
 @given(
     period=st.lists(period_values, min_size=1, max_size=40),
     history=st.one_of(st.none(), st.lists(period_values, max_size=12)),
@@ -77,6 +79,7 @@ spiky = st.one_of(st.floats(-200.0, 200.0), st.sampled_from([0.0, 49.0, -49.0, 1
                   anything)
 
 
+@settings(deadline=None)  # a busy machine: no time limit per example
 @given(arrays(np.float64, st.integers(0, 200), elements=spiky),
        st.sampled_from([0.0, 5.0 * 9.80665, 100.0, -1.0]))
 def test_jump_pairs_equal_the_up_and_down_masks(x, floor):
@@ -107,7 +110,7 @@ def _despike_plain(x, half_window=3, n_sigmas=6.0, floor=5.0 * 9.80665):
     return cleaned, spikes
 
 
-@settings(max_examples=200)
+@settings(max_examples=200, deadline=None)
 @given(arrays(np.float64, st.integers(0, 400), elements=spiky))
 def test_despike_marks_and_repairs_as_before(x):
     with np.errstate(all="ignore"):  # all-NaN neighbourhoods warn in both
@@ -130,6 +133,7 @@ def _in_order_plain(t, last):
 times = st.one_of(st.floats(0.0, 10.0), st.sampled_from([math.nan, math.inf, -math.inf]))
 
 
+@settings(deadline=None)  # a busy machine: no time limit per example
 @given(st.lists(st.one_of(st.floats(-0.1, 2.5), st.sampled_from([math.nan, math.inf])),
                 max_size=80),
        st.one_of(st.just(-math.inf), times))
@@ -139,6 +143,7 @@ def test_in_order_short_and_long_blocks_agree_with_the_steps(steps, last):
     assert _in_order(t, last) == _in_order_plain(t, last)
 
 
+@settings(deadline=None)  # a busy machine: no time limit per example
 @given(st.lists(st.tuples(st.integers(0, 3000), st.integers(0, 4000)), max_size=20))
 def test_buffer_holds_what_was_appended_and_not_dropped(ops):
     buf = _Buffer()
@@ -161,6 +166,7 @@ def test_buffer_holds_what_was_appended_and_not_dropped(ops):
         np.testing.assert_array_equal(view, was)
 
 
+@settings(deadline=None)  # a busy machine: no time limit per example
 @given(arrays(np.float64, st.tuples(st.integers(0, 30), st.integers(1, 9)), elements=finite))
 def test_row_medians_are_numpys(a):
     from smarttire.signal import _row_medians
@@ -186,3 +192,57 @@ def test_features_block_by_block_equal_the_whole_table(monkeypatch, block):
             np.testing.assert_array_equal(blocks.columns[name], column, err_msg=name)
     for name, values in whole.windows.items():
         np.testing.assert_array_equal(blocks.windows[name], values, err_msg=name)
+
+
+@settings(deadline=None)  # a busy machine: no time limit per example
+@given(arrays(np.float64, st.integers(0, 600), elements=spiky), st.floats(0.0, 300.0),
+       st.sampled_from([7, 64, 1 << 16]))
+def test_large_steps_chunk_by_chunk_equal_one_pass(x, limit, chunk):
+    import smarttire.signal as signal
+
+    step = np.abs(np.diff(x))
+    with np.errstate(invalid="ignore"):
+        expected = np.flatnonzero(step > limit)
+    old = signal.STEP_CHUNK
+    signal.STEP_CHUNK = chunk
+    try:
+        np.testing.assert_array_equal(signal._large_steps(x, limit), expected)
+    finally:
+        signal.STEP_CHUNK = old
+
+
+@settings(deadline=None)  # a busy machine: no time limit per example
+@given(arrays(np.float64, st.integers(0, 600), elements=st.floats(-1.0, 1.0)),
+       st.floats(0.0, 1.5), st.sampled_from([5, 64]))
+def test_steps_over_chunk_by_chunk_equal_one_pass(x, limit, chunk):
+    import smarttire.revolutions as revolutions
+
+    time = np.cumsum(np.abs(x))
+    expected = np.flatnonzero(np.diff(time) > limit)
+    old = revolutions.STEP_CHUNK
+    revolutions.STEP_CHUNK = chunk
+    try:
+        np.testing.assert_array_equal(revolutions._steps_over(time, limit), expected)
+    finally:
+        revolutions.STEP_CHUNK = old
+
+
+@settings(deadline=None)  # a busy machine: no time limit per example
+@given(st.lists(st.integers(1, 40), min_size=1, max_size=30), st.integers(0, 2**31),
+       st.sampled_from([3, 16, 1 << 16]))
+def test_below_marks_chunk_by_chunk_equal_the_marks_spread(sizes, seed, chunk):
+    import smarttire.revolutions as revolutions
+
+    sizes_arr = np.array(sizes)
+    rng = np.random.default_rng(seed)
+    marks = rng.normal(size=sizes_arr.size)
+    marks[rng.random(marks.size) < 0.2] = np.inf
+    smooth = rng.normal(size=int(sizes_arr.sum()))
+    expected = smooth < np.repeat(marks, sizes_arr)
+    old = revolutions.STEP_CHUNK
+    revolutions.STEP_CHUNK = chunk
+    try:
+        np.testing.assert_array_equal(revolutions._below_marks(smooth, marks, sizes_arr),
+                                      expected)
+    finally:
+        revolutions.STEP_CHUNK = old

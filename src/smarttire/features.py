@@ -630,7 +630,9 @@ def _flags(
             continue
         x = recording[name]
         axis = name.removeprefix("acc_")
-        n_nan = _window_counts(time, ~np.isfinite(x), revs.start, revs.stop)
+        finite = np.isfinite(x)
+        n_nan = (np.zeros(n_rev, dtype=np.int64) if finite.all() else
+                 _window_counts(time, ~finite, revs.start, revs.stop))
         flag(n_nan > 0, f"{FLAG_NAN}_{axis}")
         sat = _saturation_counts(time, x, limit, revs.start, revs.stop)
         flag(sat > 0, f"{FLAG_SATURATION}_{axis}")

@@ -25,6 +25,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from smarttire.constants import GAP_FACTOR
+from smarttire.signal import STEP_CHUNK
 
 __all__ = [
     "Revolutions",
@@ -123,6 +124,27 @@ def contiguous_segments(
     return [(edges[i], edges[i + 1]) for i in range(len(edges) - 1)]
 
 
+def _steps_over(time: np.ndarray, limit: float) -> np.ndarray:
+    """``flatnonzero(diff(time) > limit)``, a chunk of
+    :data:`~smarttire.signal.STEP_CHUNK` samples at a time (no step array of
+    the length of the recording)."""
+    n = time.size - 1
+    if n <= STEP_CHUNK:
+        return np.flatnonzero(np.diff(time) > limit)
+    step_buf = np.empty(STEP_CHUNK)
+    mask_buf = np.empty(STEP_CHUNK, dtype=bool)
+    found = []
+    for lo in range(0, n, STEP_CHUNK):
+        k = min(STEP_CHUNK, n - lo)
+        step, mask = step_buf[:k], mask_buf[:k]
+        np.subtract(time[lo + 1 : lo + 1 + k], time[lo : lo + k], out=step)
+        np.greater(step, limit, out=mask)
+        where = np.flatnonzero(mask)
+        if where.size:
+            found.append(where + lo)
+    return np.concatenate(found) if found else np.zeros(0, dtype=np.intp)
+
+
 def _moving_average(x: np.ndarray, width: int) -> np.ndarray:
     if width <= 1:
         return x
@@ -146,8 +168,7 @@ def _blocks(
     """
     # ``contiguous``: the caller knows no step exceeds MAX_PERIOD (a stretch
     # without gaps), which saves a pass over the times.
-    jumps = np.zeros(0, dtype=np.intp) if contiguous else (
-        np.flatnonzero(np.diff(time) > MAX_PERIOD) + 1)
+    jumps = np.zeros(0, dtype=np.intp) if contiguous else _steps_over(time, MAX_PERIOD) + 1
     bounds = [0, *jumps.tolist(), int(time.size)]
     starts: list[np.ndarray] = []
     block_ids: list[np.ndarray] = []
@@ -300,10 +321,10 @@ def _find_patch_centres(
     smooth = _moving_average(x, round(SMOOTHING * sample_rate))
     # A level under about 1 g cannot be told from gravity: no patch to find.
     # The mark (threshold × level) is made per block, then spread to the samples.
-    mark = np.repeat(threshold * np.where(block_level > 9.81, block_level, np.inf), sizes)
+    marks = threshold * np.where(block_level > 9.81, block_level, np.inf)
     # rel = smooth - mark < 0 exactly when smooth < mark (IEEE subtraction is
     # 0 only for equal values), so rel is needed only at the crossings.
-    below = smooth < mark
+    below = _below_marks(smooth, marks, sizes)
     edges = np.flatnonzero(below[1:] != below[:-1])
     entering = below[edges + 1]
     downs = edges[entering]  # rel[i] >= 0, rel[i+1] < 0
@@ -315,8 +336,10 @@ def _find_patch_centres(
     downs = downs[: ups.size]
     if downs.size == 0:
         return np.zeros(0), np.zeros(0)
-    t_down = _crossing_time(time, smooth, mark, downs)
-    t_up = _crossing_time(time, smooth, mark, ups)
+    # The mark at each crossing's two samples: that of the block each is in.
+    ends = np.cumsum(sizes)
+    t_down = _crossing_time(time, smooth, marks, ends, downs)
+    t_up = _crossing_time(time, smooth, marks, ends, ups)
     # Merge dips split by noise: a short bump above threshold inside a patch.
     split = np.flatnonzero(t_down[1:] - t_up[:-1] < MERGE_GAP)
     if split.size:
@@ -329,12 +352,37 @@ def _find_patch_centres(
     return 0.5 * (t_down + t_up), t_up - t_down
 
 
+def _below_marks(smooth: np.ndarray, marks: np.ndarray, sizes: np.ndarray) -> np.ndarray:
+    """``smooth < repeat(marks, sizes)``: each sample below its block's mark.
+
+    A chunk of :data:`~smarttire.signal.STEP_CHUNK` samples at a time, so the
+    marks spread to the samples are never a second array of the length of
+    the recording.
+    """
+    n = smooth.size
+    if n <= STEP_CHUNK:
+        return smooth < np.repeat(marks, sizes)
+    below = np.empty(n, dtype=bool)
+    ends = np.cumsum(sizes)
+    starts = ends - sizes
+    for lo in range(0, n, STEP_CHUNK):
+        hi = min(lo + STEP_CHUNK, n)
+        b0 = int(np.searchsorted(ends, lo, side="right"))  # the block of sample lo
+        b1 = int(np.searchsorted(ends, hi - 1, side="right")) + 1  # past that of hi - 1
+        counts = np.minimum(ends[b0:b1], hi) - np.maximum(starts[b0:b1], lo)
+        np.less(smooth[lo:hi], np.repeat(marks[b0:b1], counts), out=below[lo:hi])
+    return below
+
+
 def _crossing_time(
-    time: np.ndarray, smooth: np.ndarray, mark: np.ndarray, i: np.ndarray
+    time: np.ndarray, smooth: np.ndarray, marks: np.ndarray, ends: np.ndarray,
+    i: np.ndarray,
 ) -> np.ndarray:
-    """Time where ``smooth - mark`` crosses zero between samples ``i`` and ``i + 1``."""
-    r0 = smooth[i] - mark[i]
-    r1 = smooth[i + 1] - mark[i + 1]
+    """Time where ``smooth - mark`` crosses zero between samples ``i`` and ``i + 1``
+    (the mark of a sample is ``marks[b]`` of its block ``b``, which ends before
+    sample ``ends[b]``)."""
+    r0 = smooth[i] - marks[np.searchsorted(ends, i, side="right")]
+    r1 = smooth[i + 1] - marks[np.searchsorted(ends, i + 1, side="right")]
     span = r0 - r1
     # r0 == r1 (both 0, as in flat or clipped noise): the crossing is at the first
     # sample; infinite readings (a corrupt frame) give NaN, and no warning
@@ -425,12 +473,14 @@ def contact_edges(
     inside = (idx >= 0) & (idx < time.size)
     idx_c = np.minimum(np.maximum(idx, 0), time.size - 1)
     window = acc_tangential[idx_c]
-    within = inside & (np.abs(time[idx_c] - centres[:, None]) <= half[:, None])
-    window = np.where(within & np.isfinite(window), window, np.nan)
-    ok = np.isfinite(window).sum(axis=1) >= 3
-    safe = np.where(np.isfinite(window), window, 0.0)
-    hi_val = np.where(np.isfinite(window), window, -np.inf)
-    lo_val = np.where(np.isfinite(window), window, np.inf)
+    # The finite samples within the half-width of the centre (the others are
+    # left out: 0 for the refinement, never a peak).
+    usable = inside & (np.abs(time[idx_c] - centres[:, None]) <= half[:, None])
+    usable &= np.isfinite(window)
+    ok = np.count_nonzero(usable, axis=1) >= 3
+    safe = np.where(usable, window, 0.0)
+    hi_val = np.where(usable, window, -np.inf)
+    lo_val = np.where(usable, window, np.inf)
     i_max = np.minimum(np.maximum(np.argmax(hi_val, axis=1), 1), 2 * m - 1)
     i_min = np.minimum(np.maximum(np.argmin(lo_val, axis=1), 1), 2 * m - 1)
     t_max = _refined_time(time, idx_c, safe, i_max, dt)
@@ -484,7 +534,7 @@ def segment_revolutions(
     """
     centres_list, widths_list = [], []
     # The gaps, found once: they cut the stretches and mark the revolutions.
-    gap_after = np.flatnonzero(np.diff(time) > gap_factor / sample_rate)
+    gap_after = _steps_over(time, gap_factor / sample_rate)
     edges = [0, *(gap_after + 1).tolist(), int(time.size)] if time.size else [0]
     # Inside a stretch no step is longer than a gap, so none than MAX_PERIOD
     # when a gap is shorter than that.

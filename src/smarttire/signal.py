@@ -285,14 +285,12 @@ def _jump_pairs(x: np.ndarray, floor: float) -> np.ndarray:
     The steps larger than ``floor`` are found in one pass (their absolute
     value, in place); the sign is looked at only for those few.
     """
-    step = np.diff(x)
     if not floor >= 0:  # a negative floor: every step is "up" or "down", both
+        step = np.diff(x)
         with np.errstate(invalid="ignore"):
             up, down = step > floor, step < -floor
         return np.flatnonzero((up[:-1] & down[1:]) | (down[:-1] & up[1:])) + 1
-    np.abs(step, out=step)
-    with np.errstate(invalid="ignore"):
-        big = np.flatnonzero(step > floor)
+    big = _large_steps(x, floor)
     if big.size < 2:
         return np.zeros(0, dtype=np.intp)
     j = big[:-1][big[1:] == big[:-1] + 1]  # steps j and j + 1 both large
@@ -313,6 +311,37 @@ def _row_medians(a: np.ndarray) -> np.ndarray:
     if m % 2:
         return s[:, h]
     return (s[:, h - 1] + s[:, h]) / 2.0
+
+
+#: Samples whose steps are looked at in one go by :func:`_large_steps`: its
+#: working arrays (a step and a mask per sample) then stay in the cache.
+STEP_CHUNK = 1 << 16
+
+
+def _large_steps(x: np.ndarray, limit: float) -> np.ndarray:
+    """``flatnonzero(abs(diff(x)) > limit)``, a chunk of :data:`STEP_CHUNK`
+    samples at a time into two reused buffers (a long recording's steps are
+    never all in memory at once)."""
+    n = x.size - 1
+    if n <= STEP_CHUNK:
+        step = np.diff(x)
+        np.abs(step, out=step)
+        with np.errstate(invalid="ignore"):
+            return np.flatnonzero(step > limit)
+    step_buf = np.empty(STEP_CHUNK)
+    mask_buf = np.empty(STEP_CHUNK, dtype=bool)
+    found = []
+    with np.errstate(invalid="ignore"):
+        for lo in range(0, n, STEP_CHUNK):
+            k = min(STEP_CHUNK, n - lo)
+            step, mask = step_buf[:k], mask_buf[:k]
+            np.subtract(x[lo + 1 : lo + 1 + k], x[lo : lo + k], out=step)
+            np.abs(step, out=step)
+            np.greater(step, limit, out=mask)
+            where = np.flatnonzero(mask)
+            if where.size:
+                found.append(where + lo)
+    return np.concatenate(found) if found else np.zeros(0, dtype=np.intp)
 
 
 @functools.lru_cache(maxsize=8)
