@@ -20,6 +20,7 @@ sample by fitting a parabola through the peak sample and its neighbours.
 from __future__ import annotations
 
 import itertools
+import math
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -175,8 +176,8 @@ def _blocks(
     for i in range(len(bounds) - 1):
         lo, hi = bounds[i], bounds[i + 1]
         stretch = time[lo:hi]
-        first = int(np.floor((stretch[0] - t_ref) / LEVEL_BLOCK))
-        last = int(np.floor((stretch[-1] - t_ref) / LEVEL_BLOCK))
+        first = math.floor((float(stretch[0]) - t_ref) / LEVEL_BLOCK)
+        last = math.floor((float(stretch[-1]) - t_ref) / LEVEL_BLOCK)
         ids = np.arange(first, last + 1)  # at most MAX_PERIOD / LEVEL_BLOCK per sample
         cuts = np.searchsorted(stretch, t_ref + ids[1:] * LEVEL_BLOCK, side="left")
         edges = np.empty(cuts.size + 2, dtype=np.intp)
@@ -461,12 +462,14 @@ def contact_edges(
     n_c = centres.size
     if n_c == 0:
         return np.zeros(0), np.zeros(0)
-    half = np.broadcast_to(np.asarray(half_window, dtype=np.float64), (n_c,))
+    half = np.asarray(half_window, dtype=np.float64)
+    if half.shape != (n_c,):
+        half = np.broadcast_to(half, (n_c,))
     if sample_rate is not None:
         dt = 1.0 / sample_rate
     else:
         dt = float(np.median(np.diff(time))) if time.size > 1 else 1.0
-    m = max(3, int(np.ceil(np.max(half) / dt)))
+    m = max(3, math.ceil(float(half.max()) / dt))
     mid = np.searchsorted(time, centres)
     offsets = np.arange(-m, m + 1)
     idx = mid[:, None] + offsets[None, :]
