@@ -29,7 +29,7 @@ from __future__ import annotations
 import copy
 import math
 from collections.abc import Mapping, Sequence
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
@@ -58,9 +58,6 @@ from smarttire.timebase import (
     rate_mismatch,
     stamps_rate,
 )
-
-if TYPE_CHECKING:
-    import pandas as pd
 
 __all__ = ["STATE_FORMAT", "FrameReader", "StampGrid", "StreamingEstimator"]
 
@@ -880,11 +877,6 @@ def _rows(columns: Mapping[str, Any]) -> list[dict[str, Any]]:
         else:
             values.append(np.asarray(col, dtype=np.float64).tolist())
     return [dict(zip(names, row, strict=True)) for row in zip(*values, strict=True)]
-
-
-def _records(table: pd.DataFrame) -> list[dict[str, Any]]:
-    """Rows of a DataFrame as dicts of plain Python values."""
-    return _rows({name: table[name].to_numpy() for name in table.columns})
 
 
 # -- the `smarttire stream` loop ---------------------------------------------------
