@@ -31,9 +31,11 @@ revolution or a million, so streaming and batch share it.
 
 from __future__ import annotations
 
+import functools
+import math
 import sys
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass, fields, replace
+from dataclasses import asdict, dataclass, fields
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -240,7 +242,9 @@ def _saturation_counts(
     if x.size < 3 or start.size == 0:
         return zeros
     if limit is not None:
-        hi, lo = np.nanmax(x), np.nanmin(x)
+        hi, lo = x.max(), x.min()  # NaN when there is one: then leave the NaNs out
+        if hi != hi or lo != lo:
+            hi, lo = np.nanmax(x), np.nanmin(x)
         if not np.isfinite(hi) or max(hi, -lo) < 0.999 * limit:
             return zeros  # the common case: nothing near the range
         return _window_counts(time, np.abs(x) >= 0.999 * limit, start, stop)
@@ -281,6 +285,8 @@ def period_flags(
     if period.size == 0:
         return np.zeros(0, dtype=bool)
     past = past[-h:]
+    if period.size <= _FEW:
+        return _period_flags_few(period, tolerance, past)
     allp = np.concatenate([np.full(h - past.size, np.nan), past, period])
     windows = np.lib.stride_tricks.sliding_window_view(allp[:-1], h)  # row k: before k
     finite = np.isfinite(windows)
@@ -294,7 +300,65 @@ def period_flags(
         return np.abs(period / reference - 1.0) > tolerance
 
 
-class AngleGrid:
+#: Up to this many revolutions, :func:`period_flags` runs as a loop over plain
+#: floats (a stream's one or two revolutions): numpy's fixed cost per call is
+#: then most of the work. The loop gives the same medians, so the same flags.
+_FEW = 16
+
+
+def _period_flags_few(period: np.ndarray, tolerance: float, past: np.ndarray) -> np.ndarray:
+    """:func:`period_flags` one revolution at a time (``past``: at most
+    ``PERIOD_HISTORY`` periods before). The median of the finite ones among the
+    ``PERIOD_HISTORY`` before each (three or more), as :func:`numpy.median`
+    takes it: the middle one, or the mean of the two middle ones."""
+    h = PERIOD_HISTORY
+    before = [math.nan] * (h - past.size) + past.tolist()
+    out = np.zeros(period.size, dtype=bool)
+    with np.errstate(all="ignore"):  # numpy's float rules (p / 0 is inf, not an error)
+        for k, p in enumerate(period):
+            known = sorted(v for v in before[-h:] if math.isfinite(v))
+            m = len(known)
+            if m >= 3:
+                half = m // 2
+                reference = known[half] if m % 2 else (known[half - 1] + known[half]) / 2.0
+                out[k] = abs(p / reference - 1.0) > tolerance
+            before.append(float(p))
+    return out
+
+
+class _DriftWindows:
+    """The drift windows of revolutions (see :func:`profiles`) and the drift
+    slope of a channel over each, found once for every channel integrated
+    (for all revolutions at once where their grid is made block by block)."""
+
+    def __init__(self, time: np.ndarray, revs: Revolutions) -> None:
+        self.time = time
+        self.revs = revs
+        self._drift: tuple[tuple[np.ndarray, np.ndarray], ...] | None = None
+
+    @property
+    def _drift_windows(self) -> tuple[tuple[np.ndarray, np.ndarray], ...]:
+        """The drift windows around each start and stop (see :func:`profiles`),
+        found once for every channel integrated (and not for a grid that is only
+        resampled)."""
+        if self._drift is None:
+            revs, time = self.revs, self.time
+            dw = DRIFT_WINDOW * revs.period
+            self._drift = (
+                _window_index(time, revs.start - dw, revs.start + dw),
+                _window_index(time, revs.stop - dw, revs.stop + dw),
+            )
+        return self._drift
+
+    def drift(self, acc: np.ndarray) -> np.ndarray:
+        """Slope of the linear drift of ``acc`` over each revolution [m/s³]:
+        the mean over a short window at its end less that at its start, over
+        the period (0 where either is unknown)."""
+        at_start, at_stop = (_means_at(acc, lo, hi) for lo, hi in self._drift_windows)
+        return _finite_or_zero((at_stop - at_start) / self.revs.period)
+
+
+class AngleGrid(_DriftWindows):
     """Where each revolution's angle grid falls among the samples.
 
     Point ``j`` of revolution ``k`` lies at ``start[k] + period[k]·j/n``; it is
@@ -307,10 +371,9 @@ class AngleGrid:
     """
 
     def __init__(self, time: np.ndarray, revs: Revolutions, n_points: int) -> None:
-        self.revs = revs
-        self.time = time
+        super().__init__(time, revs)
         self.n_points = n_points
-        self._frac = np.arange(n_points) / n_points
+        self._frac = _grid_fractions(n_points)
         self._t: np.ndarray | None = None
         shape = (revs.n_revolutions, n_points)
         flat = (revs.start[:, None] + revs.period[:, None] * self._frac[None, :]).ravel()
@@ -319,13 +382,6 @@ class AngleGrid:
         self._i = i
         self._i1 = i + 1 if time.size > 1 else i
         self._w = w
-        # The drift windows around each start and stop (see profiles), found
-        # once for every channel.
-        dw = DRIFT_WINDOW * revs.period
-        self._drift_windows = (
-            _window_index(time, revs.start - dw, revs.start + dw),
-            _window_index(time, revs.stop - dw, revs.stop + dw),
-        )
 
     @property
     def t(self) -> np.ndarray:
@@ -343,14 +399,27 @@ class AngleGrid:
         out += x0
         return out.reshape(self._shape)
 
-    def displacement(self, acc: np.ndarray, n_drop: int) -> np.ndarray:
-        """Displacement profile [m] of every revolution (see :func:`profiles`)."""
+    def displacement(
+        self, acc: np.ndarray, n_drop: int, drift: np.ndarray | None = None
+    ) -> np.ndarray:
+        """Displacement profile [m] of every revolution (see :func:`profiles`);
+        ``drift``: the drift slope of each revolution [m/s³], when the caller
+        has it (:meth:`drift`)."""
         revs = self.revs
+        period = revs.period
         acc_grid = self.resample(acc)
-        at_start, at_stop = (_means_at(acc, lo, hi) for lo, hi in self._drift_windows)
-        slope = _finite_or_zero((at_stop - at_start) / revs.period)
-        acc_grid -= (slope * revs.period)[:, None] * self._frac[None, :]
-        return double_integrate_periodic(acc_grid, revs.period, n_drop)
+        slope = self.drift(acc) if drift is None else drift
+        acc_grid -= (slope * period)[:, None] * self._frac[None, :]
+        return double_integrate_periodic(acc_grid, period, n_drop)
+
+
+@functools.lru_cache(maxsize=16)
+def _grid_fractions(n_points: int) -> np.ndarray:
+    """``arange(n_points) / n_points``: where each grid point lies in its
+    revolution (made once per grid; read-only)."""
+    frac = np.arange(n_points) / n_points
+    frac.flags.writeable = False
+    return frac
 
 
 def _bracket(time: np.ndarray, query: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -415,39 +484,43 @@ def profiles(
 
 
 def _column_windows(
-    n: int, lo: np.ndarray, hi: np.ndarray
+    n: int, lo: np.ndarray, hi: np.ndarray, width: int | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
     """Columns ``first[k] + m`` for ``m < width``, covering [lo[k], hi[k]] of each row.
 
     Returns ``cols`` (n_rows, width), clipped to the row, and ``valid``: which
     entries lie in [lo, hi] (a NaN bound gives an empty window). A row's
     feature then needs only these few columns, not the whole revolution.
+    ``width``: the number of columns (by default the widest window's).
     """
     with np.errstate(invalid="ignore"):
         known = np.isfinite(lo) & np.isfinite(hi)
         first = np.where(known, np.ceil(np.where(known, lo, 0.0)), 0.0).astype(np.intp)
         last = np.where(known, np.floor(np.where(known, hi, -1.0)), -1.0).astype(np.intp)
-    first = np.clip(first, 0, n)
-    last = np.clip(last, -1, n - 1)
+    first = np.minimum(np.maximum(first, 0), n)
+    last = np.minimum(np.maximum(last, -1), n - 1)
     count = np.maximum(last - first + 1, 0)
-    width = max(int(count.max()) if count.size else 0, 1)
+    if width is None:  # else the caller's, at least as wide (a block of a longer table)
+        width = max(int(count.max()) if count.size else 0, 1)
     offsets = np.arange(width)
     cols = np.minimum(first[:, None] + offsets[None, :], n - 1)
     return cols, offsets[None, :] < count[:, None]
 
 
-def _peak_value(profile: np.ndarray, lo: np.ndarray, hi: np.ndarray, signed: bool):
-    """Value of each row's largest (or largest absolute) point in columns [lo, hi]."""
+def _peak_value(profile: np.ndarray, lo: np.ndarray, hi: np.ndarray, signed: bool,
+                windows: tuple[np.ndarray, np.ndarray] | None = None):
+    """Value of each row's largest (or largest absolute) point in columns [lo, hi]
+    (``windows``: their :func:`_column_windows`, when the caller has them)."""
     n_rev, n = profile.shape
     rows = np.arange(n_rev)
-    cols, valid = _column_windows(n, lo, hi)
-    inside = np.take_along_axis(profile, cols, axis=1)
+    cols, valid = _column_windows(n, lo, hi) if windows is None else windows
+    inside = profile[rows[:, None], cols]
     key = np.abs(inside) if signed else inside
     key = np.where(valid, key, -np.inf)
     # The first largest in the window, as argmax over the masked row gives.
     pick = np.argmax(key, axis=1)
     i = np.where(valid[:, 0], cols[rows, pick], 0)
-    i = np.clip(i, 1, n - 2)
+    i = np.minimum(np.maximum(i, 1), n - 2)
     # Parabolic refinement of the peak's value.
     off = parabolic_peak(profile, i)
     ym, y0, yp = profile[rows, i - 1], profile[rows, i], profile[rows, i + 1]
@@ -557,7 +630,9 @@ def _flags(
             continue
         x = recording[name]
         axis = name.removeprefix("acc_")
-        n_nan = _window_counts(time, ~np.isfinite(x), revs.start, revs.stop)
+        finite = np.isfinite(x)
+        n_nan = (np.zeros(n_rev, dtype=np.int64) if finite.all() else
+                 _window_counts(time, ~finite, revs.start, revs.stop))
         flag(n_nan > 0, f"{FLAG_NAN}_{axis}")
         sat = _saturation_counts(time, x, limit, revs.start, revs.stop)
         flag(sat > 0, f"{FLAG_SATURATION}_{axis}")
@@ -674,20 +749,10 @@ def _feature_columns(
     with np.errstate(invalid="ignore"):
         centre_col = np.round((revs.centre - revs.start) / period * n)
         half = np.where(np.isfinite(duration), duration, 0.1 * period) / period * n
-    lo = np.clip(centre_col - 1.0 * half, 1, n - 2)
-    hi = np.clip(centre_col + 1.0 * half, 1, n - 2)
-    grid = AngleGrid(time, revs, n) if n_rev else None
-    radial_deflection = np.full(n_rev, np.nan)
-    if grid is not None:
-        radial_profile = grid.displacement(recording.acc_radial, settings.n_drop)
-        radial_deflection = _peak_value(_finite_or_zero(radial_profile), lo, hi, signed=False)
-
-    lateral_deflection = np.full(n_rev, np.nan)
-    lateral_slope = np.full(n_rev, np.nan)
-    if recording.acc_lateral is not None and grid is not None:
-        lat = _finite_or_zero(grid.displacement(recording.acc_lateral, settings.n_drop))
-        lateral_deflection = _peak_value(lat, lo, hi, signed=True)
-        lateral_slope = _initial_slope(lat, revs, duration, speed, settings)
+    lo = np.minimum(np.maximum(centre_col - 1.0 * half, 1), n - 2)
+    hi = np.minimum(np.maximum(centre_col + 1.0 * half, 1), n - 2)
+    radial_deflection, lateral_deflection, lateral_slope = _profile_features(
+        recording, revs, settings, lo, hi, duration, speed)
 
     radial_deflection = np.where(bad["acc_radial"], np.nan, radial_deflection)
     if "acc_lateral" in bad:
@@ -729,29 +794,105 @@ def _feature_columns(
     return table, bad, sound
 
 
-def _initial_slope(
-    lat: np.ndarray,
-    revs: Revolutions,
-    duration: np.ndarray,
-    speed: np.ndarray,
-    settings: FeatureSettings,
-) -> np.ndarray:
-    """Least-squares slope of the lateral profile against rolled distance [m/m].
-
-    Over the grid points whose time lies from the leading edge to
-    ``slope_fraction`` of the patch after it; only the columns around that
-    stretch are touched (a margin of two each side, then the exact test on
-    each point's time).
-    """
-    n = lat.shape[1]
-    frac = np.arange(n) / n
+def _slope_bounds(
+    revs: Revolutions, duration: np.ndarray, settings: FeatureSettings, n: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The times and the grid columns (with a margin of two) of the stretch
+    :func:`_initial_slope` fits: ``t0, t1, lo, hi``."""
     start, period = revs.start, revs.period
     t0 = revs.leading
     t1 = t0 + settings.slope_fraction * duration
     with np.errstate(invalid="ignore", divide="ignore"):
         lo = np.floor((t0 - start) / period * n) - 2.0
         hi = np.ceil((t1 - start) / period * n) + 2.0
-    cols, valid = _column_windows(n, lo, hi)
+    return t0, t1, lo, hi
+
+
+def _column_width(n: int, lo: np.ndarray, hi: np.ndarray) -> int:
+    """The width :func:`_column_windows` gives the windows [lo, hi]."""
+    return int(_column_windows(n, lo, hi)[0].shape[1])
+
+
+#: Revolutions resampled, integrated and measured at a time: the arrays of a
+#: block (256 × 512 points, 1 MB) stay in the cache between the steps, where
+#: those of a whole drive (10⁵ revolutions and more) would go through memory
+#: at each. Each revolution's numbers are the same whatever the block.
+REVOLUTION_BLOCK = 256
+
+
+def _profile_features(
+    recording: Recording,
+    revs: Revolutions,
+    settings: FeatureSettings,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    duration: np.ndarray,
+    speed: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``radial_deflection``, ``lateral_deflection`` and ``lateral_slope`` of
+    every revolution (NaN without a lateral channel), from the profiles on the
+    angle grid, :data:`REVOLUTION_BLOCK` revolutions at a time.
+
+    What spans the revolutions is found once for all of them: the drift
+    slopes (as :meth:`AngleGrid.displacement` takes them) and the width of the
+    slope's columns (so each row's sums run over the same columns as they
+    would for the whole table at once).
+    """
+    n_rev = revs.n_revolutions
+    n = settings.n_points
+    radial = np.full(n_rev, np.nan)
+    lateral = np.full(n_rev, np.nan)
+    slope = np.full(n_rev, np.nan)
+    if n_rev == 0:
+        return radial, lateral, slope
+    time = recording.time
+    acc_lateral = recording.acc_lateral
+    whole = AngleGrid(time, revs, n) if n_rev <= REVOLUTION_BLOCK else None
+    drift_grid = whole if whole is not None else _DriftWindows(time, revs)
+    radial_drift = drift_grid.drift(recording.acc_radial)
+    lateral_drift = drift_grid.drift(acc_lateral) if acc_lateral is not None else None
+    slope_width = None
+    if acc_lateral is not None and whole is None:
+        slope_width = _column_width(n, *_slope_bounds(revs, duration, settings, n)[2:])
+    for first in range(0, n_rev, REVOLUTION_BLOCK):
+        rows = slice(first, first + REVOLUTION_BLOCK)
+        block = revs if whole is not None else revs.subset(rows)
+        grid = whole if whole is not None else AngleGrid(time, block, n)
+        patch = _column_windows(n, lo[rows], hi[rows])
+        profile = grid.displacement(recording.acc_radial, settings.n_drop, radial_drift[rows])
+        radial[rows] = _peak_value(_finite_or_zero(profile), lo[rows], hi[rows], signed=False,
+                                   windows=patch)
+        if acc_lateral is not None and lateral_drift is not None:
+            lat = _finite_or_zero(
+                grid.displacement(acc_lateral, settings.n_drop, lateral_drift[rows]))
+            lateral[rows] = _peak_value(lat, lo[rows], hi[rows], signed=True, windows=patch)
+            slope[rows] = _initial_slope(lat, block, duration[rows], speed[rows], settings,
+                                         slope_width)
+    return radial, lateral, slope
+
+
+def _initial_slope(
+    lat: np.ndarray,
+    revs: Revolutions,
+    duration: np.ndarray,
+    speed: np.ndarray,
+    settings: FeatureSettings,
+    width: int | None = None,
+) -> np.ndarray:
+    """Least-squares slope of the lateral profile against rolled distance [m/m].
+
+    Over the grid points whose time lies from the leading edge to
+    ``slope_fraction`` of the patch after it; only the columns around that
+    stretch are touched (a margin of two each side, then the exact test on
+    each point's time). ``width``: the columns per row (by default the
+    widest stretch's; a block of a longer table is given the table's, so
+    that its sums run over the same columns).
+    """
+    n = lat.shape[1]
+    frac = _grid_fractions(n)
+    start, period = revs.start, revs.period
+    t0, t1, lo, hi = _slope_bounds(revs, duration, settings, n)
+    cols, valid = _column_windows(n, lo, hi, width)
     rows = np.arange(lat.shape[0])[:, None]
     t = start[:, None] + period[:, None] * frac[cols]
     with np.errstate(invalid="ignore"):
@@ -875,8 +1016,7 @@ class WindowSettings:
 
     def angle(self) -> np.ndarray:
         """Angle of each window point from the patch centre [rad]."""
-        m = self.n_window
-        return 2.0 * np.pi * (np.arange(m) - m // 2) / self.n_points
+        return _window_angle(self.n_window, self.n_points).copy()
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict."""
@@ -889,6 +1029,13 @@ class WindowSettings:
         if unknown:
             raise ValueError(f"unknown window settings: {', '.join(sorted(unknown))}")
         return cls(**checked_settings(data, WINDOW_LIMITS, asdict(cls())))
+
+
+@functools.lru_cache(maxsize=16)
+def _window_angle(m: int, n_points: int) -> np.ndarray:
+    """:meth:`WindowSettings.angle`, made once per window (the methods ask for
+    it several times a revolution)."""
+    return 2.0 * np.pi * (np.arange(m) - m // 2) / n_points
 
 
 class RevolutionData:
@@ -1066,17 +1213,26 @@ def signal_windows(
     if revs.n_revolutions == 0:
         return {name: np.zeros((0, m)) for name in present}
     hw = m / (2.0 * window.n_points)
-    span = replace(revs, start=revs.centre - hw * revs.period,
-                   stop=revs.centre + hw * revs.period)
-    grid = AngleGrid(recording.time, span, m)
-    out: dict[str, np.ndarray] = {}
+    period = revs.period
+    span = Revolutions(revs.centre, revs.centre - hw * period, revs.centre + hw * period,
+                       revs.leading, revs.trailing, revs.spans_gap, revs.next_end)
+    n_rev = revs.n_revolutions
+    if n_rev <= REVOLUTION_BLOCK:
+        grid = AngleGrid(recording.time, span, m)
+        out = {name: grid.resample(recording[name]) for name in present}
+    else:  # block by block (see REVOLUTION_BLOCK): the grid's indices stay in the cache
+        out = {name: np.empty((n_rev, m)) for name in present}
+        for first in range(0, n_rev, REVOLUTION_BLOCK):
+            rows = slice(first, first + REVOLUTION_BLOCK)
+            grid = AngleGrid(recording.time, span.subset(rows), m)
+            for name in present:
+                out[name][rows] = grid.resample(recording[name])
     for name in present:
-        values = grid.resample(recording[name])
+        values = out[name]
         rows_bad = ~sound | ~np.isfinite(values).all(axis=1)
         if name in bad:
             rows_bad |= bad[name]
         values[rows_bad] = np.nan
-        out[name] = values
     return out
 
 
