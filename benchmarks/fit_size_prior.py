@@ -53,21 +53,24 @@ NOMINAL = (5150.0, 220.0, 60.0 / 3.6)
 POLYNOMIAL = ("deflection_rls", "contact_length_rls")
 
 
-def campaign(seed: int) -> tuple[Any, list[Any]]:
-    """The world of ``seed`` and the front end of each recording of its quick campaign."""
+def campaign(seed: int, wheel: str | None = None) -> tuple[Any, list[Any]]:
+    """The world of ``seed`` and the front end of each recording of its quick campaign
+    (with the world's sensor unit, or ``wheel``'s own unit on a car)."""
     from smarttire.features import front_end
     from smarttire.simulate.campaign import campaign_design
     from smarttire.simulate.conditions import simulate_condition
+    from smarttire.simulate.vehicle import wheel_sensor
     from smarttire.simulate.world import draw_world
 
     world = draw_world(seed)
     design = campaign_design("quick", world.seeds["campaign"])
+    sensor = world.sensor if wheel is None else wheel_sensor(world, wheel)
     parts = []
     for k, row in enumerate(design.to_dict("records")):
         rec = simulate_condition(
             row["load"], row["pressure"], row["tread_depth"], row["slip_angle"], row["speed"],
             int(row["n_revolutions"]), sample_rate=world.sample_rate, tire=world.tire,
-            sensor=world.sensor, seed=int(row["seed"]), temperature=world.rig.temperature)
+            sensor=sensor, seed=int(row["seed"]), temperature=world.rig.temperature)
         data = front_end(rec, window_channels=())
         parts.append(data.with_columns(recording=np.full(len(data), k)))
     return world, parts
@@ -147,6 +150,67 @@ def held_out_score(seed: int, prior_dict: dict[str, Any]) -> dict[str, Any]:
             "scatter_n": int(pooled.size), "gain": float(g), "offset": float(o)}
 
 
+def unit_levels(seed: int, prior_dict: dict[str, Any]) -> list[dict[str, Any]]:
+    """A fitted world's four wheel sensor units (a car's): per unit, the prior's
+    level and slope against the truth on the unit's zero-slip campaign recordings.
+
+    ``level``: the truth over the prior's load at the campaign's middle load,
+    ``slope``: the truth's slope in the prior's load (``F = slope·P + …``),
+    from the recording means. The within-world spread of these (one tyre,
+    four units) is what calibration in service takes as the four wheels'
+    prior: the tyre's part of the error is common, the unit's is not.
+    """
+    from smarttire.estimators.runner import ModelRunner
+    from smarttire.prior import SizePrior, prior_model
+    from smarttire.simulate.vehicle import WHEELS
+
+    out = []
+    for wheel in WHEELS:
+        world, parts = campaign(seed, wheel)
+        model = prior_model(world.tire.size, 220.0, SizePrior.from_dict(prior_dict))
+        runner = ModelRunner(model)
+        levels = []
+        for data in parts:
+            if abs(float(np.nanmean(data.column("slip_angle")))) > 0.25:
+                continue
+            runner.reset()
+            meas = np.asarray(runner.process(data)["load_revolution"])
+            truth = data.column("load")
+            ok = np.isfinite(meas) & np.isfinite(truth)
+            if ok.sum() >= 2:
+                levels.append((float(np.mean(meas[ok])), float(np.mean(truth[ok]))))
+        lv = np.array(levels)
+        slope, intercept = np.polyfit(lv[:, 0], lv[:, 1], 1)
+        mid = float(np.median(lv[:, 1]))
+        p_mid = (mid - intercept) / slope
+        out.append({"seed": seed, "wheel": wheel, "level": mid / p_mid, "slope": float(slope)})
+    return out
+
+
+def unit_spread(units: list[dict[str, Any]]) -> dict[str, float]:
+    """Within-world spread of the four units' level and slope (:func:`unit_levels`).
+
+    ``unit_level_std``: RMS of each unit's level about its world's mean;
+    ``unit_slope_level_std``: the same of its slope minus its level (a unit
+    that reads high reads high in level and slope alike: what differs is
+    small); ``slope_level_std``: RMS over worlds of the world's mean slope
+    minus its mean level (the tyre's line off in slope, common to its four
+    units). Deviations from a mean of four are scaled by 4/3.
+    """
+    frame = pd.DataFrame(units)
+    dev_level, dev_diff, common = [], [], []
+    for _, w in frame.groupby("seed"):
+        lv, sl = w["level"].to_numpy(), w["slope"].to_numpy()
+        dev_level += list(lv - lv.mean())
+        dev_diff += list((sl - lv) - (sl - lv).mean())
+        common.append(sl.mean() - lv.mean())
+    k = 4.0 / 3.0  # deviations from a mean of four
+    return {"unit_level_std": float(np.sqrt(k * np.mean(np.square(dev_level)))),
+            "unit_slope_level_std": float(np.sqrt(k * np.mean(np.square(dev_diff)))),
+            "slope_level_std": float(np.sqrt(np.mean(np.square(common)))),
+            "n_unit_worlds": float(frame["seed"].nunique())}
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--fit", type=int, default=80, help="Worlds fitted on (seeds 0..N-1).")
@@ -154,7 +218,14 @@ def main(argv: list[str] | None = None) -> int:
                         help="Worlds held out (seeds 10000..).")
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--out", type=Path, default=OUT)
+    parser.add_argument("--units", type=int, default=16,
+                        help="Fitted worlds whose four wheel units measure the within-world "
+                             "spread (seeds 0..N-1).")
+    parser.add_argument("--units-only", action="store_true",
+                        help="Keep the fitted prior in --out; measure the units' spread only.")
     args = parser.parse_args(argv)
+    if args.units_only:
+        return _units_only(args)
     from smarttire.prior import SizePrior, fit_prior, prior_model
 
     fit_seeds = list(range(FIT_START, FIT_START + args.fit))
@@ -199,6 +270,11 @@ def main(argv: list[str] | None = None) -> int:
     prior.held_out["gain_offset_correlation"] = float(
         np.mean((gains - 1.0) * offsets) / (prior.held_out["gain_std"]
                                             * prior.held_out["offset_std"]))
+    unit_seeds = fit_seeds[:args.units]
+    with ProcessPoolExecutor(args.jobs) as pool:
+        units = [u for us in pool.map(unit_levels, unit_seeds, [prior.to_dict()] * len(
+            unit_seeds)) for u in us]
+    prior.held_out.update(unit_spread(units))
     data = prior.to_dict()
     SizePrior.from_dict(data)  # it reads back
     args.out.write_text(json.dumps(data, indent=1, allow_nan=False) + "\n")
@@ -208,6 +284,28 @@ def main(argv: list[str] | None = None) -> int:
           f"{100 * prior.held_out['load_bias']:.2f} %")
     for name, c in prior.coefficient_std.items():
         print(f"  {name} coefficient σ: " + ", ".join(f"{t} {v:.3g}" for t, v in c.items()))
+    print(f"wrote {args.out} in {time.time() - start:.0f} s")
+    return 0
+
+
+def _units_only(args: argparse.Namespace) -> int:
+    """``--units-only``: the units' spread on the fitted worlds, into the prior in ``--out``."""
+    from smarttire.prior import SizePrior
+
+    prior = SizePrior.from_dict(json.loads(args.out.read_text()))
+    seeds = prior.fit_seeds[:args.units]
+    start = time.time()
+    with ProcessPoolExecutor(args.jobs) as pool:
+        units = [u for us in pool.map(unit_levels, seeds, [prior.to_dict()] * len(seeds))
+                 for u in us]
+    spread = unit_spread(units)
+    prior.held_out.update(spread)
+    data = prior.to_dict()
+    SizePrior.from_dict(data)
+    args.out.write_text(json.dumps(data, indent=1, allow_nan=False) + "\n")
+    print(f"{len(seeds)} fitted worlds' four units: " + ", ".join(
+        f"{k} {v:.4f}" for k, v in spread.items()))
+    print(pd.DataFrame(units).round(4).to_string())
     print(f"wrote {args.out} in {time.time() - start:.0f} s")
     return 0
 

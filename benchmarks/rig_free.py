@@ -96,17 +96,28 @@ def table(model: Any, data: Any) -> pd.DataFrame:
     return frame
 
 
-def load_error(models: dict[str, Any], data: dict[str, Any]) -> float:
+def load_error(models: dict[str, Any], data: dict[str, Any], measured: bool = False) -> float:
+    """The four wheels' mean tracked load error [%]; ``measured``: on the revolutions
+    the load method measured only (not those the tracker held over a dropout of
+    the front end)."""
     errors = []
     for w, m in models.items():
         t = table(m, data[w])
         est, truth = t["load"].to_numpy(), t["load_truth"].to_numpy()
         ok = np.isfinite(est) & np.isfinite(truth) & (np.arange(est.size) >= WARMUP)
+        if measured:
+            ok &= np.isfinite(t["load_revolution"].to_numpy())
         errors.append(100.0 * float(np.mean(np.abs(est[ok] / truth[ok] - 1.0))))
     return float(np.mean(errors))
 
 
-def run_world(seed: int, minutes: float) -> dict[str, Any]:
+def first(tabs: dict[str, pd.DataFrame], seconds: float) -> dict[str, pd.DataFrame]:
+    """The tables' first ``seconds`` of the drive."""
+    start = min(float(t["time"].min()) for t in tabs.values())
+    return {w: t[t["time"] < start + seconds].reset_index(drop=True) for w, t in tabs.items()}
+
+
+def run_world(seed: int, minutes: float, curve: tuple[float, ...] = ()) -> dict[str, Any]:
     from smarttire.in_service import refine, refined_model
     from smarttire.pipeline import calibrate
     from smarttire.prior import prior_model
@@ -129,7 +140,7 @@ def run_world(seed: int, minutes: float) -> dict[str, Any]:
             for r in design.to_dict("records")]
         rig[w] = calibrate(recs, methods=RIG_METHODS)
     prior = {w: prior_model(world.tire.size, world.drive.pressure) for w in WHEELS}
-    calib = drive_data(world, vehicle, 60.0 * minutes, seed)
+    calib = drive_data(world, vehicle, 60.0 * max((minutes, *curve)), seed)
     evaluation = drive_data(world, vehicle, EVAL_DURATION, seed + 7_000_000)
 
     rng = np.random.default_rng([seed, 0x3A55])
@@ -140,10 +151,25 @@ def run_world(seed: int, minutes: float) -> dict[str, Any]:
                            "cg_height": vehicle.cg_height, "cg_to_front": vehicle.cg_to_front,
                            "stiffness": world.factors.get("stiffness", float("nan"))}
     out["rig"] = load_error(rig, evaluation)
+    out["rig_measured"] = load_error(rig, evaluation, measured=True)
     out["prior"] = load_error(prior, evaluation)
+    out["prior_measured"] = load_error(prior, evaluation, measured=True)
+    full = {"prior": {w: table(prior[w], calib[w]) for w in WHEELS},
+            "rig": {w: table(rig[w], calib[w]) for w in WHEELS}}
     for label, starts, mass in (("prior_mass", prior, given), ("prior_nomass", prior, None),
                                 ("rig_mass", rig, given)):
-        tabs = {w: table(starts[w], calib[w]) for w in WHEELS}
+        whole = full["rig" if label.startswith("rig") else "prior"]
+        for m in curve:
+            if label == "rig_mass":
+                break
+            try:
+                res = refine(first(whole, 60.0 * m), starts, mass, vehicle.wheelbase)
+            except Exception:  # too short a drive: kept as NaN
+                out[f"{label}_at_{m:g}"] = float("nan")
+                continue
+            out[f"{label}_at_{m:g}"] = load_error(
+                {w: refined_model(starts[w], res.wheels[w]) for w in WHEELS}, evaluation)
+        tabs = first(whole, 60.0 * minutes)
         try:
             res = refine(tabs, starts, mass, vehicle.wheelbase)
         except Exception as exc:  # a world the refinement refuses is kept, with why
@@ -152,6 +178,7 @@ def run_world(seed: int, minutes: float) -> dict[str, Any]:
             continue
         refined = {w: refined_model(starts[w], res.wheels[w]) for w in WHEELS}
         out[label] = load_error(refined, evaluation)
+        out[f"{label}_measured"] = load_error(refined, evaluation, measured=True)
         out[f"{label}_mass"] = res.mass
         out[f"{label}_mass_observable"] = res.mass_observable
         out[f"{label}_cg_height"] = res.cg_height
@@ -173,15 +200,23 @@ def report(frame: pd.DataFrame, minutes: float) -> list[str]:
     lines = [f"{len(frame)} held-out worlds (seeds {', '.join(map(str, frame['seed']))}), "
              f"{minutes:g} min of calibration driving, judged on a separate "
              f"{EVAL_DURATION:g} s drive", "",
-             "| model | load error median [%] | 95th percentile [%] | worst [%] | target |",
-             "|---|---|---|---|---|"]
+             "| model | load error median [%] | 95th percentile [%] | worst [%] | target "
+             "| on measured revolutions: median / 95th / worst [%] |",
+             "|---|---|---|---|---|---|"]
     for key, label, t_med, t_p95 in ROWS:
         x = frame[key].to_numpy(dtype=float)
         x = x[np.isfinite(x)]
         target = f"{t_med} / {t_p95}" if t_med else ""
+        measured = ""
+        if f"{key}_measured" in frame:
+            y = frame[f"{key}_measured"].to_numpy(dtype=float)
+            y = y[np.isfinite(y)]
+            if y.size:
+                measured = (f"{np.median(y):.2f} / {np.percentile(y, 95):.2f} / "
+                            f"{y.max():.2f}")
         if x.size:
             lines.append(f"| {label} | {np.median(x):.2f} | {np.percentile(x, 95):.2f} | "
-                         f"{x.max():.2f} | {target} |")
+                         f"{x.max():.2f} | {target} | {measured} |")
     lines += ["", "| joint estimate | median abs error | 95th percentile | n |",
               "|---|---|---|---|"]
 
@@ -202,11 +237,61 @@ def report(frame: pd.DataFrame, minutes: float) -> list[str]:
     err("prior_nomass_cg_height", "cg_height", False)
     err("prior_mass_cg_height", "cg_height", False)
     err("prior_nomass_cg_to_front", "cg_to_front", False)
+    curve = sorted({float(c.rsplit("_", 1)[1]) for c in frame.columns if "_at_" in c})
+    if curve:
+        lines += ["", "| minutes of driving | " + " | ".join(f"{m:g}" for m in curve) + " |",
+                  "|---|" + "---|" * len(curve)]
+        for key in ("prior_mass", "prior_nomass"):
+            cells = []
+            for m in curve:
+                x = frame[f"{key}_at_{m:g}"].to_numpy(dtype=float)
+                x = x[np.isfinite(x)]
+                cells.append(f"{np.median(x):.2f} / {np.percentile(x, 95):.2f}" if x.size
+                             else "")
+            lines.append(f"| {key}: median / 95th [%] | " + " | ".join(cells) + " |")
     if "prior_nomass_mass_observable" in frame:
         n = int((~frame["prior_nomass_mass_observable"].astype(bool)).sum())
         lines.append("")
         lines.append(f"mass unknown: reported unobservable in {n} of {len(frame)} worlds")
     return lines
+
+
+def figure(frame: pd.DataFrame, path: Path) -> Path | None:
+    """The load error against minutes of driving (median and 95th percentile over
+    worlds; the rig and the prior alone for reference), as a PNG."""
+    curve = sorted({float(c.rsplit("_", 1)[1]) for c in frame.columns if "_at_" in c})
+    if not curve:
+        return None
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    for key, label, colour in (("prior_mass", "prior + in service, mass known ±2 %", "C0"),
+                               ("prior_nomass", "prior + in service, mass unknown", "C1")):
+        values = np.array([frame[f"{key}_at_{m:g}"].to_numpy(dtype=float) for m in curve])
+        med = np.nanmedian(values, axis=1)
+        p95 = np.nanpercentile(values, 95, axis=1)
+        ax.plot(curve, med, "o-", color=colour, label=f"{label}: median")
+        ax.plot(curve, p95, "s--", color=colour, alpha=0.7, label="95th percentile")
+    for key, label, style in (("rig", "rig campaign (median)", "k:"),
+                              ("prior", "size prior only (median)", "C3:")):
+        ax.axhline(float(np.nanmedian(frame[key])), linestyle=style[-1], color=style[:-1],
+                   label=label)
+    ax.set_xscale("log")
+    ax.set_xticks(curve)
+    ax.set_xticklabels([f"{m:g}" for m in curve])
+    ax.set_xlabel("minutes of four-wheel driving")
+    ax.set_ylabel("load error over the four wheels [%]")
+    ax.set_title(f"{len(frame)} held-out worlds")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -215,14 +300,20 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--minutes", type=float, default=10.0,
                         help="Calibration driving per world [min].")
     parser.add_argument("--jobs", type=int, default=2)
-    parser.add_argument("--out", type=Path, default=None, help="Folder for rig_free.csv/.md.")
+    parser.add_argument("--curve", default="1,2,5,10",
+                        help="Minutes of driving for the error-against-minutes figure (the "
+                             "calibration drive's first minutes; empty for none).")
+    parser.add_argument("--out", type=Path, default=None,
+                        help="Folder for rig_free.csv/.md and rig_free_minutes.png.")
     args = parser.parse_args(argv)
+    curve = tuple(float(x) for x in args.curve.split(",") if x.strip())
     from smarttire.prior import load_prior
 
     seeds = load_prior().held_out_seeds[:args.n]
     start = time.time()
     with ProcessPoolExecutor(args.jobs) as pool:
-        results = list(pool.map(run_world, seeds, [args.minutes] * len(seeds)))
+        results = list(pool.map(run_world, seeds, [args.minutes] * len(seeds),
+                                [curve] * len(seeds)))
     frame = pd.DataFrame(results)
     lines = report(frame, args.minutes)
     lines.append(f"\nran {time.time() - start:.0f} s ({args.jobs} processes)")
@@ -231,6 +322,9 @@ def main(argv: list[str] | None = None) -> int:
         args.out.mkdir(parents=True, exist_ok=True)
         frame.to_csv(args.out / "rig_free.csv", index=False)
         (args.out / "rig_free.md").write_text("\n".join(lines) + "\n")
+        png = figure(frame, args.out / "rig_free_minutes.png")
+        if png is not None:
+            print(f"wrote {png}")
     return 0
 
 

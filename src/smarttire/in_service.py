@@ -26,15 +26,26 @@ and intercepts — ``β_i = c_i·A/g_i + κ_x``, ``γ_i = d_i·B_axle/g_i + κ_y
 κ_y)`` by Gauss–Newton with Gaussian priors. ``κ_x`` and ``κ_y`` are what an
 acceleration does to every wheel's measurement alike beside the load it moves
 (the sensors feel the braking and the slip angle too); the load transfer is
-antisymmetric between the wheels, so the two separate. With the priors —
-the gains about 1 with the starting model's ``load_bias`` (shared between
-the four tyres where they come from one size prior: one tyre type), the
-offsets about 0, the mass ``N(m, σ)`` where it is given
-(``--mass 1650±30``) and a wide state otherwise, the second step is the
-iterated extended Kalman filter's measurement update over the calibration
-parameters (Gauss–Newton on the posterior; Simon, *Optimal State
-Estimation*, 2006, section 13.2); the slopes' covariance comes from the
-first step's residuals.
+antisymmetric between the wheels, so the two separate. The priors: each
+wheel's correction is held as its level ``r = g + o/α`` (the truth over the
+model at the wheel's static measurement) and its slope ``g``. Four size-prior
+models (one tyre type on four sensor units) share the prior's error across
+worlds in level and slope (``load_bias``: the tyre's stiffness) and differ by
+the units' spreads the prior measured on fitted worlds' four units
+(:func:`smarttire.prior.unit_spreads`: a unit that reads high does so in
+level and slope alike); rig models are independent (``load_bias``, a share
+:data:`OFFSET_SHARE` of it the offset's). The offsets about 0, the mass
+``N(m, σ)`` where it is given (``--mass 1650±30``) and a wide state
+otherwise. The second step is the iterated extended Kalman filter's
+measurement update over the calibration parameters (Gauss–Newton on the
+posterior; Simon, *Optimal State Estimation*, 2006, section 13.2); the
+slopes' covariance is the first step's (its residuals) plus a model error
+relative to each slope — what the rigid-body transfer leaves out, each
+wheel's own sensor feeling the accelerations — whose size is the drive's
+own: the value of :data:`MODEL_ERROR_GRID` under which the measured slopes
+are most likely (type-II maximum likelihood on the linearised problem).
+Without it a drive's slopes are trusted to their regression's σ, and a
+wheel whose sensor feels the cornering pulls the common scale.
 
 What the drive can and cannot tell:
 
@@ -127,6 +138,10 @@ DIRECT_X_PRIOR = 0.0
 LOAD_AXIS = ("deflection_rls", "deflection_tread", "contact_length_rls", "contact_length_tread")
 #: Smallest prior relative σ of a gain (a model that claims no bias still has some).
 MIN_GAIN_PRIOR = 0.005
+#: Candidate relative model errors of the load-transfer slopes (each wheel's
+#: slope's σ beyond its regression's, relative to the slope); the drive picks
+#: the most likely one.
+MODEL_ERROR_GRID = (0.0, 0.005, 0.01, 0.02, 0.03, 0.05, 0.08, 0.12, 0.2, 0.3)
 #: The mass's posterior σ relative to its prior one (the common scale) above
 #: which the mass is reported as unobservable.
 UNOBSERVABLE = 0.8
@@ -380,18 +395,51 @@ def _bins(tables: Mapping[str, pd.DataFrame], lo: float, hi: float, step: float
     return loads, ax, ay, speed, notes
 
 
-def _prior_cov(models: Mapping[str, CalibratedModel], mean_p: np.ndarray) -> np.ndarray:
+def _prior_cov(models: Mapping[str, CalibratedModel], alpha: np.ndarray) -> np.ndarray:
     """The prior covariance of the gains and offsets ``(g_1..g_4, o_1..o_4)``.
 
-    A size prior's model carries the held-out worlds' spread of its gain and
-    offset and their correlation (``campaign.prior``); the four tyres share
-    :data:`PRIOR_COMMON_SHARE` of it. Otherwise (a rig model) each wheel's
-    ``load_bias`` is split, :data:`OFFSET_SHARE` of it the offset's at the
-    wheel's mean load, and the wheels are independent.
+    Each wheel's correction ``F = g·P + o`` is held as its **level** ``r``
+    (the truth over the model's load at the wheel's static measurement ``α``:
+    ``r = g + o/α``) and its **slope** ``g``; the two are different numbers of
+    a model (its load–deflection line can be off in height and in slope), and
+    the drive measures them differently: the weight fixes the levels' sum, the
+    load transfer the slopes relative to each other.
+
+    Four size-prior models (one tyre type on four sensor units; the prior's
+    ``campaign.prior`` carries its measured spreads): the levels share the
+    prior's error across worlds (``load_bias``, the tyre's stiffness) and
+    differ by the units' ``unit_level_std``; the slopes share the same and
+    differ from their levels by ``slope_level_std`` in common and
+    ``unit_slope_std`` each. A prior without those (or rig models, each fitted
+    on its own wheel) falls back on independent wheels (a rig model) or
+    :data:`PRIOR_COMMON_SHARE` (a prior): the gain and the offset from
+    ``load_bias``, :data:`OFFSET_SHARE` of it the offset's.
     """
-    cov = np.zeros((8, 8))
+    from smarttire.prior import unit_spreads
+
     infos = [models[w].campaign.get("prior") or {} for w in WHEELS]
     from_prior = all(infos)
+    spreads = unit_spreads() if from_prior else None
+    if spreads is not None:
+        common = max(float(np.mean([models[w].tracking.load_bias for w in WHEELS])),
+                     MIN_GAIN_PRIOR)
+        unit_level = spreads["unit_level_std"]
+        unit_diff = spreads["unit_slope_level_std"]
+        slope_level = spreads["slope_level_std"]
+        eye = np.eye(4)
+        ones = np.ones((4, 4))
+        # r = R + e, g = R + u + e + f (module docstring)
+        c_rr = common**2 * ones + unit_level**2 * eye
+        c_gg = (common**2 + slope_level**2) * ones + (unit_level**2 + unit_diff**2) * eye
+        c_rg = common**2 * ones + unit_level**2 * eye
+        rg = np.block([[c_rr, c_rg], [c_rg.T, c_gg]])
+        # (g, o) = T·(r, g): o = (r − g)·α
+        T = np.zeros((8, 8))
+        T[:4, 4:] = eye
+        T[4:, :4] = np.diag(alpha)
+        T[4:, 4:] = -np.diag(alpha)
+        return T @ rg @ T.T
+    cov = np.zeros((8, 8))
     share = PRIOR_COMMON_SHARE if from_prior else 0.0
     blocks = []
     for k, w in enumerate(WHEELS):
@@ -402,7 +450,7 @@ def _prior_cov(models: Mapping[str, CalibratedModel], mean_p: np.ndarray) -> np.
             rho = float(info.get("gain_offset_correlation") or 0.0)
         else:
             sg = bias * math.sqrt(1.0 - OFFSET_SHARE**2)
-            so, rho = OFFSET_SHARE * bias * mean_p[k], 0.0
+            so, rho = OFFSET_SHARE * bias * alpha[k], 0.0
         blocks.append((sg, so, rho))
     for i in range(4):
         for j in range(4):
@@ -504,7 +552,7 @@ def refine(
     n_par = 14
     mu = np.zeros(n_par)
     cov = np.zeros((n_par, n_par))
-    go_cov = _prior_cov(models, mean_p)
+    go_cov = _prior_cov(models, alpha)
     cov[:8, :8] = go_cov
     mu[ig:ig + 4] = 1.0
     # the common scale's prior relative σ at the mean load (for the mass's observability)
@@ -573,18 +621,47 @@ def refine(
 
     z = [*coef[:, 1]] + ([*coef[:, 2]] if lateral else []) + [0.0]
     z_arr = np.array(z)
-    phi = mu.copy()
-    for _ in range(20):
+    n_slopes = z_arr.size - 1
+    # the slopes' model error: what the rigid-body transfer leaves out of each
+    # wheel's slope (its own sensor's feel of the accelerations, beside the
+    # load), relative to the slope; its size is the drive's own, the one of
+    # MODEL_ERROR_GRID that makes the slopes most likely (type-II maximum
+    # likelihood on the linearised problem)
+    slope_scale = np.abs(z_arr[:n_slopes])
+
+    def solve(rel: float, phi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                      np.ndarray, np.ndarray]:
+        extra = np.zeros(z_arr.size)
+        extra[:n_slopes] = (rel * slope_scale) ** 2
+        for _ in range(20):
+            h, H, R = measure(phi)
+            R = R + np.diag(extra)
+            R_inv = np.linalg.inv(R)
+            info = H.T @ R_inv @ H + prior_info
+            post = np.linalg.inv(info)
+            new = mu + post @ (H.T @ R_inv @ (z_arr - h + H @ (phi - mu)))
+            done = bool(np.max(np.abs(new - phi) / np.sqrt(np.diag(cov))) < 1e-9)
+            phi = new
+            if done:
+                break
         h, H, R = measure(phi)
-        R_inv = np.linalg.inv(R)
-        info = H.T @ R_inv @ H + prior_info
-        post = np.linalg.inv(info)
-        new = mu + post @ (H.T @ R_inv @ (z_arr - h + H @ (phi - mu)))
-        done = bool(np.max(np.abs(new - phi) / np.sqrt(np.diag(cov))) < 1e-9)
-        phi = new
-        if done:
-            break
-    h, H, R = measure(phi)
+        return phi, h, H, R + np.diag(extra), extra
+
+    def evidence(phi: np.ndarray, h: np.ndarray, H: np.ndarray, R: np.ndarray) -> float:
+        nu = z_arr - h - H @ (mu - phi)
+        S = H @ cov @ H.T + R
+        _, logdet = np.linalg.slogdet(S)
+        return float(-0.5 * (nu @ np.linalg.solve(S, nu) + logdet))
+
+    best: tuple[float, float, np.ndarray] | None = None
+    for rel in MODEL_ERROR_GRID:
+        phi_r, h, H, R, _ = solve(rel, mu.copy())
+        ev = evidence(phi_r, h, H, R)
+        if best is None or ev > best[0]:
+            best = (ev, rel, phi_r)
+    assert best is not None
+    model_error = best[1]
+    phi, h, H, R, _ = solve(model_error, best[2])
     cov_post = np.linalg.inv(H.T @ np.linalg.inv(R) @ H + prior_info)
     std = np.sqrt(np.diag(cov_post))
 

@@ -84,6 +84,13 @@ GRID_PRESSURE_FACTORS = (200.0 / 220.0, 1.0, 241.0 / 220.0)
 GRID_SPEEDS = (40.0, 60.0, 80.0, 100.0)
 GRID_TREADS = (2.0, 5.0, 8.0)
 GRID_SLIPS = (-4.0, -2.0, 2.0, 4.0)
+#: The prior's measured spreads that its model file carries (``campaign.prior``) for
+#: calibration in service: across worlds, its error as a gain and an offset.
+PRIOR_SPREADS = ("gain_std", "offset_std", "gain_offset_correlation")
+#: Within a world (one tyre on a car's four sensor units), the spread of the
+#: prior's level between the units, of their slope minus level, and of the
+#: tyre's common slope minus level (:func:`unit_spreads`).
+UNIT_SPREADS = ("unit_level_std", "unit_slope_level_std", "slope_level_std")
 #: Plausible inflation pressures [kPa].
 PRESSURE_RANGE = (80.0, 600.0)
 
@@ -262,7 +269,12 @@ class SizePrior:
         spread of the prior's error as a gain and an offset (the truth
         against the prior's load over each world's loads, ``F = g·P + o``):
         ``gain_std`` (RMS of ``g − 1``), ``offset_std`` [N] and
-        ``gain_offset_correlation``.
+        ``gain_offset_correlation``; and, measured on fitted worlds' four
+        wheel sensor units each (one tyre on a car), the within-world spread
+        of the prior's level between units (``unit_level_std``), of each
+        unit's slope minus level (``unit_slope_level_std``) and of the tyre's
+        common slope minus level (``slope_level_std``), with
+        ``n_unit_worlds`` (:func:`unit_spreads`).
     coefficient_std : dict of str to dict of str to float
         Per method, the RMS difference (1σ) between the prior's and the rig's
         coefficients over the fitted worlds (``deflection_rls``:
@@ -470,11 +482,20 @@ def prior_model(
                   "load_error_mean": selection["deflection_rls"]["cv_error_mean"],
                   "load_error_p95": selection["deflection_rls"]["cv_error_p95"],
                   "load_bias": tracking.load_bias,
-                  **{k: float(held[k]) for k in ("gain_std", "offset_std",
-                                                 "gain_offset_correlation") if k in held}},
+                  **{k: float(held[k]) for k in PRIOR_SPREADS if k in held}},
     }
     return CalibratedModel(methods=fitted, chosen=chosen, tracking=tracking,
                            campaign=campaign, selection=selection, skipped=dict(skipped))
+
+
+def unit_spreads(prior: SizePrior | None = None) -> dict[str, float] | None:
+    """The shipped prior's within-world spreads (:data:`UNIT_SPREADS`), measured by
+    ``benchmarks/fit_size_prior.py`` on fitted worlds' four wheel units; None
+    for a prior that has not measured them."""
+    held = (prior or load_prior()).held_out
+    if not all(k in held for k in UNIT_SPREADS):
+        return None
+    return {k: float(held[k]) for k in UNIT_SPREADS}
 
 
 def prior_summary(model: CalibratedModel) -> list[str]:
