@@ -1,6 +1,7 @@
 """Calibration in service follows wear: a tyre's life compressed into a few drives.
 
-Run: ``.venv/bin/python benchmarks/rig_free_drift.py [--n 3] [--minutes 2] [--jobs 2]``
+Run: ``.venv/bin/python benchmarks/rig_free_drift.py [--n 3] [--minutes 2] [--jobs 2]``,
+or ``… --wear [--n 8] [--minutes 10]`` for the rig model of the new tyre on the worn one.
 
 For each of ``--n`` held-out worlds (the size prior's ``held_out_seeds``,
 from the 11th on, so not the worlds of ``rig_free.py``'s default run), a
@@ -20,6 +21,17 @@ models:
 Each is judged, after each drive, on a separate one-minute drive at that
 tread depth: the tracked load's mean absolute error [%] over the four wheels,
 and the tracked tread depth's error [mm] (``contact_length_tread``).
+
+``--wear``: for each of the first ``--n`` held-out worlds, each wheel's tyre
+is calibrated on a rig twice, new (:data:`NEW` mm of tread, every condition of
+the ``quick`` design at that depth) and worn (:data:`WORN` mm), each wheel
+with its own sensor unit (``deflection_rls``, ``contact_length_rls``,
+``lateral_mlr``: one tread depth fits no tread term). The vehicle then
+drives on the worn tyres: the new tyre's rig models, refined in service on
+``--minutes`` of that driving (mass known ±2 %, and unknown), against a
+fresh rig model of the worn tyre, all judged on a separate one-minute drive
+on the worn tyres (as ``rig_free.py``). The gap is the refined model's load
+error minus the fresh rig model's, in percentage points, per world.
 """
 
 from __future__ import annotations
@@ -40,6 +52,9 @@ TREADS = (8.0, 6.5, 5.0, 3.5, 2.0)
 DRIFT = 0.01
 MASS_SIGMA = 0.02
 WARMUP = 10
+#: Tread depth of the new and of the worn tyre in ``--wear`` [mm].
+NEW, WORN = 8.0, 3.0
+WEAR_METHODS = "deflection_rls,contact_length_rls,lateral_mlr"
 
 
 def _errors(models: dict[str, Any], data: dict[str, Any]) -> tuple[float, float]:
@@ -95,6 +110,81 @@ def run_world(seed: int, minutes: float) -> list[dict[str, Any]]:
     return rows
 
 
+def rig_at(world: Any, tread: float, salt: int) -> dict[str, Any]:
+    """Each wheel's rig model of the world's tyre at one tread depth, with its own unit."""
+    from smarttire.pipeline import calibrate
+    from smarttire.simulate.campaign import campaign_design
+    from smarttire.simulate.conditions import simulate_condition
+    from smarttire.simulate.vehicle import WHEELS, wheel_sensor
+
+    design = campaign_design("quick", world.seeds["campaign"] + salt)
+    out = {}
+    for k, w in enumerate(WHEELS):
+        sensor = wheel_sensor(world, w)
+        recs = [simulate_condition(
+            r["load"], r["pressure"], tread, r["slip_angle"], r["speed"],
+            int(r["n_revolutions"]), sample_rate=world.sample_rate, tire=world.tire,
+            sensor=sensor, seed=int(r["seed"]) + k, temperature=world.rig.temperature)
+            for r in design.to_dict("records")]
+        out[w] = calibrate(recs, methods=WEAR_METHODS)
+    return out
+
+
+def run_wear(seed: int, minutes: float) -> dict[str, Any]:
+    """One world of ``--wear`` (module docstring)."""
+    import rig_free
+    from smarttire.in_service import refine, refined_model
+    from smarttire.simulate.vehicle import WHEELS, draw_vehicle
+    from smarttire.simulate.world import draw_world
+
+    world = draw_world(seed)
+    vehicle = draw_vehicle(np.random.default_rng([int(seed), 0xCA2]))
+    rng = np.random.default_rng([seed, 0x3A55])
+    mass = (vehicle.mass * (1.0 + MASS_SIGMA * float(rng.standard_normal())),
+            MASS_SIGMA * vehicle.mass)
+    new = rig_at(world, NEW, 0)
+    fresh = rig_at(world, WORN, 7)
+    worn = replace(world, drive=replace(world.drive, tread_depth=WORN))
+    calib = rig_free.drive_data(worn, vehicle, 60.0 * minutes, seed)
+    evaluation = rig_free.drive_data(worn, vehicle, 60.0, seed + 7_000_000)
+    row: dict[str, Any] = {"seed": seed, "size": world.tire.size,
+                           "sample_rate": world.sample_rate}
+    row["new_rig"] = rig_free.load_error(new, evaluation)
+    row["fresh_rig"] = rig_free.load_error(fresh, evaluation)
+    tabs = {w: rig_free.table(new[w], calib[w]) for w in WHEELS}
+    for label, given in (("refined_mass", mass), ("refined_nomass", None)):
+        res = refine(tabs, new, given, vehicle.wheelbase)
+        row[label] = rig_free.load_error(
+            {w: refined_model(new[w], res.wheels[w]) for w in WHEELS}, evaluation)
+        row[f"{label}_gap"] = row[label] - row["fresh_rig"]
+    row["new_rig_gap"] = row["new_rig"] - row["fresh_rig"]
+    return row
+
+
+def wear_report(frame: pd.DataFrame, minutes: float) -> list[str]:
+    lines = [f"{len(frame)} held-out worlds (seeds {', '.join(map(str, frame['seed']))}): "
+             f"rig models of the new tyre ({NEW:g} mm) on the tyre worn to {WORN:g} mm, "
+             f"refined on {minutes:g} min in service, against a fresh rig model of the worn "
+             "tyre; judged on a separate 60 s drive", "",
+             "| model on the worn tyre | load error median / 95th / worst [%] | gap to the "
+             "fresh rig model median / 95th / worst [points] |", "|---|---|---|"]
+
+    def cell(col: str) -> str:
+        x = frame[col].to_numpy(dtype=float)
+        x = x[np.isfinite(x)]
+        return (f"{np.median(x):.2f} / {np.percentile(x, 95):.2f} / {x.max():.2f}"
+                if x.size else "")
+
+    for key, label in (("fresh_rig", "fresh rig model of the worn tyre"),
+                       ("new_rig", "rig model of the new tyre, as it was"),
+                       ("refined_mass", f"new rig model + {minutes:g} min in service, mass ±2 %"),
+                       ("refined_nomass", f"new rig model + {minutes:g} min in service, "
+                                          "mass unknown")):
+        gap = cell(f"{key}_gap") if f"{key}_gap" in frame else ""
+        lines.append(f"| {label} | {cell(key)} | {gap} |")
+    return lines
+
+
 def _widened(model: Any, drift: float) -> Any:
     from copy import deepcopy
 
@@ -111,8 +201,22 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--n", type=int, default=3)
     parser.add_argument("--minutes", type=float, default=2.0)
     parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--wear", action="store_true",
+                        help="The new tyre's rig model on the worn tyre, refined in service, "
+                             "against a fresh rig model (the first --n held-out worlds).")
     args = parser.parse_args(argv)
     from smarttire.prior import load_prior
+
+    if args.wear:
+        wear_seeds = load_prior().held_out_seeds[:args.n]
+        t0 = time.time()
+        with ProcessPoolExecutor(args.jobs) as pool:
+            rows = list(pool.map(run_wear, wear_seeds, [args.minutes] * len(wear_seeds)))
+        frame = pd.DataFrame(rows)
+        print("\n".join(wear_report(frame, args.minutes)))
+        print(frame.round(3).to_string(index=False))
+        print(f"ran {time.time() - t0:.0f} s")
+        return 0
 
     seeds = load_prior().held_out_seeds[10:10 + args.n]
     start = time.time()
