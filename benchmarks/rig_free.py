@@ -266,6 +266,7 @@ def figure(frame: pd.DataFrame, path: Path) -> Path | None:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import NullFormatter
 
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
     for key, label, colour in (("prior_mass", "prior + in service, mass known ±2 %", "C0"),
@@ -282,6 +283,7 @@ def figure(frame: pd.DataFrame, path: Path) -> Path | None:
     ax.set_xscale("log")
     ax.set_xticks(curve)
     ax.set_xticklabels([f"{m:g}" for m in curve])
+    ax.xaxis.set_minor_formatter(NullFormatter())
     ax.set_xlabel("minutes of four-wheel driving")
     ax.set_ylabel("load error over the four wheels [%]")
     ax.set_title(f"{len(frame)} held-out worlds")

@@ -201,3 +201,57 @@ def test_a_refined_prior_moves_every_load_axis_alike():
     moved = refined_model(rig, WheelResult(g, 0.01, o, 10.0, 8.0, 5000.0, 0.01, 0.01))
     assert moved.methods["contact_length_rls"].model_.coef_ == \
         rig.methods["contact_length_rls"].model_.coef_
+
+
+def test_a_wheel_whose_sensor_feels_the_cornering_is_trusted_less():
+    from smarttire.estimators.model import CalibratedModel, TrackingSettings
+
+    gains = {"FL": 1.05, "FR": 0.96, "RL": 1.02, "RR": 0.93}
+    offsets = {w: 0.0 for w in WHEELS}
+    v, tabs = _synthetic(gains, offsets, 1200)
+    # RR's sensor reads 60 N more per m/s² of lateral acceleration than its load:
+    # what the rigid-body transfer cannot say (some 12 % of its slope)
+    tabs["RR"] = tabs["RR"].assign(
+        load_revolution=tabs["RR"]["load_revolution"] + 60.0 * tabs["RR"]["vehicle_acc_lateral"])
+    start = CalibratedModel(tracking=TrackingSettings(load_bias=0.03))
+    models = {w: start for w in WHEELS}
+    mass = (v.mass, 0.005 * v.mass)
+    trusted = refine(tabs, models, mass, v.wheelbase, model_errors=(0.0,))
+    chosen = refine(tabs, models, mass, v.wheelbase)
+    assert trusted.slope_model_error == 0.0 and chosen.slope_model_error > 0.0
+
+    def worst(result):
+        return max(abs(result.wheels[w].gain / gains[w] - 1.0) for w in WHEELS)
+
+    # the drive's own scatter about the transfer model widens the slopes' σ: the
+    # contaminated slope pulls the gains less, and the stated σ covers the error
+    assert worst(chosen) < worst(trusted)
+    for w in WHEELS:
+        r = chosen.wheels[w]
+        assert abs(r.gain - gains[w]) < 3.0 * r.gain_std + 0.005, (w, r)
+
+
+def test_four_prior_models_share_their_level_and_differ_by_the_units():
+    from smarttire.in_service import _prior_cov
+    from smarttire.prior import prior_model, unit_spreads
+
+    spreads = unit_spreads()
+    assert spreads is not None and 0.0 < spreads["unit_level_std"] < 0.05
+    model = prior_model("225/60R16", 230.0)
+    alpha = np.array([5200.0, 5100.0, 4300.0, 4200.0])
+    cov = _prior_cov({w: model for w in WHEELS}, alpha)
+    # levels r = g + o/α: common with the prior's bias, apart by the units' spread
+    lever = np.zeros((4, 8))
+    for k in range(4):
+        lever[k, k], lever[k, 4 + k] = 1.0, 1.0 / alpha[k]
+    c_r = lever @ cov @ lever.T
+    assert np.sqrt(c_r[0, 0]) == pytest.approx(np.hypot(model.tracking.load_bias,
+                                                        spreads["unit_level_std"]), rel=1e-6)
+    diff = np.array([1.0, -1.0, 0.0, 0.0])
+    assert np.sqrt(diff @ c_r @ diff) == pytest.approx(np.sqrt(2.0) * spreads["unit_level_std"],
+                                                       rel=1e-6)
+    # rig models: each wheel on its own
+    rig = prior_model("225/60R16", 230.0)
+    rig.campaign = {k: v for k, v in rig.campaign.items() if k != "prior"}
+    independent = _prior_cov({w: rig for w in WHEELS}, alpha)
+    assert np.allclose(independent[:4, :4], np.diag(np.diag(independent[:4, :4])))

@@ -256,6 +256,9 @@ class InServiceResult:
         Behind the front axle [m] (NaN without a wheelbase).
     roll_split_front : float
         The front axle's share of the lateral transfer (NaN without cornering).
+    slope_model_error : float
+        The load-transfer slopes' relative model error the drive chose
+        (:data:`MODEL_ERROR_GRID`) [-].
     n_bins : int
     overlap : tuple of float
         The drive's common stretch [s].
@@ -273,6 +276,7 @@ class InServiceResult:
     cg_to_front: float = math.nan
     cg_to_front_std: float = math.nan
     roll_split_front: float = math.nan
+    slope_model_error: float = math.nan
     n_bins: int = 0
     overlap: tuple[float, float] = (math.nan, math.nan)
     notes: list[str] = field(default_factory=list)
@@ -472,6 +476,7 @@ def refine(
     *,
     names: Mapping[str, str] | None = None,
     step: float = BIN,
+    model_errors: tuple[float, ...] = MODEL_ERROR_GRID,
 ) -> InServiceResult:
     """The joint estimate of the four wheels' gains and offsets (module docstring).
 
@@ -490,6 +495,9 @@ def refine(
         How to name each wheel's drive in messages (default: the wheel).
     step : float
         Bin length [s].
+    model_errors : tuple of float
+        The candidate relative model errors of the slopes (``(0.0,)``: the
+        regression's σ alone).
 
     Raises
     ------
@@ -654,7 +662,7 @@ def refine(
         return float(-0.5 * (nu @ np.linalg.solve(S, nu) + logdet))
 
     best: tuple[float, float, np.ndarray] | None = None
-    for rel in MODEL_ERROR_GRID:
+    for rel in model_errors:
         phi_r, h, H, R, _ = solve(rel, mu.copy())
         ev = evidence(phi_r, h, H, R)
         if best is None or ev > best[0]:
@@ -690,7 +698,8 @@ def refine(
     result = InServiceResult(
         wheels=wheels, mass=m if observable else math.nan,
         mass_std=m_std if observable else math.nan, mass_given=mass is not None,
-        mass_observable=observable, n_bins=nb, overlap=(lo, hi), notes=notes)
+        mass_observable=observable, slope_model_error=model_error, n_bins=nb,
+        overlap=(lo, hi), notes=notes)
     S = g * alpha + o
     if lateral:
         bf, br = phi[iBf], phi[iBr]
@@ -816,5 +825,9 @@ def summary_lines(result: InServiceResult) -> list[str]:
                      f"{result.cg_to_front_std:.3f} m")
     if math.isfinite(result.roll_split_front):
         lines.append(f"front axle's share of the lateral transfer {result.roll_split_front:.2f}")
+    if math.isfinite(result.slope_model_error):
+        lines.append("the load transfer's slopes: model error "
+                     f"{100 * result.slope_model_error:.1f} % of each (what the drive's own "
+                     "scatter says)")
     lines += [f"note: {n}" for n in result.notes]
     return lines
