@@ -237,6 +237,19 @@ def report(frame: pd.DataFrame, minutes: float) -> list[str]:
     err("prior_nomass_cg_height", "cg_height", False)
     err("prior_mass_cg_height", "cg_height", False)
     err("prior_nomass_cg_to_front", "cg_to_front", False)
+    lines += ["", "| refined | stated expected error [%] (median over worlds) | measured median "
+              "[%] | worlds within the stated 95th percentile |", "|---|---|---|---|"]
+    for key in ("prior_mass", "prior_nomass", "rig_mass"):
+        if f"{key}_bias_after" not in frame:
+            continue
+        sigma = 100.0 * frame[f"{key}_bias_after"].to_numpy(dtype=float)
+        measured = frame[key].to_numpy(dtype=float)
+        ok = np.isfinite(sigma) & np.isfinite(measured)
+        if ok.any():
+            # the model file's expected error: mean √(2/π)·σ, 95th percentile 1.96·σ
+            within = int(np.sum(measured[ok] <= 1.96 * sigma[ok]))
+            lines.append(f"| {key} | {np.median(np.sqrt(2 / np.pi) * sigma[ok]):.2f} | "
+                         f"{np.median(measured[ok]):.2f} | {within} of {int(ok.sum())} |")
     curve = sorted({float(c.rsplit("_", 1)[1]) for c in frame.columns if "_at_" in c})
     if curve:
         lines += ["", "| minutes of driving | " + " | ".join(f"{m:g}" for m in curve) + " |",
@@ -307,7 +320,20 @@ def main(argv: list[str] | None = None) -> int:
                              "calibration drive's first minutes; empty for none).")
     parser.add_argument("--out", type=Path, default=None,
                         help="Folder for rig_free.csv/.md and rig_free_minutes.png.")
+    parser.add_argument("--report", type=Path, default=None,
+                        help="Render the tables and figure of an earlier run's rig_free.csv "
+                             "(into --out, or beside it) instead of running.")
     args = parser.parse_args(argv)
+    if args.report is not None:
+        frame = pd.read_csv(args.report)
+        out = args.out or args.report.parent
+        lines = report(frame, args.minutes)
+        print("\n".join(lines))
+        (out / "rig_free.md").write_text("\n".join(lines) + "\n")
+        png = figure(frame, out / "rig_free_minutes.png")
+        if png is not None:
+            print(f"wrote {png}")
+        return 0
     curve = tuple(float(x) for x in args.curve.split(",") if x.strip())
     from smarttire.prior import load_prior
 

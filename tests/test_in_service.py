@@ -255,3 +255,16 @@ def test_four_prior_models_share_their_level_and_differ_by_the_units():
     rig.campaign = {k: v for k, v in rig.campaign.items() if k != "prior"}
     independent = _prior_cov({w: rig for w in WHEELS}, alpha)
     assert np.allclose(independent[:4, :4], np.diag(np.diag(independent[:4, :4])))
+
+
+def test_the_drive_says_nothing_of_the_common_scale():
+    from smarttire.estimators.model import CalibratedModel, TrackingSettings
+
+    gains = {"FL": 1.05, "FR": 0.96, "RL": 1.02, "RR": 0.93}
+    v, tabs = _synthetic(gains, {w: 0.0 for w in WHEELS}, 600)
+    models = {w: CalibratedModel(tracking=TrackingSettings(load_bias=0.06)) for w in WHEELS}
+    # every gain, offset, transfer and the mass ×s read the same: the drive's
+    # Fisher information along that direction is nil, given mass or not
+    for mass in (None, (v.mass, 0.01 * v.mass)):
+        result = refine(tabs, models, mass, v.wheelbase)
+        assert abs(result.scale_information) < 1e-9

@@ -259,6 +259,12 @@ class InServiceResult:
     slope_model_error : float
         The load-transfer slopes' relative model error the drive chose
         (:data:`MODEL_ERROR_GRID`) [-].
+    scale_information : float
+        What the drive tells of the common scale (every gain, offset,
+        transfer and the mass ×s): its Fisher information along that
+        direction over the best-told direction's, both in units of the
+        prior's σ [-]. 0 to rounding: the drive says nothing of it, and only
+        a given mass (a prior, not a measurement) fixes it.
     n_bins : int
     overlap : tuple of float
         The drive's common stretch [s].
@@ -277,6 +283,7 @@ class InServiceResult:
     cg_to_front_std: float = math.nan
     roll_split_front: float = math.nan
     slope_model_error: float = math.nan
+    scale_information: float = math.nan
     n_bins: int = 0
     overlap: tuple[float, float] = (math.nan, math.nan)
     notes: list[str] = field(default_factory=list)
@@ -466,6 +473,23 @@ def _prior_cov(models: Mapping[str, CalibratedModel], alpha: np.ndarray) -> np.n
             cov[4 + i, 4 + j] = f * oi * oj
             cov[i, 4 + j] = cov[4 + j, i] = f * r * gi * oj
     return cov
+
+
+def _scale_information(info: np.ndarray, prior_cov: np.ndarray, phi: np.ndarray,
+                       invariant: tuple[int, ...]) -> float:
+    """The Rayleigh quotient of the drive's information ``info`` along the common
+    scale at ``phi`` (every parameter ×(1+ε) but the ``invariant`` ones, which are
+    in the measurement's units), over its largest eigenvalue, whitened by the
+    prior's covariance."""
+    u = phi.copy()
+    u[list(invariant)] = 0.0
+    root = np.linalg.cholesky(prior_cov)
+    whitened = root.T @ info @ root
+    u_w = np.linalg.solve(root, u)
+    top = float(np.max(np.linalg.eigvalsh(whitened)))
+    if not top > 0:
+        return math.nan
+    return float(u_w @ whitened @ u_w / (u_w @ u_w) / top)
 
 
 def refine(
@@ -670,8 +694,10 @@ def refine(
     assert best is not None
     model_error = best[1]
     phi, h, H, R, _ = solve(model_error, best[2])
-    cov_post = np.linalg.inv(H.T @ np.linalg.inv(R) @ H + prior_info)
+    data_info = H.T @ np.linalg.inv(R) @ H
+    cov_post = np.linalg.inv(data_info + prior_info)
     std = np.sqrt(np.diag(cov_post))
+    scale_information = _scale_information(data_info, cov, phi, (ikx, iky))
 
     g, o = phi[ig:ig + 4], phi[io_:io_ + 4]
     wheels = {}
@@ -693,12 +719,14 @@ def refine(
         notes.append(
             "mass: unobservable from these drives - the four tyres' loads are fixed relative to "
             "each other, not their common scale (a heavier car on stiffer tyres reads the "
-            "same); give --mass. The models keep their starting common scale "
-            f"(±{100 * common_rel:.1f} %)")
+            "same: the drive's information along that scale is "
+            f"{abs(scale_information):.0e} of its best-told direction's); give --mass. The "
+            f"models keep their starting common scale (±{100 * common_rel:.1f} %)")
     result = InServiceResult(
         wheels=wheels, mass=m if observable else math.nan,
         mass_std=m_std if observable else math.nan, mass_given=mass is not None,
-        mass_observable=observable, slope_model_error=model_error, n_bins=nb,
+        mass_observable=observable, slope_model_error=model_error,
+        scale_information=scale_information, n_bins=nb,
         overlap=(lo, hi), notes=notes)
     S = g * alpha + o
     if lateral:
