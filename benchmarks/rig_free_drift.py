@@ -28,7 +28,9 @@ the ``quick`` design at that depth) and worn (:data:`WORN` mm), each wheel
 with its own sensor unit (``deflection_rls``, ``contact_length_rls``,
 ``lateral_mlr``: one tread depth fits no tread term). The vehicle then
 drives on the worn tyres: the new tyre's rig models, refined in service on
-``--minutes`` of that driving (mass known ±2 %, and unknown), against a
+``--minutes`` of that driving (mass known ±2 %, and unknown; and mass known
+with the models' stated drift :data:`WEAR_DRIFT`, the wear's, which a rig
+model of the new tyre does not know it has), against a
 fresh rig model of the worn tyre, all judged on a separate one-minute drive
 on the worn tyres (as ``rig_free.py``). The gap is the refined model's load
 error minus the fresh rig model's, in percentage points, per world.
@@ -54,6 +56,10 @@ MASS_SIGMA = 0.02
 WARMUP = 10
 #: Tread depth of the new and of the worn tyre in ``--wear`` [mm].
 NEW, WORN = 8.0, 3.0
+#: ``--wear``'s stated drift of the new tyre's models (``refine(drift=…)``): the
+#: peak deflection's sensitivity to the tread over a tyre's life, about 2 % from
+#: new to the limit (:class:`~smarttire.estimators.paper.DeflectionTread`).
+WEAR_DRIFT = 0.02
 WEAR_METHODS = "deflection_rls,contact_length_rls,lateral_mlr"
 
 
@@ -152,8 +158,9 @@ def run_wear(seed: int, minutes: float) -> dict[str, Any]:
     row["new_rig"] = rig_free.load_error(new, evaluation)
     row["fresh_rig"] = rig_free.load_error(fresh, evaluation)
     tabs = {w: rig_free.table(new[w], calib[w]) for w in WHEELS}
-    for label, given in (("refined_mass", mass), ("refined_nomass", None)):
-        res = refine(tabs, new, given, vehicle.wheelbase)
+    for label, given, drift in (("refined_mass", mass, 0.0), ("refined_nomass", None, 0.0),
+                                ("refined_drift", mass, WEAR_DRIFT)):
+        res = refine(tabs, new, given, vehicle.wheelbase, drift=drift)
         row[label] = rig_free.load_error(
             {w: refined_model(new[w], res.wheels[w]) for w in WHEELS}, evaluation)
         row[f"{label}_gap"] = row[label] - row["fresh_rig"]
@@ -179,7 +186,9 @@ def wear_report(frame: pd.DataFrame, minutes: float) -> list[str]:
                        ("new_rig", "rig model of the new tyre, as it was"),
                        ("refined_mass", f"new rig model + {minutes:g} min in service, mass ±2 %"),
                        ("refined_nomass", f"new rig model + {minutes:g} min in service, "
-                                          "mass unknown")):
+                                          "mass unknown"),
+                       ("refined_drift", f"new rig model + {minutes:g} min in service, mass "
+                                         f"±2 %, stated drift {100 * WEAR_DRIFT:g} %")):
         gap = cell(f"{key}_gap") if f"{key}_gap" in frame else ""
         lines.append(f"| {label} | {cell(key)} | {gap} |")
     return lines

@@ -268,3 +268,29 @@ def test_the_drive_says_nothing_of_the_common_scale():
     for mass in (None, (v.mass, 0.01 * v.mass)):
         result = refine(tabs, models, mass, v.wheelbase)
         assert abs(result.scale_information) < 1e-9
+
+
+def test_a_stated_drift_lets_the_mass_move_the_four_together():
+    from smarttire.estimators.model import CalibratedModel, TrackingSettings
+
+    # four tyres worn alike since their (good) models: all 4 % low together
+    gains = {w: 1.04 for w in WHEELS}
+    v, tabs = _synthetic(gains, {w: 0.0 for w in WHEELS}, 600)
+    models = {w: CalibratedModel(tracking=TrackingSettings(load_bias=0.01)) for w in WHEELS}
+    mass = (v.mass, 0.01 * v.mass)
+    kept = refine(tabs, models, mass, v.wheelbase)
+    moved = refine(tabs, models, mass, v.wheelbase, drift=0.03)
+    for w in WHEELS:
+        assert abs(moved.wheels[w].gain - 1.04) < abs(kept.wheels[w].gain - 1.04)
+        assert abs(moved.wheels[w].gain - 1.04) < 0.015
+    with pytest.raises(DataError, match="drift"):
+        refine(tabs, models, mass, v.wheelbase, drift=-0.1)
+
+
+def test_the_drift_option_reads_percent_or_fraction():
+    from smarttire.cli.rigfree import _parse_drift
+
+    assert _parse_drift("2%") == pytest.approx(0.02) and _parse_drift("0.03") == 0.03
+    for bad in ("x", "150%"):
+        with pytest.raises(DataError, match="drift"):
+            _parse_drift(bad)

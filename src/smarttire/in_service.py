@@ -406,7 +406,8 @@ def _bins(tables: Mapping[str, pd.DataFrame], lo: float, hi: float, step: float
     return loads, ax, ay, speed, notes
 
 
-def _prior_cov(models: Mapping[str, CalibratedModel], alpha: np.ndarray) -> np.ndarray:
+def _prior_cov(models: Mapping[str, CalibratedModel], alpha: np.ndarray,
+               drift: float = 0.0) -> np.ndarray:
     """The prior covariance of the gains and offsets ``(g_1..g_4, o_1..o_4)``.
 
     Each wheel's correction ``F = g·P + o`` is held as its **level** ``r``
@@ -425,6 +426,9 @@ def _prior_cov(models: Mapping[str, CalibratedModel], alpha: np.ndarray) -> np.n
     on its own wheel) falls back on independent wheels (a rig model) or
     :data:`PRIOR_COMMON_SHARE` (a prior): the gain and the offset from
     ``load_bias``, :data:`OFFSET_SHARE` of it the offset's.
+
+    ``drift``: a relative σ common to the four wheels' levels and slopes alike,
+    added to either (the four tyres aged together since their models were made).
     """
     from smarttire.prior import unit_spreads
 
@@ -449,7 +453,9 @@ def _prior_cov(models: Mapping[str, CalibratedModel], alpha: np.ndarray) -> np.n
         T[:4, 4:] = eye
         T[4:, :4] = np.diag(alpha)
         T[4:, 4:] = -np.diag(alpha)
-        return T @ rg @ T.T
+        go = T @ rg @ T.T
+        go[:4, :4] += drift**2
+        return go
     cov = np.zeros((8, 8))
     share = PRIOR_COMMON_SHARE if from_prior else 0.0
     blocks = []
@@ -472,6 +478,7 @@ def _prior_cov(models: Mapping[str, CalibratedModel], alpha: np.ndarray) -> np.n
             cov[i, j] = f * gi * gj
             cov[4 + i, 4 + j] = f * oi * oj
             cov[i, 4 + j] = cov[4 + j, i] = f * r * gi * oj
+    cov[:4, :4] += drift**2
     return cov
 
 
@@ -501,6 +508,7 @@ def refine(
     names: Mapping[str, str] | None = None,
     step: float = BIN,
     model_errors: tuple[float, ...] = MODEL_ERROR_GRID,
+    drift: float = 0.0,
 ) -> InServiceResult:
     """The joint estimate of the four wheels' gains and offsets (module docstring).
 
@@ -522,6 +530,10 @@ def refine(
     model_errors : tuple of float
         The candidate relative model errors of the slopes (``(0.0,)``: the
         regression's σ alone).
+    drift : float
+        How far the four tyres may have moved together since their starting
+        models were made (wear, ageing; a relative σ common to the four
+        wheels' levels and slopes) [-]; 0: the models' own ``load_bias`` only.
 
     Raises
     ------
@@ -584,7 +596,9 @@ def refine(
     n_par = 14
     mu = np.zeros(n_par)
     cov = np.zeros((n_par, n_par))
-    go_cov = _prior_cov(models, alpha)
+    if not (math.isfinite(drift) and 0.0 <= drift < 1.0):
+        raise DataError(f"drift {drift!r}: a relative σ in [0, 1)")
+    go_cov = _prior_cov(models, alpha, drift)
     cov[:8, :8] = go_cov
     mu[ig:ig + 4] = 1.0
     # the common scale's prior relative σ at the mean load (for the mass's observability)
@@ -808,10 +822,12 @@ def calibrate_in_service(
     models: Mapping[str, CalibratedModel],
     mass: tuple[float, float] | None = None,
     wheelbase: float | None = None,
+    drift: float = 0.0,
 ) -> tuple[InServiceResult, dict[str, CalibratedModel]]:
     """Refine four wheels' models on their recordings of one drive.
 
-    Returns the result and the four refined models (by wheel).
+    Returns the result and the four refined models (by wheel); ``drift`` as
+    :func:`refine`'s.
     """
     from smarttire.io import read
 
@@ -822,7 +838,7 @@ def calibrate_in_service(
         names[w] = f"{w} ({item})" if not isinstance(item, Recording) else w
         recs[w] = item if isinstance(item, Recording) else read(item)
     tables = {w: wheel_table(recs[w], models[w]) for w in WHEELS}
-    result = refine(tables, models, mass, wheelbase, names=names)
+    result = refine(tables, models, mass, wheelbase, names=names, drift=drift)
     info = {"mass": result.mass if result.mass_observable else None,
             "mass_std": result.mass_std if result.mass_observable else None,
             "mass_given": result.mass_given,

@@ -86,6 +86,20 @@ def _starting_models(model: Path | None, designation: str | None, pressure: str 
     return out
 
 
+def _parse_drift(text: str) -> float:
+    """A relative σ from ``2%`` or ``0.02``."""
+    from smarttire.errors import DataError
+
+    t = text.strip()
+    try:
+        value = float(t[:-1]) / 100.0 if t.endswith("%") else float(t)
+    except ValueError:
+        raise DataError(f"--drift {text!r} is not a relative σ (2% or 0.02)") from None
+    if not 0.0 <= value < 1.0:
+        raise DataError(f"--drift {text!r}: a relative σ in [0, 1) (2% or 0.02)")
+    return value
+
+
 @click.command("calibrate-in-service")
 @click.argument("fl", type=click.Path(path_type=Path))
 @click.argument("fr", type=click.Path(path_type=Path))
@@ -107,10 +121,15 @@ def _starting_models(model: Path | None, designation: str | None, pressure: str 
                    "mass is a state and its scale is not observable.")
 @click.option("--wheelbase", type=click.FloatRange(0.0, min_open=True), default=None,
               help="Wheelbase [m]: then the centre of gravity's height and position too.")
+@click.option("--drift", default=None, metavar="SIGMA",
+              help="How far the four tyres may have moved together since the starting "
+                   "models were made (wear, ageing), e.g. 2%% or 0.02: their bias σ widened "
+                   "by it, common to the four.")
 @click.option("--json", "as_json", is_flag=True, help="Print the result as JSON.")
 def calibrate_in_service(fl: Path, fr: Path, rl: Path, rr: Path, outdir: Path,
                          model: Path | None, designation: str | None, pressure: str | None,
-                         mass: str | None, wheelbase: float | None, as_json: bool) -> None:
+                         mass: str | None, wheelbase: float | None, drift: str | None,
+                         as_json: bool) -> None:
     """Refine four wheels' models together from their recordings FL FR RL RR of one
     drive: the four quasi-static loads carry the vehicle's weight (--mass, when known),
     and move between the wheels as the bus's accelerations say. Writes
@@ -124,6 +143,7 @@ def calibrate_in_service(fl: Path, fr: Path, rl: Path, rr: Path, outdir: Path,
 
     recordings = dict(zip(WHEELS, (fl, fr, rl, rr), strict=True))
     known = parse_mass(mass) if mass is not None else None
+    spread = _parse_drift(drift) if drift is not None else 0.0
     models = _starting_models(model, designation, pressure, recordings)
     inputs: list[tuple[str, Path | None]] = [
         (f"the {w} recording", p) for w, p in recordings.items()]
@@ -133,7 +153,7 @@ def calibrate_in_service(fl: Path, fr: Path, rl: Path, rr: Path, outdir: Path,
     paths = [outdir / f"{w}.json" for w in WHEELS]
     for path in paths:  # before any work: never over an input
         check_outputs(path, inputs, "model", False)
-    result, refined = run(recordings, models, known, wheelbase)
+    result, refined = run(recordings, models, known, wheelbase, drift=spread)
     try:
         outdir.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
