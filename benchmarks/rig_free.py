@@ -60,7 +60,35 @@ def _profile_piece(profile: Any, start: float, duration: float) -> Any:
     return DriveProfile(t[sel] - start, profile.speed[sel], profile.ax[sel], profile.ay[sel])
 
 
+#: A folder to keep simulated drives in (``--cache``): a drive is a pure function
+#: of its world, vehicle, duration and seed, so a later run reads it back.
+CACHE: Path | None = None
+
+
 def drive_data(world: Any, vehicle: Any, duration: float, seed: int) -> dict[str, Any]:
+    """Each wheel's revolutions (features, labels, bus channels) over a drive
+    (read back from :data:`CACHE` where it was simulated before)."""
+    if CACHE is None:
+        return _drive_data(world, vehicle, duration, seed)
+    import hashlib
+    import pickle
+
+    key = repr((world.seed, world.attempt, world.drive, vehicle, float(duration), int(seed)))
+    path = CACHE / f"drive_{hashlib.sha1(key.encode()).hexdigest()[:16]}.pkl"
+    if path.is_file():
+        with path.open("rb") as f:
+            cached: dict[str, Any] = pickle.load(f)
+        return cached
+    data = _drive_data(world, vehicle, duration, seed)
+    CACHE.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    with tmp.open("wb") as f:
+        pickle.dump(data, f)
+    tmp.replace(path)
+    return data
+
+
+def _drive_data(world: Any, vehicle: Any, duration: float, seed: int) -> dict[str, Any]:
     """Each wheel's revolutions (features, labels, bus channels) over a drive."""
     from smarttire.features import RevolutionData, front_end
     from smarttire.in_service import bus_per_revolution
@@ -117,7 +145,10 @@ def first(tabs: dict[str, pd.DataFrame], seconds: float) -> dict[str, pd.DataFra
     return {w: t[t["time"] < start + seconds].reset_index(drop=True) for w, t in tabs.items()}
 
 
-def run_world(seed: int, minutes: float, curve: tuple[float, ...] = ()) -> dict[str, Any]:
+def run_world(seed: int, minutes: float, curve: tuple[float, ...] = (),
+              cache: Path | None = None) -> dict[str, Any]:
+    global CACHE
+    CACHE = cache
     from smarttire.in_service import refine, refined_model
     from smarttire.pipeline import calibrate
     from smarttire.prior import prior_model
@@ -320,6 +351,9 @@ def main(argv: list[str] | None = None) -> int:
                              "calibration drive's first minutes; empty for none).")
     parser.add_argument("--out", type=Path, default=None,
                         help="Folder for rig_free.csv/.md and rig_free_minutes.png.")
+    parser.add_argument("--cache", type=Path, default=None,
+                        help="Keep the simulated drives in this folder and read them back on "
+                             "a later run (the same worlds, vehicles and seeds).")
     parser.add_argument("--report", type=Path, default=None,
                         help="Render the tables and figure of an earlier run's rig_free.csv "
                              "(into --out, or beside it) instead of running.")
@@ -341,7 +375,7 @@ def main(argv: list[str] | None = None) -> int:
     start = time.time()
     with ProcessPoolExecutor(args.jobs) as pool:
         results = list(pool.map(run_world, seeds, [args.minutes] * len(seeds),
-                                [curve] * len(seeds)))
+                                [curve] * len(seeds), [args.cache] * len(seeds)))
     frame = pd.DataFrame(results)
     lines = report(frame, args.minutes)
     lines.append(f"\nran {time.time() - start:.0f} s ({args.jobs} processes)")

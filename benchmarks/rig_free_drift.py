@@ -43,6 +43,7 @@ import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -136,9 +137,11 @@ def rig_at(world: Any, tread: float, salt: int) -> dict[str, Any]:
     return out
 
 
-def run_wear(seed: int, minutes: float) -> dict[str, Any]:
+def run_wear(seed: int, minutes: float, cache: Any = None) -> dict[str, Any]:
     """One world of ``--wear`` (module docstring)."""
     import rig_free
+
+    rig_free.CACHE = cache
     from smarttire.in_service import refine, refined_model
     from smarttire.simulate.vehicle import WHEELS, draw_vehicle
     from smarttire.simulate.world import draw_world
@@ -210,6 +213,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--n", type=int, default=3)
     parser.add_argument("--minutes", type=float, default=2.0)
     parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--cache", type=Path, default=None,
+                        help="As rig_free.py's: keep the simulated drives for a later run.")
     parser.add_argument("--wear", action="store_true",
                         help="The new tyre's rig model on the worn tyre, refined in service, "
                              "against a fresh rig model (the first --n held-out worlds).")
@@ -220,7 +225,8 @@ def main(argv: list[str] | None = None) -> int:
         wear_seeds = load_prior().held_out_seeds[:args.n]
         t0 = time.time()
         with ProcessPoolExecutor(args.jobs) as pool:
-            rows = list(pool.map(run_wear, wear_seeds, [args.minutes] * len(wear_seeds)))
+            rows = list(pool.map(run_wear, wear_seeds, [args.minutes] * len(wear_seeds),
+                                 [args.cache] * len(wear_seeds)))
         frame = pd.DataFrame(rows)
         print("\n".join(wear_report(frame, args.minutes)))
         print(frame.round(3).to_string(index=False))
