@@ -59,7 +59,13 @@ What the drive can and cannot tell:
   ``x = L·(S_RL + S_RR)/ΣS`` are ratios and are observable either way, given
   longitudinal acceleration (braking, accelerating); the lateral transfer
   separates left from right;
-- the offsets trade with the static loads; they keep their prior.
+- the offsets trade with the static loads; they keep their prior: one
+  wheel's level against another's is what the starting models' prior says
+  (for four size-prior models, the units' spread), the drive cannot tell it;
+- four tyres that aged together since their models were made (wear: the
+  deflection falls some 2 % from new to the limit) moved together: a stated
+  ``drift`` widens the four levels and slopes by a common σ, which a given
+  mass then fixes (without it, a rig model's own small bias holds them).
 
 The refined model of each wheel is its starting model with the chosen load
 method's equation (1) transformed exactly so that it gives ``g·P + o`` (for a
