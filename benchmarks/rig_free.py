@@ -312,7 +312,7 @@ def figure(frame: pd.DataFrame, path: Path) -> Path | None:
     import matplotlib.pyplot as plt
     from matplotlib.ticker import NullFormatter
 
-    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    fig, ax = plt.subplots(figsize=(6.4, 5.0))
     for key, label, colour in (("prior_mass", "prior + in service, mass known ±2 %", "C0"),
                                ("prior_nomass", "prior + in service, mass unknown", "C1")):
         values = np.array([frame[f"{key}_at_{m:g}"].to_numpy(dtype=float) for m in curve])
@@ -332,7 +332,7 @@ def figure(frame: pd.DataFrame, path: Path) -> Path | None:
     ax.set_ylabel("load error over the four wheels [%]")
     ax.set_title(f"{len(frame)} held-out worlds")
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120)
