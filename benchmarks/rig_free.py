@@ -114,14 +114,29 @@ def _drive_data(world: Any, vehicle: Any, duration: float, seed: int) -> dict[st
 def table(model: Any, data: Any) -> pd.DataFrame:
     """What ``estimate`` gives (the runner on the revolutions), with the bus and truth."""
     from smarttire.estimators.runner import ModelRunner
-    from smarttire.in_service import BUS_CHANNELS
+    from smarttire.in_service import BUS_CHANNELS, method_loads
 
     out = ModelRunner(model).process(data)
     frame = pd.DataFrame({k: out[k] for k in ("time", "speed", "load", "load_revolution")})
     for name in (*BUS_CHANNELS, "load_truth"):
         source = "load" if name == "load_truth" else name
         frame[name] = data.column(source)
+    for name, values in method_loads(model, data).items():
+        frame[f"load_revolution_{name}"] = values
     return frame
+
+
+def refine_chosen(tabs: dict[str, pd.DataFrame], starts: dict[str, Any], *args: Any,
+                  **kwargs: Any) -> tuple[Any, dict[str, Any]]:
+    """:func:`~smarttire.in_service.refine` on the method
+    :func:`~smarttire.in_service.choose_method` keeps, as ``calibrate-in-service``
+    does; returns the result and the models it refined."""
+    from smarttire.in_service import choose_method, refine
+
+    tabs, starts, notes = choose_method(tabs, starts)
+    res = refine(tabs, starts, *args, **kwargs)
+    res.notes[:0] = notes
+    return res, starts
 
 
 def load_error(models: dict[str, Any], data: dict[str, Any], measured: bool = False) -> float:
@@ -149,7 +164,7 @@ def run_world(seed: int, minutes: float, curve: tuple[float, ...] = (),
               cache: Path | None = None) -> dict[str, Any]:
     global CACHE
     CACHE = cache
-    from smarttire.in_service import refine, refined_model
+    from smarttire.in_service import refined_model
     from smarttire.pipeline import calibrate
     from smarttire.prior import prior_model
     from smarttire.simulate.campaign import campaign_design
@@ -194,20 +209,22 @@ def run_world(seed: int, minutes: float, curve: tuple[float, ...] = (),
             if label == "rig_mass":
                 break
             try:
-                res = refine(first(whole, 60.0 * m), starts, mass, vehicle.wheelbase)
+                res, used = refine_chosen(first(whole, 60.0 * m), starts, mass,
+                                          vehicle.wheelbase)
             except Exception:  # too short a drive: kept as NaN
                 out[f"{label}_at_{m:g}"] = float("nan")
                 continue
             out[f"{label}_at_{m:g}"] = load_error(
-                {w: refined_model(starts[w], res.wheels[w]) for w in WHEELS}, evaluation)
+                {w: refined_model(used[w], res.wheels[w]) for w in WHEELS}, evaluation)
         tabs = first(whole, 60.0 * minutes)
         try:
-            res = refine(tabs, starts, mass, vehicle.wheelbase)
+            res, used = refine_chosen(tabs, starts, mass, vehicle.wheelbase)
         except Exception as exc:  # a world the refinement refuses is kept, with why
             out[label] = float("nan")
             out[f"{label}_error"] = str(exc)
             continue
-        refined = {w: refined_model(starts[w], res.wheels[w]) for w in WHEELS}
+        out[f"{label}_method"] = used["FL"].chosen["load"]
+        refined = {w: refined_model(used[w], res.wheels[w]) for w in WHEELS}
         out[label] = load_error(refined, evaluation)
         out[f"{label}_measured"] = load_error(refined, evaluation, measured=True)
         out[f"{label}_mass"] = res.mass

@@ -83,7 +83,7 @@ def _errors(models: dict[str, Any], data: dict[str, Any]) -> tuple[float, float]
 
 def run_world(seed: int, minutes: float) -> list[dict[str, Any]]:
     import rig_free
-    from smarttire.in_service import refine, refined_model
+    from smarttire.in_service import refined_model
     from smarttire.prior import prior_model
     from smarttire.simulate.vehicle import WHEELS, draw_vehicle
     from smarttire.simulate.world import draw_world
@@ -103,9 +103,10 @@ def run_world(seed: int, minutes: float) -> list[dict[str, Any]]:
         evaluation = rig_free.drive_data(worn, vehicle, 60.0, seed * 10 + k + 5_000_000)
         starts = followed if k == 0 else {
             w: _widened(m, DRIFT) for w, m in followed.items()}
-        res = refine({w: rig_free.table(starts[w], calib[w]) for w in WHEELS}, starts, mass,
-                     vehicle.wheelbase)
-        followed = {w: refined_model(starts[w], res.wheels[w]) for w in WHEELS}
+        res, used = rig_free.refine_chosen(
+            {w: rig_free.table(starts[w], calib[w]) for w in WHEELS}, starts, mass,
+            vehicle.wheelbase)
+        followed = {w: refined_model(used[w], res.wheels[w]) for w in WHEELS}
         if frozen is None:
             frozen = followed
         row: dict[str, Any] = {"seed": seed, "size": world.tire.size, "drive": k + 1,
@@ -142,7 +143,7 @@ def run_wear(seed: int, minutes: float, cache: Any = None) -> dict[str, Any]:
     import rig_free
 
     rig_free.CACHE = cache
-    from smarttire.in_service import refine, refined_model
+    from smarttire.in_service import refined_model
     from smarttire.simulate.vehicle import WHEELS, draw_vehicle
     from smarttire.simulate.world import draw_world
 
@@ -163,9 +164,9 @@ def run_wear(seed: int, minutes: float, cache: Any = None) -> dict[str, Any]:
     tabs = {w: rig_free.table(new[w], calib[w]) for w in WHEELS}
     for label, given, drift in (("refined_mass", mass, 0.0), ("refined_nomass", None, 0.0),
                                 ("refined_drift", mass, WEAR_DRIFT)):
-        res = refine(tabs, new, given, vehicle.wheelbase, drift=drift)
+        res, used = rig_free.refine_chosen(tabs, new, given, vehicle.wheelbase, drift=drift)
         row[label] = rig_free.load_error(
-            {w: refined_model(new[w], res.wheels[w]) for w in WHEELS}, evaluation)
+            {w: refined_model(used[w], res.wheels[w]) for w in WHEELS}, evaluation)
         row[f"{label}_gap"] = row[label] - row["fresh_rig"]
     row["new_rig_gap"] = row["new_rig"] - row["fresh_rig"]
     return row

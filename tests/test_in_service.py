@@ -294,3 +294,30 @@ def test_the_drift_option_reads_percent_or_fraction():
     for bad in ("x", "150%"):
         with pytest.raises(DataError, match="drift"):
             _parse_drift(bad)
+
+
+def test_a_load_method_that_misses_most_of_the_drive_is_replaced():
+    from smarttire.in_service import MIN_AVAILABLE, choose_method
+    from smarttire.prior import prior_model
+
+    model = prior_model("225/60R16", 230.0)
+    models = {w: model for w in WHEELS}
+    _, tabs = _synthetic({w: 1.0 for w in WHEELS}, {w: 0.0 for w in WHEELS}, 200)
+    tabs = {w: t.assign(load_revolution_contact_length_rls=t["load_revolution"] * 1.1)
+            for w, t in tabs.items()}
+    _, same, notes = choose_method(tabs, models)
+    assert notes == [] and same["FL"].chosen["load"] == "deflection_rls"
+    # the deflection saturates on 60 % of one wheel's revolutions
+    gappy = dict(tabs)
+    values = gappy["RL"]["load_revolution"].to_numpy().copy()
+    values[: int(0.6 * values.size)] = np.nan
+    gappy["RL"] = gappy["RL"].assign(load_revolution=values)
+    assert np.isfinite(values).mean() < MIN_AVAILABLE
+    moved, switched, notes = choose_method(gappy, models)
+    assert all(switched[w].chosen["load"] == "contact_length_rls" for w in WHEELS)
+    assert model.chosen["load"] == "deflection_rls"  # the starting models are left alone
+    assert np.allclose(moved["RL"]["load_revolution"], tabs["RL"]["load_revolution"] * 1.1)
+    assert len(notes) == 1 and "contact_length_rls" in notes[0]
+    refined = refined_model(switched["RL"], WheelResult(1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.1,
+                                                        0.02))
+    assert refined.chosen["load"] == "contact_length_rls"

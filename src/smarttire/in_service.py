@@ -109,6 +109,8 @@ __all__ = [
     "WheelResult",
     "bus_per_revolution",
     "calibrate_in_service",
+    "choose_method",
+    "method_loads",
     "parse_mass",
     "refine",
     "refined_model",
@@ -133,6 +135,10 @@ PRIOR_COMMON_SHARE = 0.8
 #: The offset's share of a starting model's relative bias σ (the rest is the
 #: gain's): a tyre stiffer or softer than its model is off in proportion.
 OFFSET_SHARE = 0.3
+#: Smallest share of a drive's revolutions the chosen load method must measure on
+#: every wheel before another refinable method that measures more replaces it
+#: (:func:`choose_method`): the tracker holds the load over the rest.
+MIN_AVAILABLE = 0.8
 #: The polynomial load methods whose equation (1) can be refined.
 REFINABLE = ("deflection_rls", "deflection_tread", "contact_length_rls")
 #: Prior σ of the acceleration's direct effect on every wheel's measurement
@@ -216,7 +222,63 @@ def wheel_table(recording: Recording, model: CalibratedModel) -> pd.DataFrame:
     for name, values in bus_per_revolution(recording, table["time"].to_numpy(dtype=float),
                                            table["period"].to_numpy(dtype=float)).items():
         out[name] = values
+    for name, values in method_loads(model, table).items():
+        out[f"load_revolution_{name}"] = values
     return out
+
+
+def method_loads(model: CalibratedModel, data: Any) -> dict[str, np.ndarray]:
+    """Each revolution's load from every refinable method of ``model`` but its
+    chosen one (:data:`REFINABLE`), on ``data`` (a per-revolution table or the
+    front end's revolutions); methods whose inputs ``data`` lacks are left out."""
+    out = {}
+    for name in REFINABLE:
+        if name == model.chosen.get("load") or name not in model.methods:
+            continue
+        try:
+            out[name] = np.asarray(model.methods[name].predict(data), dtype=np.float64)
+        except Exception:  # a method the data cannot feed is no candidate
+            continue
+    return out
+
+
+def choose_method(tables: Mapping[str, pd.DataFrame], models: Mapping[str, CalibratedModel]
+                  ) -> tuple[dict[str, pd.DataFrame], dict[str, CalibratedModel], list[str]]:
+    """The load method to refine: the starting models' chosen one, unless it
+    measures fewer than :data:`MIN_AVAILABLE` of some wheel's revolutions on
+    this drive (a sensor channel that saturates at speed) and another
+    refinable method of all four models measures more of them (its column
+    ``load_revolution_<name>``, :func:`wheel_table`). Returns the tables with
+    that method's loads as ``load_revolution``, the models with it chosen,
+    and a note when it changed."""
+    def share(values: pd.Series) -> float:
+        return float(np.mean(np.isfinite(values.to_numpy(dtype=np.float64))))
+
+    chosen = {w: models[w].chosen.get("load") for w in WHEELS}
+    have = min(share(tables[w]["load_revolution"]) for w in WHEELS)
+    if have >= MIN_AVAILABLE or len(set(chosen.values())) != 1:
+        return dict(tables), dict(models), []
+    best, best_share = None, have
+    for name in REFINABLE:
+        column = f"load_revolution_{name}"
+        if not all(column in tables[w] for w in WHEELS):
+            continue
+        got = min(share(tables[w][column]) for w in WHEELS)
+        if got > best_share:
+            best, best_share = name, got
+    if best is None:
+        return dict(tables), dict(models), []
+    new_tables = {w: tables[w].assign(load_revolution=tables[w][f"load_revolution_{best}"])
+                  for w in WHEELS}
+    new_models = {}
+    for w in WHEELS:
+        m = CalibratedModel.from_dict(copy.deepcopy(models[w].to_dict()))
+        m.chosen = {**m.chosen, "load": best}
+        new_models[w] = m
+    note = (f"load method: {chosen['FL']} measured {100 * have:.0f} % of the drive's "
+            f"revolutions at least (a channel saturating?), {best} {100 * best_share:.0f} %: "
+            f"{best} is refined and chosen")
+    return new_tables, new_models, [note]
 
 
 @dataclass
@@ -844,7 +906,9 @@ def calibrate_in_service(
         names[w] = f"{w} ({item})" if not isinstance(item, Recording) else w
         recs[w] = item if isinstance(item, Recording) else read(item)
     tables = {w: wheel_table(recs[w], models[w]) for w in WHEELS}
+    tables, models, switched = choose_method(tables, models)
     result = refine(tables, models, mass, wheelbase, names=names, drift=drift)
+    result.notes[:0] = switched
     info = {"mass": result.mass if result.mass_observable else None,
             "mass_std": result.mass_std if result.mass_observable else None,
             "mass_given": result.mass_given,
