@@ -1,7 +1,8 @@
 """A tyre without a rig: load error over held-out worlds, rig against size prior against
 the prior refined in service.
 
-Run: ``.venv/bin/python benchmarks/rig_free.py [--n 8] [--minutes 10] [--jobs 2] [--out DIR]``
+Run: ``.venv/bin/python benchmarks/rig_free.py [--n 8] [--minutes 10] [--jobs 2] [--out DIR]
+[--curve 1,2,5,10] [--cache DIR] [--report DIR/rig_free.csv]``
 
 For each of the first ``--n`` worlds the size prior was *not* fitted on (its
 ``held_out_seeds``, :mod:`smarttire.prior`), a vehicle is drawn
@@ -27,6 +28,15 @@ world, the mean over the four wheels. The table gives the median and the
 95th percentile over worlds (with ``--n 8`` the 95th percentile is about the
 worst world). The joint estimate's mass (mass known: its posterior) and CG
 height and position (mass unknown) are set against the truth.
+
+The refinement is the command's: the load method it refines is
+:func:`~smarttire.in_service.choose_method`'s. Beside the tracked error, the
+error on the revolutions the load method measured (leaving out those the
+tracker held over a dropout of the front end). The error against minutes of
+driving (``--curve``): the refinement on the calibration drive's first 1, 2,
+5 and 10 minutes, judged on the same evaluation drive, as a table and, with
+``--out``, a figure (``rig_free_minutes.png``). The stated expected error of
+the refined models (their bias σ) is set against the measured one.
 
 The calibration drive is simulated in one-minute pieces (the four wheels'
 recordings of ten minutes would not fit in memory at 20 kHz); each piece's
