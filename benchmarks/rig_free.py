@@ -29,8 +29,9 @@ world, the mean over the four wheels. The table gives the median and the
 worst world). The joint estimate's mass (mass known: its posterior) and CG
 height and position (mass unknown) are set against the truth.
 
-The refinement is the command's: the load method it refines is
-:func:`~smarttire.in_service.choose_method`'s. Beside the tracked error, the
+The refinement is the command's (the load method it refines is
+:func:`~smarttire.in_service.choose_method`'s; a last row with
+``--switch-method``). Beside the tracked error, the
 error on the revolutions the load method measured (leaving out those the
 tracker held over a dropout of the front end). The error against minutes of
 driving (``--curve``): the refinement on the calibration drive's first 1, 2,
@@ -137,13 +138,14 @@ def table(model: Any, data: Any) -> pd.DataFrame:
 
 
 def refine_chosen(tabs: dict[str, pd.DataFrame], starts: dict[str, Any], *args: Any,
-                  **kwargs: Any) -> tuple[Any, dict[str, Any]]:
+                  switch: bool = False, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
     """:func:`~smarttire.in_service.refine` on the method
-    :func:`~smarttire.in_service.choose_method` keeps, as ``calibrate-in-service``
-    does; returns the result and the models it refined."""
+    :func:`~smarttire.in_service.choose_method` keeps (``switch``: as
+    ``calibrate-in-service --switch-method``); returns the result and the
+    models it refined."""
     from smarttire.in_service import choose_method, refine
 
-    tabs, starts, notes = choose_method(tabs, starts)
+    tabs, starts, notes = choose_method(tabs, starts, switch)
     res = refine(tabs, starts, *args, **kwargs)
     res.notes[:0] = notes
     return res, starts
@@ -212,11 +214,12 @@ def run_world(seed: int, minutes: float, curve: tuple[float, ...] = (),
     out["prior_measured"] = load_error(prior, evaluation, measured=True)
     full = {"prior": {w: table(prior[w], calib[w]) for w in WHEELS},
             "rig": {w: table(rig[w], calib[w]) for w in WHEELS}}
-    for label, starts, mass in (("prior_mass", prior, given), ("prior_nomass", prior, None),
-                                ("rig_mass", rig, given)):
+    for label, starts, mass, switch in (
+            ("prior_mass", prior, given, False), ("prior_nomass", prior, None, False),
+            ("rig_mass", rig, given, False), ("prior_mass_switch", prior, given, True)):
         whole = full["rig" if label.startswith("rig") else "prior"]
         for m in curve:
-            if label == "rig_mass":
+            if label in ("rig_mass", "prior_mass_switch"):
                 break
             try:
                 res, used = refine_chosen(first(whole, 60.0 * m), starts, mass,
@@ -228,7 +231,7 @@ def run_world(seed: int, minutes: float, curve: tuple[float, ...] = (),
                 {w: refined_model(used[w], res.wheels[w]) for w in WHEELS}, evaluation)
         tabs = first(whole, 60.0 * minutes)
         try:
-            res, used = refine_chosen(tabs, starts, mass, vehicle.wheelbase)
+            res, used = refine_chosen(tabs, starts, mass, vehicle.wheelbase, switch=switch)
         except Exception as exc:  # a world the refinement refuses is kept, with why
             out[label] = float("nan")
             out[f"{label}_error"] = str(exc)
@@ -251,7 +254,8 @@ ROWS = (("rig", "rig campaign (quick design, each wheel's own unit)", "", ""),
         ("prior", "size prior only", "≤ 5", "≤ 8"),
         ("prior_mass", "prior + in service, mass known ±2 %", "≤ 2", "≤ 3"),
         ("prior_nomass", "prior + in service, mass unknown", "≤ 3", "≤ 5"),
-        ("rig_mass", "rig + in service, mass known ±2 %", "", ""))
+        ("rig_mass", "rig + in service, mass known ±2 %", "", ""),
+        ("prior_mass_switch", "prior + in service, mass known ±2 %, --switch-method", "", ""))
 
 
 def report(frame: pd.DataFrame, minutes: float) -> list[str]:

@@ -313,6 +313,9 @@ def test_a_load_method_that_misses_most_of_the_drive_is_replaced():
     values[: int(0.6 * values.size)] = np.nan
     gappy["RL"] = gappy["RL"].assign(load_revolution=values)
     assert np.isfinite(values).mean() < MIN_AVAILABLE
+    kept, same, notes = choose_method(gappy, models, switch=False)
+    assert same["RL"].chosen["load"] == "deflection_rls" and kept["RL"] is not None
+    assert len(notes) == 1 and "--switch-method" in notes[0]
     moved, switched, notes = choose_method(gappy, models)
     assert all(switched[w].chosen["load"] == "contact_length_rls" for w in WHEELS)
     assert model.chosen["load"] == "deflection_rls"  # the starting models are left alone

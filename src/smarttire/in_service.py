@@ -242,7 +242,8 @@ def method_loads(model: CalibratedModel, data: Any) -> dict[str, np.ndarray]:
     return out
 
 
-def choose_method(tables: Mapping[str, pd.DataFrame], models: Mapping[str, CalibratedModel]
+def choose_method(tables: Mapping[str, pd.DataFrame], models: Mapping[str, CalibratedModel],
+                  switch: bool = True
                   ) -> tuple[dict[str, pd.DataFrame], dict[str, CalibratedModel], list[str]]:
     """The load method to refine: the starting models' chosen one, unless it
     measures fewer than :data:`MIN_AVAILABLE` of some wheel's revolutions on
@@ -250,7 +251,13 @@ def choose_method(tables: Mapping[str, pd.DataFrame], models: Mapping[str, Calib
     refinable method of all four models measures more of them (its column
     ``load_revolution_<name>``, :func:`wheel_table`). Returns the tables with
     that method's loads as ``load_revolution``, the models with it chosen,
-    and a note when it changed."""
+    and a note when it changed; with ``switch`` False, the tables and models
+    as they are and a note saying what measured more.
+
+    A switch is not free: the contact length moves 15–20 % over the tread's
+    life (the paper's Table 3), the deflection some 2 %, so a model switched to
+    it is good on this drive and drifts with wear unless refined again.
+    """
     def share(values: pd.Series) -> float:
         return float(np.mean(np.isfinite(values.to_numpy(dtype=np.float64))))
 
@@ -268,6 +275,12 @@ def choose_method(tables: Mapping[str, pd.DataFrame], models: Mapping[str, Calib
             best, best_share = name, got
     if best is None:
         return dict(tables), dict(models), []
+    if not switch:
+        return dict(tables), dict(models), [
+            f"load method: {chosen['FL']} measured only {100 * have:.0f} % of the drive's "
+            f"revolutions on some wheel (a channel saturating?), {best} "
+            f"{100 * best_share:.0f} %: --switch-method refines and chooses {best} (good on "
+            "this drive; it drifts with wear unless refined again)"]
     new_tables = {w: tables[w].assign(load_revolution=tables[w][f"load_revolution_{best}"])
                   for w in WHEELS}
     new_models = {}
@@ -891,11 +904,12 @@ def calibrate_in_service(
     mass: tuple[float, float] | None = None,
     wheelbase: float | None = None,
     drift: float = 0.0,
+    switch_method: bool = False,
 ) -> tuple[InServiceResult, dict[str, CalibratedModel]]:
     """Refine four wheels' models on their recordings of one drive.
 
     Returns the result and the four refined models (by wheel); ``drift`` as
-    :func:`refine`'s.
+    :func:`refine`'s, ``switch_method`` as :func:`choose_method`'s ``switch``.
     """
     from smarttire.io import read
 
@@ -906,7 +920,7 @@ def calibrate_in_service(
         names[w] = f"{w} ({item})" if not isinstance(item, Recording) else w
         recs[w] = item if isinstance(item, Recording) else read(item)
     tables = {w: wheel_table(recs[w], models[w]) for w in WHEELS}
-    tables, models, switched = choose_method(tables, models)
+    tables, models, switched = choose_method(tables, models, switch_method)
     result = refine(tables, models, mass, wheelbase, names=names, drift=drift)
     result.notes[:0] = switched
     info = {"mass": result.mass if result.mass_observable else None,

@@ -125,11 +125,15 @@ def _parse_drift(text: str) -> float:
               help="How far the four tyres may have moved together since the starting "
                    "models were made (wear, ageing), e.g. 2%% or 0.02: their bias σ widened "
                    "by it, common to the four.")
+@click.option("--switch-method", is_flag=True,
+              help="Where the chosen load method measures fewer than 80 %% of a wheel's "
+                   "revolutions (a channel saturating at speed), refine and choose the one "
+                   "that measures more (the contact length drifts with wear: refine again).")
 @click.option("--json", "as_json", is_flag=True, help="Print the result as JSON.")
 def calibrate_in_service(fl: Path, fr: Path, rl: Path, rr: Path, outdir: Path,
                          model: Path | None, designation: str | None, pressure: str | None,
                          mass: str | None, wheelbase: float | None, drift: str | None,
-                         as_json: bool) -> None:
+                         switch_method: bool, as_json: bool) -> None:
     """Refine four wheels' models together from their recordings FL FR RL RR of one
     drive: the four quasi-static loads carry the vehicle's weight (--mass, when known),
     and move between the wheels as the bus's accelerations say. Writes
@@ -153,7 +157,8 @@ def calibrate_in_service(fl: Path, fr: Path, rl: Path, rr: Path, outdir: Path,
     paths = [outdir / f"{w}.json" for w in WHEELS]
     for path in paths:  # before any work: never over an input
         check_outputs(path, inputs, "model", False)
-    result, refined = run(recordings, models, known, wheelbase, drift=spread)
+    result, refined = run(recordings, models, known, wheelbase, drift=spread,
+                          switch_method=switch_method)
     try:
         outdir.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
