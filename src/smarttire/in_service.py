@@ -154,6 +154,9 @@ MIN_GAIN_PRIOR = 0.005
 #: slope's σ beyond its regression's, relative to the slope); the drive picks
 #: the most likely one.
 MODEL_ERROR_GRID = (0.0, 0.005, 0.01, 0.02, 0.03, 0.05, 0.08, 0.12, 0.2, 0.3)
+#: Candidate common drifts of the four starting models (:func:`refine`'s
+#: ``fit_drift``): how far they may have moved together since they were made [-].
+DRIFT_GRID = (0.0, 0.01, 0.02, 0.05, 0.1, 0.2, 0.4)
 #: The mass's posterior σ relative to its prior one (the common scale) above
 #: which the mass is reported as unobservable.
 UNOBSERVABLE = 0.8
@@ -340,6 +343,9 @@ class InServiceResult:
     slope_model_error : float
         The load-transfer slopes' relative model error the drive chose
         (:data:`MODEL_ERROR_GRID`) [-].
+    drift : float
+        The four starting models' common drift taken (stated, or with the mass
+        given the most likely from it up, :data:`DRIFT_GRID`) [-].
     scale_information : float
         What the drive tells of the common scale (every gain, offset,
         transfer and the mass ×s): its Fisher information along that
@@ -364,6 +370,7 @@ class InServiceResult:
     cg_to_front_std: float = math.nan
     roll_split_front: float = math.nan
     slope_model_error: float = math.nan
+    drift: float = 0.0
     scale_information: float = math.nan
     n_bins: int = 0
     overlap: tuple[float, float] = (math.nan, math.nan)
@@ -590,6 +597,7 @@ def refine(
     step: float = BIN,
     model_errors: tuple[float, ...] = MODEL_ERROR_GRID,
     drift: float = 0.0,
+    fit_drift: bool = True,
 ) -> InServiceResult:
     """The joint estimate of the four wheels' gains and offsets (module docstring).
 
@@ -615,6 +623,9 @@ def refine(
         How far the four tyres may have moved together since their starting
         models were made (wear, ageing; a relative σ common to the four
         wheels' levels and slopes) [-]; 0: the models' own ``load_bias`` only.
+    fit_drift : bool
+        With the mass given, take the most likely common drift of
+        :data:`DRIFT_GRID` from ``drift`` up (``result.drift``); False: ``drift``.
 
     Raises
     ------
@@ -756,15 +767,15 @@ def refine(
     # likelihood on the linearised problem)
     slope_scale = np.abs(z_arr[:n_slopes])
 
-    def solve(rel: float, phi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray,
-                                                      np.ndarray, np.ndarray]:
+    def solve(rel: float, phi: np.ndarray, P_info: np.ndarray
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         extra = np.zeros(z_arr.size)
         extra[:n_slopes] = (rel * slope_scale) ** 2
         for _ in range(20):
             h, H, R = measure(phi)
             R = R + np.diag(extra)
             R_inv = np.linalg.inv(R)
-            info = H.T @ R_inv @ H + prior_info
+            info = H.T @ R_inv @ H + P_info
             post = np.linalg.inv(info)
             new = mu + post @ (H.T @ R_inv @ (z_arr - h + H @ (phi - mu)))
             done = bool(np.max(np.abs(new - phi) / np.sqrt(np.diag(cov))) < 1e-9)
@@ -772,23 +783,41 @@ def refine(
             if done:
                 break
         h, H, R = measure(phi)
-        return phi, h, H, R + np.diag(extra), extra
+        return phi, h, H, R + np.diag(extra)
 
-    def evidence(phi: np.ndarray, h: np.ndarray, H: np.ndarray, R: np.ndarray) -> float:
+    def evidence(phi: np.ndarray, h: np.ndarray, H: np.ndarray, R: np.ndarray,
+                 P: np.ndarray) -> float:
         nu = z_arr - h - H @ (mu - phi)
-        S = H @ cov @ H.T + R
+        S = H @ P @ H.T + R
         _, logdet = np.linalg.slogdet(S)
         return float(-0.5 * (nu @ np.linalg.solve(S, nu) + logdet))
 
-    best: tuple[float, float, np.ndarray] | None = None
-    for rel in model_errors:
-        phi_r, h, H, R, _ = solve(rel, mu.copy())
-        ev = evidence(phi_r, h, H, R)
-        if best is None or ev > best[0]:
-            best = (ev, rel, phi_r)
+    # with the mass given, the weight tells whether the four models moved
+    # together beyond what they claim (wear since a rig): the common drift too
+    # is the most likely of DRIFT_GRID from the stated one up
+    drifts = [drift]
+    if mass is not None and fit_drift:
+        drifts += [d for d in DRIFT_GRID if d > drift]
+    best: tuple[float, float, float, np.ndarray] | None = None
+    for d in drifts:
+        P = cov.copy()
+        P[:4, :4] += d**2 - drift**2
+        P_info = np.linalg.inv(P)
+        for rel in model_errors:
+            phi_r, h, H, R = solve(rel, mu.copy(), P_info)
+            ev = evidence(phi_r, h, H, R, P)
+            if best is None or ev > best[0]:
+                best = (ev, rel, d, phi_r)
     assert best is not None
-    model_error = best[1]
-    phi, h, H, R, _ = solve(model_error, best[2])
+    model_error, chosen_drift = best[1], best[2]
+    cov = cov.copy()
+    cov[:4, :4] += chosen_drift**2 - drift**2
+    prior_info = np.linalg.inv(cov)
+    phi, h, H, R = solve(model_error, best[3], prior_info)
+    if chosen_drift > drift:
+        notes.append(f"the weight says the four models moved together since they were made: "
+                     f"their common drift taken as {100 * chosen_drift:g} % (the most likely; "
+                     f"stated {100 * drift:g} %)")
     data_info = H.T @ np.linalg.inv(R) @ H
     cov_post = np.linalg.inv(data_info + prior_info)
     std = np.sqrt(np.diag(cov_post))
@@ -820,7 +849,7 @@ def refine(
     result = InServiceResult(
         wheels=wheels, mass=m if observable else math.nan,
         mass_std=m_std if observable else math.nan, mass_given=mass is not None,
-        mass_observable=observable, slope_model_error=model_error,
+        mass_observable=observable, slope_model_error=model_error, drift=chosen_drift,
         scale_information=scale_information, n_bins=nb,
         overlap=(lo, hi), notes=notes)
     S = g * alpha + o
