@@ -162,9 +162,12 @@ def run_wear(seed: int, minutes: float, cache: Any = None) -> dict[str, Any]:
     row["new_rig"] = rig_free.load_error(new, evaluation)
     row["fresh_rig"] = rig_free.load_error(fresh, evaluation)
     tabs = {w: rig_free.table(new[w], calib[w]) for w in WHEELS}
-    for label, given, drift in (("refined_mass", mass, 0.0), ("refined_nomass", None, 0.0),
-                                ("refined_drift", mass, WEAR_DRIFT)):
-        res, used = rig_free.refine_chosen(tabs, new, given, vehicle.wheelbase, drift=drift)
+    for label, given, drift, fit in (("refined_mass", mass, 0.0, False),
+                                     ("refined_nomass", None, 0.0, False),
+                                     ("refined_drift", mass, WEAR_DRIFT, False),
+                                     ("refined_auto", mass, 0.0, True)):
+        res, used = rig_free.refine_chosen(tabs, new, given, vehicle.wheelbase, drift=drift,
+                                           fit_drift=fit)
         row[label] = rig_free.load_error(
             {w: refined_model(used[w], res.wheels[w]) for w in WHEELS}, evaluation)
         row[f"{label}_gap"] = row[label] - row["fresh_rig"]
@@ -192,7 +195,9 @@ def wear_report(frame: pd.DataFrame, minutes: float) -> list[str]:
                        ("refined_nomass", f"new rig model + {minutes:g} min in service, "
                                           "mass unknown"),
                        ("refined_drift", f"new rig model + {minutes:g} min in service, mass "
-                                         f"±2 %, stated drift {100 * WEAR_DRIFT:g} %")):
+                                         f"±2 %, stated drift {100 * WEAR_DRIFT:g} %"),
+                       ("refined_auto", f"new rig model + {minutes:g} min in service, mass "
+                                        "±2 %, drift from the weight (--drift auto)")):
         gap = cell(f"{key}_gap") if f"{key}_gap" in frame else ""
         lines.append(f"| {label} | {cell(key)} | {gap} |")
     return lines

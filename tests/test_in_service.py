@@ -278,10 +278,10 @@ def test_a_stated_drift_lets_the_mass_move_the_four_together():
     v, tabs = _synthetic(gains, {w: 0.0 for w in WHEELS}, 600)
     models = {w: CalibratedModel(tracking=TrackingSettings(load_bias=0.01)) for w in WHEELS}
     mass = (v.mass, 0.01 * v.mass)
-    kept = refine(tabs, models, mass, v.wheelbase, fit_drift=False)
-    moved = refine(tabs, models, mass, v.wheelbase, drift=0.03, fit_drift=False)
+    kept = refine(tabs, models, mass, v.wheelbase)
+    moved = refine(tabs, models, mass, v.wheelbase, drift=0.03)
     # with the mass given, the weight says how far they moved (the most likely drift)
-    found = refine(tabs, models, mass, v.wheelbase)
+    found = refine(tabs, models, mass, v.wheelbase, fit_drift=True)
     assert kept.drift == 0.0 and moved.drift == 0.03 and found.drift > 0.0
     assert any("drift" in n for n in found.notes)
     for w in WHEELS:
@@ -289,7 +289,7 @@ def test_a_stated_drift_lets_the_mass_move_the_four_together():
         assert abs(moved.wheels[w].gain - 1.04) < 0.015
         assert abs(found.wheels[w].gain - 1.04) < 0.015
     # without a mass nothing tells the common level: the stated drift only
-    assert refine(tabs, models, None, v.wheelbase).drift == 0.0
+    assert refine(tabs, models, None, v.wheelbase, fit_drift=True).drift == 0.0
     with pytest.raises(DataError, match="drift"):
         refine(tabs, models, mass, v.wheelbase, drift=-0.1)
 

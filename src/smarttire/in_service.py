@@ -597,7 +597,7 @@ def refine(
     step: float = BIN,
     model_errors: tuple[float, ...] = MODEL_ERROR_GRID,
     drift: float = 0.0,
-    fit_drift: bool = True,
+    fit_drift: bool = False,
 ) -> InServiceResult:
     """The joint estimate of the four wheels' gains and offsets (module docstring).
 
@@ -626,6 +626,9 @@ def refine(
     fit_drift : bool
         With the mass given, take the most likely common drift of
         :data:`DRIFT_GRID` from ``drift`` up (``result.drift``); False: ``drift``.
+        One weight is one number: it catches four models gone far off together
+        (a rig model's contact length on a worn tyre) but also moves good ones
+        by the given mass's own error, so it is asked for, not the default.
 
     Raises
     ------
@@ -934,11 +937,13 @@ def calibrate_in_service(
     wheelbase: float | None = None,
     drift: float = 0.0,
     switch_method: bool = False,
+    fit_drift: bool = False,
 ) -> tuple[InServiceResult, dict[str, CalibratedModel]]:
     """Refine four wheels' models on their recordings of one drive.
 
-    Returns the result and the four refined models (by wheel); ``drift`` as
-    :func:`refine`'s, ``switch_method`` as :func:`choose_method`'s ``switch``.
+    Returns the result and the four refined models (by wheel); ``drift`` and
+    ``fit_drift`` as :func:`refine`'s, ``switch_method`` as
+    :func:`choose_method`'s ``switch``.
     """
     from smarttire.io import read
 
@@ -950,7 +955,8 @@ def calibrate_in_service(
         recs[w] = item if isinstance(item, Recording) else read(item)
     tables = {w: wheel_table(recs[w], models[w]) for w in WHEELS}
     tables, models, switched = choose_method(tables, models, switch_method)
-    result = refine(tables, models, mass, wheelbase, names=names, drift=drift)
+    result = refine(tables, models, mass, wheelbase, names=names, drift=drift,
+                    fit_drift=fit_drift)
     result.notes[:0] = switched
     info = {"mass": result.mass if result.mass_observable else None,
             "mass_std": result.mass_std if result.mass_observable else None,

@@ -124,7 +124,8 @@ def _parse_drift(text: str) -> float:
 @click.option("--drift", default=None, metavar="SIGMA",
               help="How far the four tyres may have moved together since the starting "
                    "models were made (wear, ageing), e.g. 2%% or 0.02: their bias σ widened "
-                   "by it, common to the four.")
+                   "by it, common to the four; 'auto' (with --mass): the most likely, from "
+                   "the weight.")
 @click.option("--switch-method", is_flag=True,
               help="Where the chosen load method measures fewer than 80 %% of a wheel's "
                    "revolutions (a channel saturating at speed), refine and choose the one "
@@ -147,7 +148,8 @@ def calibrate_in_service(fl: Path, fr: Path, rl: Path, rr: Path, outdir: Path,
 
     recordings = dict(zip(WHEELS, (fl, fr, rl, rr), strict=True))
     known = parse_mass(mass) if mass is not None else None
-    spread = _parse_drift(drift) if drift is not None else 0.0
+    auto = drift is not None and drift.strip().lower() == "auto"
+    spread = _parse_drift(drift) if drift is not None and not auto else 0.0
     models = _starting_models(model, designation, pressure, recordings)
     inputs: list[tuple[str, Path | None]] = [
         (f"the {w} recording", p) for w, p in recordings.items()]
@@ -158,7 +160,7 @@ def calibrate_in_service(fl: Path, fr: Path, rl: Path, rr: Path, outdir: Path,
     for path in paths:  # before any work: never over an input
         check_outputs(path, inputs, "model", False)
     result, refined = run(recordings, models, known, wheelbase, drift=spread,
-                          switch_method=switch_method)
+                          switch_method=switch_method, fit_drift=auto)
     try:
         outdir.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
