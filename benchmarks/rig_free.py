@@ -1,7 +1,8 @@
 """A tyre without a rig: load error over held-out worlds, rig against size prior against
 the prior refined in service.
 
-Run: ``.venv/bin/python benchmarks/rig_free.py [--n 8] [--minutes 10] [--jobs 2] [--out DIR]``
+Run: ``.venv/bin/python benchmarks/rig_free.py [--n 8] [--minutes 10] [--jobs 2] [--out DIR]
+[--curve 1,2,5,10] [--cache DIR] [--report DIR/rig_free.csv]``
 
 For each of the first ``--n`` worlds the size prior was *not* fitted on (its
 ``held_out_seeds``, :mod:`smarttire.prior`), a vehicle is drawn
@@ -27,6 +28,16 @@ world, the mean over the four wheels. The table gives the median and the
 95th percentile over worlds (with ``--n 8`` the 95th percentile is about the
 worst world). The joint estimate's mass (mass known: its posterior) and CG
 height and position (mass unknown) are set against the truth.
+
+The refinement is the command's (the load method it refines is
+:func:`~smarttire.in_service.choose_method`'s; a last row with
+``--switch-method``). Beside the tracked error, the
+error on the revolutions the load method measured (leaving out those the
+tracker held over a dropout of the front end). The error against minutes of
+driving (``--curve``): the refinement on the calibration drive's first 1, 2,
+5 and 10 minutes, judged on the same evaluation drive, as a table and, with
+``--out``, a figure (``rig_free_minutes.png``). The stated expected error of
+the refined models (their bias σ) is set against the measured one.
 
 The calibration drive is simulated in one-minute pieces (the four wheels'
 recordings of ten minutes would not fit in memory at 20 kHz); each piece's
@@ -60,7 +71,35 @@ def _profile_piece(profile: Any, start: float, duration: float) -> Any:
     return DriveProfile(t[sel] - start, profile.speed[sel], profile.ax[sel], profile.ay[sel])
 
 
+#: A folder to keep simulated drives in (``--cache``): a drive is a pure function
+#: of its world, vehicle, duration and seed, so a later run reads it back.
+CACHE: Path | None = None
+
+
 def drive_data(world: Any, vehicle: Any, duration: float, seed: int) -> dict[str, Any]:
+    """Each wheel's revolutions (features, labels, bus channels) over a drive
+    (read back from :data:`CACHE` where it was simulated before)."""
+    if CACHE is None:
+        return _drive_data(world, vehicle, duration, seed)
+    import hashlib
+    import pickle
+
+    key = repr((world.seed, world.attempt, world.drive, vehicle, float(duration), int(seed)))
+    path = CACHE / f"drive_{hashlib.sha1(key.encode()).hexdigest()[:16]}.pkl"
+    if path.is_file():
+        with path.open("rb") as f:
+            cached: dict[str, Any] = pickle.load(f)
+        return cached
+    data = _drive_data(world, vehicle, duration, seed)
+    CACHE.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    with tmp.open("wb") as f:
+        pickle.dump(data, f)
+    tmp.replace(path)
+    return data
+
+
+def _drive_data(world: Any, vehicle: Any, duration: float, seed: int) -> dict[str, Any]:
     """Each wheel's revolutions (features, labels, bus channels) over a drive."""
     from smarttire.features import RevolutionData, front_end
     from smarttire.in_service import bus_per_revolution
@@ -86,28 +125,58 @@ def drive_data(world: Any, vehicle: Any, duration: float, seed: int) -> dict[str
 def table(model: Any, data: Any) -> pd.DataFrame:
     """What ``estimate`` gives (the runner on the revolutions), with the bus and truth."""
     from smarttire.estimators.runner import ModelRunner
-    from smarttire.in_service import BUS_CHANNELS
+    from smarttire.in_service import BUS_CHANNELS, method_loads
 
     out = ModelRunner(model).process(data)
     frame = pd.DataFrame({k: out[k] for k in ("time", "speed", "load", "load_revolution")})
     for name in (*BUS_CHANNELS, "load_truth"):
         source = "load" if name == "load_truth" else name
         frame[name] = data.column(source)
+    for name, values in method_loads(model, data).items():
+        frame[f"load_revolution_{name}"] = values
     return frame
 
 
-def load_error(models: dict[str, Any], data: dict[str, Any]) -> float:
+def refine_chosen(tabs: dict[str, pd.DataFrame], starts: dict[str, Any], *args: Any,
+                  switch: bool = False, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
+    """:func:`~smarttire.in_service.refine` on the method
+    :func:`~smarttire.in_service.choose_method` keeps (``switch``: as
+    ``calibrate-in-service --switch-method``); returns the result and the
+    models it refined."""
+    from smarttire.in_service import choose_method, refine
+
+    tabs, starts, notes = choose_method(tabs, starts, switch)
+    res = refine(tabs, starts, *args, **kwargs)
+    res.notes[:0] = notes
+    return res, starts
+
+
+def load_error(models: dict[str, Any], data: dict[str, Any], measured: bool = False) -> float:
+    """The four wheels' mean tracked load error [%]; ``measured``: on the revolutions
+    the load method measured only (not those the tracker held over a dropout of
+    the front end)."""
     errors = []
     for w, m in models.items():
         t = table(m, data[w])
         est, truth = t["load"].to_numpy(), t["load_truth"].to_numpy()
         ok = np.isfinite(est) & np.isfinite(truth) & (np.arange(est.size) >= WARMUP)
+        if measured:
+            ok &= np.isfinite(t["load_revolution"].to_numpy())
         errors.append(100.0 * float(np.mean(np.abs(est[ok] / truth[ok] - 1.0))))
     return float(np.mean(errors))
 
 
-def run_world(seed: int, minutes: float) -> dict[str, Any]:
-    from smarttire.in_service import refine, refined_model
+def first(tabs: dict[str, pd.DataFrame], seconds: float) -> dict[str, pd.DataFrame]:
+    """The tables' first ``seconds`` of the drive."""
+    start = min(float(t["time"].min()) for t in tabs.values())
+    return {w: t[t["time"] < start + seconds].reset_index(drop=True) for w, t in tabs.items()}
+
+
+def run_world(seed: int, minutes: float, curve: tuple[float, ...] = (),
+              cache: Path | None = None) -> dict[str, Any]:
+    global CACHE
+    CACHE = cache
+    from smarttire.in_service import refined_model
     from smarttire.pipeline import calibrate
     from smarttire.prior import prior_model
     from smarttire.simulate.campaign import campaign_design
@@ -129,7 +198,7 @@ def run_world(seed: int, minutes: float) -> dict[str, Any]:
             for r in design.to_dict("records")]
         rig[w] = calibrate(recs, methods=RIG_METHODS)
     prior = {w: prior_model(world.tire.size, world.drive.pressure) for w in WHEELS}
-    calib = drive_data(world, vehicle, 60.0 * minutes, seed)
+    calib = drive_data(world, vehicle, 60.0 * max((minutes, *curve)), seed)
     evaluation = drive_data(world, vehicle, EVAL_DURATION, seed + 7_000_000)
 
     rng = np.random.default_rng([seed, 0x3A55])
@@ -140,18 +209,37 @@ def run_world(seed: int, minutes: float) -> dict[str, Any]:
                            "cg_height": vehicle.cg_height, "cg_to_front": vehicle.cg_to_front,
                            "stiffness": world.factors.get("stiffness", float("nan"))}
     out["rig"] = load_error(rig, evaluation)
+    out["rig_measured"] = load_error(rig, evaluation, measured=True)
     out["prior"] = load_error(prior, evaluation)
-    for label, starts, mass in (("prior_mass", prior, given), ("prior_nomass", prior, None),
-                                ("rig_mass", rig, given)):
-        tabs = {w: table(starts[w], calib[w]) for w in WHEELS}
+    out["prior_measured"] = load_error(prior, evaluation, measured=True)
+    full = {"prior": {w: table(prior[w], calib[w]) for w in WHEELS},
+            "rig": {w: table(rig[w], calib[w]) for w in WHEELS}}
+    for label, starts, mass, switch in (
+            ("prior_mass", prior, given, False), ("prior_nomass", prior, None, False),
+            ("rig_mass", rig, given, False), ("prior_mass_switch", prior, given, True)):
+        whole = full["rig" if label.startswith("rig") else "prior"]
+        for m in curve:
+            if label in ("rig_mass", "prior_mass_switch"):
+                break
+            try:
+                res, used = refine_chosen(first(whole, 60.0 * m), starts, mass,
+                                          vehicle.wheelbase)
+            except Exception:  # too short a drive: kept as NaN
+                out[f"{label}_at_{m:g}"] = float("nan")
+                continue
+            out[f"{label}_at_{m:g}"] = load_error(
+                {w: refined_model(used[w], res.wheels[w]) for w in WHEELS}, evaluation)
+        tabs = first(whole, 60.0 * minutes)
         try:
-            res = refine(tabs, starts, mass, vehicle.wheelbase)
+            res, used = refine_chosen(tabs, starts, mass, vehicle.wheelbase, switch=switch)
         except Exception as exc:  # a world the refinement refuses is kept, with why
             out[label] = float("nan")
             out[f"{label}_error"] = str(exc)
             continue
-        refined = {w: refined_model(starts[w], res.wheels[w]) for w in WHEELS}
+        out[f"{label}_method"] = used["FL"].chosen["load"]
+        refined = {w: refined_model(used[w], res.wheels[w]) for w in WHEELS}
         out[label] = load_error(refined, evaluation)
+        out[f"{label}_measured"] = load_error(refined, evaluation, measured=True)
         out[f"{label}_mass"] = res.mass
         out[f"{label}_mass_observable"] = res.mass_observable
         out[f"{label}_cg_height"] = res.cg_height
@@ -166,22 +254,31 @@ ROWS = (("rig", "rig campaign (quick design, each wheel's own unit)", "", ""),
         ("prior", "size prior only", "≤ 5", "≤ 8"),
         ("prior_mass", "prior + in service, mass known ±2 %", "≤ 2", "≤ 3"),
         ("prior_nomass", "prior + in service, mass unknown", "≤ 3", "≤ 5"),
-        ("rig_mass", "rig + in service, mass known ±2 %", "", ""))
+        ("rig_mass", "rig + in service, mass known ±2 %", "", ""),
+        ("prior_mass_switch", "prior + in service, mass known ±2 %, --switch-method", "", ""))
 
 
 def report(frame: pd.DataFrame, minutes: float) -> list[str]:
     lines = [f"{len(frame)} held-out worlds (seeds {', '.join(map(str, frame['seed']))}), "
              f"{minutes:g} min of calibration driving, judged on a separate "
              f"{EVAL_DURATION:g} s drive", "",
-             "| model | load error median [%] | 95th percentile [%] | worst [%] | target |",
-             "|---|---|---|---|---|"]
+             "| model | load error median [%] | 95th percentile [%] | worst [%] | target "
+             "| on measured revolutions: median / 95th / worst [%] |",
+             "|---|---|---|---|---|---|"]
     for key, label, t_med, t_p95 in ROWS:
         x = frame[key].to_numpy(dtype=float)
         x = x[np.isfinite(x)]
         target = f"{t_med} / {t_p95}" if t_med else ""
+        measured = ""
+        if f"{key}_measured" in frame:
+            y = frame[f"{key}_measured"].to_numpy(dtype=float)
+            y = y[np.isfinite(y)]
+            if y.size:
+                measured = (f"{np.median(y):.2f} / {np.percentile(y, 95):.2f} / "
+                            f"{y.max():.2f}")
         if x.size:
             lines.append(f"| {label} | {np.median(x):.2f} | {np.percentile(x, 95):.2f} | "
-                         f"{x.max():.2f} | {target} |")
+                         f"{x.max():.2f} | {target} | {measured} |")
     lines += ["", "| joint estimate | median abs error | 95th percentile | n |",
               "|---|---|---|---|"]
 
@@ -202,11 +299,76 @@ def report(frame: pd.DataFrame, minutes: float) -> list[str]:
     err("prior_nomass_cg_height", "cg_height", False)
     err("prior_mass_cg_height", "cg_height", False)
     err("prior_nomass_cg_to_front", "cg_to_front", False)
+    lines += ["", "| refined | stated expected error [%] (median over worlds) | measured median "
+              "[%] | worlds within the stated 95th percentile |", "|---|---|---|---|"]
+    for key in ("prior_mass", "prior_nomass", "rig_mass"):
+        if f"{key}_bias_after" not in frame:
+            continue
+        sigma = 100.0 * frame[f"{key}_bias_after"].to_numpy(dtype=float)
+        measured = frame[key].to_numpy(dtype=float)
+        ok = np.isfinite(sigma) & np.isfinite(measured)
+        if ok.any():
+            # the model file's expected error: mean √(2/π)·σ, 95th percentile 1.96·σ
+            within = int(np.sum(measured[ok] <= 1.96 * sigma[ok]))
+            lines.append(f"| {key} | {np.median(np.sqrt(2 / np.pi) * sigma[ok]):.2f} | "
+                         f"{np.median(measured[ok]):.2f} | {within} of {int(ok.sum())} |")
+    curve = sorted({float(c.rsplit("_", 1)[1]) for c in frame.columns if "_at_" in c})
+    if curve:
+        lines += ["", "| minutes of driving | " + " | ".join(f"{m:g}" for m in curve) + " |",
+                  "|---|" + "---|" * len(curve)]
+        for key in ("prior_mass", "prior_nomass"):
+            cells = []
+            for m in curve:
+                x = frame[f"{key}_at_{m:g}"].to_numpy(dtype=float)
+                x = x[np.isfinite(x)]
+                cells.append(f"{np.median(x):.2f} / {np.percentile(x, 95):.2f}" if x.size
+                             else "")
+            lines.append(f"| {key}: median / 95th [%] | " + " | ".join(cells) + " |")
     if "prior_nomass_mass_observable" in frame:
         n = int((~frame["prior_nomass_mass_observable"].astype(bool)).sum())
         lines.append("")
         lines.append(f"mass unknown: reported unobservable in {n} of {len(frame)} worlds")
     return lines
+
+
+def figure(frame: pd.DataFrame, path: Path) -> Path | None:
+    """The load error against minutes of driving (median and 95th percentile over
+    worlds; the rig and the prior alone for reference), as a PNG."""
+    curve = sorted({float(c.rsplit("_", 1)[1]) for c in frame.columns if "_at_" in c})
+    if not curve:
+        return None
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.ticker import NullFormatter
+
+    fig, ax = plt.subplots(figsize=(6.4, 5.0))
+    for key, label, colour in (("prior_mass", "prior + in service, mass known ±2 %", "C0"),
+                               ("prior_nomass", "prior + in service, mass unknown", "C1")):
+        values = np.array([frame[f"{key}_at_{m:g}"].to_numpy(dtype=float) for m in curve])
+        med = np.nanmedian(values, axis=1)
+        p95 = np.nanpercentile(values, 95, axis=1)
+        ax.plot(curve, med, "o-", color=colour, label=f"{label}: median")
+        ax.plot(curve, p95, "s--", color=colour, alpha=0.7, label="95th percentile")
+    for key, label, style in (("rig", "rig campaign (median)", "k:"),
+                              ("prior", "size prior only (median)", "C3:")):
+        ax.axhline(float(np.nanmedian(frame[key])), linestyle=style[-1], color=style[:-1],
+                   label=label)
+    ax.set_xscale("log")
+    ax.set_xticks(curve)
+    ax.set_xticklabels([f"{m:g}" for m in curve])
+    ax.xaxis.set_minor_formatter(NullFormatter())
+    ax.set_xlabel("minutes of four-wheel driving")
+    ax.set_ylabel("load error over the four wheels [%]")
+    ax.set_title(f"{len(frame)} held-out worlds")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -215,14 +377,36 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--minutes", type=float, default=10.0,
                         help="Calibration driving per world [min].")
     parser.add_argument("--jobs", type=int, default=2)
-    parser.add_argument("--out", type=Path, default=None, help="Folder for rig_free.csv/.md.")
+    parser.add_argument("--curve", default="1,2,5,10",
+                        help="Minutes of driving for the error-against-minutes figure (the "
+                             "calibration drive's first minutes; empty for none).")
+    parser.add_argument("--out", type=Path, default=None,
+                        help="Folder for rig_free.csv/.md and rig_free_minutes.png.")
+    parser.add_argument("--cache", type=Path, default=None,
+                        help="Keep the simulated drives in this folder and read them back on "
+                             "a later run (the same worlds, vehicles and seeds).")
+    parser.add_argument("--report", type=Path, default=None,
+                        help="Render the tables and figure of an earlier run's rig_free.csv "
+                             "(into --out, or beside it) instead of running.")
     args = parser.parse_args(argv)
+    if args.report is not None:
+        frame = pd.read_csv(args.report)
+        out = args.out or args.report.parent
+        lines = report(frame, args.minutes)
+        print("\n".join(lines))
+        (out / "rig_free.md").write_text("\n".join(lines) + "\n")
+        png = figure(frame, out / "rig_free_minutes.png")
+        if png is not None:
+            print(f"wrote {png}")
+        return 0
+    curve = tuple(float(x) for x in args.curve.split(",") if x.strip())
     from smarttire.prior import load_prior
 
     seeds = load_prior().held_out_seeds[:args.n]
     start = time.time()
     with ProcessPoolExecutor(args.jobs) as pool:
-        results = list(pool.map(run_world, seeds, [args.minutes] * len(seeds)))
+        results = list(pool.map(run_world, seeds, [args.minutes] * len(seeds),
+                                [curve] * len(seeds), [args.cache] * len(seeds)))
     frame = pd.DataFrame(results)
     lines = report(frame, args.minutes)
     lines.append(f"\nran {time.time() - start:.0f} s ({args.jobs} processes)")
@@ -231,6 +415,9 @@ def main(argv: list[str] | None = None) -> int:
         args.out.mkdir(parents=True, exist_ok=True)
         frame.to_csv(args.out / "rig_free.csv", index=False)
         (args.out / "rig_free.md").write_text("\n".join(lines) + "\n")
+        png = figure(frame, args.out / "rig_free_minutes.png")
+        if png is not None:
+            print(f"wrote {png}")
     return 0
 
 

@@ -201,3 +201,133 @@ def test_a_refined_prior_moves_every_load_axis_alike():
     moved = refined_model(rig, WheelResult(g, 0.01, o, 10.0, 8.0, 5000.0, 0.01, 0.01))
     assert moved.methods["contact_length_rls"].model_.coef_ == \
         rig.methods["contact_length_rls"].model_.coef_
+
+
+def test_a_wheel_whose_sensor_feels_the_cornering_is_trusted_less():
+    from smarttire.estimators.model import CalibratedModel, TrackingSettings
+
+    gains = {"FL": 1.05, "FR": 0.96, "RL": 1.02, "RR": 0.93}
+    offsets = {w: 0.0 for w in WHEELS}
+    v, tabs = _synthetic(gains, offsets, 1200)
+    # RR's sensor reads 60 N more per m/s² of lateral acceleration than its load:
+    # what the rigid-body transfer cannot say (some 12 % of its slope)
+    tabs["RR"] = tabs["RR"].assign(
+        load_revolution=tabs["RR"]["load_revolution"] + 60.0 * tabs["RR"]["vehicle_acc_lateral"])
+    start = CalibratedModel(tracking=TrackingSettings(load_bias=0.03))
+    models = {w: start for w in WHEELS}
+    mass = (v.mass, 0.005 * v.mass)
+    trusted = refine(tabs, models, mass, v.wheelbase, model_errors=(0.0,))
+    chosen = refine(tabs, models, mass, v.wheelbase)
+    assert trusted.slope_model_error == 0.0 and chosen.slope_model_error > 0.0
+
+    def worst(result):
+        return max(abs(result.wheels[w].gain / gains[w] - 1.0) for w in WHEELS)
+
+    # the drive's own scatter about the transfer model widens the slopes' σ: the
+    # contaminated slope pulls the gains less, and the stated σ covers the error
+    assert worst(chosen) < worst(trusted)
+    for w in WHEELS:
+        r = chosen.wheels[w]
+        assert abs(r.gain - gains[w]) < 3.0 * r.gain_std + 0.005, (w, r)
+
+
+def test_four_prior_models_share_their_level_and_differ_by_the_units():
+    from smarttire.in_service import _prior_cov
+    from smarttire.prior import prior_model, unit_spreads
+
+    spreads = unit_spreads()
+    assert spreads is not None and 0.0 < spreads["unit_level_std"] < 0.05
+    model = prior_model("225/60R16", 230.0)
+    alpha = np.array([5200.0, 5100.0, 4300.0, 4200.0])
+    cov = _prior_cov({w: model for w in WHEELS}, alpha)
+    # levels r = g + o/α: common with the prior's bias, apart by the units' spread
+    lever = np.zeros((4, 8))
+    for k in range(4):
+        lever[k, k], lever[k, 4 + k] = 1.0, 1.0 / alpha[k]
+    c_r = lever @ cov @ lever.T
+    assert np.sqrt(c_r[0, 0]) == pytest.approx(np.hypot(model.tracking.load_bias,
+                                                        spreads["unit_level_std"]), rel=1e-6)
+    diff = np.array([1.0, -1.0, 0.0, 0.0])
+    assert np.sqrt(diff @ c_r @ diff) == pytest.approx(np.sqrt(2.0) * spreads["unit_level_std"],
+                                                       rel=1e-6)
+    # rig models: each wheel on its own
+    rig = prior_model("225/60R16", 230.0)
+    rig.campaign = {k: v for k, v in rig.campaign.items() if k != "prior"}
+    independent = _prior_cov({w: rig for w in WHEELS}, alpha)
+    assert np.allclose(independent[:4, :4], np.diag(np.diag(independent[:4, :4])))
+
+
+def test_the_drive_says_nothing_of_the_common_scale():
+    from smarttire.estimators.model import CalibratedModel, TrackingSettings
+
+    gains = {"FL": 1.05, "FR": 0.96, "RL": 1.02, "RR": 0.93}
+    v, tabs = _synthetic(gains, {w: 0.0 for w in WHEELS}, 600)
+    models = {w: CalibratedModel(tracking=TrackingSettings(load_bias=0.06)) for w in WHEELS}
+    # every gain, offset, transfer and the mass ×s read the same: the drive's
+    # Fisher information along that direction is nil, given mass or not
+    for mass in (None, (v.mass, 0.01 * v.mass)):
+        result = refine(tabs, models, mass, v.wheelbase)
+        assert abs(result.scale_information) < 1e-9
+
+
+def test_a_stated_drift_lets_the_mass_move_the_four_together():
+    from smarttire.estimators.model import CalibratedModel, TrackingSettings
+
+    # four tyres worn alike since their (good) models: all 4 % low together
+    gains = {w: 1.04 for w in WHEELS}
+    v, tabs = _synthetic(gains, {w: 0.0 for w in WHEELS}, 600)
+    models = {w: CalibratedModel(tracking=TrackingSettings(load_bias=0.01)) for w in WHEELS}
+    mass = (v.mass, 0.01 * v.mass)
+    kept = refine(tabs, models, mass, v.wheelbase)
+    moved = refine(tabs, models, mass, v.wheelbase, drift=0.03)
+    # with the mass given, the weight says how far they moved (the most likely drift)
+    found = refine(tabs, models, mass, v.wheelbase, fit_drift=True)
+    assert kept.drift == 0.0 and moved.drift == 0.03 and found.drift > 0.0
+    assert any("drift" in n for n in found.notes)
+    for w in WHEELS:
+        assert abs(moved.wheels[w].gain - 1.04) < abs(kept.wheels[w].gain - 1.04)
+        assert abs(moved.wheels[w].gain - 1.04) < 0.015
+        assert abs(found.wheels[w].gain - 1.04) < 0.015
+    # without a mass nothing tells the common level: the stated drift only
+    assert refine(tabs, models, None, v.wheelbase, fit_drift=True).drift == 0.0
+    with pytest.raises(DataError, match="drift"):
+        refine(tabs, models, mass, v.wheelbase, drift=-0.1)
+
+
+def test_the_drift_option_reads_percent_or_fraction():
+    from smarttire.cli.rigfree import _parse_drift
+
+    assert _parse_drift("2%") == pytest.approx(0.02) and _parse_drift("0.03") == 0.03
+    for bad in ("x", "150%"):
+        with pytest.raises(DataError, match="drift"):
+            _parse_drift(bad)
+
+
+def test_a_load_method_that_misses_most_of_the_drive_is_replaced():
+    from smarttire.in_service import MIN_AVAILABLE, choose_method
+    from smarttire.prior import prior_model
+
+    model = prior_model("225/60R16", 230.0)
+    models = {w: model for w in WHEELS}
+    _, tabs = _synthetic({w: 1.0 for w in WHEELS}, {w: 0.0 for w in WHEELS}, 200)
+    tabs = {w: t.assign(load_revolution_contact_length_rls=t["load_revolution"] * 1.1)
+            for w, t in tabs.items()}
+    _, same, notes = choose_method(tabs, models)
+    assert notes == [] and same["FL"].chosen["load"] == "deflection_rls"
+    # the deflection saturates on 60 % of one wheel's revolutions
+    gappy = dict(tabs)
+    values = gappy["RL"]["load_revolution"].to_numpy().copy()
+    values[: int(0.6 * values.size)] = np.nan
+    gappy["RL"] = gappy["RL"].assign(load_revolution=values)
+    assert np.isfinite(values).mean() < MIN_AVAILABLE
+    kept, same, notes = choose_method(gappy, models, switch=False)
+    assert same["RL"].chosen["load"] == "deflection_rls" and kept["RL"] is not None
+    assert len(notes) == 1 and "--switch-method" in notes[0]
+    moved, switched, notes = choose_method(gappy, models)
+    assert all(switched[w].chosen["load"] == "contact_length_rls" for w in WHEELS)
+    assert model.chosen["load"] == "deflection_rls"  # the starting models are left alone
+    assert np.allclose(moved["RL"]["load_revolution"], tabs["RL"]["load_revolution"] * 1.1)
+    assert len(notes) == 1 and "contact_length_rls" in notes[0]
+    refined = refined_model(switched["RL"], WheelResult(1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.1,
+                                                        0.02))
+    assert refined.chosen["load"] == "contact_length_rls"

@@ -26,15 +26,26 @@ and intercepts — ``β_i = c_i·A/g_i + κ_x``, ``γ_i = d_i·B_axle/g_i + κ_y
 κ_y)`` by Gauss–Newton with Gaussian priors. ``κ_x`` and ``κ_y`` are what an
 acceleration does to every wheel's measurement alike beside the load it moves
 (the sensors feel the braking and the slip angle too); the load transfer is
-antisymmetric between the wheels, so the two separate. With the priors —
-the gains about 1 with the starting model's ``load_bias`` (shared between
-the four tyres where they come from one size prior: one tyre type), the
-offsets about 0, the mass ``N(m, σ)`` where it is given
-(``--mass 1650±30``) and a wide state otherwise, the second step is the
-iterated extended Kalman filter's measurement update over the calibration
-parameters (Gauss–Newton on the posterior; Simon, *Optimal State
-Estimation*, 2006, section 13.2); the slopes' covariance comes from the
-first step's residuals.
+antisymmetric between the wheels, so the two separate. The priors: each
+wheel's correction is held as its level ``r = g + o/α`` (the truth over the
+model at the wheel's static measurement) and its slope ``g``. Four size-prior
+models (one tyre type on four sensor units) share the prior's error across
+worlds in level and slope (``load_bias``: the tyre's stiffness) and differ by
+the units' spreads the prior measured on fitted worlds' four units
+(:func:`smarttire.prior.unit_spreads`: a unit that reads high does so in
+level and slope alike); rig models are independent (``load_bias``, a share
+:data:`OFFSET_SHARE` of it the offset's). The offsets about 0, the mass
+``N(m, σ)`` where it is given (``--mass 1650±30``) and a wide state
+otherwise. The second step is the iterated extended Kalman filter's
+measurement update over the calibration parameters (Gauss–Newton on the
+posterior; Simon, *Optimal State Estimation*, 2006, section 13.2); the
+slopes' covariance is the first step's (its residuals) plus a model error
+relative to each slope — what the rigid-body transfer leaves out, each
+wheel's own sensor feeling the accelerations — whose size is the drive's
+own: the value of :data:`MODEL_ERROR_GRID` under which the measured slopes
+are most likely (type-II maximum likelihood on the linearised problem).
+Without it a drive's slopes are trusted to their regression's σ, and a
+wheel whose sensor feels the cornering pulls the common scale.
 
 What the drive can and cannot tell:
 
@@ -48,7 +59,13 @@ What the drive can and cannot tell:
   ``x = L·(S_RL + S_RR)/ΣS`` are ratios and are observable either way, given
   longitudinal acceleration (braking, accelerating); the lateral transfer
   separates left from right;
-- the offsets trade with the static loads; they keep their prior.
+- the offsets trade with the static loads; they keep their prior: one
+  wheel's level against another's is what the starting models' prior says
+  (for four size-prior models, the units' spread), the drive cannot tell it;
+- four tyres that aged together since their models were made (wear: the
+  deflection falls some 2 % from new to the limit) moved together: a stated
+  ``drift`` widens the four levels and slopes by a common σ, which a given
+  mass then fixes (without it, a rig model's own small bias holds them).
 
 The refined model of each wheel is its starting model with the chosen load
 method's equation (1) transformed exactly so that it gives ``g·P + o`` (for a
@@ -92,6 +109,8 @@ __all__ = [
     "WheelResult",
     "bus_per_revolution",
     "calibrate_in_service",
+    "choose_method",
+    "method_loads",
     "parse_mass",
     "refine",
     "refined_model",
@@ -116,6 +135,10 @@ PRIOR_COMMON_SHARE = 0.8
 #: The offset's share of a starting model's relative bias σ (the rest is the
 #: gain's): a tyre stiffer or softer than its model is off in proportion.
 OFFSET_SHARE = 0.3
+#: Smallest share of a drive's revolutions the chosen load method must measure on
+#: every wheel before another refinable method that measures more replaces it
+#: (:func:`choose_method`): the tracker holds the load over the rest.
+MIN_AVAILABLE = 0.8
 #: The polynomial load methods whose equation (1) can be refined.
 REFINABLE = ("deflection_rls", "deflection_tread", "contact_length_rls")
 #: Prior σ of the acceleration's direct effect on every wheel's measurement
@@ -127,6 +150,13 @@ DIRECT_X_PRIOR = 0.0
 LOAD_AXIS = ("deflection_rls", "deflection_tread", "contact_length_rls", "contact_length_tread")
 #: Smallest prior relative σ of a gain (a model that claims no bias still has some).
 MIN_GAIN_PRIOR = 0.005
+#: Candidate relative model errors of the load-transfer slopes (each wheel's
+#: slope's σ beyond its regression's, relative to the slope); the drive picks
+#: the most likely one.
+MODEL_ERROR_GRID = (0.0, 0.005, 0.01, 0.02, 0.03, 0.05, 0.08, 0.12, 0.2, 0.3)
+#: Candidate common drifts of the four starting models (:func:`refine`'s
+#: ``fit_drift``): how far they may have moved together since they were made [-].
+DRIFT_GRID = (0.0, 0.01, 0.02, 0.05, 0.1, 0.2, 0.4)
 #: The mass's posterior σ relative to its prior one (the common scale) above
 #: which the mass is reported as unobservable.
 UNOBSERVABLE = 0.8
@@ -195,7 +225,76 @@ def wheel_table(recording: Recording, model: CalibratedModel) -> pd.DataFrame:
     for name, values in bus_per_revolution(recording, table["time"].to_numpy(dtype=float),
                                            table["period"].to_numpy(dtype=float)).items():
         out[name] = values
+    for name, values in method_loads(model, table).items():
+        out[f"load_revolution_{name}"] = values
     return out
+
+
+def method_loads(model: CalibratedModel, data: Any) -> dict[str, np.ndarray]:
+    """Each revolution's load from every refinable method of ``model`` but its
+    chosen one (:data:`REFINABLE`), on ``data`` (a per-revolution table or the
+    front end's revolutions); methods whose inputs ``data`` lacks are left out."""
+    out = {}
+    for name in REFINABLE:
+        if name == model.chosen.get("load") or name not in model.methods:
+            continue
+        try:
+            out[name] = np.asarray(model.methods[name].predict(data), dtype=np.float64)
+        except Exception:  # a method the data cannot feed is no candidate
+            continue
+    return out
+
+
+def choose_method(tables: Mapping[str, pd.DataFrame], models: Mapping[str, CalibratedModel],
+                  switch: bool = True
+                  ) -> tuple[dict[str, pd.DataFrame], dict[str, CalibratedModel], list[str]]:
+    """The load method to refine: the starting models' chosen one, unless it
+    measures fewer than :data:`MIN_AVAILABLE` of some wheel's revolutions on
+    this drive (a sensor channel that saturates at speed) and another
+    refinable method of all four models measures more of them (its column
+    ``load_revolution_<name>``, :func:`wheel_table`). Returns the tables with
+    that method's loads as ``load_revolution``, the models with it chosen,
+    and a note when it changed; with ``switch`` False, the tables and models
+    as they are and a note saying what measured more.
+
+    A switch is not free: the contact length moves 15–20 % over the tread's
+    life (the paper's Table 3), the deflection some 2 %, so a model switched to
+    it is good on this drive and drifts with wear unless refined again.
+    """
+    def share(values: pd.Series) -> float:
+        return float(np.mean(np.isfinite(values.to_numpy(dtype=np.float64))))
+
+    chosen = {w: models[w].chosen.get("load") for w in WHEELS}
+    have = min(share(tables[w]["load_revolution"]) for w in WHEELS)
+    if have >= MIN_AVAILABLE or len(set(chosen.values())) != 1:
+        return dict(tables), dict(models), []
+    best, best_share = None, have
+    for name in REFINABLE:
+        column = f"load_revolution_{name}"
+        if not all(column in tables[w] for w in WHEELS):
+            continue
+        got = min(share(tables[w][column]) for w in WHEELS)
+        if got > best_share:
+            best, best_share = name, got
+    if best is None:
+        return dict(tables), dict(models), []
+    if not switch:
+        return dict(tables), dict(models), [
+            f"load method: {chosen['FL']} measured only {100 * have:.0f} % of the drive's "
+            f"revolutions on some wheel (a channel saturating?), {best} "
+            f"{100 * best_share:.0f} %: --switch-method refines and chooses {best} (good on "
+            "this drive; it drifts with wear unless refined again)"]
+    new_tables = {w: tables[w].assign(load_revolution=tables[w][f"load_revolution_{best}"])
+                  for w in WHEELS}
+    new_models = {}
+    for w in WHEELS:
+        m = CalibratedModel.from_dict(copy.deepcopy(models[w].to_dict()))
+        m.chosen = {**m.chosen, "load": best}
+        new_models[w] = m
+    note = (f"load method: {chosen['FL']} measured {100 * have:.0f} % of the drive's "
+            f"revolutions at least (a channel saturating?), {best} {100 * best_share:.0f} %: "
+            f"{best} is refined and chosen")
+    return new_tables, new_models, [note]
 
 
 @dataclass
@@ -241,6 +340,18 @@ class InServiceResult:
         Behind the front axle [m] (NaN without a wheelbase).
     roll_split_front : float
         The front axle's share of the lateral transfer (NaN without cornering).
+    slope_model_error : float
+        The load-transfer slopes' relative model error the drive chose
+        (:data:`MODEL_ERROR_GRID`) [-].
+    drift : float
+        The four starting models' common drift taken (stated, or with the mass
+        given the most likely from it up, :data:`DRIFT_GRID`) [-].
+    scale_information : float
+        What the drive tells of the common scale (every gain, offset,
+        transfer and the mass ×s): its Fisher information along that
+        direction over the best-told direction's, both in units of the
+        prior's σ [-]. 0 to rounding: the drive says nothing of it, and only
+        a given mass (a prior, not a measurement) fixes it.
     n_bins : int
     overlap : tuple of float
         The drive's common stretch [s].
@@ -258,6 +369,9 @@ class InServiceResult:
     cg_to_front: float = math.nan
     cg_to_front_std: float = math.nan
     roll_split_front: float = math.nan
+    slope_model_error: float = math.nan
+    drift: float = 0.0
+    scale_information: float = math.nan
     n_bins: int = 0
     overlap: tuple[float, float] = (math.nan, math.nan)
     notes: list[str] = field(default_factory=list)
@@ -380,18 +494,57 @@ def _bins(tables: Mapping[str, pd.DataFrame], lo: float, hi: float, step: float
     return loads, ax, ay, speed, notes
 
 
-def _prior_cov(models: Mapping[str, CalibratedModel], mean_p: np.ndarray) -> np.ndarray:
+def _prior_cov(models: Mapping[str, CalibratedModel], alpha: np.ndarray,
+               drift: float = 0.0) -> np.ndarray:
     """The prior covariance of the gains and offsets ``(g_1..g_4, o_1..o_4)``.
 
-    A size prior's model carries the held-out worlds' spread of its gain and
-    offset and their correlation (``campaign.prior``); the four tyres share
-    :data:`PRIOR_COMMON_SHARE` of it. Otherwise (a rig model) each wheel's
-    ``load_bias`` is split, :data:`OFFSET_SHARE` of it the offset's at the
-    wheel's mean load, and the wheels are independent.
+    Each wheel's correction ``F = g·P + o`` is held as its **level** ``r``
+    (the truth over the model's load at the wheel's static measurement ``α``:
+    ``r = g + o/α``) and its **slope** ``g``; the two are different numbers of
+    a model (its load–deflection line can be off in height and in slope), and
+    the drive measures them differently: the weight fixes the levels' sum, the
+    load transfer the slopes relative to each other.
+
+    Four size-prior models (one tyre type on four sensor units; the prior's
+    ``campaign.prior`` carries its measured spreads): the levels share the
+    prior's error across worlds (``load_bias``, the tyre's stiffness) and
+    differ by the units' ``unit_level_std``; the slopes share the same and
+    differ from their levels by ``slope_level_std`` in common and
+    ``unit_slope_std`` each. A prior without those (or rig models, each fitted
+    on its own wheel) falls back on independent wheels (a rig model) or
+    :data:`PRIOR_COMMON_SHARE` (a prior): the gain and the offset from
+    ``load_bias``, :data:`OFFSET_SHARE` of it the offset's.
+
+    ``drift``: a relative σ common to the four wheels' levels and slopes alike,
+    added to either (the four tyres aged together since their models were made).
     """
-    cov = np.zeros((8, 8))
+    from smarttire.prior import unit_spreads
+
     infos = [models[w].campaign.get("prior") or {} for w in WHEELS]
     from_prior = all(infos)
+    spreads = unit_spreads() if from_prior else None
+    if spreads is not None:
+        common = max(float(np.mean([models[w].tracking.load_bias for w in WHEELS])),
+                     MIN_GAIN_PRIOR)
+        unit_level = spreads["unit_level_std"]
+        unit_diff = spreads["unit_slope_level_std"]
+        slope_level = spreads["slope_level_std"]
+        eye = np.eye(4)
+        ones = np.ones((4, 4))
+        # r = R + e, g = R + u + e + f (module docstring)
+        c_rr = common**2 * ones + unit_level**2 * eye
+        c_gg = (common**2 + slope_level**2) * ones + (unit_level**2 + unit_diff**2) * eye
+        c_rg = common**2 * ones + unit_level**2 * eye
+        rg = np.block([[c_rr, c_rg], [c_rg.T, c_gg]])
+        # (g, o) = T·(r, g): o = (r − g)·α
+        T = np.zeros((8, 8))
+        T[:4, 4:] = eye
+        T[4:, :4] = np.diag(alpha)
+        T[4:, 4:] = -np.diag(alpha)
+        go = T @ rg @ T.T
+        go[:4, :4] += drift**2
+        return go
+    cov = np.zeros((8, 8))
     share = PRIOR_COMMON_SHARE if from_prior else 0.0
     blocks = []
     for k, w in enumerate(WHEELS):
@@ -402,7 +555,7 @@ def _prior_cov(models: Mapping[str, CalibratedModel], mean_p: np.ndarray) -> np.
             rho = float(info.get("gain_offset_correlation") or 0.0)
         else:
             sg = bias * math.sqrt(1.0 - OFFSET_SHARE**2)
-            so, rho = OFFSET_SHARE * bias * mean_p[k], 0.0
+            so, rho = OFFSET_SHARE * bias * alpha[k], 0.0
         blocks.append((sg, so, rho))
     for i in range(4):
         for j in range(4):
@@ -413,7 +566,25 @@ def _prior_cov(models: Mapping[str, CalibratedModel], mean_p: np.ndarray) -> np.
             cov[i, j] = f * gi * gj
             cov[4 + i, 4 + j] = f * oi * oj
             cov[i, 4 + j] = cov[4 + j, i] = f * r * gi * oj
+    cov[:4, :4] += drift**2
     return cov
+
+
+def _scale_information(info: np.ndarray, prior_cov: np.ndarray, phi: np.ndarray,
+                       invariant: tuple[int, ...]) -> float:
+    """The Rayleigh quotient of the drive's information ``info`` along the common
+    scale at ``phi`` (every parameter ×(1+ε) but the ``invariant`` ones, which are
+    in the measurement's units), over its largest eigenvalue, whitened by the
+    prior's covariance."""
+    u = phi.copy()
+    u[list(invariant)] = 0.0
+    root = np.linalg.cholesky(prior_cov)
+    whitened = root.T @ info @ root
+    u_w = np.linalg.solve(root, u)
+    top = float(np.max(np.linalg.eigvalsh(whitened)))
+    if not top > 0:
+        return math.nan
+    return float(u_w @ whitened @ u_w / (u_w @ u_w) / top)
 
 
 def refine(
@@ -424,6 +595,9 @@ def refine(
     *,
     names: Mapping[str, str] | None = None,
     step: float = BIN,
+    model_errors: tuple[float, ...] = MODEL_ERROR_GRID,
+    drift: float = 0.0,
+    fit_drift: bool = False,
 ) -> InServiceResult:
     """The joint estimate of the four wheels' gains and offsets (module docstring).
 
@@ -442,6 +616,19 @@ def refine(
         How to name each wheel's drive in messages (default: the wheel).
     step : float
         Bin length [s].
+    model_errors : tuple of float
+        The candidate relative model errors of the slopes (``(0.0,)``: the
+        regression's σ alone).
+    drift : float
+        How far the four tyres may have moved together since their starting
+        models were made (wear, ageing; a relative σ common to the four
+        wheels' levels and slopes) [-]; 0: the models' own ``load_bias`` only.
+    fit_drift : bool
+        With the mass given, take the most likely common drift of
+        :data:`DRIFT_GRID` from ``drift`` up (``result.drift``); False: ``drift``.
+        One weight is one number: it catches four models gone far off together
+        (a rig model's contact length on a worn tyre) but also moves good ones
+        by the given mass's own error, so it is asked for, not the default.
 
     Raises
     ------
@@ -504,7 +691,9 @@ def refine(
     n_par = 14
     mu = np.zeros(n_par)
     cov = np.zeros((n_par, n_par))
-    go_cov = _prior_cov(models, mean_p)
+    if not (math.isfinite(drift) and 0.0 <= drift < 1.0):
+        raise DataError(f"drift {drift!r}: a relative σ in [0, 1)")
+    go_cov = _prior_cov(models, alpha, drift)
     cov[:8, :8] = go_cov
     mu[ig:ig + 4] = 1.0
     # the common scale's prior relative σ at the mean load (for the mass's observability)
@@ -573,20 +762,69 @@ def refine(
 
     z = [*coef[:, 1]] + ([*coef[:, 2]] if lateral else []) + [0.0]
     z_arr = np.array(z)
-    phi = mu.copy()
-    for _ in range(20):
+    n_slopes = z_arr.size - 1
+    # the slopes' model error: what the rigid-body transfer leaves out of each
+    # wheel's slope (its own sensor's feel of the accelerations, beside the
+    # load), relative to the slope; its size is the drive's own, the one of
+    # MODEL_ERROR_GRID that makes the slopes most likely (type-II maximum
+    # likelihood on the linearised problem)
+    slope_scale = np.abs(z_arr[:n_slopes])
+
+    def solve(rel: float, phi: np.ndarray, P_info: np.ndarray
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        extra = np.zeros(z_arr.size)
+        extra[:n_slopes] = (rel * slope_scale) ** 2
+        for _ in range(20):
+            h, H, R = measure(phi)
+            R = R + np.diag(extra)
+            R_inv = np.linalg.inv(R)
+            info = H.T @ R_inv @ H + P_info
+            post = np.linalg.inv(info)
+            new = mu + post @ (H.T @ R_inv @ (z_arr - h + H @ (phi - mu)))
+            done = bool(np.max(np.abs(new - phi) / np.sqrt(np.diag(cov))) < 1e-9)
+            phi = new
+            if done:
+                break
         h, H, R = measure(phi)
-        R_inv = np.linalg.inv(R)
-        info = H.T @ R_inv @ H + prior_info
-        post = np.linalg.inv(info)
-        new = mu + post @ (H.T @ R_inv @ (z_arr - h + H @ (phi - mu)))
-        done = bool(np.max(np.abs(new - phi) / np.sqrt(np.diag(cov))) < 1e-9)
-        phi = new
-        if done:
-            break
-    h, H, R = measure(phi)
-    cov_post = np.linalg.inv(H.T @ np.linalg.inv(R) @ H + prior_info)
+        return phi, h, H, R + np.diag(extra)
+
+    def evidence(phi: np.ndarray, h: np.ndarray, H: np.ndarray, R: np.ndarray,
+                 P: np.ndarray) -> float:
+        nu = z_arr - h - H @ (mu - phi)
+        S = H @ P @ H.T + R
+        _, logdet = np.linalg.slogdet(S)
+        return float(-0.5 * (nu @ np.linalg.solve(S, nu) + logdet))
+
+    # with the mass given, the weight tells whether the four models moved
+    # together beyond what they claim (wear since a rig): the common drift too
+    # is the most likely of DRIFT_GRID from the stated one up
+    drifts = [drift]
+    if mass is not None and fit_drift:
+        drifts += [d for d in DRIFT_GRID if d > drift]
+    best: tuple[float, float, float, np.ndarray] | None = None
+    for d in drifts:
+        P = cov.copy()
+        P[:4, :4] += d**2 - drift**2
+        P_info = np.linalg.inv(P)
+        for rel in model_errors:
+            phi_r, h, H, R = solve(rel, mu.copy(), P_info)
+            ev = evidence(phi_r, h, H, R, P)
+            if best is None or ev > best[0]:
+                best = (ev, rel, d, phi_r)
+    assert best is not None
+    model_error, chosen_drift = best[1], best[2]
+    cov = cov.copy()
+    cov[:4, :4] += chosen_drift**2 - drift**2
+    prior_info = np.linalg.inv(cov)
+    phi, h, H, R = solve(model_error, best[3], prior_info)
+    if chosen_drift > drift:
+        notes.append(f"the weight says the four models moved together since they were made: "
+                     f"their common drift taken as {100 * chosen_drift:g} % (the most likely; "
+                     f"stated {100 * drift:g} %)")
+    data_info = H.T @ np.linalg.inv(R) @ H
+    cov_post = np.linalg.inv(data_info + prior_info)
     std = np.sqrt(np.diag(cov_post))
+    scale_information = _scale_information(data_info, cov, phi, (ikx, iky))
 
     g, o = phi[ig:ig + 4], phi[io_:io_ + 4]
     wheels = {}
@@ -608,12 +846,15 @@ def refine(
         notes.append(
             "mass: unobservable from these drives - the four tyres' loads are fixed relative to "
             "each other, not their common scale (a heavier car on stiffer tyres reads the "
-            "same); give --mass. The models keep their starting common scale "
-            f"(±{100 * common_rel:.1f} %)")
+            "same: the drive's information along that scale is "
+            f"{abs(scale_information):.0e} of its best-told direction's); give --mass. The "
+            f"models keep their starting common scale (±{100 * common_rel:.1f} %)")
     result = InServiceResult(
         wheels=wheels, mass=m if observable else math.nan,
         mass_std=m_std if observable else math.nan, mass_given=mass is not None,
-        mass_observable=observable, n_bins=nb, overlap=(lo, hi), notes=notes)
+        mass_observable=observable, slope_model_error=model_error, drift=chosen_drift,
+        scale_information=scale_information, n_bins=nb,
+        overlap=(lo, hi), notes=notes)
     S = g * alpha + o
     if lateral:
         bf, br = phi[iBf], phi[iBr]
@@ -694,10 +935,15 @@ def calibrate_in_service(
     models: Mapping[str, CalibratedModel],
     mass: tuple[float, float] | None = None,
     wheelbase: float | None = None,
+    drift: float = 0.0,
+    switch_method: bool = False,
+    fit_drift: bool = False,
 ) -> tuple[InServiceResult, dict[str, CalibratedModel]]:
     """Refine four wheels' models on their recordings of one drive.
 
-    Returns the result and the four refined models (by wheel).
+    Returns the result and the four refined models (by wheel); ``drift`` and
+    ``fit_drift`` as :func:`refine`'s, ``switch_method`` as
+    :func:`choose_method`'s ``switch``.
     """
     from smarttire.io import read
 
@@ -708,7 +954,10 @@ def calibrate_in_service(
         names[w] = f"{w} ({item})" if not isinstance(item, Recording) else w
         recs[w] = item if isinstance(item, Recording) else read(item)
     tables = {w: wheel_table(recs[w], models[w]) for w in WHEELS}
-    result = refine(tables, models, mass, wheelbase, names=names)
+    tables, models, switched = choose_method(tables, models, switch_method)
+    result = refine(tables, models, mass, wheelbase, names=names, drift=drift,
+                    fit_drift=fit_drift)
+    result.notes[:0] = switched
     info = {"mass": result.mass if result.mass_observable else None,
             "mass_std": result.mass_std if result.mass_observable else None,
             "mass_given": result.mass_given,
@@ -739,5 +988,9 @@ def summary_lines(result: InServiceResult) -> list[str]:
                      f"{result.cg_to_front_std:.3f} m")
     if math.isfinite(result.roll_split_front):
         lines.append(f"front axle's share of the lateral transfer {result.roll_split_front:.2f}")
+    if math.isfinite(result.slope_model_error):
+        lines.append("the load transfer's slopes: model error "
+                     f"{100 * result.slope_model_error:.1f} % of each (what the drive's own "
+                     "scatter says)")
     lines += [f"note: {n}" for n in result.notes]
     return lines
