@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 from click.testing import CliRunner
 
-from smarttire.batch import run_batch
+from smarttire.batch import LOCAL_CLUSTER_CONFIG, local_cluster, run_batch
 from smarttire.cli import main
 from smarttire.io import read, write
 from smarttire.pipeline import estimate
@@ -66,6 +66,29 @@ def test_on_a_dask_cluster(fleet, small_model, small_model_file, tmp_path):
         result = run_batch([fleet], small_model_file, tmp_path / "out",
                            scheduler=cluster.scheduler_address)
     _check(result, fleet, small_model)
+
+
+def _settings() -> dict[str, object]:
+    import dask
+
+    return {key: dask.config.get(key) for key in LOCAL_CLUSTER_CONFIG}
+
+
+def test_a_local_cluster_has_quiet_single_threaded_workers(fleet, small_model,
+                                                           small_model_file, tmp_path):
+    """local_cluster's workers run without the dashboard's chores, one thread each,
+    and give the same tables; the caller's own Dask settings are left as they were."""
+    from dask.distributed import Client
+
+    before = _settings()
+    with local_cluster(1) as cluster, Client(cluster, set_as_default=False) as client:
+        assert list(client.run(_settings).values()) == [LOCAL_CLUSTER_CONFIG]
+        assert [w["nthreads"] for w in client.scheduler_info()["workers"].values()] == [1]
+        assert client.run(os.getpid).popitem()[1] != os.getpid()  # a process of its own
+        result = run_batch([fleet], small_model_file, tmp_path / "out",
+                           scheduler=cluster.scheduler_address)
+    _check(result, fleet, small_model)
+    assert _settings() == before
 
 
 def test_cli_lists_the_failed_recording_and_exits_1(fleet, small_model_file, tmp_path):

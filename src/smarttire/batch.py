@@ -43,7 +43,8 @@ from smarttire.errors import DataError
 from smarttire.io._files import atomic_paths, check_not_an_input, plain_message
 from smarttire.recording import PARTIAL_ROW
 
-__all__ = ["BatchResult", "batch_files", "parse_scheduler", "run_batch"]
+__all__ = ["LOCAL_CLUSTER_CONFIG", "BatchResult", "batch_files", "local_cluster",
+           "parse_scheduler", "run_batch"]
 
 #: Seconds to wait for a Dask scheduler to answer.
 CONNECT_TIMEOUT = 5
@@ -606,6 +607,57 @@ def _on_dask(
             done = progress(done, len(futures))
         for f in done:
             yield _result(f, futures[f])
+
+
+#: The Dask settings of the cluster :func:`local_cluster` starts, for its
+#: scheduler, nannies and workers only (never the user's defaults). Each is a
+#: chore that wakes a worker's event loop many times a second, takes the GIL
+#: from the running task and spends CPU time on the cores the tasks need, for
+#: a dashboard this cluster does not have: together they took about 80 ms of
+#: CPU a second in two busy workers, 12 ms without them.
+LOCAL_CLUSTER_CONFIG: dict[str, Any] = {
+    # The statistical profiler: the running task's stack sampled every 10 ms
+    # (and a wake-up every 10 ms when idle), for the dashboard's profile page.
+    "distributed.worker.profile.enabled": False,
+    # psutil's CPU, memory, network and disk counters, for the dashboard's
+    # plots: every 5 s instead of 500 ms.
+    "distributed.admin.system-monitor.interval": "5s",
+    # The event-loop health check (a warning when a loop is blocked for 3 s):
+    # every 500 ms instead of 20 ms, as in distributed's own test suite.
+    "distributed.admin.tick.interval": "500ms",
+    # The workers' and nannies' memory checks (to spill, pause, or restart a
+    # worker near its memory limit): every second instead of 100 ms.
+    "distributed.worker.memory.monitor-interval": "1s",
+}
+
+
+def local_cluster(n_workers: int | None = None, **kwargs: Any) -> Any:
+    """A Dask ``LocalCluster`` on this machine for :func:`run_batch`: ``n_workers``
+    single-threaded worker processes (default: the CPU count), no dashboard.
+
+    With :data:`LOCAL_CLUSTER_CONFIG`, set for this cluster only, its workers
+    spend their CPU time on the recordings: two of them ran a fleet with
+    about as much CPU time as two local processes. ``kwargs`` go to
+    ``LocalCluster``. Close it (``with local_cluster(2) as cluster:``) when
+    done; pass ``cluster.scheduler_address`` as ``scheduler``. On one machine
+    ``workers=N`` is as fast; a cluster serves many batches, or a notebook.
+
+    Raises
+    ------
+    DataError
+        If dask.distributed is not installed.
+    """
+    try:
+        import dask
+        from dask.distributed import LocalCluster
+    except ImportError:
+        raise DataError("a Dask cluster needs dask.distributed: pip install "
+                        "'smarttire[dask]'") from None
+    options: dict[str, Any] = {"n_workers": n_workers or os.cpu_count() or 1,
+                               "threads_per_worker": 1, "processes": True,
+                               "dashboard_address": None, **kwargs}
+    with dask.config.set(LOCAL_CLUSTER_CONFIG):  # the nannies pass it to their workers
+        return LocalCluster(**options)
 
 
 def _init_dask_worker(client_pid: int) -> None:
