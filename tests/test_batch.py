@@ -167,6 +167,53 @@ def test_resume_after_a_kill_processes_every_file_once(tmp_path, small_model_fil
     pd.testing.assert_frame_equal(again.index, result.index)
 
 
+def _stopped_after(k):
+    """A progress callable that stops the batch (as Ctrl-C would) after k recordings."""
+
+    def progress(done, total):
+        for i, item in enumerate(done):
+            if i == k:
+                raise _Killed
+            yield item
+
+    return progress
+
+
+@pytest.mark.parametrize("backend", ["processes", "dask"])
+def test_resume_after_a_stop_on_local_processes_and_dask(tmp_path, small_model_file, backend):
+    """Stopped after 2 of 5 recordings (the others running or queued on the workers),
+    the batch resumes with exactly those 2 skipped: each recording is in the journal
+    once, whatever ran on the workers when it stopped."""
+    import contextlib
+    import json
+
+    files = _copies(tmp_path / "in", 5)
+    out = tmp_path / "out"
+    with contextlib.ExitStack() as stack:
+        if backend == "dask":
+            import dask.distributed as distributed
+
+            cluster = stack.enter_context(distributed.LocalCluster(
+                n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None))
+            where = {"scheduler": cluster.scheduler_address}
+        else:
+            where = {"workers": 2}
+        with pytest.raises(_Killed):
+            run_batch([tmp_path / "in"], small_model_file, out, progress=_stopped_after(2),
+                      **where)
+        journal = out / "batch-journal.jsonl"
+        assert len(journal.read_text().splitlines()) == 2
+        result = run_batch([tmp_path / "in"], small_model_file, out, resume=True, **where)
+    assert "--resume: 2 of 5 recording(s) finished by an earlier batch, not processed " \
+        "again" in result.notes
+    assert list(result.index["status"]) == ["ok"] * 5
+    assert list(result.index["file"]) == [str(f) for f in files]
+    noted = [json.loads(line)["row"]["file"] for line in journal.read_text().splitlines()]
+    assert sorted(noted) == sorted(map(str, files))  # each recording once
+    combined = pd.read_parquet(out / "revolutions.parquet")
+    assert len(combined) == result.n_revolutions == 5 * result.index["n_revolutions"].iloc[0]
+
+
 def test_resume_processes_a_changed_file_again(tmp_path, small_model_file):
     files = _copies(tmp_path / "in", 2)
     out = tmp_path / "out"
