@@ -6,8 +6,9 @@ estimated revolution by revolution (:func:`smarttire.pipeline.estimate_chunked_r
 so a long file needs no more memory than a short one), its per-revolution
 table written to ``OUTDIR/tables/NAME.parquet`` — and the tasks run on local
 worker processes (:class:`concurrent.futures.ProcessPoolExecutor`) or on a
-Dask cluster (``dask.distributed.Client(address)``). A recording that fails
-does not stop the others: its row in the index says what was wrong.
+Dask cluster (``dask.distributed.Client(address)``; :func:`local_cluster`
+starts one on this machine). A recording that fails does not stop the
+others: its row in the index says what was wrong.
 
 Outputs in ``OUTDIR``:
 
@@ -613,8 +614,9 @@ def _on_dask(
 #: scheduler, nannies and workers only (never the user's defaults). Each is a
 #: chore that wakes a worker's event loop many times a second, takes the GIL
 #: from the running task and spends CPU time on the cores the tasks need, for
-#: a dashboard this cluster does not have: together they took about 80 ms of
-#: CPU a second in two busy workers, 12 ms without them.
+#: a dashboard this cluster does not have: on two cores, 16 five-minute
+#: recordings took 14.8 s of CPU on two workers with Dask's settings (1.9 s
+#: beside the tasks), 12.6 s with these (0.5 s), 12.2 s on two local processes.
 LOCAL_CLUSTER_CONFIG: dict[str, Any] = {
     # The statistical profiler: the running task's stack sampled every 10 ms
     # (and a wake-up every 10 ms when idle), for the dashboard's profile page.
@@ -637,15 +639,22 @@ def local_cluster(n_workers: int | None = None, **kwargs: Any) -> Any:
 
     With :data:`LOCAL_CLUSTER_CONFIG`, set for this cluster only, its workers
     spend their CPU time on the recordings: two of them ran a fleet with
-    about as much CPU time as two local processes. ``kwargs`` go to
-    ``LocalCluster``. Close it (``with local_cluster(2) as cluster:``) when
-    done; pass ``cluster.scheduler_address`` as ``scheduler``. On one machine
+    about as much CPU time as two local processes
+    (``benchmarks/bench_batch.py``). ``kwargs`` go to ``LocalCluster``.
+    Close it (``with local_cluster(2) as cluster:``) when done; pass
+    ``cluster.scheduler_address`` as ``scheduler``. On one machine
     ``workers=N`` is as fast; a cluster serves many batches, or a notebook.
 
     Raises
     ------
     DataError
         If dask.distributed is not installed.
+
+    Examples
+    --------
+    >>> with local_cluster(2) as cluster:  # doctest: +SKIP
+    ...     done = run_batch(["fleet/"], "model.json", "fleet-out/",
+    ...                      scheduler=cluster.scheduler_address)
     """
     try:
         import dask
