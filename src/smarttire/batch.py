@@ -633,15 +633,16 @@ LOCAL_CLUSTER_CONFIG: dict[str, Any] = {
 }
 
 
-def local_cluster(n_workers: int | None = None, **kwargs: Any) -> Any:
+def local_cluster(n_workers: int | None = None) -> Any:
     """A Dask ``LocalCluster`` on this machine for :func:`run_batch`: ``n_workers``
     single-threaded worker processes (default: the CPU count), no dashboard.
 
     With :data:`LOCAL_CLUSTER_CONFIG`, set for this cluster only, its workers
     spend their CPU time on the recordings: two of them ran a fleet with
     about as much CPU time as two local processes
-    (``benchmarks/bench_batch.py``). ``kwargs`` go to ``LocalCluster``.
-    Close it (``with local_cluster(2) as cluster:``) when done; pass
+    (``benchmarks/bench_batch.py``); for other options, start a
+    ``LocalCluster`` inside ``dask.config.set(LOCAL_CLUSTER_CONFIG)``. Close
+    it (``with local_cluster(2) as cluster:``) when done; pass
     ``cluster.scheduler_address`` as ``scheduler``. On one machine
     ``workers=N`` is as fast; a cluster serves many batches, or a notebook.
 
@@ -662,11 +663,9 @@ def local_cluster(n_workers: int | None = None, **kwargs: Any) -> Any:
     except ImportError:
         raise DataError("a Dask cluster needs dask.distributed: pip install "
                         "'smarttire[dask]'") from None
-    options: dict[str, Any] = {"n_workers": n_workers or os.cpu_count() or 1,
-                               "threads_per_worker": 1, "processes": True,
-                               "dashboard_address": None, **kwargs}
     with dask.config.set(LOCAL_CLUSTER_CONFIG):  # the nannies pass it to their workers
-        return LocalCluster(**options)
+        return LocalCluster(n_workers=n_workers or os.cpu_count() or 1, threads_per_worker=1,
+                            processes=True, dashboard_address=None)
 
 
 def _init_dask_worker(client_pid: int) -> None:
