@@ -25,14 +25,16 @@ signal / wall second), the speed-up over 1 worker, and the CPU time [s]
 and its worker processes (``getrusage``); for the Dask runs this process
 (which holds the cluster's scheduler and nannies, and the client) and each
 Dask worker process (asked of the workers themselves, ``client.run``, before
-and after), and in brackets the part that is not the tasks' own: this
-process's and the workers' beside their task threads (read in /proc). On a
-machine that other jobs keep busy the wall ratios say little, while the CPU
-time shows what a second worker costs (equal CPU time: no overhead, so the
+and after), and in brackets the part beside the tasks: this process's
+(the batch's own work: the index, the combined table; and a cluster's
+scheduler and nannies) and the Dask workers' beside their task threads (read
+in /proc); a local worker's start-up is in its tasks' part. On a machine
+that other jobs keep busy the wall ratios say little, while the CPU time
+shows what a second worker costs (equal CPU time: no overhead, so the
 speed-up on free cores is the number of workers, less the serial part; CPU
 time above the 1-worker run's: start-up, imports, chores of the cluster, or
-threads that spin). No number is asserted: this is a measurement (the load average is
-printed before and after).
+threads that spin). No number is asserted: this is a measurement (the load
+average is printed before and after).
 """
 
 from __future__ import annotations
@@ -117,18 +119,20 @@ def main() -> None:
             with _cluster(options.get("cluster"), first, model, args.workdir) as (client, where):
                 kwargs = dict(options) if client is None else {"scheduler": where}
                 w0 = _workers_cpu(client) if client is not None else (0.0, 0.0)
-                c0 = _cpu()
+                c0, s0 = _cpu(), _cpu(children=False)
                 t0 = time.perf_counter()
                 result = run_batch([fleet], model, out, **kwargs)  # type: ignore[arg-type]
                 walls[name].append(time.perf_counter() - t0)
-                here = _cpu() - c0
+                here, alone = _cpu() - c0, _cpu(children=False) - s0
                 # Dask's workers are not our children: they say their own CPU time.
                 w1 = _workers_cpu(client) if client is not None else (0.0, 0.0)
             cpus[name].append(here + w1[0] - w0[0])
-            # the cluster's own CPU time: this process's, and the workers' beside the tasks
-            own[name].append(here + (w1[0] - w0[0]) - (w1[1] - w0[1]))
+            # beside the tasks: this process's CPU time (the batch's own work, and a
+            # cluster's scheduler and nannies), and the Dask workers' beside their tasks
+            own[name].append(alone + (w1[0] - w0[0]) - (w1[1] - w0[1]))
             bad = [f for f in result.failed]
-            beside = f", beside the tasks {own[name][-1]:.2f} s" if client is not None else ""
+            beside = (f", beside the tasks {own[name][-1]:.2f} s"
+                      if name != "1 worker" else "")
             print(f"  {name:<30} {walls[name][-1]:7.2f} s  CPU {cpus[name][-1]:6.2f} s{beside} "
                   f"({result.n_revolutions} revolutions{', FAILED ' + bad[0] if bad else ''})",
                   flush=True)
@@ -137,7 +141,7 @@ def main() -> None:
     for name, got in walls.items():
         wall = statistics.median(got)
         part = (f" (beside the tasks {statistics.median(own[name]):5.2f} s)"
-                if name.startswith("Dask") else "")
+                if name != "1 worker" else "")
         print(f"{name:<30} {wall:7.2f} s  {signal / wall:7.0f} x real time  "
               f"{base / wall:5.2f} x 1 worker  CPU {statistics.median(cpus[name]):6.2f} s{part}")
 
@@ -197,13 +201,16 @@ def _workers_cpu(client: Any) -> tuple[float, float]:
     return float(sum(g[0] for g in got)), float(sum(g[1] for g in got))
 
 
-def _cpu() -> float:
-    """User + system CPU time [s] of this process and its ended children."""
+def _cpu(children: bool = True) -> float:
+    """User + system CPU time [s] of this process and (``children``) its ended children."""
     import resource
 
     own = resource.getrusage(resource.RUSAGE_SELF)
-    children = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
+    total = own.ru_utime + own.ru_stime
+    if children:
+        ended = resource.getrusage(resource.RUSAGE_CHILDREN)
+        total += ended.ru_utime + ended.ru_stime
+    return total
 
 
 if __name__ == "__main__":
