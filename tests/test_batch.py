@@ -259,18 +259,28 @@ def test_on_a_cluster_started_from_the_command_line(fleet, small_model_file, tmp
         port = s.getsockname()[1]
     address = f"tcp://127.0.0.1:{port}"
     log = open(tmp_path / "cluster.log", "w")
+    # the settings of local_cluster, as docs/guide/fleet.rst gives them for a cluster
+    # of one's own
+    env = {**os.environ, "DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED": "False",
+           "DASK_DISTRIBUTED__ADMIN__SYSTEM_MONITOR__INTERVAL": "5s",
+           "DASK_DISTRIBUTED__ADMIN__TICK__INTERVAL": "500ms",
+           "DASK_DISTRIBUTED__WORKER__MEMORY__MONITOR_INTERVAL": "1s"}
     procs = [subprocess.Popen([str(dask_cli), "scheduler", "--host", "127.0.0.1", "--port",
                                str(port), "--no-dashboard", "--idle-timeout", "600"],
-                              stdout=log, stderr=subprocess.STDOUT)]
+                              stdout=log, stderr=subprocess.STDOUT, env=env)]
     try:
         for _ in range(2):
             procs.append(subprocess.Popen(
                 [str(dask_cli), "worker", address, "--nworkers", "1", "--nthreads", "1",
                  "--host", "127.0.0.1", "--no-dashboard", "--death-timeout", "120"],
-                stdout=log, stderr=subprocess.STDOUT))
+                stdout=log, stderr=subprocess.STDOUT, env=env))
         with Client(address, timeout=60) as client:
             client.wait_for_workers(2, timeout=120)
             assert len(client.scheduler_info()["workers"]) == 2
+            # a lambda goes by value: these workers cannot import this test module
+            settings = client.run(lambda keys=tuple(LOCAL_CLUSTER_CONFIG): {
+                key: __import__("dask").config.get(key) for key in keys})
+            assert list(settings.values()) == [LOCAL_CLUSTER_CONFIG] * 2
         done = subprocess.run([str(smarttire_cli), "batch", str(fleet), "-m",
                                str(small_model_file), "-o", str(tmp_path / "out"),
                                "--scheduler", address], capture_output=True, text=True,
