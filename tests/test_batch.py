@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 from click.testing import CliRunner
 
-from smarttire.batch import run_batch
+from smarttire.batch import LOCAL_CLUSTER_CONFIG, local_cluster, run_batch
 from smarttire.cli import main
 from smarttire.io import read, write
 from smarttire.pipeline import estimate
@@ -66,6 +66,29 @@ def test_on_a_dask_cluster(fleet, small_model, small_model_file, tmp_path):
         result = run_batch([fleet], small_model_file, tmp_path / "out",
                            scheduler=cluster.scheduler_address)
     _check(result, fleet, small_model)
+
+
+def _settings() -> dict[str, object]:
+    import dask
+
+    return {key: dask.config.get(key) for key in LOCAL_CLUSTER_CONFIG}
+
+
+def test_a_local_cluster_has_quiet_single_threaded_workers(fleet, small_model,
+                                                           small_model_file, tmp_path):
+    """local_cluster's workers run without the dashboard's chores, one thread each,
+    and give the same tables; the caller's own Dask settings are left as they were."""
+    from dask.distributed import Client
+
+    before = _settings()
+    with local_cluster(1) as cluster, Client(cluster, set_as_default=False) as client:
+        assert list(client.run(_settings).values()) == [LOCAL_CLUSTER_CONFIG]
+        assert [w["nthreads"] for w in client.scheduler_info()["workers"].values()] == [1]
+        assert client.run(os.getpid).popitem()[1] != os.getpid()  # a process of its own
+        result = run_batch([fleet], small_model_file, tmp_path / "out",
+                           scheduler=cluster.scheduler_address)
+    _check(result, fleet, small_model)
+    assert _settings() == before
 
 
 def test_cli_lists_the_failed_recording_and_exits_1(fleet, small_model_file, tmp_path):
@@ -144,6 +167,53 @@ def test_resume_after_a_kill_processes_every_file_once(tmp_path, small_model_fil
     pd.testing.assert_frame_equal(again.index, result.index)
 
 
+def _stopped_after(k):
+    """A progress callable that stops the batch (as Ctrl-C would) after k recordings."""
+
+    def progress(done, total):
+        for i, item in enumerate(done):
+            if i == k:
+                raise _Killed
+            yield item
+
+    return progress
+
+
+@pytest.mark.parametrize("backend", ["processes", "dask"])
+def test_resume_after_a_stop_on_local_processes_and_dask(tmp_path, small_model_file, backend):
+    """Stopped after 2 of 5 recordings (the others running or queued on the workers),
+    the batch resumes with exactly those 2 skipped: each recording is in the journal
+    once, whatever ran on the workers when it stopped."""
+    import contextlib
+    import json
+
+    files = _copies(tmp_path / "in", 5)
+    out = tmp_path / "out"
+    with contextlib.ExitStack() as stack:
+        if backend == "dask":
+            import dask.distributed as distributed
+
+            cluster = stack.enter_context(distributed.LocalCluster(
+                n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None))
+            where = {"scheduler": cluster.scheduler_address}
+        else:
+            where = {"workers": 2}
+        with pytest.raises(_Killed):
+            run_batch([tmp_path / "in"], small_model_file, out, progress=_stopped_after(2),
+                      **where)
+        journal = out / "batch-journal.jsonl"
+        assert len(journal.read_text().splitlines()) == 2
+        result = run_batch([tmp_path / "in"], small_model_file, out, resume=True, **where)
+    assert "--resume: 2 of 5 recording(s) finished by an earlier batch, not processed " \
+        "again" in result.notes
+    assert list(result.index["status"]) == ["ok"] * 5
+    assert list(result.index["file"]) == [str(f) for f in files]
+    noted = [json.loads(line)["row"]["file"] for line in journal.read_text().splitlines()]
+    assert sorted(noted) == sorted(map(str, files))  # each recording once
+    combined = pd.read_parquet(out / "revolutions.parquet")
+    assert len(combined) == result.n_revolutions == 5 * result.index["n_revolutions"].iloc[0]
+
+
 def test_resume_processes_a_changed_file_again(tmp_path, small_model_file):
     files = _copies(tmp_path / "in", 2)
     out = tmp_path / "out"
@@ -189,18 +259,28 @@ def test_on_a_cluster_started_from_the_command_line(fleet, small_model_file, tmp
         port = s.getsockname()[1]
     address = f"tcp://127.0.0.1:{port}"
     log = open(tmp_path / "cluster.log", "w")
+    # the settings of local_cluster, as docs/guide/fleet.rst gives them for a cluster
+    # of one's own
+    env = {**os.environ, "DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED": "False",
+           "DASK_DISTRIBUTED__ADMIN__SYSTEM_MONITOR__INTERVAL": "5s",
+           "DASK_DISTRIBUTED__ADMIN__TICK__INTERVAL": "500ms",
+           "DASK_DISTRIBUTED__WORKER__MEMORY__MONITOR_INTERVAL": "1s"}
     procs = [subprocess.Popen([str(dask_cli), "scheduler", "--host", "127.0.0.1", "--port",
                                str(port), "--no-dashboard", "--idle-timeout", "600"],
-                              stdout=log, stderr=subprocess.STDOUT)]
+                              stdout=log, stderr=subprocess.STDOUT, env=env)]
     try:
         for _ in range(2):
             procs.append(subprocess.Popen(
                 [str(dask_cli), "worker", address, "--nworkers", "1", "--nthreads", "1",
                  "--host", "127.0.0.1", "--no-dashboard", "--death-timeout", "120"],
-                stdout=log, stderr=subprocess.STDOUT))
+                stdout=log, stderr=subprocess.STDOUT, env=env))
         with Client(address, timeout=60) as client:
             client.wait_for_workers(2, timeout=120)
             assert len(client.scheduler_info()["workers"]) == 2
+            # a lambda goes by value: these workers cannot import this test module
+            settings = client.run(lambda keys=tuple(LOCAL_CLUSTER_CONFIG): {
+                key: __import__("dask").config.get(key) for key in keys})
+            assert list(settings.values()) == [LOCAL_CLUSTER_CONFIG] * 2
         done = subprocess.run([str(smarttire_cli), "batch", str(fleet), "-m",
                                str(small_model_file), "-o", str(tmp_path / "out"),
                                "--scheduler", address], capture_output=True, text=True,

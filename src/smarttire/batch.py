@@ -6,8 +6,9 @@ estimated revolution by revolution (:func:`smarttire.pipeline.estimate_chunked_r
 so a long file needs no more memory than a short one), its per-revolution
 table written to ``OUTDIR/tables/NAME.parquet`` — and the tasks run on local
 worker processes (:class:`concurrent.futures.ProcessPoolExecutor`) or on a
-Dask cluster (``dask.distributed.Client(address)``). A recording that fails
-does not stop the others: its row in the index says what was wrong.
+Dask cluster (``dask.distributed.Client(address)``; :func:`local_cluster`
+starts one on this machine). A recording that fails does not stop the
+others: its row in the index says what was wrong.
 
 Outputs in ``OUTDIR``:
 
@@ -43,7 +44,8 @@ from smarttire.errors import DataError
 from smarttire.io._files import atomic_paths, check_not_an_input, plain_message
 from smarttire.recording import PARTIAL_ROW
 
-__all__ = ["BatchResult", "batch_files", "parse_scheduler", "run_batch"]
+__all__ = ["LOCAL_CLUSTER_CONFIG", "BatchResult", "batch_files", "local_cluster",
+           "parse_scheduler", "run_batch"]
 
 #: Seconds to wait for a Dask scheduler to answer.
 CONNECT_TIMEOUT = 5
@@ -606,6 +608,64 @@ def _on_dask(
             done = progress(done, len(futures))
         for f in done:
             yield _result(f, futures[f])
+
+
+#: The Dask settings of the cluster :func:`local_cluster` starts, for its
+#: scheduler, nannies and workers only (never the user's defaults). Each is a
+#: chore that wakes a worker's event loop many times a second, takes the GIL
+#: from the running task and spends CPU time on the cores the tasks need, for
+#: a dashboard this cluster does not have: on two cores, 16 five-minute
+#: recordings took 14.8 s of CPU on two workers with Dask's settings (1.9 s
+#: beside the tasks), 12.6 s with these (0.5 s), 12.2 s on two local processes.
+LOCAL_CLUSTER_CONFIG: dict[str, Any] = {
+    # The statistical profiler: the running task's stack sampled every 10 ms
+    # (and a wake-up every 10 ms when idle), for the dashboard's profile page.
+    "distributed.worker.profile.enabled": False,
+    # psutil's CPU, memory, network and disk counters, for the dashboard's
+    # plots: every 5 s instead of 500 ms.
+    "distributed.admin.system-monitor.interval": "5s",
+    # The event-loop health check (a warning when a loop is blocked for 3 s):
+    # every 500 ms instead of 20 ms, as in distributed's own test suite.
+    "distributed.admin.tick.interval": "500ms",
+    # The workers' and nannies' memory checks (to spill, pause, or restart a
+    # worker near its memory limit): every second instead of 100 ms.
+    "distributed.worker.memory.monitor-interval": "1s",
+}
+
+
+def local_cluster(n_workers: int | None = None) -> Any:
+    """A Dask ``LocalCluster`` on this machine for :func:`run_batch`: ``n_workers``
+    single-threaded worker processes (default: the CPU count), no dashboard.
+
+    With :data:`LOCAL_CLUSTER_CONFIG`, set for this cluster only, its workers
+    spend their CPU time on the recordings: two of them ran a fleet with
+    about as much CPU time as two local processes
+    (``benchmarks/bench_batch.py``); for other options, start a
+    ``LocalCluster`` inside ``dask.config.set(LOCAL_CLUSTER_CONFIG)``. Close
+    it (``with local_cluster(2) as cluster:``) when done; pass
+    ``cluster.scheduler_address`` as ``scheduler``. On one machine
+    ``workers=N`` is as fast; a cluster serves many batches, or a notebook.
+
+    Raises
+    ------
+    DataError
+        If dask.distributed is not installed.
+
+    Examples
+    --------
+    >>> with local_cluster(2) as cluster:  # doctest: +SKIP
+    ...     done = run_batch(["fleet/"], "model.json", "fleet-out/",
+    ...                      scheduler=cluster.scheduler_address)
+    """
+    try:
+        import dask
+        from dask.distributed import LocalCluster
+    except ImportError:
+        raise DataError("a Dask cluster needs dask.distributed: pip install "
+                        "'smarttire[dask]'") from None
+    with dask.config.set(LOCAL_CLUSTER_CONFIG):  # the nannies pass it to their workers
+        return LocalCluster(n_workers=n_workers or os.cpu_count() or 1, threads_per_worker=1,
+                            processes=True, dashboard_address=None)
 
 
 def _init_dask_worker(client_pid: int) -> None:
