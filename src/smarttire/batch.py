@@ -191,7 +191,8 @@ def process_one(
     try:
         with TableWriter(out) as table_out:  # block by block: flat memory for any length
             result = estimate_chunked_result(path, CalibratedModel.from_dict(model),
-                                             channels=channels, sink=table_out.write)
+                                             channels=channels,
+                                             column_sink=table_out.write)
         summary = result.table_summary
         assert summary is not None
         partial = [w for w in result.warnings if w.startswith(PARTIAL_ROW)]
