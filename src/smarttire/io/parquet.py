@@ -85,7 +85,9 @@ class ParquetSource(Source):
                     "closed it, or have the logger write one file per block)") from None
             reason = str(exc).replace(f"'{path}': ", "").replace(f"{path}: ", "")
             raise DataError(
-                f"not a readable Parquet file (truncated or corrupt?): {reason}") from None
+                f"not a readable Parquet file (truncated or corrupt?): {reason} (check that "
+                "it is the file the logger wrote, whole; `smarttire info` opens any "
+                "supported file)") from None
         schema = self._file.schema_arrow
         names = [str(n) for n in schema.names]
         duplicates = sorted({n for n in names if names.count(n) > 1})

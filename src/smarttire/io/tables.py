@@ -268,8 +268,8 @@ def _check(path: Path) -> str:
     suffix = path.suffix.lower()
     if suffix not in TABLE_EXTENSIONS:
         raise DataError(
-            f"a per-revolution table is written as {' or '.join(TABLE_EXTENSIONS)}, "
-            f"not {suffix or 'a file without extension'!r}",
+            f"a per-revolution table is {' or '.join(TABLE_EXTENSIONS)}, not "
+            f"{suffix or 'a file without extension'!r} (name it with one of those)",
             str(path),
         )
     return suffix
