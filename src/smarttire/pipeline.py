@@ -743,13 +743,15 @@ def n_rows(table: pd.DataFrame | Columns) -> int:
 
 def columns_of(rows: Sequence[Mapping[str, Any]], names: Sequence[str]) -> dict[str, Any]:
     """The streaming estimator's rows (dicts of plain values) as :data:`Columns`,
-    with the dtypes :class:`pandas.DataFrame` gives the same rows."""
+    with the dtypes :class:`pandas.DataFrame` gives the same rows (a column a
+    row lacks is NaN there, or empty for ``flags``)."""
     out: dict[str, Any] = {}
     for name in names:
-        values = [row[name] for row in rows]
         if name == "flags":
-            out[name] = [str(v) for v in values]
-        elif name == "revolution":
+            out[name] = [str(row.get(name, "")) for row in rows]
+            continue
+        values = [row.get(name, np.nan) for row in rows]
+        if name == "revolution" and all(isinstance(v, int | np.integer) for v in values):
             out[name] = np.array(values, dtype=np.int64)
         else:
             out[name] = np.array(values, dtype=np.float64)

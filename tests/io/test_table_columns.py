@@ -112,3 +112,11 @@ def test_column_sink_gives_the_rows_of_the_sink(tmp_path: Path, small_model) -> 
     with pytest.raises(ValueError, match="not both"):
         estimate_chunked_result(path, small_model, sink=frames.append,
                                 column_sink=blocks.append)
+
+
+def test_a_column_a_row_lacks_is_nan_as_in_a_dataframe() -> None:
+    rows: list[dict[str, object]] = [{"revolution": 0, "time": 0.1, "flags": ""},
+                                     {"revolution": 1, "flags": "gap"}]
+    names = ["revolution", "time", "flags"]
+    pd.testing.assert_frame_equal(pd.DataFrame(columns_of(rows, names)),
+                                  pd.DataFrame(rows, columns=names))
