@@ -120,3 +120,11 @@ def test_a_column_a_row_lacks_is_nan_as_in_a_dataframe() -> None:
     names = ["revolution", "time", "flags"]
     pd.testing.assert_frame_equal(pd.DataFrame(columns_of(rows, names)),
                                   pd.DataFrame(rows, columns=names))
+
+
+def test_numbers_given_as_lists_stay_numbers(tmp_path: Path) -> None:
+    with TableWriter(tmp_path / "t.parquet") as out:
+        out.write({"time": [0.1, 0.2], "load": [4000.0, float("nan")], "flags": ["", "x"]})
+    table = pq.read_table(tmp_path / "t.parquet")
+    assert [str(t) for t in table.schema.types] == ["double", "double", "large_string"]
+    assert table.column("load").null_count == 1

@@ -551,8 +551,8 @@ def _arrow(table: pd.DataFrame | Mapping[str, Any]) -> Any:
 
 def _arrow_column(name: str, values: Any) -> Any:
     """One column as a pyarrow array, as ``pyarrow.Table.from_pandas`` makes it."""
-    array = values if isinstance(values, np.ndarray) else None
-    if name == "flags" or array is None or array.dtype.kind not in "fiub":
+    array = values if isinstance(values, np.ndarray) else np.asarray(values)
+    if name == "flags" or array.dtype.kind not in "fiub":
         encoded = [str(v).encode() for v in values]
         offsets = np.zeros(len(encoded) + 1, dtype=np.int64)
         np.cumsum([len(e) for e in encoded], out=offsets[1:])
