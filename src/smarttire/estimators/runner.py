@@ -94,6 +94,7 @@ EXTRA_COLUMNS = (
 #: Feature columns that pass through to the table.
 _PASSED = ("time", "period", "speed", "contact_length", "radial_deflection",
            "lateral_deflection", "lateral_slope", "contact_duration", "pressure")
+_COLUMNS = (*ESTIMATE_COLUMNS, *EXTRA_COLUMNS)
 #: Forgetting of the innovations' lag-1 correlation (memory about 50 revolutions).
 CORRELATION_FORGETTING = 0.98
 #: Largest correlation used (the inflation of load_std is at most 39-fold in variance).
@@ -124,16 +125,40 @@ def method_axes(method: Estimator) -> set[str]:
     return {INPUT_AXES[name] for name in method.required_inputs() if name in INPUT_AXES}
 
 
-def _out_of_range(values: np.ndarray, rng: Any, margin: float) -> np.ndarray:
+def _range_limits(rng: Any, margin: float) -> tuple[float, float] | None:
+    """The bounds outside which :func:`_outside` flags a value (None: no range)."""
     if not rng:
-        return np.zeros(values.size, dtype=bool)
+        return None
     lo, hi = float(rng[0]), float(rng[1])
     span = max(hi - lo, abs(hi) * 1e-3)
+    return lo - margin * span, hi + margin * span
+
+
+def _outside(values: np.ndarray, limits: tuple[float, float] | None) -> np.ndarray:
+    if limits is None:
+        return np.zeros(values.size, dtype=bool)
     with np.errstate(invalid="ignore"):
-        return (values < lo - margin * span) | (values > hi + margin * span)
+        return (values < limits[0]) | (values > limits[1])
+
+
+
+def _tracked_values(tracker: Any, z: np.ndarray, dt: np.ndarray,
+                    valid: np.ndarray) -> np.ndarray:
+    """``tracker.run(z, dt, None, valid).value``, without the run's other columns."""
+    dts = dt.tolist()
+    if not all(0.0 < d < math.inf for d in dts):
+        return np.asarray(tracker.run(z, dt, None, valid).value)  # raises, as run does
+    step = tracker._update
+    return np.array([step(zi, di, None, vi)[0]
+                     for zi, di, vi in zip(z.tolist(), dts, valid.tolist(), strict=True)],
+                    dtype=np.float64)
 
 
 def _add_flag(flags: list[str], mask: np.ndarray, name: str) -> None:
+    if mask.size == 1:  # one revolution: no index array to make
+        if mask[0]:
+            flags[0] = name if not flags[0] else f"{flags[0]},{name}"
+        return
     for k in np.flatnonzero(mask):
         flags[k] = name if not flags[k] else f"{flags[k]},{name}"
 
@@ -181,6 +206,13 @@ class ModelRunner:
         #: The outputs whose chosen method needs the pressure.
         self.pressure_outputs = tuple(o for o, name in self.chosen.items()
                                       if "pressure" in model.methods[name].required_inputs())
+        # What depends only on the model, once: a stream calls process() on
+        # every revolution.
+        rng = model.campaign.get("range", {})
+        margin = tracking.range_margin
+        self._limits = {q: _range_limits(rng.get(q), margin)
+                        for q in ("pressure", "load", "slip_angle")}
+        self._fallback_extra = self._fallback_extras()
         self.reset()
 
 
@@ -224,21 +256,28 @@ class ModelRunner:
                     break
         return tuple(out)
 
+    def _fallback_extras(self) -> dict[str, float]:
+        """Each fallback's extra variance over the chosen method's from their CV
+        errors [relative²]."""
+        if not self.fallbacks or self._method("load") is None:
+            return {}
+        base = self._cv_error(self.chosen["load"])
+        base = base if math.isfinite(base) else 0.0
+        return {name: max((_MEAN_ABS_TO_STD * self._cv_error(name) / 100.0) ** 2
+                          - (_MEAN_ABS_TO_STD * base / 100.0) ** 2, 0.0)
+                for name in self.fallbacks}
+
     def _fallback_measurements(self, data: RevolutionData) -> list[tuple[str, Any, float]]:
         """Each fallback's measurement of every revolution of ``data``, with its
         extra variance over the chosen method's from their CV errors [relative²]."""
         if not self.fallbacks or self._method("load") is None:
             return []
-        base = self._cv_error(self.chosen["load"])
-        base = base if math.isfinite(base) else 0.0
         out = []
-        for name in self.fallbacks:
+        for name, cv_extra in self._fallback_extra.items():
             try:
                 m = self.model.methods[name].measure(data)
             except MissingInputError:
                 continue
-            cv_extra = max((_MEAN_ABS_TO_STD * self._cv_error(name) / 100.0) ** 2
-                           - (_MEAN_ABS_TO_STD * base / 100.0) ** 2, 0.0)
             out.append((name, m, cv_extra))
         return out
 
@@ -305,7 +344,14 @@ class ModelRunner:
 
     def _dt(self, time: np.ndarray, period: np.ndarray) -> np.ndarray:
         """Time since the previous revolution [s] (the period for the first)."""
-        prev = np.r_[self._last_time, time[:-1]]
+        if time.size == 1:  # a stream's revolution: in floats, the same numbers
+            d, p = float(time[0]) - self._last_time, float(period[0])
+            if not 0.0 < d < math.inf:
+                d = p if -math.inf < p < math.inf else 0.1
+            return np.array([d])
+        prev = np.empty(time.size)
+        prev[0] = self._last_time
+        prev[1:] = time[:-1]
         dt = time - prev
         fallback = np.where(np.isfinite(period), period, 0.1)
         return np.where(np.isfinite(dt) & (dt > 0), dt, fallback)
@@ -319,18 +365,16 @@ class ModelRunner:
         """
         model = self.model
         n = len(data)
-        nan = np.full(n, np.nan)
-        out: dict[str, Any] = {
-            name: data.column(name) if name in _PASSED else nan.copy()
-            for name in (*ESTIMATE_COLUMNS, *EXTRA_COLUMNS) if name != "flags"
-        }
-        out["revolution"] = np.asarray(data.columns.get("revolution", np.arange(n)),
+        # The columns this block gives; the others are NaN (made at the end).
+        out: dict[str, Any] = {name: data.column(name) for name in _PASSED}
+        revolution = data.columns.get("revolution")
+        out["revolution"] = np.asarray(np.arange(n) if revolution is None else revolution,
                                        dtype=np.int64)
         flags = data.flags()
         if n == 0:
             out["flags"] = flags
-            return {name: out[name] for name in (*ESTIMATE_COLUMNS, *EXTRA_COLUMNS)}
-        time, period = data.column("time"), data.column("period")
+            return self._table(out, n)
+        time, period = out["time"], out["period"]
         dt = self._dt(time, period)
         # A revolution whose window is wrong, or whose signal was repaired,
         # updates no tracker. A NaN or saturated axis withholds only the
@@ -351,8 +395,8 @@ class ModelRunner:
         cl_m = self._measure("load_contact_length", data)
         if cl_m is not None:
             value = cl_m.value
-            run = self.contact_tracker.run(value, dt, None, valid & np.isfinite(value))
-            out["load_contact_length"] = run.value
+            out["load_contact_length"] = _tracked_values(self.contact_tracker, value, dt,
+                                                         valid & np.isfinite(value))
 
         if has_lateral:
             slip_m = self._measure("slip_angle", data)
@@ -367,12 +411,12 @@ class ModelRunner:
                     out["slip_angle_std"] = np.sqrt(slip_m.std**2 + var)
 
         # Flags: inputs or estimates outside what the campaign saw.
-        rng = model.campaign.get("range", {})
-        margin = model.tracking.range_margin
-        outside = _out_of_range(out["pressure"], rng.get("pressure"), margin)
-        outside |= _out_of_range(out["load_revolution"], rng.get("load"), margin)
-        if has_lateral:
-            outside |= _out_of_range(out["slip_angle"], rng.get("slip_angle"), margin)
+        limits = self._limits
+        outside = _outside(out["pressure"], limits["pressure"])
+        if "load_revolution" in out:
+            outside |= _outside(out["load_revolution"], limits["load"])
+        if has_lateral and "slip_angle" in out:
+            outside |= _outside(out["slip_angle"], limits["slip_angle"])
         _add_flag(flags, outside, FLAG_OUT_OF_RANGE)
         if self.pressure_outputs:
             no_pressure = ~np.isfinite(out["pressure"])
@@ -381,7 +425,12 @@ class ModelRunner:
         out["flags"] = flags
         self._last_time = float(time[-1]) if np.isfinite(time[-1]) else self._last_time
         self.n_processed += n
-        return {name: out[name] for name in (*ESTIMATE_COLUMNS, *EXTRA_COLUMNS)}
+        return self._table(out, n)
+
+    @staticmethod
+    def _table(out: dict[str, Any], n: int) -> dict[str, Any]:
+        """``out``'s columns in the table's order, NaN for those it lacks."""
+        return {name: out[name] if name in out else np.full(n, np.nan) for name in _COLUMNS}
 
     def _track_load_tread(self, load_m: Any, tread_m: Any, dt: np.ndarray,
                           valid: np.ndarray,
