@@ -84,3 +84,50 @@ def test_add_flag_on_one_revolution(flag, on):
     _add_flag(one, np.array([on]), "out_of_range")
     _add_flag(general, np.array([on, False]), "out_of_range")
     assert one == general[:1]
+
+
+@settings(max_examples=50, deadline=None)
+@given(n_points=st.sampled_from([256, 512, 1024]), half_width=st.sampled_from([0.08, 0.1]),
+       fraction=st.floats(0.0, 0.08), seed=st.integers(0, 2**16))
+def test_window_masks_match_the_angle_formula(n_points, half_width, fraction, seed):
+    from smarttire.estimators.table1._windows import OUTSIDE, outside_level, region
+    from smarttire.features import WindowSettings
+
+    ws = WindowSettings(n_points=n_points, half_width=half_width)
+    angle = np.abs(ws.angle())
+    assert np.array_equal(region(ws, fraction), angle <= 2.0 * np.pi * fraction + 1e-12)
+    w = np.random.default_rng(seed).normal(size=(3, ws.n_window))
+    ends = angle >= 2.0 * np.pi * (ws.half_width - OUTSIDE)
+    assert np.array_equal(outside_level(w, ws), w[:, ends].mean(axis=1))
+
+
+@settings(max_examples=100, deadline=None)
+@given(value=st.lists(st.floats(-10.0, 10.0), min_size=1, max_size=5),
+       k=st.integers(2, 5))
+def test_inverse_interp_index_matches_clip(value, k):
+    from smarttire.estimators.table1.load_methods import _inverse_interp
+
+    v = np.array(value)
+    ref = np.sort(np.random.default_rng(k).normal(size=(v.size, k)), axis=1)
+    loads = np.linspace(3000.0, 7000.0, k)
+    j = np.clip((ref < v[:, None]).sum(axis=1), 1, k - 1)
+    rows = np.arange(v.size)
+    a0, a1 = ref[rows, j - 1], ref[rows, j]
+    want = loads[j - 1] + (v - a0) * (loads[j] - loads[j - 1]) / (a1 - a0)
+    assert np.array_equal(_inverse_interp(v, ref, loads), want, equal_nan=True)
+
+
+def test_radial_amplitude_curves_follow_a_new_fitted_state():
+    from smarttire.estimators.table1.load_methods import RadialAmplitudeLoad
+
+    def curves(shift: float) -> list[dict]:
+        return [{"pressure": p, "loads": [3000.0, 7000.0],
+                 "coefficients": [[0.0, 0.0, 100.0 + shift], [0.0, 0.0, 300.0 + shift]]}
+                for p in (200.0, 240.0)]
+
+    est = RadialAmplitudeLoad()
+    est.curves_ = curves(0.0)
+    first = est._set_loads(np.array([200.0]), np.array([50.0]))
+    est.curves_ = curves(100.0)
+    second = est._set_loads(np.array([200.0]), np.array([50.0]))
+    assert first[0][0] == 5000.0 and second[0][0] == 3000.0

@@ -6,6 +6,8 @@ Pure functions of :class:`~smarttire.estimators.base.RevolutionData` windows
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 from smarttire.estimators.base import WindowSettings
@@ -19,15 +21,28 @@ OUTSIDE = 0.02
 INSIDE = 0.01
 
 
+@lru_cache(maxsize=64)
+def _mask(settings: WindowSettings, fraction: float, ends: bool) -> np.ndarray:
+    # A mask depends on the settings only, and a stream asks for it on every
+    # revolution: made once, read-only.
+    angle = np.abs(settings.angle())
+    if ends:
+        mask = angle >= 2.0 * np.pi * (settings.half_width - OUTSIDE)
+    else:
+        mask = angle <= 2.0 * np.pi * fraction + 1e-12
+    mask.flags.writeable = False
+    return mask
+
+
 def region(settings: WindowSettings, fraction: float) -> np.ndarray:
-    """Mask of window points within ``fraction`` of a revolution of the centre."""
-    return np.abs(settings.angle()) <= 2.0 * np.pi * fraction + 1e-12
+    """Mask of window points within ``fraction`` of a revolution of the centre
+    (read-only)."""
+    return _mask(settings, fraction, False)
 
 
 def outside_level(window: np.ndarray, settings: WindowSettings) -> np.ndarray:
     """Mean of each row over both ends of the window [unit of ``window``]."""
-    ends = np.abs(settings.angle()) >= 2.0 * np.pi * (settings.half_width - OUTSIDE)
-    return np.asarray(window[:, ends].mean(axis=1))
+    return np.asarray(window[:, _mask(settings, 0.0, True)].mean(axis=1))
 
 
 def radial_shape(radial: np.ndarray, settings: WindowSettings) -> tuple[np.ndarray, np.ndarray]:

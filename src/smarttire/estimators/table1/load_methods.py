@@ -162,7 +162,8 @@ def _inverse_interp(value: np.ndarray, ref: np.ndarray, loads: np.ndarray) -> np
     """Per row, the load at which the piecewise-linear curve ``ref`` (row, over
     ``loads``) reaches ``value``; linear extrapolation beyond the ends."""
     n, k = ref.shape
-    j = np.clip((ref < value[:, None]).sum(axis=1), 1, k - 1)
+    # np.minimum(np.maximum(...)) is np.clip on integers, at less call overhead.
+    j = np.minimum(np.maximum((ref < value[:, None]).sum(axis=1), 1), k - 1)
     rows = np.arange(n)
     a0, a1 = ref[rows, j - 1], ref[rows, j]
     l0, l1 = loads[j - 1], loads[j]
@@ -254,13 +255,25 @@ class RadialAmplitudeLoad(Estimator):
             )
         self.curves_ = curves
 
+    def _curve_arrays(self) -> tuple[list[tuple[np.ndarray, np.ndarray]], np.ndarray]:
+        """Per pressure set its coefficients (transposed) and loads, and the
+        sets' pressures: arrays made once per fitted state, not per call."""
+        cached = getattr(self, "_arrays", None)
+        if cached is None or cached[0] is not self.curves_:
+            cached = (self.curves_,
+                      [(np.asarray(c["coefficients"]).T, np.asarray(c["loads"]))
+                       for c in self.curves_],
+                      np.array([c["pressure"] for c in self.curves_]))
+            self._arrays = cached
+        return cached[1], cached[2]
+
     def _set_loads(self, amp: np.ndarray, omega: np.ndarray) -> list[np.ndarray]:
         """Load per revolution from each pressure set's curves [N]."""
         basis = _basis(omega)
         out = []
-        for curve in self.curves_:
-            ref = basis @ np.asarray(curve["coefficients"]).T  # (n, k) amplitudes
-            out.append(_inverse_interp(amp, ref, np.asarray(curve["loads"])))
+        for coefficients, loads in self._curve_arrays()[0]:
+            ref = basis @ coefficients  # (n, k) amplitudes
+            out.append(_inverse_interp(amp, ref, loads))
         return out
 
     def _predict(self, data: RevolutionData) -> np.ndarray:
@@ -269,12 +282,12 @@ class RadialAmplitudeLoad(Estimator):
             return np.zeros(0)
         pressure = data.column("pressure")
         per_set = np.column_stack(self._set_loads(amp, data.column("omega")))
-        sets = np.array([c["pressure"] for c in self.curves_])
+        sets = self._curve_arrays()[1]
         if sets.size == 1:
             return np.asarray(per_set[:, 0])
         order = np.argsort(sets)
         sets, per_set = sets[order], per_set[:, order]
-        j = np.clip(np.searchsorted(sets, pressure), 1, sets.size - 1)
+        j = np.minimum(np.maximum(np.searchsorted(sets, pressure), 1), sets.size - 1)
         rows = np.arange(amp.size)
         w = (pressure - sets[j - 1]) / (sets[j] - sets[j - 1])
         return np.asarray(per_set[rows, j - 1] + w * (per_set[rows, j] - per_set[rows, j - 1]))
