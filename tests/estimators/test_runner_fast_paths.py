@@ -131,3 +131,21 @@ def test_radial_amplitude_curves_follow_a_new_fitted_state():
     est.curves_ = curves(100.0)
     second = est._set_loads(np.array([200.0]), np.array([50.0]))
     assert first[0][0] == 5000.0 and second[0][0] == 3000.0
+
+
+@settings(max_examples=300, deadline=None)
+@given(rows=st.integers(1, 4), k=st.integers(1, 24), seed=st.integers(0, 2**16),
+       special=st.lists(st.sampled_from([math.nan, math.inf, -math.inf, 0.0, -0.0]),
+                        max_size=4))
+def test_row_median_matches_numpy(rows, k, seed, special):
+    from smarttire.estimators.table1._windows import row_median
+
+    rng = np.random.default_rng(seed)
+    x = rng.normal(size=(rows, k)) * 10.0 ** rng.integers(-3, 4)
+    x[rng.integers(0, rows, len(special)), rng.integers(0, k, len(special))] = special
+    with np.errstate(invalid="ignore"):
+        want = np.median(x, axis=1)
+        got = row_median(x)
+    assert got.dtype == want.dtype and got.shape == want.shape
+    assert np.array_equal(got, want, equal_nan=True)
+    assert np.array_equal(np.signbit(got), np.signbit(want))

@@ -45,6 +45,23 @@ def outside_level(window: np.ndarray, settings: WindowSettings) -> np.ndarray:
     return np.asarray(window[:, _mask(settings, 0.0, True)].mean(axis=1))
 
 
+def row_median(x: np.ndarray) -> np.ndarray:
+    """``np.median(x, axis=1)``, the same numbers at a fraction of its overhead
+    on a few rows: the middle of each sorted row (the mean of the middle two
+    for an even count), NaN for a row with a NaN (sorted last, as np.median
+    finds it)."""
+    k = x.shape[1]
+    if x.ndim != 2 or k == 0:
+        return np.asarray(np.median(x, axis=1))
+    s = np.sort(x, axis=1)
+    lo = k // 2 - (1 - k % 2)
+    # The mean of the middle one or two as np.median takes it (its sum, as
+    # np.mean's, gives +0 for a lone -0).
+    med = np.add.reduce(s[:, lo : k // 2 + 1], axis=1) / (k // 2 + 1 - lo)
+    med[np.isnan(s[:, -1])] = np.nan
+    return med
+
+
 def radial_shape(radial: np.ndarray, settings: WindowSettings) -> tuple[np.ndarray, np.ndarray]:
     """The radial window scaled to 0 in the patch and 1 outside it [-].
 
@@ -56,7 +73,7 @@ def radial_shape(radial: np.ndarray, settings: WindowSettings) -> tuple[np.ndarr
     ``a_out - a_in`` [m/s²].
     """
     centre = region(settings, INSIDE)
-    a_in = np.median(radial[:, centre], axis=1)
+    a_in = row_median(radial[:, centre])
     scale = outside_level(radial, settings) - a_in
     with np.errstate(invalid="ignore", divide="ignore"):
         shape = (radial - a_in[:, None]) / scale[:, None]
