@@ -149,3 +149,36 @@ def test_row_median_matches_numpy(rows, k, seed, special):
     assert got.dtype == want.dtype and got.shape == want.shape
     assert np.array_equal(got, want, equal_nan=True)
     assert np.array_equal(np.signbit(got), np.signbit(want))
+
+
+def test_measure_given_is_measure_for_every_method(small_model):
+    """The runner's shared input check gives each method's own measure(),
+    including the refusal of a block without an input."""
+    from smarttire.errors import MissingInputError
+    from tests.estimators._data import drive
+
+    data = drive("cornering")
+    blocks = [data.take(np.arange(k, k + 1)) for k in range(0, len(data), max(1, len(data) // 5))]
+    blocks.append(data.take(np.arange(min(40, len(data)))))
+    lacking = data.take(np.arange(3))
+    lacking = type(lacking)({k: v for k, v in lacking.columns.items() if k != "pressure"},
+                            {k: v for k, v in lacking.windows.items() if k != "acc_tangential"},
+                            lacking.settings)
+    for block in [*blocks, lacking]:
+        present: dict[str, bool] = {}
+        for method in small_model.methods.values():
+            try:
+                want = method.measure(block)
+            except MissingInputError as exc:
+                try:
+                    method._measure_given(block, present)
+                except MissingInputError as got:
+                    assert str(got) == str(exc)
+                else:
+                    raise AssertionError(f"{method.name}: no MissingInputError") from None
+                continue
+            got = method._measure_given(block, present)
+            for field in ("value", "slope", "std"):
+                a, b = getattr(got, field), getattr(want, field)
+                assert np.array_equal(a, b, equal_nan=True), (method.name, field)
+        assert all(present[name] == block.has(name) for name in present)

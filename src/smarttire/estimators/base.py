@@ -226,7 +226,9 @@ class Estimator:
             needed.append(self.quantity)
             if self.depends_on:
                 needed.append(self.depends_on)
-        missing = [n for n in needed if not data.has(n)]
+        self._raise_missing([n for n in needed if not data.has(n)])
+
+    def _raise_missing(self, missing: list[str]) -> None:
         if missing:
             what = ", ".join(repr(n) for n in missing)
             raise MissingInputError(
@@ -313,6 +315,28 @@ class Estimator:
         self._check_fitted()
         data = as_data(X)
         self.check_inputs(data)
+        return self._measure_checked(data)
+
+    def _measure_given(self, data: RevolutionData, present: dict[str, bool]) -> Measurement:
+        """:meth:`measure` of ``data`` where ``present`` holds ``data.has(name)``
+        for the names asked so far, and takes those it asks (several methods
+        measuring the same block check each input once)."""
+        cls = type(self)
+        if cls.measure is not Estimator.measure or cls.check_inputs is not Estimator.check_inputs:
+            return self.measure(data)  # a subclass's own: as it says
+        self._check_fitted()
+        missing = []
+        for name in self.required_inputs():
+            if name != self.depends_on:
+                known = present.get(name)
+                if known is None:
+                    known = present[name] = data.has(name)
+                if not known:
+                    missing.append(name)
+        self._raise_missing(missing)
+        return self._measure_checked(data)
+
+    def _measure_checked(self, data: RevolutionData) -> Measurement:
         n = len(data)
         if self.depends_on is None:
             value, own = self._predict_with_std(data)

@@ -267,15 +267,19 @@ class ModelRunner:
                           - (_MEAN_ABS_TO_STD * base / 100.0) ** 2, 0.0)
                 for name in self.fallbacks}
 
-    def _fallback_measurements(self, data: RevolutionData) -> list[tuple[str, Any, float]]:
+    def _fallback_measurements(self, data: RevolutionData,
+                               present: dict[str, bool] | None = None,
+                               ) -> list[tuple[str, Any, float]]:
         """Each fallback's measurement of every revolution of ``data``, with its
-        extra variance over the chosen method's from their CV errors [relative²]."""
+        extra variance over the chosen method's from their CV errors [relative²].
+        ``present``: ``data.has`` per input, as far as known (filled in)."""
         if not self.fallbacks or self._method("load") is None:
             return []
         out = []
+        present = {} if present is None else present
         for name, cv_extra in self._fallback_extra.items():
             try:
-                m = self.model.methods[name].measure(data)
+                m = self.model.methods[name]._measure_given(data, present)
             except MissingInputError:
                 continue
             out.append((name, m, cv_extra))
@@ -325,12 +329,15 @@ class ModelRunner:
                 "need a 'pressure' column or metadata constant [kPa], and are NaN there"]
 
     # -- measuring -----------------------------------------------------------------------
-    def _measure(self, output: str, data: RevolutionData) -> Any:
+    def _measure(self, output: str, data: RevolutionData,
+                 present: dict[str, bool] | None = None) -> Any:
+        """The measurement of ``output``'s method (None without one).
+        ``present``: ``data.has`` per input, as far as known (filled in)."""
         method = self._method(output)
         if method is None or len(data) == 0:
             return None
         try:
-            return method.measure(data)
+            return method._measure_given(data, {} if present is None else present)
         except MissingInputError:
             # Nothing to measure in this block (every revolution flagged, or a
             # channel absent): the trackers still run, predicting only.
@@ -384,22 +391,24 @@ class ModelRunner:
         if model.rolling_circumference:
             out["speed_from_period"] = model.rolling_circumference / period
 
-        load_m = self._measure("load", data)
-        tread_m = self._measure("tread_depth", data)  # affine in the load, given below
-        fallbacks = self._fallback_measurements(data) if load_m is not None else []
+        # Which inputs the block has, asked once for the methods that share them.
+        present: dict[str, bool] = {}
+        load_m = self._measure("load", data, present)
+        tread_m = self._measure("tread_depth", data, present)  # affine in the load, given below
+        fallbacks = self._fallback_measurements(data, present) if load_m is not None else []
         tracked = self._track_load_tread(load_m, tread_m, dt, valid, fallbacks)
         out.update(tracked["columns"])
         _add_flag(flags, tracked["fallback"], f"{FLAG_FALLBACK}_load")
         _add_flag(flags, tracked["gated"], f"{FLAG_OUTLIER}_load")
 
-        cl_m = self._measure("load_contact_length", data)
+        cl_m = self._measure("load_contact_length", data, present)
         if cl_m is not None:
             value = cl_m.value
             out["load_contact_length"] = _tracked_values(self.contact_tracker, value, dt,
                                                          valid & np.isfinite(value))
 
         if has_lateral:
-            slip_m = self._measure("slip_angle", data)
+            slip_m = self._measure("slip_angle", data, present)
             if slip_m is not None:
                 out["slip_angle"] = slip_m.value
                 out["slip_angle_std"] = slip_m.std
