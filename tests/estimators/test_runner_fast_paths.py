@@ -182,3 +182,24 @@ def test_measure_given_is_measure_for_every_method(small_model):
                 a, b = getattr(got, field), getattr(want, field)
                 assert np.array_equal(a, b, equal_nan=True), (method.name, field)
         assert all(present[name] == block.has(name) for name in present)
+
+
+@settings(max_examples=200, deadline=None)
+@given(rows=st.integers(0, 4), seed=st.integers(0, 2**16),
+       special=st.lists(st.sampled_from([math.nan, math.inf, -math.inf, -0.0]), max_size=3))
+def test_outside_level_is_the_mean_of_the_ends(rows, seed, special):
+    from smarttire.estimators.table1._windows import OUTSIDE, outside_level
+    from smarttire.features import WindowSettings
+
+    ws = WindowSettings()
+    rng = np.random.default_rng(seed)
+    w = rng.normal(size=(rows, ws.n_window)) * 10.0 ** rng.integers(-3, 4)
+    if rows:
+        w[rng.integers(0, rows, len(special)), rng.integers(0, ws.n_window, len(special))] = special
+    ends = np.abs(ws.angle()) >= 2.0 * np.pi * (ws.half_width - OUTSIDE)
+    with np.errstate(invalid="ignore"):
+        want = w[:, ends].mean(axis=1)
+        got = outside_level(w, ws)
+    assert got.dtype == want.dtype and got.shape == want.shape
+    assert np.array_equal(got, want, equal_nan=True)
+    assert np.array_equal(np.signbit(got), np.signbit(want))

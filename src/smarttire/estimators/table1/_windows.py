@@ -42,7 +42,12 @@ def region(settings: WindowSettings, fraction: float) -> np.ndarray:
 
 def outside_level(window: np.ndarray, settings: WindowSettings) -> np.ndarray:
     """Mean of each row over both ends of the window [unit of ``window``]."""
-    return np.asarray(window[:, _mask(settings, 0.0, True)].mean(axis=1))
+    ends = window[:, _mask(settings, 0.0, True)]
+    if ends.dtype != np.float64 or ends.ndim != 2 or ends.shape[1] == 0:
+        return np.asarray(ends.mean(axis=1))
+    # ndarray.mean is this sum over the count; called directly, without its
+    # checks (a few µs on a stream's one-row window).
+    return np.add.reduce(ends, axis=1) / ends.shape[1]
 
 
 def row_median(x: np.ndarray) -> np.ndarray:
