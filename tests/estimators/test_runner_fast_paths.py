@@ -203,3 +203,14 @@ def test_outside_level_is_the_mean_of_the_ends(rows, seed, special):
     assert got.dtype == want.dtype and got.shape == want.shape
     assert np.array_equal(got, want, equal_nan=True)
     assert np.array_equal(np.signbit(got), np.signbit(want))
+
+
+@given(v=st.one_of(st.floats(allow_nan=True, allow_infinity=True)),
+       lo=st.floats(-1e4, 1e4), width=st.floats(0.0, 1e4))
+def test_outside_on_one_value_matches_the_array_comparison(v, lo, width):
+    from smarttire.estimators.runner import _outside
+
+    limits = (lo, lo + width)
+    values = np.array([v, v])
+    assert _outside(values[:1], limits).tolist() == _outside(values, limits).tolist()[:1]
+    assert _outside(values[:1], limits).dtype == np.bool_

@@ -137,6 +137,9 @@ def _range_limits(rng: Any, margin: float) -> tuple[float, float] | None:
 def _outside(values: np.ndarray, limits: tuple[float, float] | None) -> np.ndarray:
     if limits is None:
         return np.zeros(values.size, dtype=bool)
+    if values.size == 1:  # a stream's revolution: compared as a float (NaN: inside)
+        v = float(values[0])
+        return np.array([v < limits[0] or v > limits[1]])
     with np.errstate(invalid="ignore"):
         return (values < limits[0]) | (values > limits[1])
 
@@ -460,10 +463,10 @@ class ModelRunner:
         only from clean revolutions: not from one whose load came from a
         fallback."""
         n = dt.size
-        cols = {name: np.full(n, np.nan) for name in
-                ("load", "load_std", "load_revolution", "load_revolution_std",
-                 "tread_depth", "tread_depth_std")}
         if load_m is None:
+            cols = {name: np.full(n, np.nan) for name in
+                    ("load", "load_std", "load_revolution", "load_revolution_std",
+                     "tread_depth", "tread_depth_std")}
             return {"columns": cols, "gated": np.zeros(n, dtype=bool),
                     "fallback": np.zeros(n, dtype=bool)}
         bias = self.model.tracking.load_bias
@@ -581,9 +584,9 @@ class ModelRunner:
         self._corr = [sxx, sxy, e_prev]
         table = np.fromiter(chain.from_iterable(rows), dtype=np.float64,
                             count=8 * n).reshape(n, 8)
-        for j, name in enumerate(("load", "load_std", "load_revolution", "load_revolution_std",
-                                  "tread_depth", "tread_depth_std")):
-            cols[name] = table[:, j].copy()
+        cols = {name: table[:, j].copy() for j, name in enumerate(
+            ("load", "load_std", "load_revolution", "load_revolution_std", "tread_depth",
+             "tread_depth_std"))}
         refused = table[:, 6] != 0.0
         self.n_outliers += int(refused.sum())
         return {"columns": cols, "gated": refused, "fallback": table[:, 7] != 0.0}
