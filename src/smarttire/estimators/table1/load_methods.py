@@ -255,17 +255,20 @@ class RadialAmplitudeLoad(Estimator):
             )
         self.curves_ = curves
 
-    def _curve_arrays(self) -> tuple[list[tuple[np.ndarray, np.ndarray]], np.ndarray]:
-        """Per pressure set its coefficients (transposed) and loads, and the
-        sets' pressures: arrays made once per fitted state, not per call."""
+    def _curve_arrays(self) -> tuple[list[tuple[np.ndarray, np.ndarray]], np.ndarray,
+                                     np.ndarray]:
+        """Per pressure set its coefficients (transposed) and loads, the sets'
+        pressures and the order that sorts them: arrays made once per fitted
+        state, not per call."""
         cached = getattr(self, "_arrays", None)
         if cached is None or cached[0] is not self.curves_:
+            sets = np.array([c["pressure"] for c in self.curves_])
             cached = (self.curves_,
                       [(np.asarray(c["coefficients"]).T, np.asarray(c["loads"]))
                        for c in self.curves_],
-                      np.array([c["pressure"] for c in self.curves_]))
+                      sets, np.argsort(sets))
             self._arrays = cached
-        return cached[1], cached[2]
+        return cached[1], cached[2], cached[3]
 
     def _set_loads(self, amp: np.ndarray, omega: np.ndarray) -> list[np.ndarray]:
         """Load per revolution from each pressure set's curves [N]."""
@@ -282,10 +285,9 @@ class RadialAmplitudeLoad(Estimator):
             return np.zeros(0)
         pressure = data.column("pressure")
         per_set = np.column_stack(self._set_loads(amp, data.column("omega")))
-        sets = self._curve_arrays()[1]
+        _, sets, order = self._curve_arrays()
         if sets.size == 1:
             return np.asarray(per_set[:, 0])
-        order = np.argsort(sets)
         sets, per_set = sets[order], per_set[:, order]
         j = np.minimum(np.maximum(np.searchsorted(sets, pressure), 1), sets.size - 1)
         rows = np.arange(amp.size)
