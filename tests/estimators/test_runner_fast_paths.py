@@ -214,3 +214,14 @@ def test_outside_on_one_value_matches_the_array_comparison(v, lo, width):
     values = np.array([v, v])
     assert _outside(values[:1], limits).tolist() == _outside(values, limits).tolist()[:1]
     assert _outside(values[:1], limits).dtype == np.bool_
+
+
+@given(fraction=st.floats(0.0, 0.1), stride=st.integers(1, 5))
+def test_region_points_are_the_strided_region(fraction, stride):
+    from smarttire.estimators.table1._windows import region, region_points
+    from smarttire.features import WindowSettings
+
+    ws = WindowSettings()
+    x = np.arange(3 * ws.n_window, dtype=np.float64).reshape(3, ws.n_window)
+    assert np.array_equal(x[:, region_points(ws, fraction, stride)],
+                          x[:, region(ws, fraction)][:, ::stride])

@@ -34,6 +34,15 @@ def _mask(settings: WindowSettings, fraction: float, ends: bool) -> np.ndarray:
     return mask
 
 
+@lru_cache(maxsize=64)
+def region_points(settings: WindowSettings, fraction: float, stride: int) -> np.ndarray:
+    """Positions of every ``stride``-th point of :func:`region` (read-only):
+    ``x[:, region_points(...)]`` is ``x[:, region(...)][:, ::stride]``."""
+    index = np.flatnonzero(region(settings, fraction))[::stride]
+    index.flags.writeable = False
+    return index
+
+
 def region(settings: WindowSettings, fraction: float) -> np.ndarray:
     """Mask of window points within ``fraction`` of a revolution of the centre
     (read-only)."""

@@ -31,7 +31,12 @@ from smarttire.errors import DataError
 from smarttire.estimators.base import Estimator, RevolutionData, register
 from smarttire.estimators.paper import require_tread_span
 from smarttire.estimators.table1._linear import LinearFit
-from smarttire.estimators.table1._windows import outside_level, radial_shape, region
+from smarttire.estimators.table1._windows import (
+    outside_level,
+    radial_shape,
+    region,
+    region_points,
+)
 
 __all__ = [
     "ContactLengthLoad",
@@ -315,12 +320,13 @@ def _shape_rows(
     """Normalised radial window (and tangential, on the same scale) in the
     contact region, every ``stride``-th point; one row per revolution."""
     shape, scale = radial_shape(data.windows["acc_radial"], data.settings)
-    mask = region(data.settings, fraction)
-    parts = [shape[:, mask][:, ::stride]]
+    points = region_points(data.settings, fraction, stride)
+    parts = [shape[:, points]]
     if tangential:
         tan = data.windows["acc_tangential"]
-        tan = (tan - outside_level(tan, data.settings)[:, None]) / scale[:, None]
-        parts.append(tan[:, mask][:, ::stride])
+        level = outside_level(tan, data.settings)
+        # Element by element: the points kept, then scaled, are the points scaled, then kept.
+        parts.append((tan[:, points] - level[:, None]) / scale[:, None])
     return np.concatenate(parts, axis=1)
 
 
