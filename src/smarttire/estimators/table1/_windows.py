@@ -6,6 +6,8 @@ Pure functions of :class:`~smarttire.estimators.base.RevolutionData` windows
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 from smarttire.estimators.base import WindowSettings
@@ -19,15 +21,59 @@ OUTSIDE = 0.02
 INSIDE = 0.01
 
 
+@lru_cache(maxsize=64)
+def _mask(settings: WindowSettings, fraction: float, ends: bool) -> np.ndarray:
+    # A mask depends on the settings only, and a stream asks for it on every
+    # revolution: made once, read-only.
+    angle = np.abs(settings.angle())
+    if ends:
+        mask = angle >= 2.0 * np.pi * (settings.half_width - OUTSIDE)
+    else:
+        mask = angle <= 2.0 * np.pi * fraction + 1e-12
+    mask.flags.writeable = False
+    return mask
+
+
+@lru_cache(maxsize=64)
+def region_points(settings: WindowSettings, fraction: float, stride: int) -> np.ndarray:
+    """Positions of every ``stride``-th point of :func:`region` (read-only):
+    ``x[:, region_points(...)]`` is ``x[:, region(...)][:, ::stride]``."""
+    index = np.flatnonzero(region(settings, fraction))[::stride]
+    index.flags.writeable = False
+    return index
+
+
 def region(settings: WindowSettings, fraction: float) -> np.ndarray:
-    """Mask of window points within ``fraction`` of a revolution of the centre."""
-    return np.abs(settings.angle()) <= 2.0 * np.pi * fraction + 1e-12
+    """Mask of window points within ``fraction`` of a revolution of the centre
+    (read-only)."""
+    return _mask(settings, fraction, False)
 
 
 def outside_level(window: np.ndarray, settings: WindowSettings) -> np.ndarray:
     """Mean of each row over both ends of the window [unit of ``window``]."""
-    ends = np.abs(settings.angle()) >= 2.0 * np.pi * (settings.half_width - OUTSIDE)
-    return np.asarray(window[:, ends].mean(axis=1))
+    ends = window[:, _mask(settings, 0.0, True)]
+    if ends.dtype != np.float64 or ends.ndim != 2 or ends.shape[1] == 0:
+        return np.asarray(ends.mean(axis=1))
+    # ndarray.mean is this sum over the count; called directly, without its
+    # checks (a few µs on a stream's one-row window).
+    return np.add.reduce(ends, axis=1) / ends.shape[1]
+
+
+def row_median(x: np.ndarray) -> np.ndarray:
+    """``np.median(x, axis=1)``, the same numbers at a fraction of its overhead
+    on a few rows: the middle of each sorted row (the mean of the middle two
+    for an even count), NaN for a row with a NaN (sorted last, as np.median
+    finds it)."""
+    k = x.shape[1]
+    if x.ndim != 2 or k == 0:
+        return np.asarray(np.median(x, axis=1))
+    s = np.sort(x, axis=1)
+    lo = k // 2 - (1 - k % 2)
+    # The mean of the middle one or two as np.median takes it (its sum, as
+    # np.mean's, gives +0 for a lone -0).
+    med = np.add.reduce(s[:, lo : k // 2 + 1], axis=1) / (k // 2 + 1 - lo)
+    med[np.isnan(s[:, -1])] = np.nan
+    return med
 
 
 def radial_shape(radial: np.ndarray, settings: WindowSettings) -> tuple[np.ndarray, np.ndarray]:
@@ -41,7 +87,7 @@ def radial_shape(radial: np.ndarray, settings: WindowSettings) -> tuple[np.ndarr
     ``a_out - a_in`` [m/s²].
     """
     centre = region(settings, INSIDE)
-    a_in = np.median(radial[:, centre], axis=1)
+    a_in = row_median(radial[:, centre])
     scale = outside_level(radial, settings) - a_in
     with np.errstate(invalid="ignore", divide="ignore"):
         shape = (radial - a_in[:, None]) / scale[:, None]
