@@ -334,3 +334,21 @@ def test_a_worker_reuses_freed_arrays_under_dasks_malloc_setting() -> None:
 
     assert faults("plain") > 200 * 100  # about 256 pages a MiB, every time
     assert faults("set") < 200 * 10
+
+
+def test_a_worker_that_joins_later_is_set_up_as_a_batch_worker(fleet, small_model_file,
+                                                               tmp_path):
+    """The batch's worker plugin reaches a worker started after the batch began."""
+    import sys
+
+    from dask.distributed import Client
+
+    def imported() -> bool:
+        return "smarttire.pipeline" in sys.modules
+
+    with local_cluster(1) as cluster, Client(cluster, set_as_default=False) as client:
+        run_batch([fleet], small_model_file, tmp_path / "out",
+                  scheduler=cluster.scheduler_address)
+        cluster.scale(2)
+        client.wait_for_workers(2, timeout=60)
+        assert list(client.run(imported).values()) == [True, True]

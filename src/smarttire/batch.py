@@ -598,9 +598,10 @@ def _on_dask(
             f"cannot reach the Dask scheduler at {where} ({plain_message(str(exc))})"
         ) from None
     with client:
-        # The workers there now (a nanny caps their BLAS threads too): one thread each,
-        # the pipeline imported. Not a cluster inside this process: its threads are ours.
-        client.run(_init_dask_worker, os.getpid())
+        # Every worker, those there now and those that join during the batch (a
+        # nanny caps their BLAS threads too): one thread each, the pipeline imported.
+        # Not a cluster inside this process: its threads are ours.
+        client.register_plugin(_worker_plugin(os.getpid()), name=WORKER_PLUGIN)
         future_model = client.scatter(model, broadcast=True)
         futures = {client.submit(process_one, path, future_model, out, channels, pure=False): path
                    for path, out in jobs}
@@ -672,6 +673,27 @@ def local_cluster(n_workers: int | None = None) -> Any:
 def _init_dask_worker(client_pid: int) -> None:
     if os.getpid() != client_pid:
         init_worker()
+
+
+#: The name under which a batch registers its worker plugin (:func:`_worker_plugin`):
+#: the same every batch, so a second batch on a cluster replaces the first's.
+WORKER_PLUGIN = "smarttire-batch-worker"
+
+
+def _worker_plugin(client_pid: int) -> Any:
+    """A Dask worker plugin that makes each worker a batch worker (:func:`init_worker`)
+    when it starts, or when the plugin is registered with it running: a worker that
+    joins the cluster during a batch is set up as those there at its start were."""
+    from distributed.diagnostics.plugin import WorkerPlugin
+
+    class BatchWorker(WorkerPlugin):
+        def __init__(self, pid: int) -> None:
+            self.client_pid = pid
+
+        def setup(self, worker: Any) -> None:
+            _init_dask_worker(self.client_pid)
+
+    return BatchWorker(client_pid)
 
 
 def _combine(rows: list[dict[str, Any]]) -> pd.DataFrame:
