@@ -7,12 +7,12 @@ click's :class:`~click.testing.CliRunner`, and classifies the outcome:
 - ``ok`` (exit 0), ``refused`` (exit 1 or 2 with a message): both fine;
 - ``traceback``: an exception escaped the command (anything but its exit);
 - ``hang``: under ``make fuzz`` (``FUZZ_CASES`` set: the counted run, a
-  measurement), the case ran over :data:`HANG_SECONDS` (stopped by an alarm,
-  and checked against the clock afterwards in case the alarm was swallowed).
-  In ``make test`` the few cases are not timed at all and the clock is never
-  read: a busy machine is no hang. Only an alarm at :data:`GUARD_SECONDS`
-  stays armed, so that a case that never ends fails the suite instead of
-  stalling it;
+  measurement), the case ran over :data:`HANG_SECONDS`: its alarm rang (the
+  alarm's handler records that it rang, so a case whose code swallowed the
+  alarm's exception is a hang all the same). In ``make test`` the few cases
+  are not timed and the clock is never read: a busy machine is no hang. Only
+  an alarm at :data:`GUARD_SECONDS` stays armed, so that a case that never
+  ends fails the suite instead of stalling it;
 - ``rss``: the process's peak resident memory passed :data:`RSS_LIMIT` during it.
 
 The counts are kept in :data:`COUNTS` for the session's report.
@@ -25,7 +25,6 @@ import os
 import random
 import resource
 import signal
-import time
 from collections import Counter
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -64,14 +63,18 @@ class Hang(BaseException):
 
 
 @contextmanager
-def _alarm(seconds: int) -> Iterator[None]:
+def _alarm(seconds: int) -> Iterator[list[bool]]:
+    """An alarm in ``seconds``; the list yielded holds True once it has rung."""
+    rang: list[bool] = []
+
     def ring(signum: int, frame: Any) -> None:
+        rang.append(True)
         raise Hang(f"over {seconds} s")
 
     previous = signal.signal(signal.SIGALRM, ring)
     signal.alarm(seconds)
     try:
-        yield
+        yield rang
     finally:
         signal.alarm(0)
         signal.signal(signal.SIGALRM, previous)
@@ -85,11 +88,10 @@ def run_case(entry: str, args: list[str], stdin: bytes | str | None = None,
              what: str = "") -> str:
     """Run ``smarttire ARGS`` once and count its outcome (see the module docstring)."""
     limit = _limit()
-    timed = _timed()
-    start = time.perf_counter() if timed else 0.0
     before = _peak_rss()
+    rang: list[bool] = []
     try:
-        with _alarm(limit):
+        with _alarm(limit) as rang:
             result: Result = CliRunner().invoke(main, args, input=stdin)
     except Hang:
         outcome, message = "hang", f"over {limit} s"
@@ -107,8 +109,8 @@ def run_case(entry: str, args: list[str], stdin: bytes | str | None = None,
             outcome, message = "traceback", result.output[-300:]
     if outcome in ("ok", "refused") and _peak_rss() > RSS_LIMIT >= before:
         outcome, message = "rss", f"peak RSS {_peak_rss() / 2**20:.0f} MB"
-    if timed and outcome in ("ok", "refused") and time.perf_counter() - start > limit:
-        outcome, message = "hang", f"{time.perf_counter() - start:.1f} s"
+    if rang and outcome in ("ok", "refused"):  # the alarm rang and was swallowed
+        outcome, message = "hang", f"over {limit} s (the alarm's exception swallowed)"
     COUNTS[outcome] += 1
     COUNTS["cases"] += 1
     if outcome not in ("ok", "refused"):

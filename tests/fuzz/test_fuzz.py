@@ -186,3 +186,17 @@ def test_calibrate_on_a_campaign_with_a_malformed_file(seeds, workdir: Path, see
     args = ["calibrate", str(workdir / "campaign"), "-o", str(workdir / "m.json"),
             "--methods", "deflection_rls,lateral_mlr"]
     _expect(harness.run_case("calibrate", args, what="campaign"))
+
+
+def test_the_alarm_records_that_it_rang_even_when_its_exception_is_swallowed() -> None:
+    """A case whose code catches the alarm's exception is still a hang: the alarm's
+    own record says it rang (the signal is sent here, no clock is read)."""
+    import signal
+
+    with harness._alarm(harness.GUARD_SECONDS) as rang:
+        assert rang == []
+        try:
+            os.kill(os.getpid(), signal.SIGALRM)
+        except harness.Hang:
+            pass  # swallowed, as a case's code might
+    assert rang == [True]
