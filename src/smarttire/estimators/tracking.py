@@ -937,28 +937,8 @@ class KalmanTracker(TrackerBase):
         up += u - self._k
         down -= u + self._k
         clock = self._clock
-        if up > 0.0:  # _run_add(self._up_run, z, weight, clock), written out
-            total, mean, mean_time = self._up_run
-            total += weight
-            f = weight / total
-            mean += f * (z - mean)
-            if -_MAX_FLOAT > mean:
-                mean = -_MAX_FLOAT
-            up_run = (total, _MAX_FLOAT if _MAX_FLOAT < mean else mean,
-                      mean_time + f * (clock - mean_time))
-        else:
-            up_run = _EMPTY_RUN
-        if down > 0.0:  # _run_add(self._down_run, z, weight, clock)
-            total, mean, mean_time = self._down_run
-            total += weight
-            f = weight / total
-            mean += f * (z - mean)
-            if -_MAX_FLOAT > mean:
-                mean = -_MAX_FLOAT
-            down_run = (total, _MAX_FLOAT if _MAX_FLOAT < mean else mean,
-                        mean_time + f * (clock - mean_time))
-        else:
-            down_run = _EMPTY_RUN
+        up_run = _run_add(self._up_run, z, weight, clock) if up > 0.0 else _EMPTY_RUN
+        down_run = _run_add(self._down_run, z, weight, clock) if down > 0.0 else _EMPTY_RUN
         h = self._h
         alarm = up > h or down > h
         if alarm or self._frozen_noise:
