@@ -469,15 +469,7 @@ class MultipleModelTracker(TrackerBase):
             self._gate_statistics(True, nis)
             self._x, self._mu, self._p = [x0, x1, x2, x3], [m0, m1, m2, m3], [p0, p1, p2, p3]
             return self._refused(z, own, nu, rr)
-        # _gate_statistics(False, nis), written out
-        self._gate_sum = _STAT_FORGETTING * self._gate_sum + 0.0
-        self._gate_weight = _STAT_FORGETTING * self._gate_weight + 1.0
-        self._recent = _RECENT * self._recent + _RECENT_GAIN * 0.0
-        if self._run:
-            self._run = []
-        self._run_side = 0
-        self._nis_sum = _STAT_FORGETTING * self._nis_sum + nis
-        self._nis_weight = _STAT_FORGETTING * self._nis_weight + 1.0
+        self._gate_statistics(False, nis)
 
         log = math.log
         s = p0 + rr
@@ -541,27 +533,7 @@ class MultipleModelTracker(TrackerBase):
         total = 0.0 + m0 + m1 + m2 + m3
         m0, m1, m2, m3 = m0 / total, m1 / total, m2 / total, m3 / total
         self._x, self._mu, self._p = [x0, x1, x2, x3], [m0, m1, m2, m3], [p0, p1, p2, p3]
-        hist = self._hist  # _learn_noise(z, own), written out
-        if len(hist) == 2:
-            (z0, r0), (z1, r1) = hist
-            d = z - 2.0 * z1 + z0
-            d2 = d * d
-            recent = self._recent_d2
-            capped = d2
-            if len(recent) == DIFFERENCE_MEDIAN:
-                limit = _CAP_SCALE * sorted(recent)[DIFFERENCE_MEDIAN // 2]
-                if limit < d2:
-                    capped = limit
-            recent.append(d2)
-            if len(recent) > DIFFERENCE_MEDIAN:
-                del recent[0]
-            rho = self._rho
-            self._lam_sum = rho * self._lam_sum + (capped - (own + 4.0 * r1 + r0)) / 6.0
-            self._lam_weight = rho * self._lam_weight + 1.0
-            hist[0] = hist[1]
-            hist[1] = [z, own]
-        else:
-            hist.append([z, own])
+        self._learn_noise(z, own)
         self.n_updates += 1
         mean = 0.0 + m0 * x0 + m1 * x1 + m2 * x2 + m3 * x3
         if bounded:
