@@ -382,13 +382,7 @@ class MultipleModelTracker(TrackerBase):
         bounded, tiny = self._bounded, _TINY
         if bounded:
             lo, hi = self._lo, self._hi
-        if dt == self._mix_dt:
-            stay, move, stay_move = self._mix
-        else:  # _mixing(dt), written out
-            switch = 1.0 - math.exp(-self._switch * dt)
-            stay, move = 1.0 - switch, switch / 3
-            stay_move = stay - move
-            self._mix_dt, self._mix = dt, (stay, move, stay_move)
+        stay, move, stay_move = self._mix if dt == self._mix_dt else self._mixing(dt)
         q0, q1, q2, q3 = self._q
         total = 0.0 + m0 + m1 + m2 + m3
         centre = (0.0 + m0 * x0 + m1 * x1 + m2 * x2 + m3 * x3) / total
@@ -448,17 +442,7 @@ class MultipleModelTracker(TrackerBase):
             self._x, self._mu, self._p = [x0, x1, x2, x3], [m0, m1, m2, m3], [p0, p1, p2, p3]
             return (mean, math.sqrt(var), self.measurement_std, _NAN, False, False)
 
-        lam_weight = self._lam_weight  # _r, written out
-        if lam_weight <= 0.0:
-            rr = _NAN
-        else:
-            rr = self._lam_sum / lam_weight
-            if 0.0 > rr:
-                rr = 0.0
-            rr += own
-            if tiny > rr:
-                rr = tiny
-        self._last_r = rr
+        rr = self._r(own)
         nu = z - mean
         nis = nu * nu / (var + rr)
         gate2 = self._gate2
