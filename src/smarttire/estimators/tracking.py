@@ -907,11 +907,7 @@ class KalmanTracker(TrackerBase):
             elif ok:
                 return self._first(z, rr)
             return self._output(_NAN, False, False)
-        if self._rate:
-            self._predict(dt)
-        else:  # _predict, written out
-            p00 = self._p00 + self._q * dt
-            self._p00 = _HUGE if _HUGE < p00 else p00
+        self._predict(dt)
         if not ok:
             return self._output(_NAN, False, False)
         # The measurement: gate, CUSUM, variational-Bayes noise update and
