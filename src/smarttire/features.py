@@ -1038,6 +1038,13 @@ def _window_angle(m: int, n_points: int) -> np.ndarray:
     return 2.0 * np.pi * (np.arange(m) - m // 2) / n_points
 
 
+def is_dataframe(value: Any) -> bool:
+    """Whether ``value`` is a :class:`pandas.DataFrame`, without importing pandas
+    (not imported yet: then it is not one)."""
+    pandas = sys.modules.get("pandas")
+    return pandas is not None and isinstance(value, pandas.DataFrame)
+
+
 class RevolutionData:
     """Revolutions as every estimator sees them: features and windows of signal.
 
@@ -1069,8 +1076,7 @@ class RevolutionData:
     ) -> None:
         if columns is None:
             columns = {}
-        pandas = sys.modules.get("pandas")  # not imported: then it is not a DataFrame
-        if pandas is not None and isinstance(columns, pandas.DataFrame):
+        if is_dataframe(columns):
             columns = {str(k): columns[k].to_numpy() for k in columns.columns}
         self.columns: dict[str, Any] = dict(columns)
         self.windows: dict[str, np.ndarray] = dict(windows or {})

@@ -48,7 +48,6 @@ from __future__ import annotations
 
 import importlib
 import inspect
-import sys
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any, ClassVar, Self
@@ -56,7 +55,7 @@ from typing import Any, ClassVar, Self
 import numpy as np
 
 from smarttire.errors import DataError, MissingInputError, ModelFileError
-from smarttire.features import RevolutionData, WindowSettings
+from smarttire.features import RevolutionData, WindowSettings, is_dataframe
 
 __all__ = [
     "QUANTITIES",
@@ -120,8 +119,7 @@ def as_data(X: Any) -> RevolutionData:
     """``X`` as :class:`RevolutionData` (a DataFrame becomes its columns)."""
     if isinstance(X, RevolutionData):
         return X
-    pandas = sys.modules.get("pandas")  # not imported: then X is not a DataFrame
-    if pandas is not None and isinstance(X, pandas.DataFrame):
+    if is_dataframe(X):
         return RevolutionData(X)
     raise TypeError(
         f"expected RevolutionData or a pandas DataFrame of revolutions, not {type(X).__name__}"
