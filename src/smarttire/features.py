@@ -77,6 +77,7 @@ __all__ = [
     "feature_columns",
     "front_end",
     "has_flag",
+    "is_dataframe",
     "period_flags",
     "profiles",
     "sample_index",
