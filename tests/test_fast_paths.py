@@ -169,9 +169,9 @@ def test_buffer_holds_what_was_appended_and_not_dropped(ops):
 @settings(deadline=None)  # a busy machine: no time limit per example
 @given(arrays(np.float64, st.tuples(st.integers(0, 30), st.integers(1, 9)), elements=finite))
 def test_row_medians_are_numpys(a):
-    from smarttire.signal import _row_medians
+    from smarttire.signal import row_median
 
-    np.testing.assert_array_equal(_row_medians(a), np.median(a, axis=1))
+    np.testing.assert_array_equal(row_median(a), np.median(a, axis=1))
 
 
 @pytest.mark.parametrize("block", [1, 3, 4])

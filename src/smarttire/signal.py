@@ -37,6 +37,7 @@ __all__ = [
     "highpass_periodic",
     "median_1d",
     "resample_uniform",
+    "row_median",
 ]
 
 
@@ -299,18 +300,21 @@ def _jump_pairs(x: np.ndarray, floor: float) -> np.ndarray:
     return j[rising_in != rising_out] + 1
 
 
-def _row_medians(a: np.ndarray) -> np.ndarray:
-    """``numpy.median(a, axis=1)`` of a 2-D array without NaN, by a sort of the
-    rows (numpy's median partitions them, then takes the same middle values
-    and their mean: the same floats, for less fixed cost on a few rows)."""
-    m = a.shape[1]
-    if m == 0:
-        return np.median(a, axis=1)
-    s = np.sort(a, axis=1)
-    h = m // 2
-    if m % 2:
-        return s[:, h]
-    return (s[:, h - 1] + s[:, h]) / 2.0
+def row_median(x: np.ndarray) -> np.ndarray:
+    """``np.median(x, axis=1)``, the same numbers at a fraction of its overhead
+    on a few rows: the middle of each sorted row (the mean of the middle two
+    for an even count), NaN for a row with a NaN (sorted last, as np.median
+    finds it)."""
+    k = x.shape[1]
+    if x.ndim != 2 or k == 0:
+        return np.asarray(np.median(x, axis=1))
+    s = np.sort(x, axis=1)
+    lo = k // 2 - (1 - k % 2)
+    # The mean of the middle one or two as np.median takes it (its sum, as
+    # np.mean's, gives +0 for a lone -0).
+    med = np.add.reduce(s[:, lo : k // 2 + 1], axis=1) / (k // 2 + 1 - lo)
+    med[np.isnan(s[:, -1])] = np.nan
+    return med
 
 
 #: Samples whose steps are looked at in one go by :func:`_large_steps`: its
@@ -416,8 +420,8 @@ def despike(
             median = np.nanmedian(around, axis=1)
             mad = np.median(np.abs(around - median[:, None]), axis=1)
         else:
-            median = _row_medians(around)
-            mad = _row_medians(np.abs(around - median[:, None]))
+            median = row_median(around)
+            mad = row_median(np.abs(around - median[:, None]))
         deviation = np.abs(x[candidates] - median)
         hit = (deviation > n_sigmas * 1.4826 * mad) & (deviation > floor)
     if not hit.any():

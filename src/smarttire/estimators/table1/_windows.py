@@ -12,6 +12,7 @@ import numpy as np
 
 from smarttire.estimators.base import WindowSettings
 from smarttire.revolutions import parabolic_peak
+from smarttire.signal import row_median
 
 #: Half-width of the window ends whose mean is the out-of-contact level,
 #: as a fraction of the revolution.
@@ -57,23 +58,6 @@ def outside_level(window: np.ndarray, settings: WindowSettings) -> np.ndarray:
     # ndarray.mean is this sum over the count; called directly, without its
     # checks (a few µs on a stream's one-row window).
     return np.add.reduce(ends, axis=1) / ends.shape[1]
-
-
-def row_median(x: np.ndarray) -> np.ndarray:
-    """``np.median(x, axis=1)``, the same numbers at a fraction of its overhead
-    on a few rows: the middle of each sorted row (the mean of the middle two
-    for an even count), NaN for a row with a NaN (sorted last, as np.median
-    finds it)."""
-    k = x.shape[1]
-    if x.ndim != 2 or k == 0:
-        return np.asarray(np.median(x, axis=1))
-    s = np.sort(x, axis=1)
-    lo = k // 2 - (1 - k % 2)
-    # The mean of the middle one or two as np.median takes it (its sum, as
-    # np.mean's, gives +0 for a lone -0).
-    med = np.add.reduce(s[:, lo : k // 2 + 1], axis=1) / (k // 2 + 1 - lo)
-    med[np.isnan(s[:, -1])] = np.nan
-    return med
 
 
 def radial_shape(radial: np.ndarray, settings: WindowSettings) -> tuple[np.ndarray, np.ndarray]:
