@@ -347,7 +347,10 @@ class MultipleModelTracker(TrackerBase):
     # length, where the calls and look-ups of small methods would cost more
     # than the arithmetic): mixing and prediction, the gate, each model's
     # Kalman update, the modes' likelihoods and the output; in :meth:`_update`
-    # itself with the models unrolled, for a bank of four (calibrate's). Every
+    # itself with the models unrolled, for a bank of four (calibrate's). The
+    # bookkeeping that is not per model (the mixing matrix, R, the gate's
+    # statistics, the noise learning) goes through the methods the other
+    # paths use. Every
     # sum is accumulated from 0.0 in the models' order (as ``sum`` does), and
     # every ``max``/``min`` is written with the builtins' comparison (the first
     # argument kept unless the second is larger, or smaller), so that the

@@ -910,10 +910,10 @@ class KalmanTracker(TrackerBase):
         self._predict(dt)
         if not ok:
             return self._output(_NAN, False, False)
-        # The measurement: gate, CUSUM, variational-Bayes noise update and
-        # Kalman update, the statistics, the bound and the output, written out
-        # here (this runs once per revolution) with the builtins' choice of
-        # min/max.
+        # The measurement: gate, CUSUM (its runs through _run_add),
+        # variational-Bayes noise update and Kalman update, the statistics, the
+        # bound and the output, written out here (this runs once per
+        # revolution) with the builtins' choice of min/max.
         alpha, lam = self._alpha, self._noise_factor
         assert alpha is not None and lam is not None
         big_r = lam * rr  # _clip_variance, written out
