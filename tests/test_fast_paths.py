@@ -32,18 +32,27 @@ def test_median_1d_is_numpys_median(x):
 
 
 def _period_flags_plain(period, tolerance, history):
-    """period_flags as it was: one sliding window of the history per revolution."""
+    """period_flags one sliding window of the history per revolution: the
+    median of the known previous 1 / period², moved along the median of their
+    successive slopes from the median of their positions to this one's."""
     past = np.zeros(0) if history is None else np.asarray(history, dtype=np.float64)
     h = PERIOD_HISTORY
     past = past[-h:]
     allp = np.concatenate([np.full(h - past.size, np.nan), past, period])
     windows = np.lib.stride_tricks.sliding_window_view(allp[:-1], h)
     reference = np.full(period.size, np.nan)
-    for k in range(period.size):
-        known = windows[k][np.isfinite(windows[k])]
-        if known.size >= 3:
-            reference[k] = np.median(known)
-    with np.errstate(invalid="ignore", divide="ignore"):
+    with np.errstate(all="ignore"):
+        for k in range(period.size):
+            w = windows[k]
+            rate = 1.0 / (w * w)
+            ok = (w > 0) & np.isfinite(w) & np.isfinite(rate)
+            q = np.flatnonzero(ok).astype(np.float64)
+            known = rate[ok]
+            if known.size >= 3:
+                slope = np.median(np.diff(known) / np.diff(q))
+                predicted = np.median(known) + slope * (h - np.median(q))
+                if predicted > 0:
+                    reference[k] = 1.0 / np.sqrt(predicted)
         return np.abs(period / reference - 1.0) > tolerance
 
 
@@ -69,8 +78,8 @@ def test_period_flags_few_and_many_equal_the_sliding_window(period, history, tol
 
 
 def _jump_pairs_plain(x, floor):
-    step = np.diff(x)
-    with np.errstate(invalid="ignore"):
+    with np.errstate(invalid="ignore"):  # inf - inf
+        step = np.diff(x)
         up, down = step > floor, step < -floor
     return np.flatnonzero((up[:-1] & down[1:]) | (down[:-1] & up[1:])) + 1
 

@@ -100,6 +100,29 @@ def test_period_flags_catch_a_missed_and_an_invented_patch():
     assert np.flatnonzero(flags).tolist() == [10, 20, 21]
 
 
+def test_period_flags_follow_hard_braking_and_still_catch_a_missed_patch():
+    # 0.8 g from 25 to 4 m/s on a 2 m circumference: the revolution's duration
+    # grows by up to 25 % a revolution at the end, beyond the tolerance, and none
+    # of it is a fault; a patch missed during the braking still is
+    circumference, decel, v0 = 2.0, 0.8 * 9.81, 25.0
+    distance = np.arange(0.0, (v0**2 - 4.0**2) / (2 * decel), circumference)
+    start = (v0 - np.sqrt(v0**2 - 2 * decel * distance)) / decel  # each revolution's
+    period = np.diff(start)
+    assert np.max(period[1:] / period[:-1]) > 1.25
+    assert not period_flags(period, 0.25).any()
+    for k in range(3, period.size - 1):
+        missed = period_flags(np.r_[period[:k], period[k] + period[k + 1], period[k + 2 :]], 0.25)
+        invented = period_flags(np.r_[period[:k], 0.4 * period[k], 0.6 * period[k],
+                                      period[k + 1 :]], 0.25)
+        assert missed[k] and not missed[:k].any()
+        assert invented[k] and invented[k + 1] and not invented[:k].any()
+        # near the stop (the last revolutions grow by 19 and 32 %) a fault
+        # among the previous eight can cost one more revolution, never more
+        assert missed.sum() <= 2 and invented.sum() <= 3
+    # speeding up as hard
+    assert not period_flags(period[::-1].copy(), 0.25).any()
+
+
 def test_period_flags_with_history_equal_the_whole_run():
     rng = np.random.default_rng(0)
     period = 0.1 + 0.002 * rng.standard_normal(40)

@@ -32,6 +32,7 @@ revolution or a million, so streaming and batch share it.
 from __future__ import annotations
 
 import functools
+import itertools
 import math
 import sys
 from collections.abc import Mapping
@@ -112,8 +113,9 @@ class FeatureSettings:
         Part of the patch, from the leading edge, over which ``lateral_slope``
         is fitted.
     period_tolerance : float
-        A period that differs from the median of its neighbours by more than
-        this fraction is flagged (a missed or a false patch).
+        A period that differs by more than this fraction from the one the
+        previous periods predict (their median, moved along their trend) is
+        flagged (a missed or a false patch).
     """
 
     n_points: int = 512
@@ -273,13 +275,21 @@ def _saturation_counts(
 def period_flags(
     period: np.ndarray, tolerance: float, history: np.ndarray | None = None
 ) -> np.ndarray:
-    """Revolutions whose period is off the median of the previous ones.
+    """Revolutions whose period is off the one the previous periods predict.
 
     A missed patch doubles a period, an invented one halves two; either is
-    more than ``tolerance`` (a fraction) away from the median of the previous
-    ``PERIOD_HISTORY`` periods (NaN ones, across gaps, are left out; fewer
-    than three known: no flag). Causal, so a streaming estimator can give the
-    flag at once; ``history`` holds the periods before ``period[0]`` [s].
+    more than ``tolerance`` (a fraction) away from the period the previous
+    ``PERIOD_HISTORY`` predict (NaN ones, across gaps, are left out; fewer
+    than three known: no flag). The prediction follows the wheel's
+    acceleration, so hard braking is not taken for a missed patch: under a
+    steady acceleration the speed squared changes by the same amount each
+    revolution (it is linear in distance), and so does ``1 / period²``. The
+    prediction is the median of the previous ``1 / period²``, moved along the
+    median of their successive slopes from the median of their positions to
+    this revolution's (medians, so that one or two faults among the previous
+    periods do not move it); a wheel predicted to stop gets no flag. Causal,
+    so a streaming estimator can give the flag at once; ``history`` holds the
+    periods before ``period[0]`` [s].
     """
     past = np.zeros(0) if history is None else np.asarray(history, dtype=np.float64)
     h = PERIOD_HISTORY
@@ -289,41 +299,73 @@ def period_flags(
     if period.size <= _FEW:
         return _period_flags_few(period, tolerance, past)
     allp = np.concatenate([np.full(h - past.size, np.nan), past, period])
-    windows = np.lib.stride_tricks.sliding_window_view(allp[:-1], h)  # row k: before k
-    finite = np.isfinite(windows)
-    reference = np.full(period.size, np.nan)
-    whole = finite.all(axis=1)
-    if whole.any():
-        reference[whole] = np.median(windows[whole], axis=1)
-    for k in np.flatnonzero(~whole & (finite.sum(axis=1) >= 3)):
-        reference[k] = np.median(windows[k][finite[k]])
-    with np.errstate(invalid="ignore"):
+    with np.errstate(all="ignore"):  # numpy's float rules (1 / 0 is inf, not an error)
+        rate = 1.0 / (allp[:-1] * allp[:-1])  # 1 / period² [1/s²]
+        rate[~((allp[:-1] > 0) & np.isfinite(allp[:-1]) & np.isfinite(rate))] = np.nan
+        windows = np.lib.stride_tricks.sliding_window_view(rate, h)  # row k: before k
+        finite = np.isfinite(windows)
+        predicted = np.full(period.size, np.nan)
+        whole = finite.all(axis=1)
+        if whole.any():
+            rows = windows[whole]
+            # positions 0..h-1, the median one (h - 1) / 2: this revolution is
+            # (h + 1) / 2 after it
+            slope = np.median(np.diff(rows, axis=1), axis=1)
+            predicted[whole] = np.median(rows, axis=1) + slope * (h - (h - 1) / 2)
+        for k in np.flatnonzero(~whole & (finite.sum(axis=1) >= 3)):
+            predicted[k] = _predicted_rate(windows[k].tolist())
+        reference = np.where(predicted > 0, 1.0 / np.sqrt(predicted), np.nan)
         return np.abs(period / reference - 1.0) > tolerance
+
+
+def _middle(values: list[float]) -> float:
+    """The median of ``values`` (not empty) as :func:`numpy.median` takes it:
+    the middle one, or the mean of the two middle ones."""
+    s = sorted(values)
+    half = len(s) // 2
+    return s[half] if len(s) % 2 else (s[half - 1] + s[half]) / 2.0
+
+
+def _rate(period: float) -> float:
+    """``1 / period²`` [1/s²], NaN where the period is not positive and finite
+    or its square under- or overflows (as :func:`period_flags` takes it)."""
+    if not (math.isfinite(period) and period > 0):
+        return math.nan
+    square = period * period
+    rate = 1.0 / square if square != 0.0 else math.inf
+    return rate if math.isfinite(rate) else math.nan
+
+
+def _predicted_rate(window: list[float]) -> float:
+    """The ``1 / period²`` :func:`period_flags` predicts after ``window`` (the
+    ``PERIOD_HISTORY`` previous ones, NaN where unknown, three or more known)."""
+    known = [(float(j), v) for j, v in enumerate(window) if math.isfinite(v)]
+    slopes = [(b - a) / (j - i) for (i, a), (j, b) in itertools.pairwise(known)]
+    center = _middle([j for j, _ in known])
+    return _middle([v for _, v in known]) + _middle(slopes) * (len(window) - center)
 
 
 #: Up to this many revolutions, :func:`period_flags` runs as a loop over plain
 #: floats (a stream's one or two revolutions): numpy's fixed cost per call is
-#: then most of the work. The loop gives the same medians, so the same flags.
+#: then most of the work. The loop gives the same predictions, so the same flags.
 _FEW = 16
 
 
 def _period_flags_few(period: np.ndarray, tolerance: float, past: np.ndarray) -> np.ndarray:
     """:func:`period_flags` one revolution at a time (``past``: at most
-    ``PERIOD_HISTORY`` periods before). The median of the finite ones among the
-    ``PERIOD_HISTORY`` before each (three or more), as :func:`numpy.median`
-    takes it: the middle one, or the mean of the two middle ones."""
+    ``PERIOD_HISTORY`` periods before)."""
     h = PERIOD_HISTORY
-    before = [math.nan] * (h - past.size) + past.tolist()
+    before = [math.nan] * (h - past.size) + [_rate(v) for v in past.tolist()]
     out = np.zeros(period.size, dtype=bool)
     with np.errstate(all="ignore"):  # numpy's float rules (p / 0 is inf, not an error)
         for k, p in enumerate(period):
-            known = sorted(v for v in before[-h:] if math.isfinite(v))
-            m = len(known)
-            if m >= 3:
-                half = m // 2
-                reference = known[half] if m % 2 else (known[half - 1] + known[half]) / 2.0
-                out[k] = abs(p / reference - 1.0) > tolerance
-            before.append(float(p))
+            window = before[-h:]
+            if sum(math.isfinite(v) for v in window) >= 3:
+                predicted = _predicted_rate(window)
+                if predicted > 0:
+                    reference = np.float64(1.0) / np.sqrt(np.float64(predicted))
+                    out[k] = abs(p / reference - 1.0) > tolerance
+            before.append(_rate(float(p)))
     return out
 
 

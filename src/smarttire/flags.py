@@ -106,8 +106,9 @@ FLAGS: tuple[Flag, ...] = (
     Flag(FLAG_GAP, FLAG_GAP, "front end",
          "the revolution spans a gap in time (a step longer than 1.5 sample periods)"),
     Flag(FLAG_PERIOD, FLAG_PERIOD, "front end",
-         "the period is more than period_tolerance away from the median of the previous "
-         "eight: a contact patch was missed or invented"),
+         "the period is more than period_tolerance away from the one the previous eight "
+         "predict (their median, moved along their trend, so hard braking is not a fault): "
+         "a contact patch was missed or invented"),
     Flag(FLAG_NO_EDGES, FLAG_NO_EDGES, "front end",
          "no contact edges on the tangential axis"),
     Flag(FLAG_NAN, f"{FLAG_NAN}_<axis>", "front end",
