@@ -17,9 +17,8 @@ error). For each world this writes the world into a temporary folder
   the per-revolution ``load_revolution`` against the true dynamic load (the
   recording's label channels averaged over each revolution, ``time ±
   period/2``); convergence [rev] (the first revolution after which the error
-  stays within 5 % until the first load step, a change of the truth by more
-  than 5 % within 3 revolutions; a slower change, as when braking ends in
-  the speed ramp, is not a step, so a lag there counts as not converged);
+  stays within 5 % until the first manoeuvre: the truth leaving the 5 % band
+  about its start value, by a step or a ramp such as a braking);
   σ coverage (share of revolutions within
   ``load_std`` and ``2·load_std`` of the truth: 68 % and 95 % for an honest σ);
 - slip angle error (RMS and max), tread depth error (RMS);
@@ -133,22 +132,14 @@ def revolution_means(rec: Any, name: str, centre: np.ndarray, period: np.ndarray
 
 def convergence(estimate: np.ndarray, truth: np.ndarray, band: float = BAND) -> float:
     """First revolution after which ``|estimate/truth - 1| <= band`` until the first
-    load step (a change of the truth by more than ``band`` over 3 revolutions)."""
+    manoeuvre (the truth leaving the band about its start value: a step or a ramp),
+    as :func:`smarttire.pipeline.load_error_summary` counts it."""
+    from smarttire.pipeline import load_error_summary
+
     ok = np.isfinite(truth) & (truth > 0)
     if not ok.any():
         return math.nan
-    shifted = np.r_[truth[:3], truth[:-3]] if truth.size > 3 else truth
-    with np.errstate(invalid="ignore"):
-        steps = np.flatnonzero(np.abs(truth - shifted) > band * np.abs(shifted))
-    end = int(steps[0]) if steps.size else truth.size
-    with np.errstate(invalid="ignore"):
-        inside = np.abs(estimate[:end] / truth[:end] - 1.0) <= band
-    if inside.size == 0:
-        return 0.0
-    if not inside[-1]:
-        return float(end)
-    outside = np.flatnonzero(~inside)
-    return float(outside[-1] + 1) if outside.size else 0.0
+    return float(load_error_summary(estimate, truth, band)["convergence"])
 
 
 def drive_metrics(ev: Any, rec: Any) -> dict[str, float]:

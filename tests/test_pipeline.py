@@ -168,6 +168,22 @@ def test_recovery_after_a_load_step():
 
 
 
+def test_a_ramp_is_a_manoeuvre_as_a_step_is():
+    # 10 % down over ten revolutions, as a braking moves a front wheel's load:
+    # never 5 % within three revolutions, yet the tracker's lag there is a
+    # recovery, not a failure to converge
+    true = np.r_[np.full(40, 5000.0), np.linspace(5000.0, 5500.0, 11)[1:], np.full(30, 5500.0)]
+    est = np.r_[true[:40], np.full(4, 5000.0), true[44:]]  # holds a stale load
+    summary = load_error_summary(est, true)
+    assert summary["convergence"] == 0
+    # the truth leaves the 5 % band at revolution 45 (5300 N); the stale
+    # estimate is within 5 % until then, and right from there on
+    assert summary["recovery"] == 0
+    est[46:49] = 5000.0  # now 6.5-8.3 % behind there: back at 49, 4 after the manoeuvre
+    assert load_error_summary(est, true)["recovery"] == 4
+    assert load_error_summary(est, true)["convergence"] == 0
+
+
 def test_mostly_refused_revolutions_warn_with_the_innovation_statistics(small_model,
                                                                         monkeypatch):
     # Whatever the drive, a runner that refused most revolutions must say so, with

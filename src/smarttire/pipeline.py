@@ -20,6 +20,7 @@ is one estimation path: every command runs the registry's methods
 from __future__ import annotations
 
 import itertools
+import math
 import os
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
@@ -1148,10 +1149,11 @@ def load_error_summary(
         ``error_after_warmup`` [%]: mean absolute error over every revolution
         after the first :data:`~smarttire.estimators.selection.WARMUP`;
         ``convergence``: the first revolution after which the error stays
-        within ``tolerance`` until the first load step (or the end), in
+        within ``tolerance`` until the first manoeuvre (or the end), in
         revolutions from the start; ``recovery``: the longest such time after
-        a load step (a change of the true load by more than ``tolerance``
-        within three revolutions); ``error_mean`` and ``error_max`` [%]: mean
+        a manoeuvre. A manoeuvre is the true load leaving the band of
+        ``tolerance`` about its value at the last one (or the start): a step,
+        or a ramp such as a braking, however fast. ``error_mean`` and ``error_max`` [%]: mean
         and largest absolute error over the revolutions after convergence,
         transients after steps included; ``error_steady`` [%]: the mean
         without those transients.
@@ -1165,13 +1167,18 @@ def load_error_summary(
                 "error_mean": nan, "error_max": nan, "error_steady": nan, "n": 0}
     rel = np.full(est.size, np.inf)
     rel[ok] = np.abs(est[ok] - true[ok]) / true[ok]
-    # Load steps: a change of more than the tolerance over three revolutions.
-    shifted = np.r_[true[:3], true[:-3]] if true.size > 3 else true
-    with np.errstate(invalid="ignore"):
-        jumps = np.flatnonzero(np.abs(true - shifted) > tolerance * np.abs(shifted))
-    # Keep the first index of each run of step indices.
-    steps = jumps[np.r_[True, np.diff(jumps) > 3]] if jumps.size else jumps
-    bounds = [0, *steps.tolist(), est.size]
+    # Manoeuvres: the truth leaving the band about its value at the last one.
+    steps: list[int] = []
+    level = math.nan
+    for k, value in enumerate(true.tolist()):
+        if not (math.isfinite(value) and value > 0):
+            continue
+        if not math.isfinite(level):
+            level = value
+        elif abs(value - level) > tolerance * level:
+            steps.append(k)
+            level = value
+    bounds = [0, *steps, est.size]
 
     def settle(lo: int, hi: int) -> int:
         """Revolutions from ``lo`` until the error stays in the band up to ``hi``."""
