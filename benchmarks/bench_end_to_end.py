@@ -9,7 +9,11 @@ for two commands on the same file:
 
 - **smarttire**: ``smarttire estimate FILE -m model.json -o OUT.parquet``;
 - **reference**: ``python benchmarks/reference.py estimate FILE -m ref_model.json
-  -o OUT.parquet``, the paper's estimator in plain numpy (see that file).
+  -o OUT.parquet``, the paper's estimator in plain numpy (see that file);
+- **floor**: ``python benchmarks/reference.py floor FILE``, which starts, imports
+  numpy and pyarrow.parquet, reads the columns an estimate needs block by
+  block, and exits: the bound from above on any real-time factor a Python
+  program reading the file with pyarrow can reach on this machine.
 
 Each model is calibrated first on one simulated campaign (``smarttire simulate
 campaign``). The 5-minute file is a simulated drive (``--scenario``, default
@@ -220,6 +224,7 @@ def compare(path: Path, workdir: Path, repeat: int,
         "reference": [sys.executable, str(REFERENCE), "estimate", str(path), "-m",
                       str(workdir / "ref_model.json"), "-o",
                       str(workdir / "out_reference.parquet")],
+        "floor": [sys.executable, str(REFERENCE), "floor", str(path)],
     }
     runs: dict[str, list[Run]] = {name: [] for name in commands}
     failed: dict[str, str] = {}
@@ -260,6 +265,8 @@ def compare(path: Path, workdir: Path, repeat: int,
     tools = out["tools"]
     if "wall" in tools["smarttire"] and "wall" in tools["reference"]:
         out["ratio"] = tools["reference"]["wall"] / tools["smarttire"]["wall"]
+    if "wall" in tools["floor"]:
+        out["floor_factor"] = duration / tools["floor"]["wall"]
     return out
 
 
@@ -429,6 +436,11 @@ def markdown(results: list[dict[str, Any]], stage_times: dict[str, Any], info: d
         if "ratio" in res:
             lines.append(f"- {res['duration'] / 60:g} min: reference wall / smarttire wall = "
                          f"{res['ratio']:.2f}")
+        if "floor_factor" in res:
+            lines.append(f"- {res['duration'] / 60:g} min: the floor (start, import numpy and "
+                         f"pyarrow.parquet, read the estimate's columns, nothing else) runs at "
+                         f"{res['floor_factor']:.0f}× real time: no pyarrow-based Python "
+                         f"program can do better on this machine")
     if stage_times:
         lines += ["", f"## smarttire by stage ({stage_times.get('file', '')})", ""]
     for name, value in stage_times.items():

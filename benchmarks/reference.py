@@ -4,6 +4,7 @@ Run::
 
     python benchmarks/reference.py calibrate CAMPAIGN_DIR -o ref_model.json
     python benchmarks/reference.py estimate FILE.parquet -m ref_model.json -o out.parquet
+    python benchmarks/reference.py floor FILE.parquet
 
 What a competent engineer writes in an afternoon from Singh & Taheri (2019),
 "Accelerometer based method for tire load and slip angle estimation",
@@ -26,6 +27,13 @@ times ``smarttire estimate`` against.
    exponential smoother of the per-revolution loads).
 7. Slip angle [deg]: linear regression on the peak lateral deflection and its
    initial slope over the leading half of the patch.
+
+``floor`` does nothing of this: it starts, imports numpy and pyarrow.parquet,
+reads the columns an estimate needs (time, the three axes, pressure) as
+float64 arrays in blocks of :data:`FLOOR_BLOCK` rows on one thread, as
+``smarttire estimate`` reads them, and exits. No Python program that reads
+this file with pyarrow can be faster, so its wall time bounds every
+real-time factor from above.
 """
 
 from __future__ import annotations
@@ -42,6 +50,8 @@ N_ANGLES = 1024  # points per revolution
 PATCH = 40  # half-width of the contact patch window [points of N_ANGLES], about ±14°
 FORGETTING = 0.2  # RLS forgetting factor per revolution (steady gain 1 - λ = 0.8)
 BATCH = 4096  # revolutions resampled and integrated at a time (bounds the memory)
+FLOOR_COLUMNS = ("time", "acc_radial", "acc_tangential", "acc_lateral", "pressure")
+FLOOR_BLOCK = 1 << 18  # rows a block (smarttire's read block)
 
 
 def read(path: Path, names: list[str]) -> tuple[dict[str, np.ndarray], dict, float]:
@@ -133,6 +143,21 @@ def value(cols: dict[str, np.ndarray], meta: dict, name: str, at: np.ndarray) ->
     return np.full(at.size, float(meta[name]))
 
 
+def floor(path: Path) -> int:
+    """Read :data:`FLOOR_COLUMNS` (those the file has) as float64 in blocks; the rows read."""
+    f = pq.ParquetFile(path)
+    names = [n for n in FLOOR_COLUMNS if n in f.schema_arrow.names]
+    rows = 0
+    for batch in f.iter_batches(batch_size=FLOOR_BLOCK, columns=names, use_threads=False):
+        for column in batch.columns:
+            if column.type == pa.float64() and column.null_count == 0:
+                np.frombuffer(column.buffers()[1], np.float64, len(column), 8 * column.offset)
+            else:
+                np.asarray(column.to_numpy(zero_copy_only=False), dtype=np.float64)
+        rows += batch.num_rows
+    return rows
+
+
 def eq1_terms(f: np.ndarray, p: np.ndarray) -> np.ndarray:
     return np.column_stack([np.ones_like(f), f, p, f * p, p**2])
 
@@ -189,8 +214,12 @@ def main() -> None:
     est.add_argument("recording", type=Path)
     est.add_argument("-m", "--model", type=Path, required=True)
     est.add_argument("-o", "--output", type=Path, required=True)
+    flo = sub.add_parser("floor", help="only read what an estimate needs (a lower bound)")
+    flo.add_argument("recording", type=Path)
     args = parser.parse_args()
-    if args.command == "calibrate":
+    if args.command == "floor":
+        print(f"read {floor(args.recording)} rows")
+    elif args.command == "calibrate":
         args.output.write_text(json.dumps(calibrate(args.campaign), indent=2))
         print(f"wrote {args.output}")
     else:
