@@ -833,3 +833,40 @@ def test_the_program_s_first_line_runs_before_numpy_and_click_are_imported() -> 
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           timeout=60, check=True)
     assert done.stdout.strip() == "[]"
+
+
+# -- driving as people do: a hard braking, a stop, and off again -------------------------
+
+
+def _drive(speed: np.ndarray, sample_rate: float = 10_000.0) -> Recording:
+    from smarttire.simulate.engine import simulate_inputs
+
+    n = speed.size
+    inputs = {"load": np.full(n, 5000.0), "pressure": np.full(n, 220.0),
+              "tread_depth": np.full(n, 8.0), "speed": speed, "slip_angle": np.zeros(n),
+              "temperature": np.full(n, 25.0)}
+    return simulate_inputs(np.arange(n) / sample_rate, inputs, sample_rate=sample_rate,
+                           rng=np.random.default_rng(1))
+
+
+def test_a_stop_and_go_keeps_the_load_and_makes_no_revolution_at_a_crawl(small_model) -> None:
+    # 15 m/s, braking at 0.6 g to 1.5 m/s (5 km/h), 2 s there, 0.3 g back to 15 m/s.
+    # Before: the crawl's revolutions were cut at gravity's dips (loads off by up
+    # to 100 %, ten revolutions flagged a missed patch in the braking) and the
+    # tracker carried the error well past the stop.
+    from smarttire.pipeline import estimate
+    from smarttire.revolutions import lowest_level
+
+    fs = 10_000.0
+    t = np.arange(int(20.0 * fs)) / fs
+    stop = 3.0 + (15.0 - 1.5) / (0.6 * 9.81)
+    v = np.where(t < 3.0, 15.0, np.maximum(15.0 - 0.6 * 9.81 * (t - 3.0), 1.5))
+    v = np.where(t > stop + 2.0, np.minimum(1.5 + 0.3 * 9.81 * (t - stop - 2.0), 15.0), v)
+    table = estimate(_drive(v), small_model).table
+    radius = small_model.rolling_circumference / (2 * np.pi)
+    speed_at = np.interp(table["time"], t, v)
+    assert (speed_at**2 / radius > 0.8 * lowest_level()).all()  # none at a crawl
+    err = np.abs(table["load"].to_numpy() / 5000.0 - 1.0)[10:]
+    assert np.nanmean(err) < 0.02 and np.nanmax(err) < 0.08
+    flagged = table["flags"].fillna("").astype(str).str.contains("period")
+    assert flagged.sum() <= 3

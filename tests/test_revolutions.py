@@ -4,8 +4,11 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from smarttire.constants import G
 from smarttire.revolutions import (
     contiguous_segments,
+    find_patch_centres,
+    lowest_level,
     parabolic_peak,
     segment_revolutions,
 )
@@ -48,6 +51,31 @@ def test_noise_and_offset_do_not_miss_or_invent_patches(speed, seed):
     assert np.all((nearest < 1e-3) | at_end)
     assert at_end.sum() <= 2
     assert np.all(np.diff(revs.centre) > 0.8 * np.median(revs.period))
+
+
+def test_gravity_alone_makes_no_patch_at_a_crawl():
+    # Below 2 g / (1 - threshold) = 4 g a block's level taken near level + g
+    # sees gravity alone take the reading 2 g under it: the patches found there
+    # would be gravity's. No patch at all is better than invented ones.
+    assert lowest_level(0.5) == 4 * G
+    for speed in (1.0, 1.5, 2.0, 3.0):  # level 0.3-3 g on the toy's 0.31 m
+        assert speed**2 / 0.31 < lowest_level()
+        rec, _ = toy_recording(duration=8.0, speed=speed)
+        centres, _ = find_patch_centres(rec.time, rec.acc_radial, rec.sample_rate)
+        assert centres.size == 0
+        # even as a flat gravity signal with no patch in it
+        flat = speed**2 / 0.31 + G * np.cos(rec.time * speed / 0.31)
+        assert find_patch_centres(rec.time, flat, rec.sample_rate)[0].size == 0
+
+
+def test_patches_are_found_just_above_the_lowest_level():
+    speed = 1.3 * np.sqrt(lowest_level() * 0.31)  # level 1.7 × the lowest
+    rec, centres = toy_recording(duration=6.0, speed=speed)
+    revs = _segment(rec)
+    assert revs.n_revolutions == centres.size - 2
+    # gravity, a sixth of the level here, tilts the dip: its crossings, and so
+    # the centre, move by up to a few percent of the 27 ms patch
+    assert np.allclose(revs.centre, centres[1:-1], atol=1e-3)
 
 
 def test_contact_duration_is_patch_length_over_speed():

@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from smarttire.constants import G
+from smarttire.constants import KMH, G
 from smarttire.errors import DataError, MissingInputError
 from smarttire.estimators import base, camber
 from smarttire.estimators.model import OUTPUTS, CalibratedModel, TrackingSettings
@@ -68,6 +68,7 @@ from smarttire.flags import (
 from smarttire.io import read
 from smarttire.io.chunked import iter_blocks
 from smarttire.recording import CHANNEL_UNITS, Recording, notices
+from smarttire.revolutions import lowest_level
 from smarttire.streaming import StreamingEstimator
 
 if TYPE_CHECKING:  # pandas is imported where a DataFrame is made: `estimate FILE` makes none
@@ -650,7 +651,10 @@ NO_PRESSURE = ("no 'pressure' (neither a column nor a metadata constant): the lo
                "models need the inflation pressure [kPa]")
 #: The warning of a recording without a revolution.
 NO_REVOLUTION = ("no complete revolution found (a recording needs at least three contact "
-                 "patches, about two revolutions)")
+                 "patches, about two revolutions, each at a speed whose radial level v²/R is "
+                 f"over {lowest_level() / G:.0f} g: about "
+                 f"{math.sqrt(lowest_level() * 0.35) / KMH:.0f} km/h on a 0.35 m radius; "
+                 "slower, gravity's dips cannot be told from a patch)")
 
 
 @dataclass

@@ -3,7 +3,12 @@
 Pure functions on arrays. A revolution is cut at a stable event of each wheel
 turn, the contact patch (Singh & Taheri, section 4): inside the patch the liner
 is flat and the radial reading falls from about v²/R to about 0, a dip deeper
-than anything noise, offset or gravity (±1 g) can make at road speeds. The
+than anything noise, offset or gravity (±1 g) can make at road speeds. Below
+them gravity can: it moves the reading by ±1 g over each turn, so a dip it
+makes alone reaches 2 g under the level, and a patch is looked for only where
+the level exceeds ``2 g / (1 − threshold)`` (:func:`lowest_level`; 4 g at the
+default threshold, about 13 km/h on a 0.35 m radius). Slower, no patch is
+found and no revolution made: the trackers hold. The
 patch centre is the midpoint of the two crossings of half the local level,
 interpolated between samples; the level is the median of the radial reading
 over the previous 0.1 s block, so it follows speed changes and needs no look
@@ -25,7 +30,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from smarttire.constants import GAP_FACTOR
+from smarttire.constants import GAP_FACTOR, G
 from smarttire.signal import STEP_CHUNK
 
 __all__ = [
@@ -34,6 +39,7 @@ __all__ = [
     "contiguous_segments",
     "find_patch_centres",
     "level_horizon",
+    "lowest_level",
     "parabolic_peak",
     "segment_revolutions",
 ]
@@ -263,6 +269,18 @@ def level_horizon(time: np.ndarray, sample_rate: float, t_ref: float = 0.0) -> f
     return end if causal else min(end, float(time[first_of_last]))
 
 
+def lowest_level(threshold: float = DIP_THRESHOLD) -> float:
+    """Lowest radial level [m/s²] at which patches are looked for.
+
+    Gravity turns with the sensor and moves the radial reading between
+    ``level − g`` and ``level + g`` over a revolution; a block whose level
+    was taken near ``level + g`` then sees the reading fall 2 g under it
+    without any patch. The mark ``threshold·level`` is below that only when
+    ``level − 2 g > threshold·level``, so at ``2 g / (1 − threshold)``.
+    """
+    return 2.0 * G / (1.0 - threshold) if threshold < 1.0 else math.inf
+
+
 def find_patch_centres(
     time: np.ndarray,
     acc_radial: np.ndarray,
@@ -320,9 +338,9 @@ def _find_patch_centres(
     if not finite.all():
         x = np.where(finite, x, 1e30)
     smooth = _moving_average(x, round(SMOOTHING * sample_rate))
-    # A level under about 1 g cannot be told from gravity: no patch to find.
+    # A level that gravity's dips could cross is no level to find patches by.
     # The mark (threshold × level) is made per block, then spread to the samples.
-    marks = threshold * np.where(block_level > 9.81, block_level, np.inf)
+    marks = threshold * np.where(block_level > lowest_level(threshold), block_level, np.inf)
     # rel = smooth - mark < 0 exactly when smooth < mark (IEEE subtraction is
     # 0 only for equal values), so rel is needed only at the crossings.
     below = _below_marks(smooth, marks, sizes)
