@@ -93,9 +93,10 @@ def test_load_targets(demo):
     # Convergence within 10 revolutions on the load steps and the worn tyre; the
     # slip sweep's 12th revolution measures 8 % off (2.7 σ of its road), and the
     # multiple-model tracker, a few revolutions after its start, follows it
-    # part of the way (12 revolutions; the README says so). The speed ramp's
-    # braking at the end moves the load by 9 % over a second: the tracker lags
-    # it there by up to 5 % (a ramp, not a step).
+    # part of the way (12 revolutions; the README says so). At 100 km/h on the
+    # speed ramp the road's dynamic load, sampled once a revolution, moves the
+    # measurements by up to 7 % over a few revolutions, which the tracker takes
+    # for a moving load and follows (not a failure to converge from the start).
     conv = row(demo, "convergence")
     assert (conv.drop(["speed ramp", "slip sweep"]) <= TARGETS["convergence"][0]).all()
     assert conv["slip sweep"] <= 15

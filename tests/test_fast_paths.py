@@ -41,6 +41,7 @@ def _period_flags_plain(period, tolerance, history):
     allp = np.concatenate([np.full(h - past.size, np.nan), past, period])
     windows = np.lib.stride_tricks.sliding_window_view(allp[:-1], h)
     reference = np.full(period.size, np.nan)
+    short = np.zeros(period.size, dtype=bool)
     with np.errstate(all="ignore"):
         for k in range(period.size):
             w = windows[k]
@@ -53,7 +54,10 @@ def _period_flags_plain(period, tolerance, history):
                 predicted = np.median(known) + slope * (h - np.median(q))
                 if predicted > 0:
                     reference[k] = 1.0 / np.sqrt(predicted)
-        return np.abs(period / reference - 1.0) > tolerance
+                elif predicted <= 0:  # stopping: only a period too short is a fault
+                    last = np.median(w[ok][-3:])
+                    short[k] = period[k] / last - 1.0 < -tolerance
+        return (np.abs(period / reference - 1.0) > tolerance) | short
 
 
 period_values = st.one_of(st.floats(0.05, 0.3), st.just(math.nan), st.floats(0.0, 1.0))

@@ -123,6 +123,23 @@ def test_period_flags_follow_hard_braking_and_still_catch_a_missed_patch():
     assert not period_flags(period[::-1].copy(), 0.25).any()
 
 
+def test_a_wheel_braking_to_a_stop_may_take_longer_but_not_shorter_periods():
+    # Braking ever harder: 1 / period² falls 100, 83, 59, 35, 15, 4 [1/s²], and
+    # its trend predicts the wheel stopped before the next revolution. Any
+    # longer period may come next; a much shorter one is an invented patch (a
+    # braking wheel cannot speed up), as when a causal level lags the falling
+    # speed at a crawl and a false dip is cut.
+    history = np.array([0.10, 0.10, 0.11, 0.13, 0.17, 0.26, 0.5])
+    for longer in (0.6, 1.5, 5.0):
+        assert not period_flags(np.array([longer]), 0.25, history)[0]
+    assert not period_flags(np.array([0.45]), 0.25, history)[0]  # within the tolerance
+    for shorter in (0.15, 0.08, 0.003):  # the median of the last three is 0.26
+        assert period_flags(np.array([shorter]), 0.25, history)[0]
+    # the same on the vectorised path (more than a stream's few revolutions)
+    many = np.r_[history, 0.9, 0.08, np.full(20, 0.9)]
+    assert period_flags(many, 0.25)[8]
+
+
 def test_period_flags_with_history_equal_the_whole_run():
     rng = np.random.default_rng(0)
     period = 0.1 + 0.002 * rng.standard_normal(40)

@@ -287,8 +287,11 @@ def period_flags(
     prediction is the median of the previous ``1 / period²``, moved along the
     median of their successive slopes from the median of their positions to
     this revolution's (medians, so that one or two faults among the previous
-    periods do not move it); a wheel predicted to stop gets no flag. Causal,
-    so a streaming estimator can give the flag at once; ``history`` holds the
+    periods do not move it). A wheel braking so hard that the trend predicts
+    it stopped may take any longer period, so there only a period shorter by
+    more than ``tolerance`` than the median of the last three known is
+    flagged (an invented patch: a braking wheel cannot speed up). Causal, so
+    a streaming estimator can give the flag at once; ``history`` holds the
     periods before ``period[0]`` [s].
     """
     past = np.zeros(0) if history is None else np.asarray(history, dtype=np.float64)
@@ -315,7 +318,20 @@ def period_flags(
         for k in np.flatnonzero(~whole & (finite.sum(axis=1) >= 3)):
             predicted[k] = _predicted_rate(windows[k].tolist())
         reference = np.where(predicted > 0, 1.0 / np.sqrt(predicted), np.nan)
-        return np.abs(period / reference - 1.0) > tolerance
+        flags = np.abs(period / reference - 1.0) > tolerance
+        stopping = np.flatnonzero(predicted <= 0)
+        if stopping.size:
+            before = np.lib.stride_tricks.sliding_window_view(allp[:-1], h)
+            for k in stopping:
+                last = _last_known(before[k].tolist(), windows[k].tolist())
+                flags[k] = period[k] / last - 1.0 < -tolerance
+        return flags
+
+
+def _last_known(periods: list[float], rates: list[float]) -> float:
+    """The median of the last three ``periods`` whose rate is known (finite)."""
+    known = [p for p, r in zip(periods, rates, strict=True) if math.isfinite(r)]
+    return _middle(known[-3:])
 
 
 def _middle(values: list[float]) -> float:
@@ -355,7 +371,8 @@ def _period_flags_few(period: np.ndarray, tolerance: float, past: np.ndarray) ->
     """:func:`period_flags` one revolution at a time (``past``: at most
     ``PERIOD_HISTORY`` periods before)."""
     h = PERIOD_HISTORY
-    before = [math.nan] * (h - past.size) + [_rate(v) for v in past.tolist()]
+    periods = [math.nan] * (h - past.size) + past.tolist()
+    before = [_rate(v) for v in periods]
     out = np.zeros(period.size, dtype=bool)
     with np.errstate(all="ignore"):  # numpy's float rules (p / 0 is inf, not an error)
         for k, p in enumerate(period):
@@ -365,7 +382,11 @@ def _period_flags_few(period: np.ndarray, tolerance: float, past: np.ndarray) ->
                 if predicted > 0:
                     reference = np.float64(1.0) / np.sqrt(np.float64(predicted))
                     out[k] = abs(p / reference - 1.0) > tolerance
+                elif predicted <= 0:  # stopping (NaN: neither)
+                    last = np.float64(_last_known(periods[-h:], window))
+                    out[k] = p / last - 1.0 < -tolerance
             before.append(_rate(float(p)))
+            periods.append(float(p))
     return out
 
 
