@@ -8,7 +8,9 @@ and the small methods inlined. The tests (``test_tracker_reference.py``) and
 ``benchmarks/bench_trackers.py`` run it beside the package's code: the two
 must give the same numbers, bit for bit, and share one state format. Do not
 edit it to follow a change of the trackers' behaviour: a deliberate change of
-the numbers replaces this file by a copy of the new code.
+the numbers replaces this file by a copy of the new code (or, for a small
+one, writes the change here in the same plain style: a fallback measured with
+no learned offset brings its bias into ``load_std``).
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from smarttire.estimators.runner import (
+    _MEAN_ABS_TO_STD,
     CORRELATION_FORGETTING,
     MAX_CORRELATION,
     OFFSET_FORGETTING,
@@ -1386,7 +1389,8 @@ class ReferenceRunner(ModelRunner):
         lr = (load_m.std**2).tolist() if self._own_std("load") else [math.nan] * n
         # The fallbacks: values, slopes, CV-based extra variance, learned state.
         fbs = [(name, m.value.tolist(), m.slope.tolist(), cv_extra,
-                self._offsets.setdefault(name, [0.0, 0.0, 0.0]))
+                self._offsets.setdefault(name, [0.0, 0.0, 0.0]),
+                _MEAN_ABS_TO_STD * self._cv_error(name) / 100.0)
                for name, m, cv_extra in (fallbacks or [])]
         # Their larger noise is given to the multiple-model tracker (R = λ + r).
         additive = isinstance(self.load_tracker, MultipleModelTracker)
@@ -1408,8 +1412,12 @@ class ReferenceRunner(ModelRunner):
         meas, meas_std = cols["load_revolution"], cols["load_revolution_std"]
         tread, tread_std = cols["tread_depth"], cols["tread_depth_std"]
         sxx, sxy, e_prev = self._corr
+        # The share of the estimate from a fallback with no learned offset,
+        # and that fallback's bias σ (added when the fallback's bias was).
+        fb_share, fb_bias = self._fallback_bias
         rho = CORRELATION_FORGETTING
         for k in range(n):
+            unlearned = False
             t_now = tread_tracker.value
             if t_now != t_now:
                 t_now = tread_init
@@ -1418,7 +1426,7 @@ class ReferenceRunner(ModelRunner):
             r = lr[k] if lr[k] == lr[k] and lr[k] > 0 else None
             if fbs and ok[k]:
                 z_chosen = z
-                for _, fa, fslope, cv_extra, st in fbs:
+                for _, fa, fslope, cv_extra, st, own_bias in fbs:
                     zf = fa[k] + fslope[k] * t_now if fslope[k] != 0.0 else fa[k]
                     if not (zf == zf and zf != 0.0 and abs(zf) < math.inf):
                         continue
@@ -1433,6 +1441,8 @@ class ReferenceRunner(ModelRunner):
                                else cv_extra)
                         z = zf * (1.0 + mean)
                         used[k] = True
+                        if w < OFFSET_MIN_WEIGHT:
+                            unlearned, fb_bias = True, own_bias
                         if additive:
                             r = (r or 0.0) + var * z * z
             step = load_tracker.update(z, dts[k], r, ok[k])
@@ -1458,7 +1468,10 @@ class ReferenceRunner(ModelRunner):
             gain = min(step.std**2 / r_now, 1.0) if r_now > 0.0 else 1.0
             a = phi * (1.0 - gain)
             inflate = (1.0 + a) / (1.0 - a)
-            load_std[k] = math.sqrt(step.std**2 * inflate + (bias * step.value) ** 2)
+            if ok[k] and not step.gated and z == z:
+                fb_share = (1.0 - gain) * fb_share + (gain if unlearned else 0.0)
+            b = (1.0 - fb_share) * bias + fb_share * fb_bias if fb_share > 0.0 else bias
+            load_std[k] = math.sqrt(step.std**2 * inflate + (b * step.value) ** 2)
             gated[k] = step.gated
             if use_tread:
                 known = step.value == step.value
@@ -1469,5 +1482,6 @@ class ReferenceRunner(ModelRunner):
                 # Nothing before the first measurement: a start value is not an estimate.
                 tread[k], tread_std[k] = ts.value, ts.std
         self._corr = [sxx, sxy, e_prev]
+        self._fallback_bias = [fb_share, fb_bias]
         self.n_outliers += int(gated.sum())
         return {"columns": cols, "gated": gated, "fallback": used}

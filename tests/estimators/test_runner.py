@@ -126,3 +126,46 @@ def test_a_clipping_radial_axis_falls_back_instead_of_holding(small_model):
     tread = table["tread_depth"].to_numpy()
     stretch = slice(first, first + int(clipped[first:].argmin() or clipped[first:].size))
     assert np.allclose(tread[stretch], tread[first], equal_nan=True)
+
+
+def _clipped_from(data, first):
+    """``data`` with the radial axis lost (saturated) from revolution ``first`` on."""
+    flags = list(data.flags())
+    radial = data.column("radial_deflection").copy()
+    for k in range(first, len(flags)):
+        flags[k] = "saturation_radial"
+        radial[k] = np.nan
+    return data.with_columns(flags=flags, radial_deflection=radial)
+
+
+def test_a_fallback_with_no_learned_offset_carries_its_bias_into_load_std(small_model_faults):
+    # Lost from the first revolution, the radial axis leaves the fallback with
+    # no revolution to learn its offset on: its cross-validated error, mostly a
+    # bias that averaging does not remove, is the load's σ, not the few tenths
+    # of a percent the filter's averaging would claim. Once the offset was
+    # learned on clean revolutions, the chosen method's bias applies.
+    from smarttire.estimators.runner import _MEAN_ABS_TO_STD
+
+    model, data = small_model_faults
+    runner = ModelRunner(model)
+    fallback = runner.fallbacks[0]
+    own = _MEAN_ABS_TO_STD * model.selection[fallback]["cv_error_mean"] / 100.0
+    lost = ModelRunner(model).process(_clipped_from(data, 0))
+    late = ModelRunner(model).process(_clipped_from(data, 30))
+    rel_lost = np.asarray(lost["load_std"][10:]) / np.asarray(lost["load"][10:])
+    rel_late = np.asarray(late["load_std"][40:]) / np.asarray(late["load"][40:])
+    assert np.all(rel_lost > 0.9 * own) and np.all(rel_lost < 1.5 * own + 0.01)
+    assert np.median(rel_late) < 0.5 * own
+    # and back on the chosen method, the share of the fallback in the state decays
+    back = ModelRunner(model)
+    first = back.process(_clipped_from(data.take(np.arange(30)), 0))
+    second = back.process(data.take(np.arange(30, len(data))))
+    rel_first = np.asarray(first["load_std"])[-1] / np.asarray(first["load"])[-1]
+    rel_back = np.asarray(second["load_std"])[-1] / np.asarray(second["load"])[-1]
+    assert rel_back < 0.5 * rel_first
+    # the share is part of the runner's state: a resumed runner goes on alike
+    again = ModelRunner(model)
+    again.process(_clipped_from(data.take(np.arange(30)), 0))
+    resumed = ModelRunner(model).set_state(again.get_state())
+    np.testing.assert_array_equal(resumed.process(data.take(np.arange(30, len(data))))["load_std"],
+                                  second["load_std"])

@@ -302,6 +302,10 @@ class ModelRunner:
         self.n_no_pressure = 0
         # Lag-1 correlation of the load innovations: sums of e(k-1)² and e(k)e(k-1).
         self._corr = [0.0, 0.0, math.nan]
+        #: The share of the load estimate that came from a fallback measured
+        #: with no learned offset (as the filter's gain weighs it in), and that
+        #: fallback's bias σ [relative].
+        self._fallback_bias = [0.0, 0.0]
         #: Per fallback: exponentially weighted count, sum and sum of squares of
         #: chosen / fallback - 1 where both measured.
         self._offsets: dict[str, list[float]] = {}
@@ -475,9 +479,13 @@ class ModelRunner:
         # are better; a constant calibration residual would not, and on the
         # road it is too small (the rig has no road): the tracker learns R.
         lr = (load_m.std**2).tolist() if self._own_std("load") else [math.nan] * n
-        # The fallbacks: values, slopes, CV-based extra variance, learned state.
+        # The fallbacks: values, slopes, CV-based extra variance, learned state,
+        # and the bias σ a fallback brings while its offset is not learned: its
+        # cross-validated error as a σ (on the rig it is mostly bias, which
+        # the filter's averaging does not take away).
         fbs = [(name, m.value.tolist(), m.slope.tolist(), cv_extra,
-                self._offsets.setdefault(name, [0.0, 0.0, 0.0]))
+                self._offsets.setdefault(name, [0.0, 0.0, 0.0]),
+                _MEAN_ABS_TO_STD * self._cv_error(name) / 100.0)
                for name, m, cv_extra in (fallbacks or [])]
         # Their larger noise is given to the multiple-model tracker (R = λ + r).
         additive = isinstance(self.load_tracker, MultipleModelTracker)
@@ -502,6 +510,7 @@ class ModelRunner:
         rows: list[tuple[float, ...]] = []
         add = rows.append
         sxx, sxy, e_prev = self._corr
+        fb_share, fb_bias = self._fallback_bias
         rho = CORRELATION_FORGETTING
         nan, inf, sqrt = math.nan, math.inf, math.sqrt
         # Without tread depth measurements the tracker never moves: its value is fixed.
@@ -520,10 +529,10 @@ class ModelRunner:
             lr_k = lr[k]
             r = lr_k if lr_k == lr_k and lr_k > 0 else None
             ok_k = ok[k]
-            used = False
+            used = unlearned = False
             if fbs and ok_k:
                 z_chosen = z
-                for _, fa, fslope, cv_extra, st in fbs:
+                for _, fa, fslope, cv_extra, st, own_bias in fbs:
                     zf = fa[k] + fslope[k] * t_now if fslope[k] != 0.0 else fa[k]
                     if not (zf == zf and zf != 0.0 and -inf < zf < inf):
                         continue
@@ -538,6 +547,8 @@ class ModelRunner:
                                else cv_extra)
                         z = zf * (1.0 + mean)
                         used = True
+                        if w < OFFSET_MIN_WEIGHT:
+                            unlearned, fb_bias = True, own_bias
                         if additive:
                             r = (r or 0.0) + var * z * z
             value, std, m_std, e, gated, _ = load_update(z, dts[k], r, ok_k)
@@ -569,7 +580,14 @@ class ModelRunner:
                 gain = 1.0
             a = phi * (1.0 - gain)
             inflate = (1.0 + a) / (1.0 - a)
-            v_std = sqrt(var * inflate + (bias * value) ** 2)
+            if ok_k and not gated and z == z:
+                # what the filter took in from an unlearned fallback, and kept
+                fb_share = (1.0 - gain) * fb_share + (gain if unlearned else 0.0)
+            if fb_share > 0.0:
+                b = (1.0 - fb_share) * bias + fb_share * fb_bias
+                v_std = sqrt(var * inflate + (b * value) ** 2)
+            else:
+                v_std = sqrt(var * inflate + (bias * value) ** 2)
             if use_tread:
                 known = value == value
                 zt = ta[k] + tb[k] * value if known else nan
@@ -582,6 +600,7 @@ class ModelRunner:
             else:
                 add((value, v_std, z, m_std, nan, nan, gated, used))
         self._corr = [sxx, sxy, e_prev]
+        self._fallback_bias = [fb_share, fb_bias]
         table = np.fromiter(chain.from_iterable(rows), dtype=np.float64,
                             count=8 * n).reshape(n, 8)
         cols = {name: table[:, j].copy() for j, name in enumerate(
@@ -604,6 +623,7 @@ class ModelRunner:
             "n_no_pressure": self.n_no_pressure,
             "correlation": [None if x != x else x for x in self._corr],
             "fallback_offsets": {k: list(v) for k, v in self._offsets.items()},
+            "fallback_bias": list(self._fallback_bias),
         }
 
     def set_state(self, state: dict[str, Any]) -> ModelRunner:
@@ -620,4 +640,6 @@ class ModelRunner:
         self._corr = [math.nan if x is None else float(x) for x in corr]
         offsets = state.get("fallback_offsets") or {}
         self._offsets = {str(k): [float(x) for x in v] for k, v in offsets.items()}
+        share, fb_bias = state.get("fallback_bias") or [0.0, 0.0]
+        self._fallback_bias = [float(share), float(fb_bias)]
         return self
