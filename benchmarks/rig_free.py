@@ -166,6 +166,30 @@ def load_error(models: dict[str, Any], data: dict[str, Any], measured: bool = Fa
     return float(np.mean(errors))
 
 
+def wheel_errors(models: dict[str, Any], data: dict[str, Any]) -> dict[str, dict[str, float]]:
+    """Per wheel, its tracked load's relative error over the judging drive (after
+    :data:`WARMUP`) split in two: ``bias``, the mean signed error [-] (what a
+    calibration's bias σ claims), and ``mae``, the mean absolute error [%] (the
+    bias and the rest: the road's dynamic load and the tracking error); with the
+    model file's stated expected error ``stated`` (its ``cv_error_mean``) and
+    95th percentile ``stated_p95`` [%], ``within95`` the share of revolutions
+    whose error is within that 95th percentile, ``sigma`` the stated bias σ
+    (``tracking.load_bias``) [-]."""
+    out = {}
+    for w, m in models.items():
+        t = table(m, data[w])
+        est, truth = t["load"].to_numpy(), t["load_truth"].to_numpy()
+        ok = np.isfinite(est) & np.isfinite(truth) & (np.arange(est.size) >= WARMUP)
+        e = est[ok] / truth[ok] - 1.0
+        score = m.selection.get(m.chosen.get("load"), {})
+        p95 = float(score.get("cv_error_p95") or np.nan)
+        out[w] = {"bias": float(np.mean(e)), "mae": 100.0 * float(np.mean(np.abs(e))),
+                  "sigma": float(m.tracking.load_bias),
+                  "stated": float(score.get("cv_error_mean") or np.nan), "stated_p95": p95,
+                  "within95": float(np.mean(100.0 * np.abs(e) <= p95))}
+    return out
+
+
 def first(tabs: dict[str, pd.DataFrame], seconds: float) -> dict[str, pd.DataFrame]:
     """The tables' first ``seconds`` of the drive."""
     start = min(float(t["time"].min()) for t in tabs.values())
@@ -209,6 +233,9 @@ def run_world(seed: int, minutes: float, curve: tuple[float, ...] = (),
                            "cg_height": vehicle.cg_height, "cg_to_front": vehicle.cg_to_front,
                            "stiffness": world.factors.get("stiffness", float("nan"))}
     out["rig"] = load_error(rig, evaluation)
+    for w, stats in wheel_errors(rig, evaluation).items():
+        for k, v in stats.items():
+            out[f"rig_{w}_{k}"] = v
     out["rig_measured"] = load_error(rig, evaluation, measured=True)
     out["prior"] = load_error(prior, evaluation)
     out["prior_measured"] = load_error(prior, evaluation, measured=True)
@@ -239,6 +266,9 @@ def run_world(seed: int, minutes: float, curve: tuple[float, ...] = (),
         out[f"{label}_method"] = used["FL"].chosen["load"]
         refined = {w: refined_model(used[w], res.wheels[w]) for w in WHEELS}
         out[label] = load_error(refined, evaluation)
+        for w, stats in wheel_errors(refined, evaluation).items():
+            for k, v in stats.items():
+                out[f"{label}_{w}_{k}"] = v
         out[f"{label}_measured"] = load_error(refined, evaluation, measured=True)
         out[f"{label}_mass"] = res.mass
         out[f"{label}_mass_observable"] = res.mass_observable
@@ -312,6 +342,7 @@ def report(frame: pd.DataFrame, minutes: float) -> list[str]:
             within = int(np.sum(measured[ok] <= 1.96 * sigma[ok]))
             lines.append(f"| {key} | {np.median(np.sqrt(2 / np.pi) * sigma[ok]):.2f} | "
                          f"{np.median(measured[ok]):.2f} | {within} of {int(ok.sum())} |")
+    lines += split_table(frame)
     curve = sorted({float(c.rsplit("_", 1)[1]) for c in frame.columns if "_at_" in c})
     if curve:
         lines += ["", "| minutes of driving | " + " | ".join(f"{m:g}" for m in curve) + " |",
@@ -328,6 +359,40 @@ def report(frame: pd.DataFrame, minutes: float) -> list[str]:
         n = int((~frame["prior_nomass_mass_observable"].astype(bool)).sum())
         lines.append("")
         lines.append(f"mass unknown: reported unobservable in {n} of {len(frame)} worlds")
+    return lines
+
+
+def split_table(frame: pd.DataFrame) -> list[str]:
+    """Like against like, per wheel over the worlds (:func:`wheel_errors`): the
+    stated bias σ against the measured bias (the mean signed error over the
+    judging drive), and the model file's stated expected error against the
+    measured mean absolute error (bias and the rest)."""
+    from smarttire.simulate.vehicle import WHEELS
+
+    lines = ["", "| per wheel | stated bias σ [%] | measured bias, median abs [%] | wheels "
+             "with abs bias ≤ 1.96σ | stated expected error [%] | measured error [%] | "
+             "measured / stated | revolutions within the stated 95th percentile |",
+             "|---|---|---|---|---|---|---|---|"]
+    for key in ("rig", "prior_mass", "prior_nomass", "rig_mass"):
+        if f"{key}_FL_bias" not in frame:
+            continue
+
+        def col(name: str, key: str = key) -> np.ndarray:
+            return np.concatenate([frame[f"{key}_{w}_{name}"].to_numpy(dtype=float)
+                                   for w in WHEELS])
+
+        sigma, bias = 100.0 * col("sigma"), 100.0 * col("bias")
+        stated, mae, within = col("stated"), col("mae"), col("within95")
+        ok = np.isfinite(sigma) & np.isfinite(bias)
+        if not ok.any():
+            continue
+        covered = int(np.sum(np.abs(bias[ok]) <= 1.96 * sigma[ok]))
+        okt = ok & np.isfinite(stated) & (stated > 0)
+        ratio = np.median(mae[okt] / stated[okt]) if okt.any() else np.nan
+        lines.append(f"| {key} | {np.median(sigma[ok]):.2f} | "
+                     f"{np.median(np.abs(bias[ok])):.2f} | {covered} of {int(ok.sum())} | "
+                     f"{np.nanmedian(stated[ok]):.2f} | {np.median(mae[ok]):.2f} | "
+                     f"{ratio:.2f} | {100 * np.nanmedian(within[ok]):.0f} % |")
     return lines
 
 
