@@ -196,6 +196,15 @@ def test_a_refined_prior_moves_every_load_axis_alike():
         float(old_t.predict((5400.0 - o) / g, 230.0, 20.0, 5.0)))
     assert new.tracking.load_bias == pytest.approx(0.02)
     assert new.campaign["in_service"]["gain"] == g
+    # without a measured scatter the expected error is the bias's alone; with
+    # one, the model file states the refinement's (bias on top of the scatter)
+    score = new.selection["deflection_rls"]
+    assert score["cv_error_mean"] == pytest.approx(100.0 * math.sqrt(2.0 / math.pi) * 0.02)
+    noisy = refined_model(start, WheelResult(g, 0.01, o, 10.0, 8.0, 5000.0, 0.09, 0.02,
+                                             scatter=0.03, error_mean=0.029, error_p95=0.07))
+    score = noisy.selection["deflection_rls"]
+    assert (score["cv_error_mean"], score["cv_error_p95"]) == pytest.approx((2.9, 7.0))
+    assert noisy.campaign["in_service"]["load_error_after"] == pytest.approx(2.9)
     # a rig model's other methods were fitted on their own: they stay
     rig = rig_models(("FL",))["FL"]
     moved = refined_model(rig, WheelResult(g, 0.01, o, 10.0, 8.0, 5000.0, 0.01, 0.01))
@@ -331,3 +340,64 @@ def test_a_load_method_that_misses_most_of_the_drive_is_replaced():
     refined = refined_model(switched["RL"], WheelResult(1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.1,
                                                         0.02))
     assert refined.chosen["load"] == "contact_length_rls"
+
+
+def test_the_expected_error_is_the_bias_on_top_of_the_scatter():
+    from smarttire.in_service import expected_error
+
+    # Gaussian scatter s under a Gaussian bias σ: |N(0, s² + σ²)|, in closed form
+    e = 0.02 * np.random.default_rng(3).standard_normal(200_000)
+    mean, p95 = expected_error(e, 0.01)
+    total = math.hypot(0.02, 0.01)
+    assert mean == pytest.approx(math.sqrt(2.0 / math.pi) * total, rel=0.01)
+    assert p95 == pytest.approx(1.959964 * total, rel=0.01)
+    # no scatter: the bias alone (what the model file stated before)
+    mean, p95 = expected_error(np.array([]), 0.01)
+    assert mean == pytest.approx(math.sqrt(2.0 / math.pi) * 0.01)
+    assert p95 == pytest.approx(0.01959964, rel=1e-5)
+    # a residual far beyond the bias: the error is the residual's
+    assert expected_error(np.array([0.05, -0.05]), 1e-4)[0] == pytest.approx(0.05, rel=1e-4)
+
+
+def test_the_stated_errors_cover_the_truth_at_their_claimed_rate():
+    """Four wheels off their models by gains and offsets drawn from the models'
+    own stated bias, measured with a known extra noise per revolution: over
+    drives of 40 such cars, the refined models' stated bias σ covers each
+    wheel's bias on another drive at about 95 % (1.96σ), and the model file's
+    expected error is the mean absolute error on it, its 95th percentile that
+    of the revolutions."""
+    from smarttire.estimators.model import CalibratedModel, TrackingSettings
+    from smarttire.in_service import OFFSET_SHARE
+    from smarttire.simulate.vehicle import drive_profile, wheel_loads
+
+    bias, noise, n = 0.03, 0.03, 240
+    models = {w: CalibratedModel(tracking=TrackingSettings(load_bias=bias)) for w in WHEELS}
+    z, within, ratio, scatter = [], [], [], []
+    for car in range(40):
+        rng = np.random.default_rng([car, 7])
+        gains = {w: 1.0 + bias * math.sqrt(1.0 - OFFSET_SHARE**2) * rng.standard_normal()
+                 for w in WHEELS}
+        # the offset's σ is a share of the bias at the wheel's load (some 4 kN here)
+        offsets = {w: OFFSET_SHARE * bias * 4200.0 * rng.standard_normal() for w in WHEELS}
+        v, tabs = _synthetic(gains, offsets, n, seed=10 * car, noise=noise)
+        mass = (v.mass * (1.0 + 0.01 * rng.standard_normal()), 0.01 * v.mass)
+        result = refine(tabs, models, mass, v.wheelbase)
+        _, judge = _synthetic(gains, offsets, n, seed=10 * car + 5, noise=noise)
+        p = drive_profile(n * 0.5, np.random.default_rng(10 * car + 5), rate=2.0)
+        truth = wheel_loads(v, p.ax, p.ay)
+        for w in WHEELS:
+            r = result.wheels[w]
+            measured = judge[w]["load_revolution"].to_numpy()
+            e = (r.gain * measured + r.offset) / truth[w] - 1.0
+            z.append(float(np.mean(e)) / r.bias_after)
+            within.append(float(np.mean(np.abs(e) <= r.error_p95)))
+            ratio.append(float(np.mean(np.abs(e))) / r.error_mean)
+            scatter.append(r.scatter)
+    z_arr = np.abs(np.array(z))
+    # 160 wheels (four to a car, sharing its mass): ~95 % within 1.96σ
+    assert 0.9 <= float(np.mean(z_arr <= 1.96)) <= 1.0
+    assert 0.7 < float(np.sqrt(np.mean(z_arr**2))) < 1.2
+    # the drive's own scatter is the noise put in (and a little of the transfer's fit)
+    assert float(np.median(scatter)) == pytest.approx(noise, rel=0.1)
+    assert 0.93 <= float(np.mean(within)) <= 0.985
+    assert 0.8 < float(np.median(ratio)) < 1.1

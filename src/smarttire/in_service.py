@@ -72,8 +72,13 @@ method's equation (1) transformed exactly so that it gives ``g·P + o`` (for a
 size prior's model, every polynomial method's load axis alike, the tread
 depth's included: they share the prior's error)
 (``p10, p11 ÷ g``; ``p00 − o·p10/g``, ``p01 − o·p11/g``), its ``load_bias``
-the posterior's relative σ, and its expected error that σ's (what it moved
-and what it expects are in the model file's ``campaign.in_service``).
+the posterior's relative σ, and its expected error (``cv_error_mean``,
+``cv_error_p95``) that of the tracked load per revolution: the bias on top of
+the drive's own scatter of the wheel's refined tracked load about the fitted
+physics (:func:`expected_error`; the road's dynamic load, the tracker's lag,
+what the rigid-body transfer leaves out — a bias σ alone states only the
+calibration's share of the error). What it moved and what it expects are in
+the model file's ``campaign.in_service``.
 
 Refused, naming them: recordings that do not overlap in time
 (:data:`MIN_OVERLAP`), wheels whose mean speeds over the overlap disagree by
@@ -110,6 +115,7 @@ __all__ = [
     "bus_per_revolution",
     "calibrate_in_service",
     "choose_method",
+    "expected_error",
     "method_loads",
     "parse_mass",
     "refine",
@@ -311,6 +317,14 @@ class WheelResult:
         The wheel's mean refined load over the drive [N].
     bias_before, bias_after : float
         The model's relative load bias σ before (its ``load_bias``) and after [-].
+    scatter : float
+        The RMS of the refined model's tracked load per revolution about the
+        fitted physics over the drive, relative [-] (:func:`expected_error`).
+    error_mean, error_p95 : float
+        The expected absolute error of the tracked load per revolution and its
+        95th percentile, relative [-]: the bias (σ ``bias_after``) on top of
+        the drive's own scatter about the physics (:func:`expected_error`);
+        NaN where the drive gave no revolutions to measure it on.
     """
 
     gain: float
@@ -321,6 +335,9 @@ class WheelResult:
     mean_load: float
     bias_before: float
     bias_after: float
+    scatter: float = math.nan
+    error_mean: float = math.nan
+    error_p95: float = math.nan
 
 
 @dataclass
@@ -587,6 +604,75 @@ def _scale_information(info: np.ndarray, prior_cov: np.ndarray, phi: np.ndarray,
     return float(u_w @ whitened @ u_w / (u_w @ u_w) / top)
 
 
+def expected_error(residuals: np.ndarray, bias: float, quantile: float = 0.95
+                   ) -> tuple[float, float]:
+    """The expected absolute error ``E|b + e|`` and its ``quantile`` over a drive
+    whose errors per revolution are ``b + e``: ``e`` the measured ``residuals``
+    (as they come, their mean included), ``b ~ N(0, bias²)`` the calibration's
+    bias, one draw for the whole drive.
+
+    Closed form per residual (the folded normal's mean,
+    ``σ·√(2/π)·exp(−e²/2σ²) + e·(1 − 2Φ(−e/σ))``), averaged over the residuals;
+    the quantile solves ``mean_r[Φ((x − e_r)/σ) − Φ((−x − e_r)/σ)] = q``.
+    With no residuals the bias alone: ``√(2/π)·σ`` and ``Φ⁻¹((1+q)/2)·σ``.
+
+    Examples
+    --------
+    >>> m, q = expected_error(np.array([]), 0.01)
+    >>> round(m, 5), round(q, 4)
+    (0.00798, 0.0196)
+    >>> expected_error(np.array([0.02, -0.02]), 0.0)
+    (0.02, 0.02)
+    """
+    from scipy.special import ndtr, ndtri
+
+    e = np.asarray(residuals, dtype=np.float64)
+    e = e[np.isfinite(e)]
+    sigma = max(float(bias), 0.0)
+    if e.size == 0:
+        return math.sqrt(2.0 / math.pi) * sigma, float(ndtri(0.5 + quantile / 2.0)) * sigma
+    if sigma <= 0.0:
+        a = np.abs(e)
+        return float(np.mean(a)), float(np.quantile(a, quantile))
+    mean = float(np.mean(sigma * math.sqrt(2.0 / math.pi) * np.exp(-0.5 * (e / sigma) ** 2)
+                         + e * (1.0 - 2.0 * ndtr(-e / sigma))))
+
+    def share(x: float) -> float:
+        return float(np.mean(ndtr((x - e) / sigma) - ndtr((-x - e) / sigma)))
+
+    lo, hi = 0.0, float(np.max(np.abs(e))) + 6.0 * sigma
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if share(mid) < quantile:
+            lo = mid
+        else:
+            hi = mid
+    return mean, 0.5 * (lo + hi)
+
+
+def _revolution_residuals(table: pd.DataFrame, lo: float, hi: float, gain: float,
+                          offset: float, static: float, long_transfer: float,
+                          lat_transfer: float, edges: np.ndarray, ax_bins: np.ndarray,
+                          ay_bins: np.ndarray) -> np.ndarray:
+    """A wheel's refined tracked load per revolution over ``lo..hi`` (``gain·L +
+    offset``, ``L`` the table's tracked ``load``, or its ``load_revolution``
+    where it has none) relative to the fitted physics at the revolution's bus
+    accelerations (``static + long_transfer·a_x + lat_transfer·a_y``; the
+    bin's where the revolution has none), less 1."""
+    t = table["time"].to_numpy(dtype=np.float64)
+    column = "load" if "load" in table and np.isfinite(
+        table["load"].to_numpy(dtype=np.float64)).any() else "load_revolution"
+    load = table[column].to_numpy(dtype=np.float64)
+    idx = np.clip(np.searchsorted(edges, t, side="right") - 1, 0, max(ax_bins.size - 1, 0))
+    accs = []
+    for name, bins in zip(BUS_CHANNELS, (ax_bins, ay_bins), strict=True):
+        a = table[name].to_numpy(dtype=np.float64) if name in table else np.full(t.size, np.nan)
+        accs.append(np.where(np.isfinite(a), a, bins[idx]))
+    physics = static + long_transfer * accs[0] + lat_transfer * accs[1]
+    ok = (t >= lo) & (t <= hi) & np.isfinite(load) & np.isfinite(physics) & (physics > 0)
+    return (gain * load[ok] + offset) / physics[ok] - 1.0
+
+
 def refine(
     tables: Mapping[str, pd.DataFrame],
     models: Mapping[str, CalibratedModel],
@@ -655,6 +741,7 @@ def refine(
         raise DataError(f"only {nb} stretches of {step:g} s where all four wheels measured: "
                         "too short a common drive")
     P = np.column_stack([loads[w][use] for w in WHEELS])
+    edges, ax_bins, ay_bins = np.arange(lo, hi + step, step), ax, ay
     ax, ay, speed = ax[use], ay[use], speed[use]
     mean_p = P.mean(axis=0)
     scale_load = float(np.mean(mean_p))
@@ -833,11 +920,23 @@ def refine(
         grad[ig + k], grad[io_ + k] = mean_p[k], 1.0
         new_mean = g[k] * mean_p[k] + o[k]
         rel = float(np.sqrt(grad @ cov_post @ grad)) / max(new_mean, 1.0)
+        # the drive's own scatter of this wheel's tracked load about the fitted
+        # physics (the road's dynamic load, the tracker's lag, what the
+        # rigid-body transfer leaves out): what an error per revolution has on
+        # top of the calibration's bias
+        lat = d_lat[k] * phi[iBf if k < 2 else iBr] if lateral else 0.0
+        resid = _revolution_residuals(
+            tables[w], lo, hi, float(g[k]), float(o[k]), float(g[k] * alpha[k] + o[k]),
+            float(c_long[k] * phi[iA]), float(lat), edges, ax_bins, ay_bins)
+        err_mean, err_p95 = expected_error(resid, rel)
         wheels[w] = WheelResult(
             gain=float(g[k]), gain_std=float(std[ig + k]), offset=float(o[k]),
             offset_std=float(std[io_ + k]), moved=float(100.0 * (new_mean / mean_p[k] - 1.0)),
             mean_load=float(new_mean), bias_before=float(models[w].tracking.load_bias),
-            bias_after=rel)
+            bias_after=rel,
+            scatter=float(np.sqrt(np.mean(resid**2))) if resid.size else math.nan,
+            error_mean=err_mean if resid.size else math.nan,
+            error_p95=err_p95 if resid.size else math.nan)
     m, m_std = float(phi[im]), float(std[im])
     # the mass's σ through the common scale of the gains, had nothing been measured
     common_prior = common_rel * m
@@ -913,9 +1012,15 @@ def refined_model(model: CalibratedModel, wheel: WheelResult, *, wheel_name: str
     new.tracking = replace(new.tracking, load_bias=min(max(wheel.bias_after, 0.0), 1.0))
     score = dict(new.selection.get(name, {"quantity": "load", "output": "load", "unit": "%"}))
     before_mean = score.get("cv_error_mean")
-    after = 100.0 * math.sqrt(2.0 / math.pi) * wheel.bias_after
-    score.update({"cv_error_mean": after, "cv_error_p95": 100.0 * 1.96 * wheel.bias_after,
-                  "chosen": True})
+    # the expected error of the tracked load per revolution: the bias on top of
+    # the drive's scatter about the physics (WheelResult); the bias alone where
+    # the drive gave nothing to measure that on
+    if math.isfinite(wheel.error_mean) and math.isfinite(wheel.error_p95):
+        after, after_p95 = 100.0 * wheel.error_mean, 100.0 * wheel.error_p95
+    else:
+        after = 100.0 * math.sqrt(2.0 / math.pi) * wheel.bias_after
+        after_p95 = 100.0 * 1.96 * wheel.bias_after
+    score.update({"cv_error_mean": after, "cv_error_p95": after_p95, "chosen": True})
     score.setdefault("n_held_out", 0)
     score.setdefault("n_folds", 0)
     new.selection[name] = score
@@ -973,11 +1078,12 @@ def summary_lines(result: InServiceResult) -> list[str]:
     """What ``calibrate-in-service`` prints."""
     span = result.overlap[1] - result.overlap[0]
     lines = [f"{result.n_bins} stretches of {BIN:g} s over {span:.0f} s of one drive"]
-    lines.append("wheel  gain            offset [N]   moved   expected bias σ before -> after")
+    lines.append("wheel  gain            offset [N]   moved   expected bias σ before -> after"
+                 "   scatter about the physics")
     for w, r in result.wheels.items():
         lines.append(f"{w:5}  {r.gain:.4f}±{r.gain_std:.4f}  {r.offset:+7.1f}±{r.offset_std:<5.1f}"
                      f" {r.moved:+6.2f} %  {100 * r.bias_before:5.2f} % -> "
-                     f"{100 * r.bias_after:.2f} %")
+                     f"{100 * r.bias_after:.2f} %          {100 * r.scatter:.2f} %")
     if result.mass_observable:
         given = " (given, refined)" if result.mass_given else ""
         lines.append(f"mass {result.mass:.0f} ± {result.mass_std:.0f} kg{given}")
