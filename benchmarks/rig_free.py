@@ -37,7 +37,14 @@ tracker held over a dropout of the front end). The error against minutes of
 driving (``--curve``): the refinement on the calibration drive's first 1, 2,
 5 and 10 minutes, judged on the same evaluation drive, as a table and, with
 ``--out``, a figure (``rig_free_minutes.png``). The stated expected error of
-the refined models (their bias σ) is set against the measured one.
+the refined models is set against the measured one, like with like, per wheel
+(:func:`wheel_errors`): the tracked load's error over the judging drive is a
+bias (its mean signed error) and the rest (the road's dynamic load, the
+tracking); the stated bias σ (``tracking.load_bias``) is set against the
+bias (the wheels within 1.96σ), the model file's expected error
+(``cv_error_mean``, ``cv_error_p95``) against the mean absolute error and the
+share of revolutions within its 95th percentile. (The older row, one per
+world, sets the file's expected error against the world's mean error.)
 
 The calibration drive is simulated in one-minute pieces (the four wheels'
 recordings of ten minutes would not fit in memory at 20 kHz); each piece's
@@ -125,10 +132,13 @@ def _drive_data(world: Any, vehicle: Any, duration: float, seed: int) -> dict[st
 def table(model: Any, data: Any) -> pd.DataFrame:
     """What ``estimate`` gives (the runner on the revolutions), with the bus and truth."""
     from smarttire.estimators.runner import ModelRunner
+    from smarttire.features import has_flag
+    from smarttire.flags import FLAG_FALLBACK
     from smarttire.in_service import BUS_CHANNELS, method_loads
 
     out = ModelRunner(model).process(data)
     frame = pd.DataFrame({k: out[k] for k in ("time", "speed", "load", "load_revolution")})
+    frame["fallback_load"] = has_flag(out["flags"], (FLAG_FALLBACK,))
     for name in (*BUS_CHANNELS, "load_truth"):
         source = "load" if name == "load_truth" else name
         frame[name] = data.column(source)
@@ -174,16 +184,24 @@ def wheel_errors(models: dict[str, Any], data: dict[str, Any]) -> dict[str, dict
     model file's stated expected error ``stated`` (its ``cv_error_mean``) and
     95th percentile ``stated_p95`` [%], ``within95`` the share of revolutions
     whose error is within that 95th percentile, ``sigma`` the stated bias σ
-    (``tracking.load_bias``) [-]."""
+    (``tracking.load_bias``) [-]; ``bias_measured`` the bias on the revolutions
+    the load method measured (not those the tracker held over a dropout or
+    took from a fallback method: what the refined calibration alone gives)."""
     out = {}
     for w, m in models.items():
         t = table(m, data[w])
         est, truth = t["load"].to_numpy(), t["load_truth"].to_numpy()
         ok = np.isfinite(est) & np.isfinite(truth) & (np.arange(est.size) >= WARMUP)
         e = est[ok] / truth[ok] - 1.0
+        own = ok & np.isfinite(t["load_revolution"].to_numpy())
+        if "fallback_load" in t:
+            own &= ~t["fallback_load"].to_numpy(dtype=bool)
         score = m.selection.get(m.chosen.get("load"), {})
         p95 = float(score.get("cv_error_p95") or np.nan)
-        out[w] = {"bias": float(np.mean(e)), "mae": 100.0 * float(np.mean(np.abs(e))),
+        out[w] = {"bias": float(np.mean(e)),
+                  "bias_measured": float(np.mean(est[own] / truth[own] - 1.0))
+                  if own.any() else float("nan"),
+                  "mae": 100.0 * float(np.mean(np.abs(e))),
                   "sigma": float(m.tracking.load_bias),
                   "stated": float(score.get("cv_error_mean") or np.nan), "stated_p95": p95,
                   "within95": float(np.mean(100.0 * np.abs(e) <= p95))}
@@ -370,9 +388,10 @@ def split_table(frame: pd.DataFrame) -> list[str]:
     from smarttire.simulate.vehicle import WHEELS
 
     lines = ["", "| per wheel | stated bias σ [%] | measured bias, median abs [%] | wheels "
-             "with abs bias ≤ 1.96σ | stated expected error [%] | measured error [%] | "
-             "measured / stated | revolutions within the stated 95th percentile |",
-             "|---|---|---|---|---|---|---|---|"]
+             "with abs bias ≤ 1.96σ | the same on the revolutions the method measured | "
+             "stated expected error [%] | measured error [%] | measured / stated | "
+             "revolutions within the stated 95th percentile |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for key in ("rig", "prior_mass", "prior_nomass", "rig_mass"):
         if f"{key}_FL_bias" not in frame:
             continue
@@ -387,10 +406,16 @@ def split_table(frame: pd.DataFrame) -> list[str]:
         if not ok.any():
             continue
         covered = int(np.sum(np.abs(bias[ok]) <= 1.96 * sigma[ok]))
+        own = 100.0 * col("bias_measured") if f"{key}_FL_bias_measured" in frame \
+            else np.full(bias.size, np.nan)
+        oko = ok & np.isfinite(own)
+        covered_own = (f"{int(np.sum(np.abs(own[oko]) <= 1.96 * sigma[oko]))} of "
+                       f"{int(oko.sum())}" if oko.any() else "")
         okt = ok & np.isfinite(stated) & (stated > 0)
         ratio = np.median(mae[okt] / stated[okt]) if okt.any() else np.nan
         lines.append(f"| {key} | {np.median(sigma[ok]):.2f} | "
                      f"{np.median(np.abs(bias[ok])):.2f} | {covered} of {int(ok.sum())} | "
+                     f"{covered_own} | "
                      f"{np.nanmedian(stated[ok]):.2f} | {np.median(mae[ok]):.2f} | "
                      f"{ratio:.2f} | {100 * np.nanmedian(within[ok]):.0f} % |")
     return lines
