@@ -347,8 +347,11 @@ def report(frame: pd.DataFrame, minutes: float) -> list[str]:
     err("prior_nomass_cg_height", "cg_height", False)
     err("prior_mass_cg_height", "cg_height", False)
     err("prior_nomass_cg_to_front", "cg_to_front", False)
-    lines += ["", "| refined | stated expected error [%] (median over worlds) | measured median "
-              "[%] | worlds within the stated 95th percentile |", "|---|---|---|---|"]
+    lines += ["", "| refined | stated expected error [%] (median over worlds): from the bias "
+              "σ alone / the model file's | measured median [%] | worlds within the stated "
+              "95th percentile: bias σ alone / file's |", "|---|---|---|---|"]
+    from smarttire.simulate.vehicle import WHEELS
+
     for key in ("prior_mass", "prior_nomass", "rig_mass"):
         if f"{key}_bias_after" not in frame:
             continue
@@ -356,10 +359,20 @@ def report(frame: pd.DataFrame, minutes: float) -> list[str]:
         measured = frame[key].to_numpy(dtype=float)
         ok = np.isfinite(sigma) & np.isfinite(measured)
         if ok.any():
-            # the model file's expected error: mean √(2/π)·σ, 95th percentile 1.96·σ
+            # from the bias σ alone (what the model file stated before): mean
+            # √(2/π)·σ, 95th percentile 1.96·σ; the file's: the four wheels' mean
             within = int(np.sum(measured[ok] <= 1.96 * sigma[ok]))
-            lines.append(f"| {key} | {np.median(np.sqrt(2 / np.pi) * sigma[ok]):.2f} | "
-                         f"{np.median(measured[ok]):.2f} | {within} of {int(ok.sum())} |")
+            file_mean = file_within = ""
+            if f"{key}_FL_stated" in frame:
+                stated = np.mean([frame[f"{key}_{w}_stated"].to_numpy(dtype=float)
+                                  for w in WHEELS], axis=0)
+                p95 = np.mean([frame[f"{key}_{w}_stated_p95"].to_numpy(dtype=float)
+                               for w in WHEELS], axis=0)
+                file_mean = f" / {np.median(stated[ok]):.2f}"
+                file_within = f" / {int(np.sum(measured[ok] <= p95[ok]))} of {int(ok.sum())}"
+            lines.append(f"| {key} | {np.median(np.sqrt(2 / np.pi) * sigma[ok]):.2f}"
+                         f"{file_mean} | {np.median(measured[ok]):.2f} | {within} of "
+                         f"{int(ok.sum())}{file_within} |")
     lines += split_table(frame)
     curve = sorted({float(c.rsplit("_", 1)[1]) for c in frame.columns if "_at_" in c})
     if curve:
