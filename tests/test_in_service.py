@@ -67,6 +67,12 @@ def test_it_converges_to_the_known_models(known, tables):
         theirs = known[w].methods["deflection_rls"].model_
         ratio = float(ours.sensitivity(220.0) / theirs.sensitivity(220.0))
         assert abs(ratio - 1.0) < 3.0 * r.gain_std + 0.01, (w, ratio, r)
+        # the expected error is the tracked load's on this drive: the bias on top
+        # of the scatter (never below the bias's alone), in the model file
+        assert 0.0 < r.scatter < 0.2
+        assert math.sqrt(2.0 / math.pi) * r.bias_after < r.error_mean < r.error_p95
+        score = refined_model(starts[w], r).selection["deflection_rls"]
+        assert score["cv_error_mean"] == pytest.approx(100.0 * r.error_mean)
     assert result.mass_observable and abs(result.mass - v.mass) < 3 * result.mass_std
     assert abs(result.cg_height - v.cg_height) < 3 * result.cg_height_std + 0.03
     assert abs(result.cg_to_front - v.cg_to_front) < 3 * result.cg_to_front_std + 0.03
