@@ -37,7 +37,14 @@ tracker held over a dropout of the front end). The error against minutes of
 driving (``--curve``): the refinement on the calibration drive's first 1, 2,
 5 and 10 minutes, judged on the same evaluation drive, as a table and, with
 ``--out``, a figure (``rig_free_minutes.png``). The stated expected error of
-the refined models (their bias σ) is set against the measured one.
+the refined models is set against the measured one, like with like, per wheel
+(:func:`wheel_errors`): the tracked load's error over the judging drive is a
+bias (its mean signed error) and the rest (the road's dynamic load, the
+tracking); the stated bias σ (``tracking.load_bias``) is set against the
+bias (the wheels within 1.96σ), the model file's expected error
+(``cv_error_mean``, ``cv_error_p95``) against the mean absolute error and the
+share of revolutions within its 95th percentile. (The older row, one per
+world, sets the file's expected error against the world's mean error.)
 
 The calibration drive is simulated in one-minute pieces (the four wheels'
 recordings of ten minutes would not fit in memory at 20 kHz); each piece's
@@ -125,10 +132,13 @@ def _drive_data(world: Any, vehicle: Any, duration: float, seed: int) -> dict[st
 def table(model: Any, data: Any) -> pd.DataFrame:
     """What ``estimate`` gives (the runner on the revolutions), with the bus and truth."""
     from smarttire.estimators.runner import ModelRunner
+    from smarttire.features import has_flag
+    from smarttire.flags import FLAG_FALLBACK
     from smarttire.in_service import BUS_CHANNELS, method_loads
 
     out = ModelRunner(model).process(data)
     frame = pd.DataFrame({k: out[k] for k in ("time", "speed", "load", "load_revolution")})
+    frame["fallback_load"] = has_flag(out["flags"], (FLAG_FALLBACK,))
     for name in (*BUS_CHANNELS, "load_truth"):
         source = "load" if name == "load_truth" else name
         frame[name] = data.column(source)
@@ -164,6 +174,38 @@ def load_error(models: dict[str, Any], data: dict[str, Any], measured: bool = Fa
             ok &= np.isfinite(t["load_revolution"].to_numpy())
         errors.append(100.0 * float(np.mean(np.abs(est[ok] / truth[ok] - 1.0))))
     return float(np.mean(errors))
+
+
+def wheel_errors(models: dict[str, Any], data: dict[str, Any]) -> dict[str, dict[str, float]]:
+    """Per wheel, its tracked load's relative error over the judging drive (after
+    :data:`WARMUP`) split in two: ``bias``, the mean signed error [-] (what a
+    calibration's bias σ claims), and ``mae``, the mean absolute error [%] (the
+    bias and the rest: the road's dynamic load and the tracking error); with the
+    model file's stated expected error ``stated`` (its ``cv_error_mean``) and
+    95th percentile ``stated_p95`` [%], ``within95`` the share of revolutions
+    whose error is within that 95th percentile, ``sigma`` the stated bias σ
+    (``tracking.load_bias``) [-]; ``bias_measured`` the bias on the revolutions
+    the load method measured (not those the tracker held over a dropout or
+    took from a fallback method: what the refined calibration alone gives)."""
+    out = {}
+    for w, m in models.items():
+        t = table(m, data[w])
+        est, truth = t["load"].to_numpy(), t["load_truth"].to_numpy()
+        ok = np.isfinite(est) & np.isfinite(truth) & (np.arange(est.size) >= WARMUP)
+        e = est[ok] / truth[ok] - 1.0
+        own = ok & np.isfinite(t["load_revolution"].to_numpy())
+        if "fallback_load" in t:
+            own &= ~t["fallback_load"].to_numpy(dtype=bool)
+        score = m.selection.get(m.chosen.get("load"), {})
+        p95 = float(score.get("cv_error_p95") or np.nan)
+        out[w] = {"bias": float(np.mean(e)),
+                  "bias_measured": float(np.mean(est[own] / truth[own] - 1.0))
+                  if own.any() else float("nan"),
+                  "mae": 100.0 * float(np.mean(np.abs(e))),
+                  "sigma": float(m.tracking.load_bias),
+                  "stated": float(score.get("cv_error_mean") or np.nan), "stated_p95": p95,
+                  "within95": float(np.mean(100.0 * np.abs(e) <= p95))}
+    return out
 
 
 def first(tabs: dict[str, pd.DataFrame], seconds: float) -> dict[str, pd.DataFrame]:
@@ -209,6 +251,9 @@ def run_world(seed: int, minutes: float, curve: tuple[float, ...] = (),
                            "cg_height": vehicle.cg_height, "cg_to_front": vehicle.cg_to_front,
                            "stiffness": world.factors.get("stiffness", float("nan"))}
     out["rig"] = load_error(rig, evaluation)
+    for w, stats in wheel_errors(rig, evaluation).items():
+        for k, v in stats.items():
+            out[f"rig_{w}_{k}"] = v
     out["rig_measured"] = load_error(rig, evaluation, measured=True)
     out["prior"] = load_error(prior, evaluation)
     out["prior_measured"] = load_error(prior, evaluation, measured=True)
@@ -239,6 +284,9 @@ def run_world(seed: int, minutes: float, curve: tuple[float, ...] = (),
         out[f"{label}_method"] = used["FL"].chosen["load"]
         refined = {w: refined_model(used[w], res.wheels[w]) for w in WHEELS}
         out[label] = load_error(refined, evaluation)
+        for w, stats in wheel_errors(refined, evaluation).items():
+            for k, v in stats.items():
+                out[f"{label}_{w}_{k}"] = v
         out[f"{label}_measured"] = load_error(refined, evaluation, measured=True)
         out[f"{label}_mass"] = res.mass
         out[f"{label}_mass_observable"] = res.mass_observable
@@ -299,8 +347,11 @@ def report(frame: pd.DataFrame, minutes: float) -> list[str]:
     err("prior_nomass_cg_height", "cg_height", False)
     err("prior_mass_cg_height", "cg_height", False)
     err("prior_nomass_cg_to_front", "cg_to_front", False)
-    lines += ["", "| refined | stated expected error [%] (median over worlds) | measured median "
-              "[%] | worlds within the stated 95th percentile |", "|---|---|---|---|"]
+    lines += ["", "| refined | stated expected error [%] (median over worlds): from the bias "
+              "σ alone / the model file's | measured median [%] | worlds within the stated "
+              "95th percentile: bias σ alone / file's |", "|---|---|---|---|"]
+    from smarttire.simulate.vehicle import WHEELS
+
     for key in ("prior_mass", "prior_nomass", "rig_mass"):
         if f"{key}_bias_after" not in frame:
             continue
@@ -308,10 +359,21 @@ def report(frame: pd.DataFrame, minutes: float) -> list[str]:
         measured = frame[key].to_numpy(dtype=float)
         ok = np.isfinite(sigma) & np.isfinite(measured)
         if ok.any():
-            # the model file's expected error: mean √(2/π)·σ, 95th percentile 1.96·σ
+            # from the bias σ alone (what the model file stated before): mean
+            # √(2/π)·σ, 95th percentile 1.96·σ; the file's: the four wheels' mean
             within = int(np.sum(measured[ok] <= 1.96 * sigma[ok]))
-            lines.append(f"| {key} | {np.median(np.sqrt(2 / np.pi) * sigma[ok]):.2f} | "
-                         f"{np.median(measured[ok]):.2f} | {within} of {int(ok.sum())} |")
+            file_mean = file_within = ""
+            if f"{key}_FL_stated" in frame:
+                stated = np.mean([frame[f"{key}_{w}_stated"].to_numpy(dtype=float)
+                                  for w in WHEELS], axis=0)
+                p95 = np.mean([frame[f"{key}_{w}_stated_p95"].to_numpy(dtype=float)
+                               for w in WHEELS], axis=0)
+                file_mean = f" / {np.median(stated[ok]):.2f}"
+                file_within = f" / {int(np.sum(measured[ok] <= p95[ok]))} of {int(ok.sum())}"
+            lines.append(f"| {key} | {np.median(np.sqrt(2 / np.pi) * sigma[ok]):.2f}"
+                         f"{file_mean} | {np.median(measured[ok]):.2f} | {within} of "
+                         f"{int(ok.sum())}{file_within} |")
+    lines += split_table(frame)
     curve = sorted({float(c.rsplit("_", 1)[1]) for c in frame.columns if "_at_" in c})
     if curve:
         lines += ["", "| minutes of driving | " + " | ".join(f"{m:g}" for m in curve) + " |",
@@ -328,6 +390,47 @@ def report(frame: pd.DataFrame, minutes: float) -> list[str]:
         n = int((~frame["prior_nomass_mass_observable"].astype(bool)).sum())
         lines.append("")
         lines.append(f"mass unknown: reported unobservable in {n} of {len(frame)} worlds")
+    return lines
+
+
+def split_table(frame: pd.DataFrame) -> list[str]:
+    """Like against like, per wheel over the worlds (:func:`wheel_errors`): the
+    stated bias σ against the measured bias (the mean signed error over the
+    judging drive), and the model file's stated expected error against the
+    measured mean absolute error (bias and the rest)."""
+    from smarttire.simulate.vehicle import WHEELS
+
+    lines = ["", "| per wheel | stated bias σ [%] | measured bias, median abs [%] | wheels "
+             "with abs bias ≤ 1.96σ | the same on the revolutions the method measured | "
+             "stated expected error [%] | measured error [%] | measured / stated | "
+             "revolutions within the stated 95th percentile |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for key in ("rig", "prior_mass", "prior_nomass", "rig_mass"):
+        if f"{key}_FL_bias" not in frame:
+            continue
+
+        def col(name: str, key: str = key) -> np.ndarray:
+            return np.concatenate([frame[f"{key}_{w}_{name}"].to_numpy(dtype=float)
+                                   for w in WHEELS])
+
+        sigma, bias = 100.0 * col("sigma"), 100.0 * col("bias")
+        stated, mae, within = col("stated"), col("mae"), col("within95")
+        ok = np.isfinite(sigma) & np.isfinite(bias)
+        if not ok.any():
+            continue
+        covered = int(np.sum(np.abs(bias[ok]) <= 1.96 * sigma[ok]))
+        own = 100.0 * col("bias_measured") if f"{key}_FL_bias_measured" in frame \
+            else np.full(bias.size, np.nan)
+        oko = ok & np.isfinite(own)
+        covered_own = (f"{int(np.sum(np.abs(own[oko]) <= 1.96 * sigma[oko]))} of "
+                       f"{int(oko.sum())}" if oko.any() else "")
+        okt = ok & np.isfinite(stated) & (stated > 0)
+        ratio = np.median(mae[okt] / stated[okt]) if okt.any() else np.nan
+        lines.append(f"| {key} | {np.median(sigma[ok]):.2f} | "
+                     f"{np.median(np.abs(bias[ok])):.2f} | {covered} of {int(ok.sum())} | "
+                     f"{covered_own} | "
+                     f"{np.nanmedian(stated[ok]):.2f} | {np.median(mae[ok]):.2f} | "
+                     f"{ratio:.2f} | {100 * np.nanmedian(within[ok]):.0f} % |")
     return lines
 
 
