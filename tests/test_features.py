@@ -18,6 +18,28 @@ def test_constant_bias_and_linear_drift_do_not_change_the_deflection():
     assert np.allclose(polluted.radial_deflection, clean.radial_deflection, rtol=1e-5)
 
 
+def test_the_deflection_holds_while_the_speed_changes_little_within_a_revolution():
+    # The toy's deflection does not depend on speed (the dip is a shape in
+    # angle and the level is v²/R), so a braking toy must read the steady one's.
+    # The front end takes a revolution's rotation as steady apart from a linear
+    # drift: where the speed changes by u = a·T/v within a revolution, the
+    # peak reads about 0.55·u² high (0.5 % at 10 %, 4 % at 28 %). Within 1 %
+    # while |u| stays under 12 %, as every drive of the worlds' scenarios does;
+    # the end of a hard braking at walking pace does not (README).
+    steady = extract_features(toy_recording(duration=3.0, speed=8.0)[0])
+    d0 = np.median(steady.radial_deflection)
+    n_small = 0
+    for v0, v1, duration in ((12.0, 4.0, 3.0), (20.0, 6.0, 2.0), (6.0, 12.0, 1.0)):
+        feats = extract_features(toy_recording(duration=duration, speed=(v0, v1))[0])
+        u = np.abs((v1 - v0) / duration * feats.period / feats.speed).to_numpy()
+        bias = (feats.radial_deflection / d0 - 1.0).to_numpy()
+        small = u < 0.12
+        n_small += int(small.sum())
+        assert np.all(np.abs(bias[small]) < 0.01)
+        assert np.all(np.abs(bias - 0.55 * u**2) < 0.01)  # the size it grows by
+    assert n_small >= 10
+
+
 def test_speed_from_the_tyre_radius_and_contact_length():
     rec, _ = toy_recording(duration=1.5, speed=20.0)
     feats = extract_features(rec)
