@@ -124,14 +124,14 @@ METRICS: tuple[tuple[str, str, str, tuple[str, str]], ...] = (
      ("load", "error_after_warmup")),
     ("load_error_paper", "load error, the paper's deflection_rls (after warm-up)", "%",
      ("load_paper", "error_after_warmup")),
-    ("load_error_steady", "load error, chosen, without step transients", "%",
+    ("load_error_steady", "load error, chosen, without manoeuvre transients", "%",
      ("load", "error_steady")),
     ("load_error_contact_length", "load error, contact length (after warm-up)", "%",
      ("load_contact_length", "error_after_warmup")),
     ("load_revolution_error", "per-revolution load against the dynamic load", "%",
      ("load_revolution", "error_after_warmup")),
     ("convergence", "convergence, chosen method", "rev", ("load", "convergence")),
-    ("recovery", "recovery after a load step, chosen method", "rev", ("load", "recovery")),
+    ("recovery", "recovery after a manoeuvre, chosen method", "rev", ("load", "recovery")),
     ("coverage_1sigma", "share within 1 load_std (68 % if calibrated)", "-",
      ("load", "coverage_1sigma")),
     ("slip_angle_rms", "slip angle error, RMS, chosen method", "deg",
@@ -440,10 +440,12 @@ def run_demo(
         "methods (deflection_rls, lateral_mlr) run on the same drives beside them. "
         "Load error: mean absolute error of the tracked load against the quasi-static "
         "load over every revolution after the first 10, in % of the true load (the "
-        "'without step transients' row leaves out the revolutions after each load step "
+        "'without manoeuvre transients' row leaves out the revolutions after each manoeuvre "
         "until the error is back within 5 %); the per-revolution load is set against the "
         "dynamic load (road included); convergence: the first revolution after which the "
-        "error stays within 5 %; recovery: the longest such time after a load step. "
+        "error stays within 5 % until the first manoeuvre (the true load leaving the 5 % "
+        "band about its last level: a step or a ramp); recovery: the longest such time "
+        "after a manoeuvre. "
         "'paper': Singh & Taheri, section 4 (– where the paper gives no number); "
         "'target': this project's.", "note")
     table_sec.add_text(
