@@ -27,6 +27,7 @@ BENCHMARKS: list[tuple[str, list[str], list[str]]] = [
     ("bench_batch.py", ["--minutes", "5"], ["--recordings", "4"]),
     ("bench_memory.py", [], ["--minutes", "2", "10"]),
     ("accuracy.py", ["--seeds", "3"], ["--seeds", "1"]),
+    ("driving.py", [], ["--n", "2"]),
     ("slip_regressors.py", [], []),
     ("compare_methods.py", [], []),
 ]
