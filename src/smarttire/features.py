@@ -390,78 +390,245 @@ def _period_flags_few(period: np.ndarray, tolerance: float, past: np.ndarray) ->
     return out
 
 
+class _Rotation:
+    """The wheel's rotation within each revolution, from its three patches.
+
+    Patch ``k-1``, ``k`` and ``k+1`` are one turn apart: the wheel angle θ
+    (0 at patch ``k``) is taken as the quadratic in time through −2π, 0 and
+    2π at their centres, so the angular speed ω(t) is linear within the
+    revolution and equals the mean angular speeds 2π/(t_k − t_{k-1}) and
+    2π/(t_{k+1} − t_k) at the revolution's start and stop (the midpoints,
+    where a linear ω takes its means). With ``A = centre − start`` and
+    ``B = stop − centre`` (half of each interval), ``D = A − B``,
+    ``S = A + B`` and ω̄ = 2π/S:
+
+    - ω(θ)²/ω̄² = (1 + κ)² + λ·θ, with κ = D²/(2AB) and λ = D·S/(2π·AB);
+    - θ(τ)/2π = (1 + κ)·τ/S + λπτ²/(2S²), τ = t − centre.
+
+    Every correction below is a product with ``D``: a revolution whose two
+    intervals are equal (``D == 0``) gets exactly the steady grid's numbers.
+    """
+
+    def __init__(self, revs: Revolutions) -> None:
+        a = revs.centre - revs.start
+        b = revs.stop - revs.centre
+        d = a - b
+        self.d = d
+        self.s = a + b
+        with np.errstate(invalid="ignore", divide="ignore"):
+            prod = a * b
+            self.kappa = _finite_or_zero(d * d / (2.0 * prod))
+            self.lam = _finite_or_zero(d * self.s / (2.0 * np.pi * prod))
+        #: True when every revolution is steady (no correction to make).
+        self.steady = not bool(np.any(d))
+
+    def _rows(self, rows: slice | np.ndarray | None) -> tuple[np.ndarray, ...]:
+        sel = slice(None) if rows is None else rows
+        return (self.d[sel][:, None], self.s[sel][:, None], self.kappa[sel][:, None],
+                self.lam[sel][:, None])
+
+    def delay(self, theta: np.ndarray, rows: Any = None) -> np.ndarray:
+        """τ(θ) − S·θ/2π [s]: when each angle θ [rad] (from the patch, one row
+        per revolution or broadcast) is passed, less when a steady wheel
+        would pass it; 0 where ``D`` is."""
+        _, s, kappa, lam = self._rows(rows)
+        one = 1.0 + kappa
+        with np.errstate(invalid="ignore"):
+            r = np.sqrt(one * one + lam * theta)
+            return -s * theta / (2.0 * np.pi * (one + r)) * (2.0 * kappa + lam * theta / (r + one))
+
+    def scale(self, theta: np.ndarray, rows: Any = None) -> np.ndarray:
+        """(ω̄/ω)² at each angle θ [rad]: 1 where ``D`` is 0."""
+        _, _, kappa, lam = self._rows(rows)
+        one = 1.0 + kappa
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return 1.0 / (one * one + lam * theta)
+
+    def turn(self, tau: np.ndarray, rows: Any = None) -> np.ndarray:
+        """θ(τ)/2π + 1/2 − (τ + A)/S: the part of a turn the wheel is ahead of
+        the steady grid's fraction ``(t − start)/period`` at τ [s] from the
+        patch centre (0 where ``D`` is)."""
+        d, s, kappa, lam = self._rows(rows)
+        return (-0.5 * d + kappa * tau + lam * np.pi * tau * tau / (2.0 * s)) / s
+
+    def angle(self, tau: np.ndarray, rows: Any = None) -> np.ndarray:
+        """θ(τ) [rad] at τ [s] from the patch centre."""
+        _, s, kappa, lam = self._rows(rows)
+        x = tau / s
+        return 2.0 * np.pi * x * ((1.0 + kappa) + 0.5 * np.pi * lam * x)
+
+    def column(self, t: np.ndarray, revs: Revolutions, n: int) -> np.ndarray:
+        """Fractional column of the ``n``-point revolution grid at times ``t``
+        [s] (one per revolution): the steady grid's ``(t − start)/period·n``,
+        moved to the column of the angle the wheel has turned."""
+        with np.errstate(invalid="ignore", divide="ignore"):
+            steady = (t - revs.start) / revs.period
+            if self.steady:
+                return steady * n
+            return (steady + self.turn((t - revs.centre)[:, None])[:, 0]) * n
+
+    def subset(self, rows: slice) -> _Rotation:
+        """The rotation of the revolutions at ``rows``."""
+        out = object.__new__(_Rotation)
+        out.d, out.s = self.d[rows], self.s[rows]
+        out.kappa, out.lam = self.kappa[rows], self.lam[rows]
+        out.steady = not bool(np.any(out.d))
+        return out
+
+    def speed_ratio(self) -> np.ndarray:
+        """ω at the patch centre over ω̄ (1 + κ)."""
+        return 1.0 + self.kappa
+
+
 class _DriftWindows:
     """The drift windows of revolutions (see :func:`profiles`) and the drift
     slope of a channel over each, found once for every channel integrated
     (for all revolutions at once where their grid is made block by block)."""
 
-    def __init__(self, time: np.ndarray, revs: Revolutions) -> None:
+    def __init__(self, time: np.ndarray, revs: Revolutions,
+                 rotation: _Rotation | None = None) -> None:
         self.time = time
         self.revs = revs
+        self.rotation = _Rotation(revs) if rotation is None else rotation
         self._drift: tuple[tuple[np.ndarray, np.ndarray], ...] | None = None
+        self._ends: tuple[np.ndarray, np.ndarray] | None = None
+
+    @property
+    def ends(self) -> tuple[np.ndarray, np.ndarray]:
+        """Times the wheel is half a turn before and after the patch [s]: the
+        grid's first point and the one a turn after it (the start and stop of
+        a steady revolution)."""
+        if self._ends is None:
+            revs, rot = self.revs, self.rotation
+            if rot.steady:
+                self._ends = (revs.start, revs.stop)
+            else:
+                half = 0.5 * rot.d
+                shift = rot.delay(np.array([-np.pi, np.pi])[None, :])
+                self._ends = (revs.start + (half + shift[:, 0]), revs.stop + (half + shift[:, 1]))
+        return self._ends
 
     @property
     def _drift_windows(self) -> tuple[tuple[np.ndarray, np.ndarray], ...]:
-        """The drift windows around each start and stop (see :func:`profiles`),
-        found once for every channel integrated (and not for a grid that is only
+        """The drift windows around each end (see :func:`profiles`), found
+        once for every channel integrated (and not for a grid that is only
         resampled)."""
         if self._drift is None:
             revs, time = self.revs, self.time
             dw = DRIFT_WINDOW * revs.period
+            first, last = self.ends
             self._drift = (
-                _window_index(time, revs.start - dw, revs.start + dw),
-                _window_index(time, revs.stop - dw, revs.stop + dw),
+                _window_index(time, first - dw, first + dw),
+                _window_index(time, last - dw, last + dw),
             )
         return self._drift
 
     def drift(self, acc: np.ndarray) -> np.ndarray:
         """Slope of the linear drift of ``acc`` over each revolution [m/s³]:
         the mean over a short window at its end less that at its start, over
-        the period (0 where either is unknown)."""
-        at_start, at_stop = (_means_at(acc, lo, hi) for lo, hi in self._drift_windows)
+        the period (0 where either is unknown). The means are those of the
+        acceleration scaled as :meth:`AngleGrid.displacement` scales it."""
+        at_start, at_stop = (self._scaled_mean(acc, lo, hi)
+                             for lo, hi in self._drift_windows)
         return _finite_or_zero((at_stop - at_start) / self.revs.period)
 
+    def _scaled_mean(self, acc: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        """Mean of ``acc·(ω̄/ω)²`` over ``acc[lo:hi]`` per revolution: the plain
+        mean plus that of ``acc·((ω̄/ω)² − 1)``, which is 0 on a steady one."""
+        mean = _means_at(acc, lo, hi)
+        rot = self.rotation
+        if rot.steady or lo.size == 0:
+            return mean
+        n = hi - lo
+        width = max(int(n.max()), 1)
+        offsets = np.arange(width)
+        extra = np.zeros(lo.size)
+        last = max(acc.size - 1, 0)
+        for first in range(0, lo.size, _SCALED_BLOCK):  # bounded memory on a long drive
+            rows = slice(first, first + _SCALED_BLOCK)
+            inside = offsets[None, :] < n[rows, None]
+            idx = np.minimum(lo[rows, None] + offsets[None, :], last)
+            tau = np.take(self.time, idx) - self.revs.centre[rows, None]
+            excess = rot.scale(rot.angle(tau, rows), rows) - 1.0
+            extra[rows] = np.where(inside, np.take(acc, idx) * excess, 0.0).sum(axis=1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return mean + np.where(n > 0, extra / n, 0.0)
 
-class AngleGrid(_DriftWindows):
-    """Where each revolution's angle grid falls among the samples.
 
-    Point ``j`` of revolution ``k`` lies at ``start[k] + period[k]·j/n``; it is
-    found once and shared by every channel resampled on it, each then costing
-    two gathers and one multiply-add. The sample before each point is guessed
-    from the mean sample step and checked against ``time`` itself; only the
-    points where the guess is off (after a gap, say) take a binary search, so
-    the result is that of ``numpy.searchsorted`` (and of
-    :func:`numpy.interp`) exactly.
-    """
+#: Revolutions whose drift windows are scaled at a time (:meth:`_DriftWindows.drift`).
+_SCALED_BLOCK = 4096
 
-    def __init__(self, time: np.ndarray, revs: Revolutions, n_points: int) -> None:
-        super().__init__(time, revs)
-        self.n_points = n_points
-        self._frac = _grid_fractions(n_points)
-        self._t: np.ndarray | None = None
-        shape = (revs.n_revolutions, n_points)
-        flat = (revs.start[:, None] + revs.period[:, None] * self._frac[None, :]).ravel()
-        i, w = _bracket(time, flat)
+
+class _Samples:
+    """Where a set of times falls among the samples: the sample before each
+    and its interpolation weight (:func:`_bracket`), shared by every channel
+    resampled there, each then costing two gathers and one multiply-add."""
+
+    def __init__(self, time: np.ndarray, query: np.ndarray, shape: tuple[int, int]) -> None:
+        i, w = _bracket(time, query.ravel())
         self._shape = shape
         self._i = i
         self._i1 = i + 1 if time.size > 1 else i
         self._w = w
 
-    @property
-    def t(self) -> np.ndarray:
-        """Time of every grid point [s], one row per revolution."""
-        if self._t is None:
-            self._t = self.revs.start[:, None] + self.revs.period[:, None] * self._frac[None, :]
-        return self._t
-
     def resample(self, x: np.ndarray) -> np.ndarray:
-        """``x`` linearly interpolated onto the grid, one row per revolution."""
+        """``x`` linearly interpolated at the times, one row per revolution."""
         x0 = np.take(x, self._i)
         out = np.take(x, self._i1)
         out -= x0
         out *= self._w
         out += x0
         return out.reshape(self._shape)
+
+
+class AngleGrid(_DriftWindows):
+    """Where each revolution's angle grid falls among the samples.
+
+    Point ``j`` of revolution ``k`` lies where the wheel is ``2π·j/n − π``
+    from patch ``k`` (:class:`_Rotation`: the rotation speeding up or slowing
+    down within the revolution as the patches either side say); on a steady
+    wheel that is ``start[k] + period[k]·j/n``. It is found once and shared
+    by every channel resampled on it. The sample before each point is guessed
+    from the mean sample step and checked against ``time`` itself; only the
+    points where the guess is off (after a gap, say) take a binary search, so
+    the result is that of ``numpy.searchsorted`` (and of
+    :func:`numpy.interp`) exactly.
+    """
+
+    def __init__(self, time: np.ndarray, revs: Revolutions, n_points: int,
+                 rotation: _Rotation | None = None) -> None:
+        super().__init__(time, revs, rotation)
+        self.n_points = n_points
+        self._frac = _grid_fractions(n_points)
+        self._t: np.ndarray | None = None
+        shape = (revs.n_revolutions, n_points)
+        self._samples = _Samples(time, self._times(), shape)
+
+    def _theta(self) -> np.ndarray:
+        """Angle of each grid column from the patch [rad]."""
+        return 2.0 * np.pi * self._frac - np.pi
+
+    def _steady_times(self) -> np.ndarray:
+        """``start + period·j/n``: the grid of a steady wheel [s]."""
+        return self.revs.start[:, None] + self.revs.period[:, None] * self._frac[None, :]
+
+    def _times(self) -> np.ndarray:
+        t = self._steady_times()
+        rot = self.rotation
+        if not rot.steady:
+            t += 0.5 * rot.d[:, None] + rot.delay(self._theta()[None, :])
+        return t
+
+    @property
+    def t(self) -> np.ndarray:
+        """Time of every grid point [s], one row per revolution."""
+        if self._t is None:
+            self._t = self._times()
+        return self._t
+
+    def resample(self, x: np.ndarray) -> np.ndarray:
+        """``x`` linearly interpolated onto the grid, one row per revolution."""
+        return self._samples.resample(x)
 
     def displacement(
         self, acc: np.ndarray, n_drop: int, drift: np.ndarray | None = None
@@ -472,6 +639,8 @@ class AngleGrid(_DriftWindows):
         revs = self.revs
         period = revs.period
         acc_grid = self.resample(acc)
+        if not self.rotation.steady:
+            acc_grid *= self.rotation.scale(self._theta()[None, :])
         slope = self.drift(acc) if drift is None else drift
         acc_grid -= (slope * period)[:, None] * self._frac[None, :]
         return double_integrate_periodic(acc_grid, period, n_drop)
@@ -810,13 +979,19 @@ def _feature_columns(
         )
 
     n = settings.n_points
+    rotation = _Rotation(revs)
     with np.errstate(invalid="ignore"):
-        centre_col = np.round((revs.centre - revs.start) / period * n)
+        # The patch centre's column, and the patch's columns at the wheel's
+        # speed there (on a steady wheel: (centre − start)/period·n, and
+        # duration/period·n).
+        centre_col = np.round(rotation.column(revs.centre, revs, n))
         half = np.where(np.isfinite(duration), duration, 0.1 * period) / period * n
+        if not rotation.steady:
+            half *= rotation.speed_ratio()
     lo = np.minimum(np.maximum(centre_col - 1.0 * half, 1), n - 2)
     hi = np.minimum(np.maximum(centre_col + 1.0 * half, 1), n - 2)
     radial_deflection, lateral_deflection, lateral_slope = _profile_features(
-        recording, revs, settings, lo, hi, duration, speed)
+        recording, revs, settings, lo, hi, duration, speed, rotation)
 
     radial_deflection = np.where(bad["acc_radial"], np.nan, radial_deflection)
     if "acc_lateral" in bad:
@@ -859,16 +1034,16 @@ def _feature_columns(
 
 
 def _slope_bounds(
-    revs: Revolutions, duration: np.ndarray, settings: FeatureSettings, n: int
+    revs: Revolutions, duration: np.ndarray, settings: FeatureSettings, n: int,
+    rotation: _Rotation,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The times and the grid columns (with a margin of two) of the stretch
     :func:`_initial_slope` fits: ``t0, t1, lo, hi``."""
-    start, period = revs.start, revs.period
     t0 = revs.leading
     t1 = t0 + settings.slope_fraction * duration
     with np.errstate(invalid="ignore", divide="ignore"):
-        lo = np.floor((t0 - start) / period * n) - 2.0
-        hi = np.ceil((t1 - start) / period * n) + 2.0
+        lo = np.floor(rotation.column(t0, revs, n)) - 2.0
+        hi = np.ceil(rotation.column(t1, revs, n)) + 2.0
     return t0, t1, lo, hi
 
 
@@ -892,6 +1067,7 @@ def _profile_features(
     hi: np.ndarray,
     duration: np.ndarray,
     speed: np.ndarray,
+    rotation: _Rotation | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``radial_deflection``, ``lateral_deflection`` and ``lateral_slope`` of
     every revolution (NaN without a lateral channel), from the profiles on the
@@ -911,17 +1087,20 @@ def _profile_features(
         return radial, lateral, slope
     time = recording.time
     acc_lateral = recording.acc_lateral
-    whole = AngleGrid(time, revs, n) if n_rev <= REVOLUTION_BLOCK else None
-    drift_grid = whole if whole is not None else _DriftWindows(time, revs)
+    rotation = _Rotation(revs) if rotation is None else rotation
+    whole = AngleGrid(time, revs, n, rotation) if n_rev <= REVOLUTION_BLOCK else None
+    drift_grid = whole if whole is not None else _DriftWindows(time, revs, rotation)
     radial_drift = drift_grid.drift(recording.acc_radial)
     lateral_drift = drift_grid.drift(acc_lateral) if acc_lateral is not None else None
     slope_width = None
     if acc_lateral is not None and whole is None:
-        slope_width = _column_width(n, *_slope_bounds(revs, duration, settings, n)[2:])
+        slope_width = _column_width(
+            n, *_slope_bounds(revs, duration, settings, n, rotation)[2:])
     for first in range(0, n_rev, REVOLUTION_BLOCK):
         rows = slice(first, first + REVOLUTION_BLOCK)
         block = revs if whole is not None else revs.subset(rows)
-        grid = whole if whole is not None else AngleGrid(time, block, n)
+        turning = rotation if whole is not None else rotation.subset(rows)
+        grid = whole if whole is not None else AngleGrid(time, block, n, turning)
         patch = _column_windows(n, lo[rows], hi[rows])
         profile = grid.displacement(recording.acc_radial, settings.n_drop, radial_drift[rows])
         radial[rows] = _peak_value(_finite_or_zero(profile), lo[rows], hi[rows], signed=False,
@@ -931,7 +1110,7 @@ def _profile_features(
                 grid.displacement(acc_lateral, settings.n_drop, lateral_drift[rows]))
             lateral[rows] = _peak_value(lat, lo[rows], hi[rows], signed=True, windows=patch)
             slope[rows] = _initial_slope(lat, block, duration[rows], speed[rows], settings,
-                                         slope_width)
+                                         slope_width, turning)
     return radial, lateral, slope
 
 
@@ -942,6 +1121,7 @@ def _initial_slope(
     speed: np.ndarray,
     settings: FeatureSettings,
     width: int | None = None,
+    rotation: _Rotation | None = None,
 ) -> np.ndarray:
     """Least-squares slope of the lateral profile against rolled distance [m/m].
 
@@ -950,21 +1130,27 @@ def _initial_slope(
     stretch are touched (a margin of two each side, then the exact test on
     each point's time). ``width``: the columns per row (by default the
     widest stretch's; a block of a longer table is given the table's, so
-    that its sums run over the same columns).
+    that its sums run over the same columns). The rolled distance is that
+    of the angle: the speed times the steady grid's time.
     """
     n = lat.shape[1]
     frac = _grid_fractions(n)
     start, period = revs.start, revs.period
-    t0, t1, lo, hi = _slope_bounds(revs, duration, settings, n)
+    rotation = _Rotation(revs) if rotation is None else rotation
+    t0, t1, lo, hi = _slope_bounds(revs, duration, settings, n, rotation)
     cols, valid = _column_windows(n, lo, hi, width)
     rows = np.arange(lat.shape[0])[:, None]
-    t = start[:, None] + period[:, None] * frac[cols]
+    steady = start[:, None] + period[:, None] * frac[cols]
+    t = steady
+    if not rotation.steady:  # when the wheel is at each column's angle
+        t = steady + (0.5 * rotation.d[:, None]
+                      + rotation.delay(2.0 * np.pi * frac[cols] - np.pi))
     with np.errstate(invalid="ignore"):
         mask = valid & (t >= t0[:, None]) & (t <= t1[:, None])
     # Distance rolled from the leading edge; the speed cancels out of the
     # slope's sign but sets its unit (m of deflection per m rolled).
     v = np.where(np.isfinite(speed), speed, np.nan)[:, None]
-    x = (t - start[:, None]) * v
+    x = (steady - start[:, None]) * v
     y = lat[rows, cols]
     w = mask.astype(np.float64)
     nw = w.sum(axis=1)
@@ -1284,17 +1470,29 @@ def signal_windows(
         return {name: np.zeros((0, m)) for name in present}
     hw = m / (2.0 * window.n_points)
     period = revs.period
-    span = Revolutions(revs.centre, revs.centre - hw * period, revs.centre + hw * period,
-                       revs.leading, revs.trailing, revs.spans_gap, revs.next_end)
+    # A steady wheel's window: centre ± hw·period, in equal steps of time;
+    # then each point moved to when the wheel is at its angle (_Rotation).
+    first_t, last_t = revs.centre - hw * period, revs.centre + hw * period
+    span_t = last_t - first_t
+    frac = _grid_fractions(m)
+    theta = _window_angle(m, window.n_points)
+    rotation = _Rotation(revs)
     n_rev = revs.n_revolutions
+
+    def samples(rows: slice) -> _Samples:
+        t = first_t[rows, None] + span_t[rows, None] * frac[None, :]
+        if not rotation.steady:
+            t += rotation.delay(theta[None, :], rows)
+        return _Samples(recording.time, t, t.shape)
+
     if n_rev <= REVOLUTION_BLOCK:
-        grid = AngleGrid(recording.time, span, m)
+        grid = samples(slice(None))
         out = {name: grid.resample(recording[name]) for name in present}
     else:  # block by block (see REVOLUTION_BLOCK): the grid's indices stay in the cache
         out = {name: np.empty((n_rev, m)) for name in present}
         for first in range(0, n_rev, REVOLUTION_BLOCK):
             rows = slice(first, first + REVOLUTION_BLOCK)
-            grid = AngleGrid(recording.time, span.subset(rows), m)
+            grid = samples(rows)
             for name in present:
                 out[name][rows] = grid.resample(recording[name])
     for name in present:

@@ -193,14 +193,19 @@ def sensor_features(
     if n_rev == 0:
         return out
     frac = _f32(np.arange(n_points) / n_points)
+    theta = _f32(2 * np.pi * np.arange(n_points) / n_points - np.pi)
     k = np.arange(n_points // 2 + 1, dtype=np.float32)
     for r in range(n_rev):
         start, period = float(revs.start[r]), float(revs.period[r])
         w = DRIFT_WINDOW * period
-        lo = int(np.searchsorted(time, start - w, side="left"))
-        hi = int(np.searchsorted(time, start + period + w, side="left"))
+        rot = _Rotation32(float(revs.centre[r]) - start, float(revs.stop[r]) - start)
+        # The grid's ends: the wheel half a turn before and after the patch.
+        first, last = rot.when(np.float32(-np.pi)), rot.when(np.float32(np.pi))
+        lo = int(np.searchsorted(time, start + min(0.0, float(first)) - w, side="left"))
+        hi = int(np.searchsorted(time, start + max(period, float(last)) + w, side="left"))
         t_rel = _f32(time[lo:hi] - start)  # relative time: float32 is fine
-        grid = frac * np.float32(period)
+        steady = frac * np.float32(period)  # the steady grid: rolled distance
+        grid = rot.when(theta)  # when the wheel is at each angle
         # Linear interpolation onto the grid, by hand, in float32.
         j = np.clip(np.searchsorted(t_rel, grid, side="right") - 1, 0, max(t_rel.size - 2, 0))
         step = t_rel[j + 1] - t_rel[j]
@@ -208,13 +213,20 @@ def sensor_features(
         omega = np.float32(2 * np.pi) * k / np.float32(period)
         with np.errstate(divide="ignore"):
             gain = np.where(k > n_drop, np.float32(-1) / (omega * omega), np.float32(0))
+        scale = rot.scale(theta)
+        sample_scale = rot.scale(rot.angle(t_rel))
+        near_start = np.abs(t_rel - first) <= np.float32(w)
+        near_stop = np.abs(t_rel - last) <= np.float32(w)
 
         def profile(x: np.ndarray) -> np.ndarray:
-            return _profile32(_f32(x), j, wgt, t_rel, grid, gain, w, period)  # noqa: B023
+            return _profile32(_f32(x), j, wgt, scale, sample_scale, near_start,  # noqa: B023
+                              near_stop, steady, gain, period)  # noqa: B023
 
-        centre_col = round((float(revs.centre[r]) - start) / period * n_points)
+        centre_col = round(float(rot.column(np.float32(float(revs.centre[r]) - start))) *
+                           n_points)
         dur = float(revs.trailing[r] - revs.leading[r])
-        half = (dur if math.isfinite(dur) and dur > 0 else 0.1 * period) / period * n_points
+        half = ((dur if math.isfinite(dur) and dur > 0 else 0.1 * period) / period * n_points
+                * float(rot.speed_ratio))
         c0 = int(np.clip(centre_col - half, 1, n_points - 2))
         c1 = int(np.clip(centre_col + half, 1, n_points - 2))
         radial = profile(acc_radial[lo:hi])
@@ -226,33 +238,73 @@ def sensor_features(
                 t0 = np.float32(float(revs.leading[r]) - start)
                 sel = (grid >= t0) & (grid <= t0 + np.float32(slope_fraction * dur))
                 if sel.sum() >= 3:
-                    # Against time: the slope per second of travel. The vehicle,
-                    # which knows the speed, makes it per metre rolled.
-                    x = grid[sel]
+                    # Against time: the slope per second of travel (of the
+                    # steady grid's, which is the angle's). The vehicle, which
+                    # knows the speed, makes it per metre rolled.
+                    x = steady[sel]
                     y = lat[sel]
                     dx = x - x.mean()
                     out["lateral_slope"][r] = (dx * (y - y.mean())).sum() / (dx * dx).sum()
     return out
 
 
+class _Rotation32:
+    """:class:`smarttire.features._Rotation` of one revolution in float32,
+    times relative to its start: θ(τ) quadratic through the three patches."""
+
+    def __init__(self, centre: float, stop: float) -> None:
+        a, b = np.float32(centre), np.float32(stop) - np.float32(centre)
+        self.centre = np.float32(centre)
+        self.d = a - b
+        self.s = a + b
+        prod = a * b
+        self.kappa = self.d * self.d / (np.float32(2) * prod)
+        self.lam = self.d * self.s / (np.float32(2 * np.pi) * prod)
+        self.speed_ratio = np.float32(1) + self.kappa
+
+    def when(self, theta: Any) -> Any:
+        """Time at angle θ, relative to the revolution's start [s]."""
+        one = self.speed_ratio
+        r = np.sqrt(one * one + self.lam * theta)
+        return self.centre + np.float32(2) * theta * self.s / (
+            np.float32(2 * np.pi) * (one + r))
+
+    def angle(self, t: Any) -> Any:
+        """θ at time ``t`` relative to the start [rad]."""
+        x = (t - self.centre) / self.s
+        return np.float32(2 * np.pi) * x * (self.speed_ratio + np.float32(0.5 * np.pi) * self.lam
+                                            * x)
+
+    def scale(self, theta: Any) -> Any:
+        """(ω̄/ω)² at angle θ."""
+        one = self.speed_ratio
+        return np.float32(1) / (one * one + self.lam * theta)
+
+    def column(self, t: Any) -> Any:
+        """The share of a turn from the grid's start at ``t`` (relative)."""
+        return np.float32(0.5) + self.angle(t) / np.float32(2 * np.pi)
+
+
 def _profile32(
     x: np.ndarray,
     j: np.ndarray,
     wgt: np.ndarray,
-    t_rel: np.ndarray,
-    grid: np.ndarray,
+    scale: np.ndarray,
+    sample_scale: np.ndarray,
+    near_start: np.ndarray,
+    near_stop: np.ndarray,
+    steady: np.ndarray,
     gain: np.ndarray,
-    w: float,
     period: float,
 ) -> np.ndarray:
-    """One axis of one revolution: resample, remove drift, integrate twice (float32)."""
-    on_grid = x[j] + wgt * (x[j + 1] - x[j])
-    near_start = np.abs(t_rel) <= w
-    near_stop = np.abs(t_rel - np.float32(period)) <= w
-    drift = (x[near_stop].mean() - x[near_start].mean()) / np.float32(period)
-    on_grid = on_grid - drift * grid
+    """One axis of one revolution: resample, scale by (ω̄/ω)², remove the
+    drift (measured on the scaled samples), integrate twice (float32)."""
+    on_grid = (x[j] + wgt * (x[j + 1] - x[j])) * scale
+    scaled = x * sample_scale
+    drift = (scaled[near_stop].mean() - scaled[near_start].mean()) / np.float32(period)
+    on_grid = on_grid - drift * steady
     spectrum = np.fft.rfft(on_grid)
-    return np.fft.irfft(spectrum * gain, n=grid.size).astype(np.float32)
+    return np.fft.irfft(spectrum * gain, n=steady.size).astype(np.float32)
 
 
 def _peak32(profile: np.ndarray, lo: int, hi: int, signed: bool) -> np.float32:
