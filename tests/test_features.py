@@ -18,26 +18,73 @@ def test_constant_bias_and_linear_drift_do_not_change_the_deflection():
     assert np.allclose(polluted.radial_deflection, clean.radial_deflection, rtol=1e-5)
 
 
-def test_the_deflection_holds_while_the_speed_changes_little_within_a_revolution():
+def test_the_deflection_holds_while_the_speed_changes_within_a_revolution():
     # The toy's deflection does not depend on speed (the dip is a shape in
     # angle and the level is v²/R), so a braking toy must read the steady one's.
-    # The front end takes a revolution's rotation as steady apart from a linear
-    # drift: where the speed changes by u = a·T/v within a revolution, the
-    # peak reads about 0.55·u² high (0.5 % at 10 %, 4 % at 28 %). Within 1 %
-    # while |u| stays under 12 %, as every drive of the worlds' scenarios does;
-    # the end of a hard braking at walking pace does not (README).
+    # The grid follows the rotation within the revolution (angle uniform, θ(t)
+    # quadratic through the three patches, the acceleration scaled by (ω̄/ω)²),
+    # where a grid uniform in time read 0.55·u² high (u = a·T/v, the relative
+    # speed change within a revolution: 0.5 % at 10 %, 2 % at 18 %, 3.4 % at
+    # 25 %). What is left reads low, about 0.1 % at u = 12 %, 0.4 % at 18 %,
+    # up to 0.65 % at 25 %: the toy's gravity (±1 g), which does not grow with
+    # ω², is scaled with the rest and leaks past harmonic 1 (without it, ±0.06 %).
     steady = extract_features(toy_recording(duration=3.0, speed=8.0)[0])
     d0 = np.median(steady.radial_deflection)
-    n_small = 0
-    for v0, v1, duration in ((12.0, 4.0, 3.0), (20.0, 6.0, 2.0), (6.0, 12.0, 1.0)):
+    n_small = n_large = 0
+    for v0, v1, duration in ((12.0, 4.0, 3.0), (20.0, 6.0, 2.0), (6.0, 12.0, 1.0),
+                             (12.0, 2.0, 2.5), (10.0, 2.0, 1.6), (3.0, 10.0, 1.0)):
         feats = extract_features(toy_recording(duration=duration, speed=(v0, v1))[0])
         u = np.abs((v1 - v0) / duration * feats.period / feats.speed).to_numpy()
         bias = (feats.radial_deflection / d0 - 1.0).to_numpy()
+        assert np.all(np.isfinite(bias)) and np.all(u < 0.26)
         small = u < 0.12
         n_small += int(small.sum())
-        assert np.all(np.abs(bias[small]) < 0.01)
-        assert np.all(np.abs(bias - 0.55 * u**2) < 0.01)  # the size it grows by
-    assert n_small >= 10
+        n_large += int((u > 0.15).sum())
+        assert np.all(np.abs(bias[small]) < 0.001)
+        assert np.all(np.abs(bias) < 0.007)
+        assert np.all(bias < 0.0005)  # what is left reads low, not high
+        big = u > 0.1  # at least four times closer than the time grid's 0.55·u²
+        assert np.all(np.abs(bias[big]) < 0.25 * 0.55 * u[big] ** 2)
+    assert n_small >= 20 and n_large >= 6
+
+
+def test_a_steady_revolution_keeps_the_time_grid_bit_for_bit():
+    # Equal halves (centre midway between start and stop): no correction at
+    # all, so the profile is exactly the one the grid uniform in time gave
+    # (the same steps as before the angle grid: resample at start + period·j/n,
+    # the drift from the plain means around start and stop, integrate).
+    from smarttire.features import (
+        DRIFT_WINDOW,
+        AngleGrid,
+        _bracket,
+        _finite_or_zero,
+        _means_at,
+        _window_index,
+    )
+    from smarttire.revolutions import Revolutions
+    from smarttire.signal import double_integrate_periodic
+
+    rec, _ = toy_recording(duration=1.0, speed=(12.0, 16.0), noise=2.0)
+    start = np.array([0.25, 0.5, 0.625])
+    period = np.array([0.125, 0.125, 0.0625])  # exact in binary: centre - start == stop - centre
+    nan = np.full(3, np.nan)
+    revs = Revolutions(start + period / 2, start, start + period, nan, nan,
+                       np.zeros(3, dtype=bool), start + period)
+    grid = AngleGrid(rec.time, revs, 256)
+    assert grid.rotation.steady
+    frac = np.arange(256) / 256
+    t = revs.start[:, None] + revs.period[:, None] * frac[None, :]
+    np.testing.assert_array_equal(grid.t, t)
+    i, w = _bracket(rec.time, t.ravel())
+    x = rec.acc_radial
+    acc = (x[i] + w * (x[i + 1] - x[i])).reshape(t.shape)
+    dw = DRIFT_WINDOW * revs.period
+    at_start = _means_at(x, *_window_index(rec.time, revs.start - dw, revs.start + dw))
+    at_stop = _means_at(x, *_window_index(rec.time, revs.stop - dw, revs.stop + dw))
+    slope = _finite_or_zero((at_stop - at_start) / revs.period)
+    acc -= (slope * revs.period)[:, None] * frac[None, :]
+    np.testing.assert_array_equal(grid.displacement(x, 1),
+                                  double_integrate_periodic(acc, revs.period, 1))
 
 
 def test_speed_from_the_tyre_radius_and_contact_length():
