@@ -431,11 +431,25 @@ class _Rotation:
         """τ(θ) − S·θ/2π [s]: when each angle θ [rad] (from the patch, one row
         per revolution or broadcast) is passed, less when a steady wheel
         would pass it; 0 where ``D`` is."""
+        return self.delay_and_scale(theta, rows)[0]
+
+    def delay_and_scale(self, theta: np.ndarray, rows: Any = None
+                        ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`delay` and :meth:`scale` at once (they share ω(θ)²)."""
         _, s, kappa, lam = self._rows(rows)
         one = 1.0 + kappa
-        with np.errstate(invalid="ignore"):
-            r = np.sqrt(one * one + lam * theta)
-            return -s * theta / (2.0 * np.pi * (one + r)) * (2.0 * kappa + lam * theta / (r + one))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            square = lam * theta  # ω²/ω̄² = (1 + κ)² + λθ
+            square += one * one
+            y = np.sqrt(square)
+            y += one
+            np.divide(theta, y, out=y)  # θ / (1 + κ + ω/ω̄)
+            out = lam * y
+            out += 2.0 * kappa
+            out *= y
+            out *= -s / (2.0 * np.pi)
+            np.divide(1.0, square, out=square)
+        return out, square
 
     def scale(self, theta: np.ndarray, rows: Any = None) -> np.ndarray:
         """(ω̄/ω)² at each angle θ [rad]: 1 where ``D`` is 0."""
@@ -528,31 +542,42 @@ class _DriftWindows:
         the mean over a short window at its end less that at its start, over
         the period (0 where either is unknown). The means are those of the
         acceleration scaled as :meth:`AngleGrid.displacement` scales it."""
-        at_start, at_stop = (self._scaled_mean(acc, lo, hi)
-                             for lo, hi in self._drift_windows)
-        return _finite_or_zero((at_stop - at_start) / self.revs.period)
+        return self.drifts([acc])[0]
 
-    def _scaled_mean(self, acc: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-        """Mean of ``acc·(ω̄/ω)²`` over ``acc[lo:hi]`` per revolution: the plain
-        mean plus that of ``acc·((ω̄/ω)² − 1)``, which is 0 on a steady one."""
-        mean = _means_at(acc, lo, hi)
+    def drifts(self, accs: list[np.ndarray]) -> list[np.ndarray]:
+        """:meth:`drift` of each channel of ``accs`` (the scale of the drift
+        windows' samples found once for all)."""
+        (lo0, hi0), (lo1, hi1) = self._drift_windows
+        at_start = self._scaled_means(accs, lo0, hi0)
+        at_stop = self._scaled_means(accs, lo1, hi1)
+        return [_finite_or_zero((b - a) / self.revs.period)
+                for a, b in zip(at_start, at_stop, strict=True)]
+
+    def _scaled_means(self, accs: list[np.ndarray], lo: np.ndarray, hi: np.ndarray
+                      ) -> list[np.ndarray]:
+        """Mean of ``acc·(ω̄/ω)²`` over ``acc[lo:hi]`` per revolution, for each
+        channel: the plain mean plus that of ``acc·((ω̄/ω)² − 1)``, which is 0
+        on a steady one."""
+        means = [_means_at(acc, lo, hi) for acc in accs]
         rot = self.rotation
         if rot.steady or lo.size == 0:
-            return mean
+            return means
         n = hi - lo
         width = max(int(n.max()), 1)
         offsets = np.arange(width)
-        extra = np.zeros(lo.size)
-        last = max(acc.size - 1, 0)
+        extra = [np.zeros(lo.size) for _ in accs]
+        last = max(self.time.size - 1, 0)
         for first in range(0, lo.size, _SCALED_BLOCK):  # bounded memory on a long drive
             rows = slice(first, first + _SCALED_BLOCK)
             inside = offsets[None, :] < n[rows, None]
             idx = np.minimum(lo[rows, None] + offsets[None, :], last)
             tau = np.take(self.time, idx) - self.revs.centre[rows, None]
             excess = rot.scale(rot.angle(tau, rows), rows) - 1.0
-            extra[rows] = np.where(inside, np.take(acc, idx) * excess, 0.0).sum(axis=1)
+            for acc, out in zip(accs, extra, strict=True):
+                out[rows] = np.where(inside, np.take(acc, idx) * excess, 0.0).sum(axis=1)
         with np.errstate(invalid="ignore", divide="ignore"):
-            return mean + np.where(n > 0, extra / n, 0.0)
+            return [mean + np.where(n > 0, e / n, 0.0)
+                    for mean, e in zip(means, extra, strict=True)]
 
 
 #: Revolutions whose drift windows are scaled at a time (:meth:`_DriftWindows.drift`).
@@ -601,6 +626,7 @@ class AngleGrid(_DriftWindows):
         self.n_points = n_points
         self._frac = _grid_fractions(n_points)
         self._t: np.ndarray | None = None
+        self._scale: np.ndarray | None = None  # (ω̄/ω)² at each point, when not steady
         shape = (revs.n_revolutions, n_points)
         self._samples = _Samples(time, self._times(), shape)
 
@@ -616,7 +642,9 @@ class AngleGrid(_DriftWindows):
         t = self._steady_times()
         rot = self.rotation
         if not rot.steady:
-            t += 0.5 * rot.d[:, None] + rot.delay(self._theta()[None, :])
+            delay, self._scale = rot.delay_and_scale(self._theta()[None, :])
+            delay += 0.5 * rot.d[:, None]
+            t += delay
         return t
 
     @property
@@ -639,8 +667,8 @@ class AngleGrid(_DriftWindows):
         revs = self.revs
         period = revs.period
         acc_grid = self.resample(acc)
-        if not self.rotation.steady:
-            acc_grid *= self.rotation.scale(self._theta()[None, :])
+        if self._scale is not None:
+            acc_grid *= self._scale
         slope = self.drift(acc) if drift is None else drift
         acc_grid -= (slope * period)[:, None] * self._frac[None, :]
         return double_integrate_periodic(acc_grid, period, n_drop)
@@ -1090,8 +1118,10 @@ def _profile_features(
     rotation = _Rotation(revs) if rotation is None else rotation
     whole = AngleGrid(time, revs, n, rotation) if n_rev <= REVOLUTION_BLOCK else None
     drift_grid = whole if whole is not None else _DriftWindows(time, revs, rotation)
-    radial_drift = drift_grid.drift(recording.acc_radial)
-    lateral_drift = drift_grid.drift(acc_lateral) if acc_lateral is not None else None
+    if acc_lateral is not None:
+        radial_drift, lateral_drift = drift_grid.drifts([recording.acc_radial, acc_lateral])
+    else:
+        radial_drift, lateral_drift = drift_grid.drift(recording.acc_radial), None
     slope_width = None
     if acc_lateral is not None and whole is None:
         slope_width = _column_width(
