@@ -728,16 +728,26 @@ def profiles(
 ) -> np.ndarray:
     """Displacement profile of every revolution on the angle grid [m].
 
-    Row ``k`` is revolution ``k`` resampled to ``n_points`` equal steps from
-    its start and integrated twice (:func:`double_integrate_periodic`).
+    Row ``k`` is revolution ``k`` resampled to ``n_points`` equal steps of
+    angle, from half a turn before its patch to half a turn after (the wheel's
+    rotation within the revolution from the three patches, :class:`_Rotation`;
+    on a steady wheel, equal steps of time from its start), scaled by
+    (ω̄/ω)² so that the profile is d²w/dθ² = a/ω² at the mean speed, and
+    integrated twice (:func:`double_integrate_periodic`).
 
     Before integrating, a linear drift of the acceleration over the revolution
-    is removed. A periodic signal takes the same values one period apart, so
-    the mean over a short window around the revolution's start and the mean
-    over the same window around its end differ only by drift (and noise):
-    their difference divided by the period is the drift's slope. Without this
-    a drift would reach the profile as a sawtooth, whose harmonics fall only
-    as 1/k.
+    is removed. A periodic signal takes the same values one turn apart, so
+    the mean over a short window around the grid's first point and the mean
+    over the same window a turn later differ only by drift (and noise): their
+    difference divided by the period is the drift's slope (both taken on the
+    scaled signal). Without this a drift would reach the profile as a
+    sawtooth, whose harmonics fall only as 1/k.
+
+    Under acceleration the grid removes the bias of a grid uniform in time
+    (0.55·u² high, u the relative speed change within the revolution) but
+    for what does not grow with ω² and is scaled with the rest: gravity and
+    the sensor's offset leak past harmonic 1 and read a little low (about
+    0.1 % at u = 12 %, up to 0.65 % at 25 % on the closed-form toy at 20 km/h).
     """
     if revs.n_revolutions == 0:
         return np.zeros((0, n_points))

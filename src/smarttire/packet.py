@@ -31,10 +31,12 @@ offset   type     field                                       unit
 
 Operations per revolution of :func:`sensor_features` with ``n`` angle points
 and ``m`` samples in the revolution (float32; a multiply-add counts 2):
-resampling 3 axes 3·4n; drift 2 axes 2·(2·w + 3n) with w the drift window's
-samples; two real FFTs and inverse FFTs of n points about 2·2·(2.5·n·log₂n);
+the angle grid's times and its scale (ω̄/ω)² 10n (a square root, two
+divisions and a few multiply-adds a point); resampling 3 axes 3·4n; the scale
+applied on 2 axes 2·(n + 2·w); drift 2 axes 2·(2·w + 3n) with w the drift
+window's samples; two real FFTs and inverse FFTs of n points about 2·2·(2.5·n·log₂n);
 the double-integration gain 2·6·(n/2); peak and parabolic refinement 2·(n +
-10); the lateral slope about 8·n·0.05 — about 70 000 for n = 512 and m = 1245
+10); the lateral slope about 8·n·0.05 — about 66 000 for n = 512 and m = 1245
 (60 km/h at 10 kHz), independent of the block size and constant per
 revolution. :func:`operation_count` computes it. The segmentation costs about
 8 operations per sample (smoothing, threshold, crossing).
@@ -322,13 +324,15 @@ def operation_count(n_points: int, samples_per_revolution: int) -> int:
     """Arithmetic operations per revolution of :func:`sensor_features` (see module)."""
     n, m = n_points, samples_per_revolution
     w = int(2 * DRIFT_WINDOW * m)
+    angle_grid = 10 * n
     resample = 3 * 4 * n
+    scale = 2 * (n + 2 * w)
     drift = 2 * (2 * w + 3 * n)
     ffts = 2 * 2 * int(2.5 * n * math.log2(n))
     gain = 2 * 6 * (n // 2)
     peak = 2 * (n + 10)
     slope = int(8 * n * 0.05)
-    return resample + drift + ffts + gain + peak + slope
+    return angle_grid + resample + scale + drift + ffts + gain + peak + slope
 
 
 def payload_ratio(samples_per_revolution: int, axes: int = 3, bytes_per_value: int = 2) -> float:

@@ -156,6 +156,9 @@ def double_integrate_periodic(
 
     The revolution is taken as periodic and run at constant speed: ``acc`` is
     one period on a uniform grid of ``n`` points spanning ``period`` seconds.
+    A wheel whose speed changes within the revolution is brought to this by
+    the caller: a grid uniform in angle, and the acceleration scaled by
+    (ω̄/ω)² with ω̄ = 2π/period (:class:`smarttire.features.AngleGrid`).
     Harmonic ``k`` of the result is harmonic ``k`` of ``acc`` divided by
     ``-(2πk/period)²``; harmonics 0..``n_drop`` are set to zero (they hold the
     sensor's offset, the centripetal term, gravity and offset drift, none of
