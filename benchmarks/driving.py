@@ -20,9 +20,9 @@ base load and pressure:
 - ``crawl 10 km/h``: slower than :func:`smarttire.revolutions.lowest_level`
   allows on any tyre here: no revolution should be made;
 - ``ABS-like``: braking at 0.8 g from 70 to 20 km/h with the wheel's speed
-  cycling ±10 % at 6 Hz, as an ABS valve makes it: the speed changes within a
-  revolution, which the angle grid (uniform rotation within a revolution)
-  does not follow;
+  cycling ±10 % at 6 Hz, as an ABS valve makes it: the speed cycles within a
+  revolution, which the angle grid (a steady change of speed within a
+  revolution) does not follow;
 - ``pressure leak``: the pressure falls 30 kPa over the drive (the pressure
   channel follows it);
 - ``hot sensor``: the sensor warms by 60 °C over the drive.
