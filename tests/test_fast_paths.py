@@ -213,8 +213,8 @@ def test_features_block_by_block_equal_the_whole_table(monkeypatch, block):
 def test_large_steps_chunk_by_chunk_equal_one_pass(x, limit, chunk):
     import smarttire.signal as signal
 
-    step = np.abs(np.diff(x))
-    with np.errstate(invalid="ignore"):
+    with np.errstate(invalid="ignore"):  # inf - inf
+        step = np.abs(np.diff(x))
         expected = np.flatnonzero(step > limit)
     old = signal.STEP_CHUNK
     signal.STEP_CHUNK = chunk

@@ -290,8 +290,8 @@ def _jump_pairs(x: np.ndarray, floor: float) -> np.ndarray:
     value, in place); the sign is looked at only for those few.
     """
     if not floor >= 0:  # a negative floor: every step is "up" or "down", both
-        step = np.diff(x)
-        with np.errstate(invalid="ignore"):
+        with np.errstate(invalid="ignore"):  # inf - inf is NaN: no step
+            step = np.diff(x)
             up, down = step > floor, step < -floor
         return np.flatnonzero((up[:-1] & down[1:]) | (down[:-1] & up[1:])) + 1
     big = _large_steps(x, floor)
