@@ -331,9 +331,9 @@ def _large_steps(x: np.ndarray, limit: float) -> np.ndarray:
     never all in memory at once)."""
     n = x.size - 1
     if n <= STEP_CHUNK:
-        step = np.diff(x)
-        np.abs(step, out=step)
-        with np.errstate(invalid="ignore"):
+        with np.errstate(invalid="ignore"):  # inf - inf is NaN: no step
+            step = np.diff(x)
+            np.abs(step, out=step)
             return np.flatnonzero(step > limit)
     step_buf = np.empty(STEP_CHUNK)
     mask_buf = np.empty(STEP_CHUNK, dtype=bool)
