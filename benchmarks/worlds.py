@@ -136,9 +136,6 @@ def convergence(estimate: np.ndarray, truth: np.ndarray, band: float = BAND) -> 
     as :func:`smarttire.pipeline.load_error_summary` counts it."""
     from smarttire.pipeline import load_error_summary
 
-    ok = np.isfinite(truth) & (truth > 0)
-    if not ok.any():
-        return math.nan
     return float(load_error_summary(estimate, truth, band)["convergence"])
 
 

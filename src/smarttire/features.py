@@ -626,9 +626,9 @@ class AngleGrid(_DriftWindows):
         self.n_points = n_points
         self._frac = _grid_fractions(n_points)
         self._t: np.ndarray | None = None
-        self._scale: np.ndarray | None = None  # (ω̄/ω)² at each point, when not steady
         shape = (revs.n_revolutions, n_points)
-        self._samples = _Samples(time, self._times(), shape)
+        times, self._scale = self._times()  # the scale (ω̄/ω)²: None when steady
+        self._samples = _Samples(time, times, shape)  # consumes ``times``
 
     def _theta(self) -> np.ndarray:
         """Angle of each grid column from the patch [rad]."""
@@ -638,20 +638,23 @@ class AngleGrid(_DriftWindows):
         """``start + period·j/n``: the grid of a steady wheel [s]."""
         return self.revs.start[:, None] + self.revs.period[:, None] * self._frac[None, :]
 
-    def _times(self) -> np.ndarray:
+    def _times(self) -> tuple[np.ndarray, np.ndarray | None]:
+        """Time of every grid point [s], and (ω̄/ω)² there (None when every
+        revolution is steady)."""
         t = self._steady_times()
         rot = self.rotation
-        if not rot.steady:
-            delay, self._scale = rot.delay_and_scale(self._theta()[None, :])
-            delay += 0.5 * rot.d[:, None]
-            t += delay
-        return t
+        if rot.steady:
+            return t, None
+        delay, scale = rot.delay_and_scale(self._theta()[None, :])
+        delay += 0.5 * rot.d[:, None]
+        t += delay
+        return t, scale
 
     @property
     def t(self) -> np.ndarray:
         """Time of every grid point [s], one row per revolution."""
         if self._t is None:
-            self._t = self._times()
+            self._t = self._times()[0]
         return self._t
 
     def resample(self, x: np.ndarray) -> np.ndarray:

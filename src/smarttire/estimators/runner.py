@@ -216,6 +216,10 @@ class ModelRunner:
         self._limits = {q: _range_limits(rng.get(q), margin)
                         for q in ("pressure", "load", "slip_angle")}
         self._fallback_extra = self._fallback_extras()
+        #: Each fallback's bias σ while its offset is not learned: its
+        #: cross-validated error as a σ [relative] (made once, as the extras).
+        self._fallback_own = {name: _MEAN_ABS_TO_STD * self._cv_error(name) / 100.0
+                              for name in self.fallbacks}
         self.reset()
 
 
@@ -485,7 +489,7 @@ class ModelRunner:
         # the filter's averaging does not take away).
         fbs = [(name, m.value.tolist(), m.slope.tolist(), cv_extra,
                 self._offsets.setdefault(name, [0.0, 0.0, 0.0]),
-                _MEAN_ABS_TO_STD * self._cv_error(name) / 100.0)
+                self._fallback_own[name])
                for name, m, cv_extra in (fallbacks or [])]
         # Their larger noise is given to the multiple-model tracker (R = λ + r).
         additive = isinstance(self.load_tracker, MultipleModelTracker)
@@ -583,11 +587,8 @@ class ModelRunner:
             if ok_k and not gated and z == z:
                 # what the filter took in from an unlearned fallback, and kept
                 fb_share = (1.0 - gain) * fb_share + (gain if unlearned else 0.0)
-            if fb_share > 0.0:
-                b = (1.0 - fb_share) * bias + fb_share * fb_bias
-                v_std = sqrt(var * inflate + (b * value) ** 2)
-            else:
-                v_std = sqrt(var * inflate + (bias * value) ** 2)
+            b = (1.0 - fb_share) * bias + fb_share * fb_bias if fb_share > 0.0 else bias
+            v_std = sqrt(var * inflate + (b * value) ** 2)
             if use_tread:
                 known = value == value
                 zt = ta[k] + tb[k] * value if known else nan
