@@ -148,14 +148,21 @@ def table(model: Any, data: Any) -> pd.DataFrame:
 
 
 def refine_chosen(tabs: dict[str, pd.DataFrame], starts: dict[str, Any], *args: Any,
-                  switch: bool = False, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
+                  switch: bool = False, weigh: bool = True, **kwargs: Any
+                  ) -> tuple[Any, dict[str, Any]]:
     """:func:`~smarttire.in_service.refine` on the method
     :func:`~smarttire.in_service.choose_method` keeps (``switch``: as
-    ``calibrate-in-service --switch-method``); returns the result and the
-    models it refined."""
-    from smarttire.in_service import choose_method, refine
+    ``calibrate-in-service --switch-method``) and, with a mass,
+    :func:`~smarttire.in_service.choose_by_weight` (``weigh`` False: as
+    ``--keep-method``); returns the result and the models it refined."""
+    from smarttire.in_service import choose_by_weight, choose_method, refine
 
     tabs, starts, notes = choose_method(tabs, starts, switch)
+    if weigh:
+        mass = args[0] if args else kwargs.get("mass")
+        tabs, starts, weighed = choose_by_weight(tabs, starts, mass,
+                                                 drift=kwargs.get("drift", 0.0))
+        notes += weighed
     res = refine(tabs, starts, *args, **kwargs)
     res.notes[:0] = notes
     return res, starts

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import replace
 
@@ -129,6 +130,13 @@ def test_the_command(known, tmp_path):
     assert "expected load error" in result.output and "moved" in result.output
     refined = CalibratedModel.load(out / "RR.json")
     assert refined.campaign["in_service"]["wheel"] == "RR"
+    v = Vehicle()
+    for extra in ([], ["--keep-method"]):
+        weighed = runner.invoke(main, ["calibrate-in-service", *files, "-m", str(model),
+                                       "-o", str(out), "--mass", f"{v.mass:.0f}±20", "--json",
+                                       *extra])
+        assert weighed.exit_code == 0, weighed.output
+        assert abs(json.loads(weighed.output)["weight_z"]) < 3.0
     write(_shifted(recs["RR"], dt=500.0), tmp_path / "RR.parquet")
     late = runner.invoke(main, ["calibrate-in-service", *files, "-m", str(model),
                                 "-o", str(out), "--mass", "1600±20"])
@@ -407,3 +415,40 @@ def test_the_stated_errors_cover_the_truth_at_their_claimed_rate():
     assert float(np.median(scatter)) == pytest.approx(noise, rel=0.1)
     assert 0.93 <= float(np.mean(within)) <= 0.985
     assert 0.8 < float(np.median(ratio)) < 1.1
+
+
+def test_the_weight_chooses_the_load_method_when_the_chosen_one_moved():
+    from smarttire.in_service import WEIGHT_Z, choose_by_weight
+    from smarttire.prior import prior_model
+
+    model = prior_model("225/60R16", 230.0)
+    model.tracking = replace(model.tracking, load_bias=0.01)
+    models = {w: model for w in WHEELS}
+    v, tabs = _synthetic({w: 1.0 for w in WHEELS}, {w: 0.0 for w in WHEELS}, 300)
+    mass = (v.mass, 0.02 * v.mass)
+    # the chosen method reads 20 % low on every wheel (a worn tyre's contact
+    # length), the other one carries the weight
+    worn = {w: t.assign(load_revolution=0.8 * t["load_revolution"],
+                        load_revolution_contact_length_rls=t["load_revolution"])
+            for w, t in tabs.items()}
+    assert abs(refine(worn, models, mass).weight_z) > WEIGHT_Z
+    moved, switched, notes = choose_by_weight(worn, models, mass)
+    assert all(switched[w].chosen["load"] == "contact_length_rls" for w in WHEELS)
+    assert model.chosen["load"] == "deflection_rls"  # the starting models are left alone
+    assert np.allclose(moved["FL"]["load_revolution"], tabs["FL"]["load_revolution"])
+    assert len(notes) == 1 and "contact_length_rls is refined and chosen" in notes[0]
+    assert abs(refine(moved, switched, mass).weight_z) < 2.0
+    # good models stay, whatever the other method reads
+    good = {w: t.assign(load_revolution_contact_length_rls=0.8 * t["load_revolution"])
+            for w, t in tabs.items()}
+    kept, same, notes = choose_by_weight(good, models, mass)
+    assert notes == [] and same["RR"].chosen["load"] == "deflection_rls"
+    assert kept["RR"] is good["RR"]
+    # no mass: nothing to weigh; and no method that agrees better: said, kept
+    assert choose_by_weight(worn, models, None)[2] == []
+    both = {w: t.assign(load_revolution_contact_length_rls=0.7 * t["load_revolution"])
+            for w, t in worn.items()}
+    _, same, notes = choose_by_weight(both, models, mass)
+    assert same["FL"].chosen["load"] == "deflection_rls"
+    assert len(notes) == 1 and "no other refinable method agrees better" in notes[0]
+    assert math.isnan(refine(worn, models, None).weight_z)

@@ -66,6 +66,12 @@ What the drive can and cannot tell:
   deflection falls some 2 % from new to the limit) moved together: a stated
   ``drift`` widens the four levels and slopes by a common σ, which a given
   mass then fixes (without it, a rig model's own small bias holds them).
+  Wear does not move every feature alike: a rig's cross-validation on the new
+  tyre may have chosen the contact length, which moves 15–20 % over the tread's
+  life. With a mass given, the weight is asked first whether the starting
+  method's static loads carry it (:func:`choose_by_weight`); where they are more
+  than :data:`WEIGHT_Z` σ off and another method's agree better, that one is
+  refined and chosen.
 
 The refined model of each wheel is its starting model with the chosen load
 method's equation (1) transformed exactly so that it gives ``g·P + o`` (for a
@@ -109,11 +115,13 @@ __all__ = [
     "MASS_RANGE",
     "MIN_OVERLAP",
     "SPEED_AGREEMENT",
+    "WEIGHT_Z",
     "WHEELS",
     "InServiceResult",
     "WheelResult",
     "bus_per_revolution",
     "calibrate_in_service",
+    "choose_by_weight",
     "choose_method",
     "expected_error",
     "method_loads",
@@ -145,6 +153,10 @@ OFFSET_SHARE = 0.3
 #: every wheel before another refinable method that measures more replaces it
 #: (:func:`choose_method`): the tracker holds the load over the rest.
 MIN_AVAILABLE = 0.8
+#: The weight's prior-predictive z (:func:`choose_by_weight`) beyond which the
+#: starting models' load method is asked whether another agrees better (a
+#: two-sided 3σ: one drive in 370 of good models would ask).
+WEIGHT_Z = 3.0
 #: The polynomial load methods whose equation (1) can be refined.
 REFINABLE = ("deflection_rls", "deflection_tread", "contact_length_rls")
 #: Prior σ of the acceleration's direct effect on every wheel's measurement
@@ -290,17 +302,88 @@ def choose_method(tables: Mapping[str, pd.DataFrame], models: Mapping[str, Calib
             f"revolutions on some wheel (a channel saturating?), {best} "
             f"{100 * best_share:.0f} %: --switch-method refines and chooses {best} (good on "
             "this drive; it drifts with wear unless refined again)"]
-    new_tables = {w: tables[w].assign(load_revolution=tables[w][f"load_revolution_{best}"])
-                  for w in WHEELS}
-    new_models = {}
-    for w in WHEELS:
-        m = CalibratedModel.from_dict(copy.deepcopy(models[w].to_dict()))
-        m.chosen = {**m.chosen, "load": best}
-        new_models[w] = m
+    switched = _with_method(tables, models, best)
+    assert switched is not None
+    new_tables, new_models = switched
     note = (f"load method: {chosen['FL']} measured {100 * have:.0f} % of the drive's "
             f"revolutions at least (a channel saturating?), {best} {100 * best_share:.0f} %: "
             f"{best} is refined and chosen")
     return new_tables, new_models, [note]
+
+
+def _with_method(tables: Mapping[str, pd.DataFrame], models: Mapping[str, CalibratedModel],
+                 name: str) -> tuple[dict[str, pd.DataFrame], dict[str, CalibratedModel]] | None:
+    """The tables with ``name``'s loads as ``load_revolution`` and the models with it
+    chosen; None if some wheel's table lacks them (:func:`wheel_table`)."""
+    new_tables, new_models = {}, {}
+    for w in WHEELS:
+        if models[w].chosen.get("load") == name:
+            new_tables[w], new_models[w] = tables[w], models[w]
+            continue
+        column = f"load_revolution_{name}"
+        if column not in tables[w]:
+            return None
+        new_tables[w] = tables[w].assign(load_revolution=tables[w][column])
+        m = CalibratedModel.from_dict(copy.deepcopy(models[w].to_dict()))
+        m.chosen = {**m.chosen, "load": name}
+        new_models[w] = m
+    return new_tables, new_models
+
+
+def choose_by_weight(tables: Mapping[str, pd.DataFrame], models: Mapping[str, CalibratedModel],
+                     mass: tuple[float, float] | None, *, drift: float = 0.0,
+                     names: Mapping[str, str] | None = None
+                     ) -> tuple[dict[str, pd.DataFrame], dict[str, CalibratedModel], list[str]]:
+    """The load method the vehicle's weight agrees with, when the starting one's does not.
+
+    A rig chooses its load method by cross-validation on the tyre as it was on
+    the rig; nothing there says how each method's feature drifts as the tyre
+    wears or ages (the contact length moves 15–20 % from new tread to the
+    limit, the deflection some 2 %). A given mass is a measurement the rig
+    never had: the four static loads must carry it. Before refining, each
+    refinable method (:data:`REFINABLE`) that all four models have is asked how
+    well its static loads predict the weight (:func:`_weight_check`: the
+    innovation over what the models and the mass claim). The starting method
+    stays unless its ``|z|`` exceeds :data:`WEIGHT_Z`; then the method whose
+    loads make the weight most likely is refined and chosen, with a note. No
+    mass, or no method more likely: the tables and models as they are.
+    """
+    if mass is None:
+        return dict(tables), dict(models), []
+
+    def check(tabs: Mapping[str, pd.DataFrame], mods: Mapping[str, CalibratedModel]
+              ) -> tuple[float, float]:
+        res = refine(tabs, mods, mass, names=names, drift=drift, model_errors=(0.0,))
+        return res.weight_z, res.weight_log_likelihood
+
+    z0, ll0 = check(tables, models)
+    if not abs(z0) > WEIGHT_Z:
+        return dict(tables), dict(models), []
+    start = "/".join(sorted({str(models[w].chosen.get("load")) for w in WHEELS}))
+    best: tuple[float, float, str, tuple[dict[str, pd.DataFrame],
+                                         dict[str, CalibratedModel]]] | None = None
+    for name in REFINABLE:
+        if all(models[w].chosen.get("load") == name for w in WHEELS):
+            continue
+        cand = _with_method(tables, models, name)
+        if cand is None:
+            continue
+        try:
+            z, ll = check(*cand)
+        except DataError:
+            continue
+        if ll > ll0 and (best is None or ll > best[0]):
+            best = (ll, z, name, cand)
+    said = (f"load method: the starting models' static loads ({start}) are {z0:+.1f}σ off "
+            f"the weight ({mass[0]:.0f}±{mass[1]:.0f} kg)")
+    if best is None:
+        return dict(tables), dict(models), [
+            said + ": no other refinable method agrees better (the models or the mass are "
+            "off; --drift auto lets the weight widen them)"]
+    _, z, name, (new_tables, new_models) = best
+    return new_tables, new_models, [
+        said + f", {name}'s {z:+.1f}σ (the tyres moved since the models were made?): {name} "
+        "is refined and chosen"]
 
 
 @dataclass
@@ -372,6 +455,11 @@ class InServiceResult:
     n_bins : int
     overlap : tuple of float
         The drive's common stretch [s].
+    weight_z, weight_log_likelihood : float
+        With a given mass: how far the starting models' static loads were from
+        the weight, in σ of what they and the mass claim, and that innovation's
+        log likelihood (:func:`choose_by_weight` compares load methods by it);
+        NaN without a mass.
     notes : list of str
         What could not be told, and why.
     """
@@ -391,6 +479,8 @@ class InServiceResult:
     scale_information: float = math.nan
     n_bins: int = 0
     overlap: tuple[float, float] = (math.nan, math.nan)
+    weight_z: float = math.nan
+    weight_log_likelihood: float = math.nan
     notes: list[str] = field(default_factory=list)
 
     def as_dict(self) -> dict[str, Any]:
@@ -585,6 +675,21 @@ def _prior_cov(models: Mapping[str, CalibratedModel], alpha: np.ndarray,
             cov[i, 4 + j] = cov[4 + j, i] = f * r * gi * oj
     cov[:4, :4] += drift**2
     return cov
+
+
+def _weight_check(alpha: np.ndarray, alpha_var: np.ndarray, go_cov: np.ndarray,
+                  mass: tuple[float, float] | None) -> tuple[float, float]:
+    """How well the starting models' static loads predict a given weight, before
+    anything is refined: the weight's innovation ``Σα − m·g`` over its prior
+    predictive σ (the models' gains and offsets as :func:`_prior_cov` holds
+    them, the given mass's σ, the static loads' own), and its Gaussian log
+    likelihood ``−z²/2 − log σ`` (up to a constant). NaN without a mass."""
+    if mass is None:
+        return math.nan, math.nan
+    lever = np.concatenate([alpha, np.ones(4)])
+    var = float(lever @ go_cov @ lever + (G * mass[1]) ** 2 + np.sum(alpha_var)) + 1e-6
+    z = float((np.sum(alpha) - G * mass[0]) / math.sqrt(var))
+    return z, float(-0.5 * z * z - 0.5 * math.log(var))
 
 
 def _scale_information(info: np.ndarray, prior_cov: np.ndarray, phi: np.ndarray,
@@ -808,6 +913,7 @@ def refine(
     else:
         mu[im], cov[im, im] = mass_start, (0.5 * mass_start) ** 2
     prior_info = np.linalg.inv(cov)
+    weight_z, weight_ll = _weight_check(alpha, alpha_var, go_cov, mass)
 
     def measure(phi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The modelled slopes and weight, their Jacobian, their covariance."""
@@ -953,7 +1059,7 @@ def refine(
         mass_std=m_std if observable else math.nan, mass_given=mass is not None,
         mass_observable=observable, slope_model_error=model_error, drift=chosen_drift,
         scale_information=scale_information, n_bins=nb,
-        overlap=(lo, hi), notes=notes)
+        overlap=(lo, hi), weight_z=weight_z, weight_log_likelihood=weight_ll, notes=notes)
     S = g * alpha + o
     if lateral:
         bf, br = phi[iBf], phi[iBr]
@@ -1043,12 +1149,14 @@ def calibrate_in_service(
     drift: float = 0.0,
     switch_method: bool = False,
     fit_drift: bool = False,
+    weigh_method: bool = True,
 ) -> tuple[InServiceResult, dict[str, CalibratedModel]]:
     """Refine four wheels' models on their recordings of one drive.
 
     Returns the result and the four refined models (by wheel); ``drift`` and
     ``fit_drift`` as :func:`refine`'s, ``switch_method`` as
-    :func:`choose_method`'s ``switch``.
+    :func:`choose_method`'s ``switch``; ``weigh_method``: with a mass, the
+    load method the weight agrees with (:func:`choose_by_weight`).
     """
     from smarttire.io import read
 
@@ -1060,6 +1168,10 @@ def calibrate_in_service(
         recs[w] = item if isinstance(item, Recording) else read(item)
     tables = {w: wheel_table(recs[w], models[w]) for w in WHEELS}
     tables, models, switched = choose_method(tables, models, switch_method)
+    if weigh_method:
+        tables, models, weighed = choose_by_weight(tables, models, mass, drift=drift,
+                                                   names=names)
+        switched += weighed
     result = refine(tables, models, mass, wheelbase, names=names, drift=drift,
                     fit_drift=fit_drift)
     result.notes[:0] = switched

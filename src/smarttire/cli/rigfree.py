@@ -130,11 +130,16 @@ def _parse_drift(text: str) -> float:
               help="Where the chosen load method measures fewer than 80 %% of a wheel's "
                    "revolutions (a channel saturating at speed), refine and choose the one "
                    "that measures more (the contact length drifts with wear: refine again).")
+@click.option("--keep-method", is_flag=True,
+              help="With --mass: keep the starting models' load method even where their "
+                   "static loads are more than 3σ off the weight and another method's "
+                   "agree (by default that one is refined and chosen: a worn tyre's "
+                   "contact length).")
 @click.option("--json", "as_json", is_flag=True, help="Print the result as JSON.")
 def calibrate_in_service(fl: Path, fr: Path, rl: Path, rr: Path, outdir: Path,
                          model: Path | None, designation: str | None, pressure: str | None,
                          mass: str | None, wheelbase: float | None, drift: str | None,
-                         switch_method: bool, as_json: bool) -> None:
+                         switch_method: bool, keep_method: bool, as_json: bool) -> None:
     """Refine four wheels' models together from their recordings FL FR RL RR of one
     drive: the four quasi-static loads carry the vehicle's weight (--mass, when known),
     and move between the wheels as the bus's accelerations say. Writes
@@ -160,7 +165,8 @@ def calibrate_in_service(fl: Path, fr: Path, rl: Path, rr: Path, outdir: Path,
     for path in paths:  # before any work: never over an input
         check_outputs(path, inputs, "model", False)
     result, refined = run(recordings, models, known, wheelbase, drift=spread,
-                          switch_method=switch_method, fit_drift=auto)
+                          switch_method=switch_method, fit_drift=auto,
+                          weigh_method=not keep_method)
     try:
         outdir.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
