@@ -293,6 +293,7 @@ PARAMS: dict[str, Any] = {
     "degree": integer(1, 10),
     "calibrated": bool,
     "alphas": Alphas,
+    "contact": Literal["fraction", "length"],
 }
 
 Stats = dict[Text, Coefficient | None]

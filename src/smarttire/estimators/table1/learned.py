@@ -25,6 +25,7 @@ method, so it is chosen only where it wins on conditions it was not fitted on.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any, ClassVar
 
 import numpy as np
@@ -197,6 +198,9 @@ class RidgeSlip(_Ridge, Estimator):
         return self._apply(self._design(data))
 
 
+#: How :class:`FusedLoad` takes the contact patch: as its fraction of the
+#: revolution (the default), or as its length in metres (model files before).
+CONTACT_DESIGNS = ("fraction", "length")
 #: Default penalties of the ridge regressions (on standardised regressors).
 ALPHAS = (1e-3, 1e-2, 0.1, 1.0, 10.0, 100.0, 1000.0)
 
@@ -205,9 +209,9 @@ ALPHAS = (1e-3, 1e-2, 0.1, 1.0, 10.0, 100.0, 1000.0)
 class FusedLoad(_Ridge, Estimator):
     """Ridge regression of the load on the union of every method's features.
 
-    The regressors: the peak radial deflection and the contact length
-    (equation (1)'s features, each also times the pressure), the contact
-    duration and fraction, the principal shape of the radial and tangential
+    The regressors: the peak radial deflection (equation (1)'s feature, also
+    times the pressure), the contact patch as a fraction of the revolution
+    (also times the pressure), the principal shape of the radial and tangential
     acceleration around the patch (scaled as in
     :class:`~smarttire.estimators.table1.load_methods.EKFShapeLoad`, every
     ``stride``-th point, which spans what the PCA scores span), the radial
@@ -215,6 +219,18 @@ class FusedLoad(_Ridge, Estimator):
     :class:`~sklearn.linear_model.RidgeCV` picks the penalty by leave-one-out
     on the campaign; the calibration's grouped cross-validation then decides
     whether it beats the single-feature methods on held-out conditions.
+
+    The patch enters as its fraction of the revolution, which the wheel's own
+    timing gives, not as its length in metres (duration × the speed channel).
+    On a rig the speed is the drum's, exact, and the length over the fraction
+    is the rolling circumference, which shrinks with the load: a ridge fitted
+    on both learns the load from the rolling radius. A vehicle's wheel-speed
+    channel is off by a scale of its own (the nominal circumference it
+    assumes: 1–3 % is common), and such a ridge then reads that scale as
+    load, about one for one (0.9 % on a world whose channel reads 0.9 % low).
+    ``contact="length"`` is the former design (the length and the length
+    times the pressure, beside the duration and the fraction), kept so that
+    model files written with it predict as they did.
 
     Parameters
     ----------
@@ -224,6 +240,8 @@ class FusedLoad(_Ridge, Estimator):
         Use every ``stride``-th grid point of the window.
     alphas : tuple of float
         Penalties RidgeCV chooses from.
+    contact : {"fraction", "length"}
+        How the contact patch enters (above).
     """
 
     name = "fused_load"
@@ -234,18 +252,40 @@ class FusedLoad(_Ridge, Estimator):
               "pressure", "speed")
 
     def __init__(self, *, region: float = 0.06, stride: int = 4,
-                 alphas: tuple[float, ...] = ALPHAS) -> None:
+                 alphas: tuple[float, ...] = ALPHAS, contact: str = "fraction") -> None:
+        if contact not in CONTACT_DESIGNS:
+            raise ValueError(f"contact must be one of {', '.join(CONTACT_DESIGNS)}, "
+                             f"not {contact!r}")
         self.region = region
         self.stride = stride
         self.alphas = alphas
+        self.contact = contact
+
+    def required_inputs(self) -> tuple[str, ...]:
+        """The contact length only with ``contact="length"``: the fraction needs no
+        speed channel."""
+        if self.contact == "length":
+            return self.inputs
+        return tuple("contact_fraction" if n == "contact_length" else n for n in self.inputs)
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> FusedLoad:
+        """As :meth:`Estimator.from_dict`; a model file from before ``contact``
+        was a parameter has the length design."""
+        params = data.get("params") if isinstance(data, Mapping) else None
+        if isinstance(params, Mapping) and "contact" not in params:
+            data = {**data, "params": {**params, "contact": "length"}}
+        return super().from_dict(data)
 
     def _design(self, data: RevolutionData) -> np.ndarray:
         w = _shape_rows(data, self.region, self.stride, tangential=True)
         p = ((data.column("pressure") - P_REF) / P_SCALE)[:, None]
         v2 = (data.column("speed")[:, None] / 10.0) ** 2
         defl = data.column("radial_deflection")[:, None] * 1e3  # mm
-        cl = data.column("contact_length")[:, None] * 1e3  # mm
         dur = data.column("contact_fraction")[:, None]
+        if self.contact == "fraction":
+            return np.concatenate([defl, defl * p, dur, dur * p, w, p, p * p, v2], axis=1)
+        cl = data.column("contact_length")[:, None] * 1e3  # mm
         return np.concatenate([defl, defl * p, cl, cl * p, dur, w, p, p * p, v2], axis=1)
 
     def _fit(self, data: RevolutionData, y: np.ndarray) -> None:
