@@ -148,3 +148,26 @@ def test_radial_amplitude_needs_two_loads():
     one_load = data.take(np.isclose(data.column("load"), 5150.0))
     with pytest.raises(Exception, match="two or more loads"):
         base.create("radial_amplitude_us8874386").fit(one_load)
+
+
+def test_the_fused_load_reads_no_scale_of_the_speed_channel():
+    """The patch enters as its fraction of the revolution: a wheel-speed channel
+    scaled 2 % off (its own nominal circumference) moves the contact length,
+    not this load; the former length design, which a model file from before
+    the option gets, reads it."""
+    d = drive()
+    scaled = RevolutionData({**d.columns, "contact_length": 1.02 * d.column("contact_length")},
+                            d.windows, d.settings)
+    est = base.create("fused_load").fit(campaign())
+    assert "contact_length" not in est.required_inputs()
+    np.testing.assert_array_equal(est.predict(scaled), est.predict(d))
+    old = base.create("fused_load", contact="length").fit(campaign())
+    assert "contact_length" in old.required_inputs()
+    assert np.nanmax(np.abs(old.predict(scaled) / old.predict(d) - 1.0)) > 1e-4
+    state = old.to_dict()
+    del state["params"]["contact"]
+    again = base.from_dict(state)
+    assert again.get_params()["contact"] == "length"
+    np.testing.assert_array_equal(again.predict(d), old.predict(d))
+    with pytest.raises(ValueError, match="contact"):
+        base.create("fused_load", contact="width")
