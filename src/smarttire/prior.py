@@ -431,7 +431,10 @@ def prior_model(
     fitted, skipped = fit_methods(RevolutionData(grid), PRIOR_METHODS,
                                   {"deflection_rls": {"speed_term": True},
                                    "contact_length_rls": {"speed_term": True},
-                                   "contact_length_tread": {"speed_term": True}})
+                                   # the prior predicts a length: its grid has no
+                                   # rolling circumference to make a fraction of
+                                   "contact_length_tread": {"speed_term": True,
+                                                            "contact": "length"}})
     if "deflection_rls" not in fitted:
         raise DataError(f"the size prior gives no load model for {d.text}: "
                         f"{skipped.get('deflection_rls', 'not fitted')}")

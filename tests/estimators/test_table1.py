@@ -171,3 +171,26 @@ def test_the_fused_load_reads_no_scale_of_the_speed_channel():
     np.testing.assert_array_equal(again.predict(d), old.predict(d))
     with pytest.raises(ValueError, match="contact"):
         base.create("fused_load", contact="width")
+
+
+def test_the_tread_depth_reads_no_scale_of_the_speed_channel():
+    """The contact length of the tread depth is the patch's fraction of the
+    revolution times the campaign's distance rolled per revolution: a speed
+    channel 2 % off leaves it, and the former length design reads it."""
+    d = drive()
+    scaled = RevolutionData({**d.columns, "contact_length": 1.02 * d.column("contact_length")},
+                            d.windows, d.settings)
+    est = base.create("contact_length_tread").fit(campaign())
+    assert "contact_length" not in est.required_inputs()
+    rolled = campaign().column("speed") * campaign().column("period")
+    assert est.circumference_ == pytest.approx(float(np.nanmedian(rolled)))
+    np.testing.assert_array_equal(est.predict(scaled), est.predict(d))
+    old = base.create("contact_length_tread", contact="length").fit(campaign())
+    assert np.nanmax(np.abs(old.predict(scaled) - old.predict(d))) > 0.1  # mm
+    state = old.to_dict()
+    del state["params"]["contact"]
+    again = base.from_dict(state)
+    assert again.get_params()["contact"] == "length"
+    np.testing.assert_array_equal(again.predict(d), old.predict(d))
+    with pytest.raises(ValueError, match="contact"):
+        base.create("contact_length_tread", contact="width")

@@ -58,6 +58,7 @@ from smarttire.errors import DataError, MissingInputError, ModelFileError
 from smarttire.features import RevolutionData, WindowSettings, is_dataframe
 
 __all__ = [
+    "CONTACT_DESIGNS",
     "QUANTITIES",
     "Estimator",
     "Measurement",
@@ -75,6 +76,12 @@ __all__ = [
 
 #: What an estimator can estimate, with the unit of its output.
 QUANTITIES = {"load": "N", "slip_angle": "deg", "tread_depth": "mm"}
+
+#: How a method that reads the contact patch may take it (its option
+#: ``contact``): as its fraction of the revolution, which the wheel's own timing
+#: gives, or as its length, duration × the speed channel, which carries the
+#: channel's scale error (the design of model files from before the option).
+CONTACT_DESIGNS = ("fraction", "length")
 
 #: Modules whose import registers the built-in estimators.
 _BUILTIN_MODULES = (

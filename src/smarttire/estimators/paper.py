@@ -27,12 +27,13 @@ Angle Estimation", Vibration 2 (2019) 174–186, doi:10.3390/vibration2020011.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any, ClassVar
 
 import numpy as np
 
-from smarttire.errors import MissingInputError
-from smarttire.estimators.base import Estimator, RevolutionData, register
+from smarttire.errors import DataError, MissingInputError
+from smarttire.estimators.base import CONTACT_DESIGNS, Estimator, RevolutionData, register
 from smarttire.models.linear import LinearModel
 from smarttire.models.load import (
     ContactLengthLoadModel,
@@ -176,10 +177,21 @@ class ContactLengthTread(Estimator):
     depth given the load, pressure and speed. The measurement is affine in
     the load, which the runner gives from the load tracker.
 
+    The contact length is the patch's fraction of the revolution times the
+    campaign's distance rolled per revolution (the median of speed × period
+    on the rig, whose drum speed is exact), not the patch's duration times
+    the speed channel: a vehicle's wheel-speed channel assumes a nominal
+    circumference of its own and reads a few per cent off, and at some 3 % of
+    contact length per millimetre of tread, 1 % of speed scale was 0.3 mm of
+    tread depth. ``contact="length"`` is the former (duration × speed), which
+    a model file from before the option keeps.
+
     Parameters
     ----------
     speed_term : bool or None
         Add the speed² term; None: when the campaign's speeds span more than 5 m/s.
+    contact : {"fraction", "length"}
+        How the contact length is made (above).
     """
 
     name = "contact_length_tread"
@@ -191,32 +203,70 @@ class ContactLengthTread(Estimator):
     packet = True
     min_revolutions = 10
 
-    def __init__(self, *, speed_term: bool | None = None) -> None:
+    def __init__(self, *, speed_term: bool | None = None, contact: str = "fraction") -> None:
+        if contact not in CONTACT_DESIGNS:
+            raise ValueError(f"contact must be one of {', '.join(CONTACT_DESIGNS)}, "
+                             f"not {contact!r}")
         self.speed_term = speed_term
+        self.contact = contact
+        self.circumference_: float | None = None
+
+    def required_inputs(self) -> tuple[str, ...]:
+        """The contact length only with ``contact="length"``; the fraction's
+        design reads the period as well (on the rig, for the distance rolled)."""
+        if self.contact == "length":
+            return self.inputs
+        return ("contact_fraction", "period", "pressure", "speed", "load")
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> ContactLengthTread:
+        """As :meth:`Estimator.from_dict`; a model file from before ``contact``
+        was a parameter has the length design."""
+        params = data.get("params") if isinstance(data, Mapping) else None
+        if isinstance(params, Mapping) and "contact" not in params:
+            data = {**data, "params": {**params, "contact": "length"}}
+        return super().from_dict(data)
+
+    def _length(self, data: RevolutionData) -> np.ndarray:
+        if self.contact == "length":
+            return np.asarray(data.column("contact_length"), dtype=np.float64)
+        assert self.circumference_ is not None
+        return np.asarray(data.column("contact_fraction"), dtype=np.float64) * self.circumference_
 
     def _fit(self, data: RevolutionData, y: np.ndarray) -> None:
         require_tread_span(self.name, y)
         speed = data.column("speed")
+        if self.contact == "fraction":
+            rolled = speed * data.column("period")
+            rolled = rolled[np.isfinite(rolled) & (rolled > 0)]
+            if rolled.size == 0:
+                raise DataError(f"method {self.name!r}: no revolution with a speed and a "
+                                "period to tell the distance rolled")
+            self.circumference_ = float(np.median(rolled))
         use_speed = _speed_spans(speed) if self.speed_term is None else bool(self.speed_term)
         self.model_ = TreadDepthModel(speed_term=use_speed).fit(
-            data.column("load"), data.column("pressure"), data.column("contact_length"),
-            speed, y,
+            data.column("load"), data.column("pressure"), self._length(data), speed, y,
         )
         self.range_ = [float(np.min(y)), float(np.max(y))]
 
     def _predict(self, data: RevolutionData) -> np.ndarray:
         return np.asarray(self.model_.invert_tread(
-            data.column("contact_length"), data.column("load"), data.column("pressure"),
+            self._length(data), data.column("load"), data.column("pressure"),
             data.column("speed"),
         ), dtype=np.float64)
 
     def _fitted_state(self) -> dict[str, Any]:
-        return {"model": self.model_.to_dict(), "range": self.range_}
+        state: dict[str, Any] = {"model": self.model_.to_dict(), "range": self.range_}
+        if self.contact == "fraction":
+            state["circumference"] = self.circumference_
+        return state
 
     def _set_fitted_state(self, state: dict[str, Any]) -> None:
         self.model_ = TreadDepthModel.from_dict(state["model"])
         lo, hi = (float(v) for v in state["range"])
         self.range_ = [lo, hi]
+        if self.contact == "fraction":
+            self.circumference_ = float(state["circumference"])
 
 
 @register

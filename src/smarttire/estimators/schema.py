@@ -351,6 +351,7 @@ class PolynomialFitted(_Fitted):
 class TreadFitted(_Fitted):
     model: PolynomialSchema
     range: Range
+    circumference: Positive | None = None
 
 
 class LinearModelFitted(_Fitted):

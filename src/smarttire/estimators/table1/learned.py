@@ -31,7 +31,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from smarttire.errors import DataError
-from smarttire.estimators.base import Estimator, RevolutionData, register
+from smarttire.estimators.base import CONTACT_DESIGNS, Estimator, RevolutionData, register
 from smarttire.estimators.table1._windows import outside_level, region
 from smarttire.estimators.table1.load_methods import P_REF, P_SCALE, _shape_rows
 
@@ -198,9 +198,6 @@ class RidgeSlip(_Ridge, Estimator):
         return self._apply(self._design(data))
 
 
-#: How :class:`FusedLoad` takes the contact patch: as its fraction of the
-#: revolution (the default), or as its length in metres (model files before).
-CONTACT_DESIGNS = ("fraction", "length")
 #: Default penalties of the ridge regressions (on standardised regressors).
 ALPHAS = (1e-3, 1e-2, 0.1, 1.0, 10.0, 100.0, 1000.0)
 
