@@ -150,47 +150,38 @@ def test_radial_amplitude_needs_two_loads():
         base.create("radial_amplitude_us8874386").fit(one_load)
 
 
-def test_the_fused_load_reads_no_scale_of_the_speed_channel():
-    """The patch enters as its fraction of the revolution: a wheel-speed channel
-    scaled 2 % off (its own nominal circumference) moves the contact length,
-    not this load; the former length design, which a model file from before
-    the option gets, reads it."""
+
+@pytest.mark.parametrize(("name", "moved"), [("fused_load", 1e-4), ("contact_length_tread", 0.1)])
+def test_the_contact_patch_reads_no_scale_of_the_speed_channel(name, moved):
+    """The fused load and the tread depth take the patch as its fraction of the
+    revolution: a wheel-speed channel scaled 2 % off (its own nominal
+    circumference) moves the contact length, not them; the former length
+    design, which a model file from before the option gets, reads it (the
+    load by more than ``moved`` relative, the tread depth by more than
+    ``moved`` mm)."""
     d = drive()
     scaled = RevolutionData({**d.columns, "contact_length": 1.02 * d.column("contact_length")},
                             d.windows, d.settings)
-    est = base.create("fused_load").fit(campaign())
+    est = base.create(name).fit(campaign())
     assert "contact_length" not in est.required_inputs()
     np.testing.assert_array_equal(est.predict(scaled), est.predict(d))
-    old = base.create("fused_load", contact="length").fit(campaign())
+    old = base.create(name, contact="length").fit(campaign())
     assert "contact_length" in old.required_inputs()
-    assert np.nanmax(np.abs(old.predict(scaled) / old.predict(d) - 1.0)) > 1e-4
+    change = old.predict(scaled) - old.predict(d)
+    if name == "fused_load":
+        change = change / old.predict(d)
+    assert np.nanmax(np.abs(change)) > moved
     state = old.to_dict()
     del state["params"]["contact"]
     again = base.from_dict(state)
     assert again.get_params()["contact"] == "length"
     np.testing.assert_array_equal(again.predict(d), old.predict(d))
     with pytest.raises(ValueError, match="contact"):
-        base.create("fused_load", contact="width")
+        base.create(name, contact="width")
 
 
-def test_the_tread_depth_reads_no_scale_of_the_speed_channel():
-    """The contact length of the tread depth is the patch's fraction of the
-    revolution times the campaign's distance rolled per revolution: a speed
-    channel 2 % off leaves it, and the former length design reads it."""
-    d = drive()
-    scaled = RevolutionData({**d.columns, "contact_length": 1.02 * d.column("contact_length")},
-                            d.windows, d.settings)
+def test_the_tread_depth_keeps_the_campaigns_distance_rolled():
     est = base.create("contact_length_tread").fit(campaign())
-    assert "contact_length" not in est.required_inputs()
     rolled = campaign().column("speed") * campaign().column("period")
     assert est.circumference_ == pytest.approx(float(np.nanmedian(rolled)))
-    np.testing.assert_array_equal(est.predict(scaled), est.predict(d))
-    old = base.create("contact_length_tread", contact="length").fit(campaign())
-    assert np.nanmax(np.abs(old.predict(scaled) - old.predict(d))) > 0.1  # mm
-    state = old.to_dict()
-    del state["params"]["contact"]
-    again = base.from_dict(state)
-    assert again.get_params()["contact"] == "length"
-    np.testing.assert_array_equal(again.predict(d), old.predict(d))
-    with pytest.raises(ValueError, match="contact"):
-        base.create("contact_length_tread", contact="width")
+    assert base.from_dict(est.to_dict()).circumference_ == est.circumference_

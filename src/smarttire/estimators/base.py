@@ -60,6 +60,7 @@ from smarttire.features import RevolutionData, WindowSettings, is_dataframe
 __all__ = [
     "CONTACT_DESIGNS",
     "QUANTITIES",
+    "ContactOption",
     "Estimator",
     "Measurement",
     "NotFittedError",
@@ -422,6 +423,31 @@ class Estimator:
 
 _REGISTRY: dict[str, type[Estimator]] = {}
 _loaded = False
+
+
+
+class ContactOption(Estimator):
+    """An estimator with the option ``contact`` (:data:`CONTACT_DESIGNS`): how it
+    takes the contact patch. A model file from before the option has the
+    ``"length"`` design, which it keeps."""
+
+    contact: str
+
+    @staticmethod
+    def _checked_contact(contact: str) -> str:
+        if contact not in CONTACT_DESIGNS:
+            raise ValueError(f"contact must be one of {', '.join(CONTACT_DESIGNS)}, "
+                             f"not {contact!r}")
+        return contact
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> Self:
+        """As :meth:`Estimator.from_dict`; ``params`` without ``contact`` (a model
+        file from before the option) have the length design."""
+        params = data.get("params") if isinstance(data, Mapping) else None
+        if isinstance(params, Mapping) and "contact" not in params:
+            data = {**data, "params": {**params, "contact": "length"}}
+        return super().from_dict(data)
 
 
 def register(cls: type[Estimator]) -> type[Estimator]:

@@ -27,13 +27,12 @@ Angle Estimation", Vibration 2 (2019) 174–186, doi:10.3390/vibration2020011.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from typing import Any, ClassVar
 
 import numpy as np
 
 from smarttire.errors import DataError, MissingInputError
-from smarttire.estimators.base import CONTACT_DESIGNS, Estimator, RevolutionData, register
+from smarttire.estimators.base import ContactOption, Estimator, RevolutionData, register
 from smarttire.models.linear import LinearModel
 from smarttire.models.load import (
     ContactLengthLoadModel,
@@ -169,7 +168,7 @@ class ContactLengthRLS(_Polynomial):
 
 
 @register
-class ContactLengthTread(Estimator):
+class ContactLengthTread(ContactOption):
     """Tread depth from the contact length at the tracked load.
 
     Equation (1)'s form on the contact length with a tread depth term
@@ -204,11 +203,8 @@ class ContactLengthTread(Estimator):
     min_revolutions = 10
 
     def __init__(self, *, speed_term: bool | None = None, contact: str = "fraction") -> None:
-        if contact not in CONTACT_DESIGNS:
-            raise ValueError(f"contact must be one of {', '.join(CONTACT_DESIGNS)}, "
-                             f"not {contact!r}")
         self.speed_term = speed_term
-        self.contact = contact
+        self.contact = self._checked_contact(contact)
         self.circumference_: float | None = None
 
     def required_inputs(self) -> tuple[str, ...]:
@@ -217,15 +213,6 @@ class ContactLengthTread(Estimator):
         if self.contact == "length":
             return self.inputs
         return ("contact_fraction", "period", "pressure", "speed", "load")
-
-    @classmethod
-    def from_dict(cls, data: Mapping[str, Any]) -> ContactLengthTread:
-        """As :meth:`Estimator.from_dict`; a model file from before ``contact``
-        was a parameter has the length design."""
-        params = data.get("params") if isinstance(data, Mapping) else None
-        if isinstance(params, Mapping) and "contact" not in params:
-            data = {**data, "params": {**params, "contact": "length"}}
-        return super().from_dict(data)
 
     def _length(self, data: RevolutionData) -> np.ndarray:
         if self.contact == "length":

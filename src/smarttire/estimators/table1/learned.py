@@ -25,13 +25,12 @@ method, so it is chosen only where it wins on conditions it was not fitted on.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from typing import Any, ClassVar
 
 import numpy as np
 
 from smarttire.errors import DataError
-from smarttire.estimators.base import CONTACT_DESIGNS, Estimator, RevolutionData, register
+from smarttire.estimators.base import ContactOption, Estimator, RevolutionData, register
 from smarttire.estimators.table1._windows import outside_level, region
 from smarttire.estimators.table1.load_methods import P_REF, P_SCALE, _shape_rows
 
@@ -203,7 +202,7 @@ ALPHAS = (1e-3, 1e-2, 0.1, 1.0, 10.0, 100.0, 1000.0)
 
 
 @register
-class FusedLoad(_Ridge, Estimator):
+class FusedLoad(_Ridge, ContactOption):
     """Ridge regression of the load on the union of every method's features.
 
     The regressors: the peak radial deflection (equation (1)'s feature, also
@@ -250,13 +249,10 @@ class FusedLoad(_Ridge, Estimator):
 
     def __init__(self, *, region: float = 0.06, stride: int = 4,
                  alphas: tuple[float, ...] = ALPHAS, contact: str = "fraction") -> None:
-        if contact not in CONTACT_DESIGNS:
-            raise ValueError(f"contact must be one of {', '.join(CONTACT_DESIGNS)}, "
-                             f"not {contact!r}")
         self.region = region
         self.stride = stride
         self.alphas = alphas
-        self.contact = contact
+        self.contact = self._checked_contact(contact)
 
     def required_inputs(self) -> tuple[str, ...]:
         """The contact length only with ``contact="length"``: the fraction needs no
@@ -264,15 +260,6 @@ class FusedLoad(_Ridge, Estimator):
         if self.contact == "length":
             return self.inputs
         return tuple("contact_fraction" if n == "contact_length" else n for n in self.inputs)
-
-    @classmethod
-    def from_dict(cls, data: Mapping[str, Any]) -> FusedLoad:
-        """As :meth:`Estimator.from_dict`; a model file from before ``contact``
-        was a parameter has the length design."""
-        params = data.get("params") if isinstance(data, Mapping) else None
-        if isinstance(params, Mapping) and "contact" not in params:
-            data = {**data, "params": {**params, "contact": "length"}}
-        return super().from_dict(data)
 
     def _design(self, data: RevolutionData) -> np.ndarray:
         w = _shape_rows(data, self.region, self.stride, tangential=True)
