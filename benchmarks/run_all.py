@@ -28,6 +28,7 @@ BENCHMARKS: list[tuple[str, list[str], list[str]]] = [
     ("bench_memory.py", [], ["--minutes", "2", "10"]),
     ("accuracy.py", ["--seeds", "3"], ["--seeds", "1"]),
     ("driving.py", [], ["--n", "2"]),
+    ("input_errors.py", [], ["--n", "2"]),
     ("slip_regressors.py", [], []),
     ("compare_methods.py", [], []),
 ]
