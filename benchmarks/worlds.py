@@ -75,6 +75,7 @@ METRICS = (
     ("slip_max", "slip angle error, max", "deg"),
     ("slip_rms_no_camber", "slip angle error, RMS, the drive's camber not given", "deg"),
     ("tread_rms", "tread depth error, RMS", "mm"),
+    ("tread_coverage_1sigma", "tread depth within tread_depth_std (68 % if honest)", "-"),
     ("flagged", "revolutions flagged", "-"),
     ("gated", "revolutions refused by the load gate", "-"),
     ("load_chosen_error", "load, chosen method, mean over drives (compare's error_mean)",
@@ -163,6 +164,7 @@ def drive_metrics(ev: Any, rec: Any) -> dict[str, float]:
         cover = after & np.isfinite(err) & np.isfinite(std)
         slip_err = _column(table, "slip_angle") - slip_true
         tread_err = _column(table, "tread_depth") - tread_true
+        tread_std = _column(table, "tread_depth_std")
     slip_ok = np.isfinite(slip_err)
     tread_sel = np.isfinite(tread_err) & (np.arange(len(table)) >= len(table) // 2)
     flags = table["flags"].astype(str) if "flags" in table else pd.Series([], dtype=str)
@@ -187,6 +189,8 @@ def drive_metrics(ev: Any, rec: Any) -> dict[str, float]:
         "slip_rms_summary": _get(s, "slip_angle", "error_rms"),
         "tread_rms": (float(np.sqrt(np.mean(tread_err[tread_sel] ** 2)))
                       if tread_sel.any() else math.nan),
+        "tread_coverage_1sigma": mean((np.abs(tread_err) <= tread_std).astype(float),
+                                      tread_sel & np.isfinite(tread_std)),
         "flagged": float((flags != "").mean()) if len(flags) else math.nan,
         "gated": float(flags.str.contains("outlier").mean()) if len(flags) else math.nan,
     }
@@ -315,7 +319,8 @@ def run_world(seed: int, quick: bool, load_walk: float | None = None,
 
     for name in ("load_error", "load_error_table", "load_error_table_p95",
                  "load_revolution_error", "load_revolution_vs_static", "coverage_1sigma",
-                 "coverage_2sigma", "slip_rms", "slip_rms_no_camber", "tread_rms", "flagged",
+                 "coverage_2sigma", "slip_rms", "slip_rms_no_camber", "tread_rms",
+                 "tread_coverage_1sigma", "flagged",
                  "gated"):
         row[name] = agg(name, "mean")
     for name in ("load_chosen_error", "load_paper_error", "load_best_error", "load_cv_error",
@@ -349,7 +354,7 @@ def _fmt(x: float) -> str:
 def summary_table(worlds: pd.DataFrame) -> list[str]:
     """Markdown rows: median, 95th percentile and worst over worlds of each metric."""
     lines = ["| metric | unit | median | 95th pct | worst | paper |", "|---|---|---|---|---|---|"]
-    best_low = {"coverage_1sigma", "coverage_2sigma"}  # worst is the lowest
+    best_low = {"coverage_1sigma", "coverage_2sigma", "tread_coverage_1sigma"}  # worst: lowest
     paper = {"load_error": "2.6", "load_error_table": "2.6", "convergence": "20",
              "convergence_worst": "20",
              "slip_rms": "±0.2", "slip_max": "±0.2", "table3_load": "80–90",

@@ -1481,6 +1481,9 @@ class ReferenceRunner(ModelRunner):
                                           ok[k] and known and not step.gated and not used[k])
                 # Nothing before the first measurement: a start value is not an estimate.
                 tread[k], tread_std[k] = ts.value, ts.std
+                t_bias = self.model.tracking.tread_bias
+                if t_bias > 0.0:
+                    tread_std[k] = math.sqrt(ts.std * ts.std + t_bias * t_bias)
         self._corr = [sxx, sxy, e_prev]
         self._fallback_bias = [fb_share, fb_bias]
         self.n_outliers += int(gated.sum())

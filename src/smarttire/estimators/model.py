@@ -72,6 +72,10 @@ class TrackingSettings:
         Relative systematic error of the load method on held-out campaign
         conditions (cross-validated); added to the tracker's σ in quadrature,
         since a tracker cannot know its model's bias.
+    tread_bias : float
+        The same for the tread depth method [mm], absolute: the RMS over
+        held-out recordings of the tracked tread depth's mean error; added
+        to ``tread_depth_std`` in quadrature (0 in model files from before).
     range_margin : float
         Fraction by which an input or estimate may leave the campaign's range
         before the revolution is flagged ``out_of_range``.
@@ -84,6 +88,7 @@ class TrackingSettings:
     initial_tread_depth: float | None = None
     load_bias: float = 0.0
     range_margin: float = 0.05
+    tread_bias: float = 0.0
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict."""
@@ -93,6 +98,7 @@ class TrackingSettings:
             "initial_tread_depth": self.initial_tread_depth,
             "load_bias": self.load_bias,
             "range_margin": self.range_margin,
+            "tread_bias": self.tread_bias,
         }
 
     @classmethod
@@ -101,7 +107,7 @@ class TrackingSettings:
         if not isinstance(data, Mapping):
             raise ValueError("must be an object")
         unknown = set(data) - {"load", "tread_depth", "initial_tread_depth", "load_bias",
-                               "range_margin"}
+                               "range_margin", "tread_bias"}
         if unknown:
             raise ValueError(f"unknown tracking settings: {', '.join(sorted(unknown))}")
         init = data.get("initial_tread_depth")
@@ -111,6 +117,7 @@ class TrackingSettings:
             initial_tread_depth=None if init is None else float(init),
             load_bias=float(data.get("load_bias", 0.0)),
             range_margin=float(data.get("range_margin", 0.05)),
+            tread_bias=float(data.get("tread_bias", 0.0)),
         )
 
 

@@ -478,6 +478,8 @@ class ModelRunner:
             return {"columns": cols, "gated": np.zeros(n, dtype=bool),
                     "fallback": np.zeros(n, dtype=bool)}
         bias = self.model.tracking.load_bias
+        # the tread depth method's bias σ [mm], which its tracker cannot see either
+        t_bias = self.model.tracking.tread_bias
         la, lb = load_m.value.tolist(), load_m.slope.tolist()
         # A method's own per-revolution σ tells the tracker which revolutions
         # are better; a constant calibration residual would not, and on the
@@ -597,6 +599,8 @@ class ModelRunner:
                 # Nothing before the first measurement: a start value is not an estimate.
                 t_value, t_std, _, _, _, _ = tread_update(
                     zt, dts[k], rt, ok_k and known and not gated and not used)
+                if t_bias > 0.0:
+                    t_std = sqrt(t_std * t_std + t_bias * t_bias)
                 add((value, v_std, z, m_std, t_value, t_std, gated, used))
             else:
                 add((value, v_std, z, m_std, nan, nan, gated, used))

@@ -127,7 +127,8 @@ class Selection:
         on held-out recordings [N], [mm] (the trackers' noise priors).
     bias : dict of str to float
         Per load method: the relative RMS of its per-recording mean error on
-        held-out recordings (a bias the tracker cannot see).
+        held-out recordings (a bias the tracker cannot see); per tread depth
+        method, the same in mm (absolute).
     failures : dict of str to str
         Methods that failed in a fold, and why (they are not chosen).
     """
@@ -243,6 +244,9 @@ def cross_validate(
                     meas = np.asarray(out["tread_depth"])
                     ok = np.isfinite(meas) & np.isfinite(truth)
                     residuals.setdefault(name, []).append(meas[ok] - truth[ok])
+                    if ok.any():  # absolute [mm]: a tread depth's bias is not relative
+                        biases.setdefault(name, []).append(
+                            float(np.mean(meas[ok] - truth[ok])))
         values = np.array([e for e in errors.get(name, []) if np.isfinite(e)])
         pooled = np.concatenate(residuals.get(name, [np.zeros(0)]))
         if pooled.size:
@@ -297,8 +301,9 @@ def cross_validate(
 
 def with_noise_priors(tracking: TrackingSettings, selection: Selection,
                       chosen: Mapping[str, str]) -> TrackingSettings:
-    """The trackers' noise priors and the load bias, from the cross-validation
-    of the methods in ``chosen`` (output → method: the choice, overrides included)."""
+    """The trackers' noise priors and the load and tread depth biases, from the
+    cross-validation of the methods in ``chosen`` (output → method: the choice,
+    overrides included)."""
     load, tread = tracking.load, tracking.tread_depth
     name = chosen.get("load", "")
     r = selection.residual_std.get(name, float("nan"))
@@ -308,4 +313,6 @@ def with_noise_priors(tracking: TrackingSettings, selection: Selection,
     r = selection.residual_std.get(chosen.get("tread_depth", ""), float("nan"))
     if np.isfinite(r) and r > 0:
         tread = replace(tread, measurement_noise=r**2)
-    return replace(tracking, load=load, tread_depth=tread, load_bias=bias)
+    tread_bias = selection.bias.get(chosen.get("tread_depth", ""), 0.0)
+    return replace(tracking, load=load, tread_depth=tread, load_bias=bias,
+                   tread_bias=tread_bias)
