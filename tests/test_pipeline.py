@@ -291,3 +291,21 @@ def test_estimate_channels_cover_the_load_fallbacks(small_model) -> None:
     for name in fallbacks:
         method = small_model.methods[name]
         assert {i for i in method.required_inputs() if i != method.depends_on} <= channels
+
+
+def test_the_tread_depth_std_carries_its_calibration_bias(small_model):
+    """A tracker cannot see its method's bias: the cross-validated one is added
+    to ``tread_depth_std`` in quadrature, as ``load_bias`` is to ``load_std``;
+    a model file without it (written before) gives the tracker's σ alone."""
+    bias = small_model.tracking.tread_bias
+    assert 0.0 < bias < 5.0
+    rec = simulate_condition(4700.0, 228.0, 6.0, 0.0, 20.0, n_revolutions=30, seed=123)
+    with_bias = estimate(rec, small_model).table["tread_depth_std"].to_numpy()
+    data = small_model.to_dict()
+    del data["settings"]["tracking"]["tread_bias"]
+    old = CalibratedModel.from_dict(data)
+    assert old.tracking.tread_bias == 0.0
+    alone = estimate(rec, old).table["tread_depth_std"].to_numpy()
+    ok = np.isfinite(alone)
+    assert ok.sum() >= 20
+    np.testing.assert_allclose(with_bias[ok], np.sqrt(alone[ok] ** 2 + bias**2), rtol=1e-12)

@@ -425,7 +425,6 @@ _REGISTRY: dict[str, type[Estimator]] = {}
 _loaded = False
 
 
-
 class ContactOption(Estimator):
     """An estimator with the option ``contact`` (:data:`CONTACT_DESIGNS`): how it
     takes the contact patch. A model file from before the option has the
