@@ -431,11 +431,19 @@ class _Rotation:
         """τ(θ) − S·θ/2π [s]: when each angle θ [rad] (from the patch, one row
         per revolution or broadcast) is passed, less when a steady wheel
         would pass it; 0 where ``D`` is."""
-        return self.delay_and_scale(theta, rows)[0]
+        return self._delay_and_square(theta, rows)[0]
 
     def delay_and_scale(self, theta: np.ndarray, rows: Any = None
                         ) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`delay` and :meth:`scale` at once (they share ω(θ)²)."""
+        out, square = self._delay_and_square(theta, rows)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            np.divide(1.0, square, out=square)
+        return out, square
+
+    def _delay_and_square(self, theta: np.ndarray, rows: Any
+                          ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`delay` and ω(θ)²/ω̄² (the scale's reciprocal)."""
         _, s, kappa, lam = self._rows(rows)
         one = 1.0 + kappa
         with np.errstate(invalid="ignore", divide="ignore"):
@@ -448,7 +456,6 @@ class _Rotation:
             out += 2.0 * kappa
             out *= y
             out *= -s / (2.0 * np.pi)
-            np.divide(1.0, square, out=square)
         return out, square
 
     def scale(self, theta: np.ndarray, rows: Any = None) -> np.ndarray:

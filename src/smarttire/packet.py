@@ -216,13 +216,16 @@ def sensor_features(
         with np.errstate(divide="ignore"):
             gain = np.where(k > n_drop, np.float32(-1) / (omega * omega), np.float32(0))
         scale = rot.scale(theta)
-        sample_scale = rot.scale(rot.angle(t_rel))
+        # the drift windows' samples, and the scale there (only there: the
+        # drift is measured on them alone)
         near_start = np.abs(t_rel - first) <= np.float32(w)
         near_stop = np.abs(t_rel - last) <= np.float32(w)
+        scale_start = rot.scale(rot.angle(t_rel[near_start]))
+        scale_stop = rot.scale(rot.angle(t_rel[near_stop]))
 
         def profile(x: np.ndarray) -> np.ndarray:
-            return _profile32(_f32(x), j, wgt, scale, sample_scale, near_start,  # noqa: B023
-                              near_stop, steady, gain, period)  # noqa: B023
+            return _profile32(_f32(x), j, wgt, scale, near_start, scale_start,  # noqa: B023
+                              near_stop, scale_stop, steady, gain, period)  # noqa: B023
 
         centre_col = round(float(rot.column(np.float32(float(revs.centre[r]) - start))) *
                            n_points)
@@ -292,18 +295,20 @@ def _profile32(
     j: np.ndarray,
     wgt: np.ndarray,
     scale: np.ndarray,
-    sample_scale: np.ndarray,
     near_start: np.ndarray,
+    scale_start: np.ndarray,
     near_stop: np.ndarray,
+    scale_stop: np.ndarray,
     steady: np.ndarray,
     gain: np.ndarray,
     period: float,
 ) -> np.ndarray:
     """One axis of one revolution: resample, scale by (ω̄/ω)², remove the
-    drift (measured on the scaled samples), integrate twice (float32)."""
+    drift (measured on the drift windows' samples, scaled), integrate twice
+    (float32)."""
     on_grid = (x[j] + wgt * (x[j + 1] - x[j])) * scale
-    scaled = x * sample_scale
-    drift = (scaled[near_stop].mean() - scaled[near_start].mean()) / np.float32(period)
+    drift = ((x[near_stop] * scale_stop).mean()
+             - (x[near_start] * scale_start).mean()) / np.float32(period)
     on_grid = on_grid - drift * steady
     spectrum = np.fft.rfft(on_grid)
     return np.fft.irfft(spectrum * gain, n=steady.size).astype(np.float32)
