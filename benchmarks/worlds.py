@@ -21,7 +21,9 @@ error). For each world this writes the world into a temporary folder
   about its start value, by a step or a ramp such as a braking);
   σ coverage (share of revolutions within
   ``load_std`` and ``2·load_std`` of the truth: 68 % and 95 % for an honest σ);
-- slip angle error (RMS and max), tread depth error (RMS);
+- slip angle error (RMS and max), tread depth error (RMS) and the tread
+  depth's σ coverage (share within ``tread_depth_std``; both over each drive's
+  second half);
 - the paper's Table 3 sensitivities of the radial deflection feature on the
   campaign (load range at the middle pressure, pressure range at the middle
   load; the paper: 80–90 % and 10–15 %).

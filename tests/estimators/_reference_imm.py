@@ -10,7 +10,8 @@ must give the same numbers, bit for bit, and share one state format. Do not
 edit it to follow a change of the trackers' behaviour: a deliberate change of
 the numbers replaces this file by a copy of the new code (or, for a small
 one, writes the change here in the same plain style: a fallback measured with
-no learned offset brings its bias into ``load_std``).
+no learned offset brings its bias into ``load_std``; the tread depth method's
+``tread_bias`` is added to ``tread_depth_std``).
 """
 
 from __future__ import annotations
