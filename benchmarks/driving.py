@@ -49,8 +49,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-KMH = 1.0 / 3.6
-G = 9.80665
+from smarttire.constants import KMH, G
+
 WARMUP = 10
 
 
