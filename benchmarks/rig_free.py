@@ -31,7 +31,8 @@ height and position (mass unknown) are set against the truth.
 
 The refinement is the command's (the load method it refines is
 :func:`~smarttire.in_service.choose_method`'s; a last row with
-``--switch-method``). Beside the tracked error, the
+``--switch-method``, and the same with the mass known ±0.2 %, as corner-weight
+scales give it: the floor the ±2 % mass sets). Beside the tracked error, the
 error on the revolutions the load method measured (leaving out those the
 tracker held over a dropout of the front end). The error against minutes of
 driving (``--curve``): the refinement on the calibration drive's first 1, 2,
@@ -68,6 +69,10 @@ RIG_METHODS = "deflection_rls,deflection_tread,contact_length_rls,contact_length
 PIECE = 60.0
 EVAL_DURATION = 60.0
 MASS_SIGMA = 0.02
+#: A mass known as corner-weight scales give it (±0.2 %), for the floor the
+#: ±2 % of :data:`MASS_SIGMA` sets: with the weight four wheels' common level
+#: is set no better than the mass is known.
+SCALES_SIGMA = 0.002
 
 
 def _profile_piece(profile: Any, start: float, duration: float) -> Any:
@@ -253,6 +258,10 @@ def run_world(seed: int, minutes: float, curve: tuple[float, ...] = (),
     rng = np.random.default_rng([seed, 0x3A55])
     given = (vehicle.mass * (1.0 + MASS_SIGMA * float(rng.standard_normal())),
              MASS_SIGMA * vehicle.mass)
+    # a separate draw, so the ±2 % rows keep theirs
+    scales_rng = np.random.default_rng([seed, 0x5CA1E])
+    scales = (vehicle.mass * (1.0 + SCALES_SIGMA * float(scales_rng.standard_normal())),
+              SCALES_SIGMA * vehicle.mass)
     out: dict[str, Any] = {"seed": seed, "size": world.tire.size,
                            "sample_rate": world.sample_rate, "mass": vehicle.mass,
                            "cg_height": vehicle.cg_height, "cg_to_front": vehicle.cg_to_front,
@@ -268,10 +277,11 @@ def run_world(seed: int, minutes: float, curve: tuple[float, ...] = (),
             "rig": {w: table(rig[w], calib[w]) for w in WHEELS}}
     for label, starts, mass, switch in (
             ("prior_mass", prior, given, False), ("prior_nomass", prior, None, False),
-            ("rig_mass", rig, given, False), ("prior_mass_switch", prior, given, True)):
+            ("rig_mass", rig, given, False), ("prior_mass_switch", prior, given, True),
+            ("prior_scales_switch", prior, scales, True)):
         whole = full["rig" if label.startswith("rig") else "prior"]
         for m in curve:
-            if label in ("rig_mass", "prior_mass_switch"):
+            if label in ("rig_mass", "prior_mass_switch", "prior_scales_switch"):
                 break
             try:
                 res, used = refine_chosen(first(whole, 60.0 * m), starts, mass,
@@ -310,7 +320,9 @@ ROWS = (("rig", "rig campaign (quick design, each wheel's own unit)", "", ""),
         ("prior_mass", "prior + in service, mass known ±2 %", "≤ 2", "≤ 3"),
         ("prior_nomass", "prior + in service, mass unknown", "≤ 3", "≤ 5"),
         ("rig_mass", "rig + in service, mass known ±2 %", "", ""),
-        ("prior_mass_switch", "prior + in service, mass known ±2 %, --switch-method", "", ""))
+        ("prior_mass_switch", "prior + in service, mass known ±2 %, --switch-method", "", ""),
+        ("prior_scales_switch", "prior + in service, mass known ±0.2 % (corner-weight "
+                                "scales), --switch-method", "", ""))
 
 
 def report(frame: pd.DataFrame, minutes: float) -> list[str]:

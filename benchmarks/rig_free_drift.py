@@ -30,7 +30,8 @@ with its own sensor unit (``deflection_rls``, ``contact_length_rls``,
 drives on the worn tyres: the new tyre's rig models, refined in service on
 ``--minutes`` of that driving (mass known ±2 %, and unknown; and mass known
 with the models' stated drift :data:`WEAR_DRIFT`, the wear's, which a rig
-model of the new tyre does not know it has), against a
+model of the new tyre does not know it has; and that drift with the mass known
+±0.2 %, :data:`SCALES_SIGMA`, as corner-weight scales give it), against a
 fresh rig model of the worn tyre, all judged on a separate one-minute drive
 on the worn tyres (as ``rig_free.py``). The gap is the refined model's load
 error minus the fresh rig model's, in percentage points, per world.
@@ -61,6 +62,8 @@ NEW, WORN = 8.0, 3.0
 #: peak deflection's sensitivity to the tread over a tyre's life, about 2 % from
 #: new to the limit (:class:`~smarttire.estimators.paper.DeflectionTread`).
 WEAR_DRIFT = 0.02
+#: ``--wear``'s mass known as corner-weight scales give it (±0.2 %), beside the ±2 %.
+SCALES_SIGMA = 0.002
 WEAR_METHODS = "deflection_rls,contact_length_rls,lateral_mlr"
 
 
@@ -152,6 +155,9 @@ def run_wear(seed: int, minutes: float, cache: Any = None) -> dict[str, Any]:
     rng = np.random.default_rng([seed, 0x3A55])
     mass = (vehicle.mass * (1.0 + MASS_SIGMA * float(rng.standard_normal())),
             MASS_SIGMA * vehicle.mass)
+    scales_rng = np.random.default_rng([seed, 0x5CA1E])  # its own draw: the ±2 % keep theirs
+    scales = (vehicle.mass * (1.0 + SCALES_SIGMA * float(scales_rng.standard_normal())),
+              SCALES_SIGMA * vehicle.mass)
     new = rig_at(world, NEW, 0)
     fresh = rig_at(world, WORN, 7)
     worn = replace(world, drive=replace(world.drive, tread_depth=WORN))
@@ -165,7 +171,8 @@ def run_wear(seed: int, minutes: float, cache: Any = None) -> dict[str, Any]:
     for label, given, drift, fit in (("refined_mass", mass, 0.0, False),
                                      ("refined_nomass", None, 0.0, False),
                                      ("refined_drift", mass, WEAR_DRIFT, False),
-                                     ("refined_auto", mass, 0.0, True)):
+                                     ("refined_auto", mass, 0.0, True),
+                                     ("refined_scales_drift", scales, WEAR_DRIFT, False)):
         res, used = rig_free.refine_chosen(tabs, new, given, vehicle.wheelbase, drift=drift,
                                            fit_drift=fit)
         row[label] = rig_free.load_error(
@@ -197,7 +204,10 @@ def wear_report(frame: pd.DataFrame, minutes: float) -> list[str]:
                        ("refined_drift", f"new rig model + {minutes:g} min in service, mass "
                                          f"±2 %, stated drift {100 * WEAR_DRIFT:g} %"),
                        ("refined_auto", f"new rig model + {minutes:g} min in service, mass "
-                                        "±2 %, drift from the weight (--drift auto)")):
+                                        "±2 %, drift from the weight (--drift auto)"),
+                       ("refined_scales_drift", f"new rig model + {minutes:g} min in service, "
+                                                "mass ±0.2 % (corner-weight scales), stated "
+                                                f"drift {100 * WEAR_DRIFT:g} %")):
         gap = cell(f"{key}_gap") if f"{key}_gap" in frame else ""
         lines.append(f"| {label} | {cell(key)} | {gap} |")
     return lines
