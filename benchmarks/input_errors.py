@@ -24,12 +24,17 @@ again with one channel scaled: the speed by 0.97 and 1.03, the pressure by
 
 The table gives the median and the largest absolute value over worlds. The
 perturbed channels are the only change: the signals, the model and the
-truth are the drive's own.
+truth are the drive's own. A second table gives, per perturbation, the
+share of revolutions whose true load lies within 1 and 2 ``load_std``, as
+estimated and, for the pressure, with the channel's σ given as the size of
+its error (``estimate --pressure-accuracy 2%``: the model's
+``tracking.pressure_std``), so that ``load_std`` carries the pressure's share.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import tempfile
 import time
@@ -47,6 +52,15 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 PERTURBATIONS = (("speed ×0.97", "speed", 0.97), ("speed ×1.03", "speed", 1.03),
                  ("pressure ×0.98", "pressure", 0.98), ("pressure ×1.02", "pressure", 1.02))
 WARMUP = 10
+
+
+def _coverage(table: pd.DataFrame, static: np.ndarray) -> tuple[float, float]:
+    """Shares of revolutions within 1 and 2 ``load_std`` of the truth."""
+    from smarttire.pipeline import coverage
+
+    c = coverage(table["load"].to_numpy(dtype=np.float64),
+                 table["load_std"].to_numpy(dtype=np.float64), static, warmup=WARMUP)
+    return c["coverage_1sigma"], c["coverage_2sigma"]
 
 
 def _measure(table: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
@@ -80,15 +94,22 @@ def run_world(seed: int) -> list[dict[str, Any]]:
             after = np.arange(load0.size) >= WARMUP
             half = np.arange(load0.size) >= load0.size // 2
             for label, channel, scale in (("as recorded", "", 1.0), *PERTURBATIONS):
+                stated = (math.nan, math.nan)
                 if channel:
-                    table = estimate(rec.with_channels(f"{channel} ×{scale:g}", **{
-                        channel: scale * rec[channel]}), model).table
+                    perturbed = rec.with_channels(f"{channel} ×{scale:g}", **{
+                        channel: scale * rec[channel]})
+                    table = estimate(perturbed, model).table
                     if len(table) != len(base):  # the segmentation does not read these
                         raise RuntimeError(f"world {seed} {name}: {label} changed the "
                                            "revolutions")
                     load, tread = _measure(table)
+                    if channel == "pressure":
+                        stated = _coverage(estimate(perturbed, model.with_pressure_accuracy(
+                            abs(scale - 1.0))).table, static)
                 else:
+                    table = base
                     load, tread = load0, tread0
+                covered = _coverage(table, static)
                 with np.errstate(invalid="ignore", divide="ignore"):
                     ok = after & np.isfinite(load) & np.isfinite(load0) & np.isfinite(static)
                     okt = half & np.isfinite(tread) & np.isfinite(tread0)
@@ -99,6 +120,9 @@ def run_world(seed: int) -> list[dict[str, Any]]:
                                                                    - 1.0))),
                         "tread_shift": float(np.mean(tread[okt] - tread0[okt]))
                         if okt.any() else float("nan"),
+                        "coverage_1sigma": covered[0], "coverage_2sigma": covered[1],
+                        "coverage_1sigma_stated": stated[0],
+                        "coverage_2sigma_stated": stated[1],
                         "speed_error": float(world.parameters()["speed_error"]),
                         "chosen": str(model.chosen.get("load")),
                     })
@@ -129,6 +153,24 @@ def report(frame: pd.DataFrame) -> list[str]:
         tread = "–" if label == "as recorded" else cell(w["tread_shift"].to_numpy(), 2)
         lines.append(f"| {label} | {shift} | {np.median(err):.2f} / {np.max(err):.2f} | "
                      f"{tread} |")
+    cov = frame.groupby(["perturbation", "seed"]).agg(
+        {c: "mean" for c in ("coverage_1sigma", "coverage_2sigma", "coverage_1sigma_stated",
+                             "coverage_2sigma_stated")}).reset_index()
+    lines += ["", "| channel | within 1 / 2 load_std, median over worlds (lowest) | the same "
+              "with the channel's σ given (--pressure-accuracy) |", "|---|---|---|"]
+
+    def share(w: pd.DataFrame, col: str) -> str:
+        x = w[col].to_numpy(dtype=float)
+        x = x[np.isfinite(x)]
+        return f"{np.median(x):.2f} ({x.min():.2f})" if x.size else "–"
+
+    for label in ("as recorded", *(p[0] for p in PERTURBATIONS)):
+        w = cov[cov["perturbation"] == label]
+        given = (f"{share(w, 'coverage_1sigma_stated')} / {share(w, 'coverage_2sigma_stated')}"
+                 if np.isfinite(w["coverage_1sigma_stated"].to_numpy(dtype=float)).any()
+                 else "–")
+        lines.append(f"| {label} | {share(w, 'coverage_1sigma')} / "
+                     f"{share(w, 'coverage_2sigma')} | {given} |")
     chosen = frame.drop_duplicates("seed")["chosen"].value_counts().to_dict()
     lines += ["", "load method chosen: " + ", ".join(f"{k} {v}" for k, v in chosen.items())]
     return lines

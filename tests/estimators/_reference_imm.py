@@ -11,7 +11,8 @@ edit it to follow a change of the trackers' behaviour: a deliberate change of
 the numbers replaces this file by a copy of the new code (or, for a small
 one, writes the change here in the same plain style: a fallback measured with
 no learned offset brings its bias into ``load_std``; the tread depth method's
-``tread_bias`` is added to ``tread_depth_std``).
+``tread_bias`` is added to ``tread_depth_std``; with ``tracking.pressure_std``,
+the pressure channel's share of the load is added to ``load_std``).
 """
 
 from __future__ import annotations
@@ -1359,6 +1360,7 @@ class ReferenceRunner(ModelRunner):
     def _track_load_tread(self, load_m: Any, tread_m: Any, dt: np.ndarray,
                           valid: np.ndarray,
                           fallbacks: list[tuple[str, Any, float]] | None = None,
+                          pressure_step: tuple[list[float], list[float]] | None = None,
                           ) -> dict[str, Any]:
         """The load and tread depth trackers, revolution by revolution, coupled
         where a measurement depends on the other's tracked value.
@@ -1416,6 +1418,8 @@ class ReferenceRunner(ModelRunner):
         # The share of the estimate from a fallback with no learned offset,
         # and that fallback's bias σ (added when the fallback's bias was).
         fb_share, fb_bias = self._fallback_bias
+        # The load method's latest relative sensitivity to the pressure.
+        p_sens = self._pressure_sensitivity
         rho = CORRELATION_FORGETTING
         for k in range(n):
             unlearned = False
@@ -1424,6 +1428,10 @@ class ReferenceRunner(ModelRunner):
                 t_now = tread_init
             b = lb[k]
             z = la[k] + b * t_now if b != 0.0 else la[k]
+            if pressure_step is not None and z == z and z != 0.0:
+                d = pressure_step[0][k] + pressure_step[1][k] * t_now
+                if d == d:
+                    p_sens = d / z
             r = lr[k] if lr[k] == lr[k] and lr[k] > 0 else None
             if fbs and ok[k]:
                 z_chosen = z
@@ -1473,6 +1481,10 @@ class ReferenceRunner(ModelRunner):
                 fb_share = (1.0 - gain) * fb_share + (gain if unlearned else 0.0)
             b = (1.0 - fb_share) * bias + fb_share * fb_bias if fb_share > 0.0 else bias
             load_std[k] = math.sqrt(step.std**2 * inflate + (b * step.value) ** 2)
+            p_std = self._pressure_std
+            if p_std > 0.0 and p_sens == p_sens:
+                load_std[k] = math.sqrt(step.std**2 * inflate + (b * step.value) ** 2
+                                        + (p_sens * p_std * step.value) ** 2)
             gated[k] = step.gated
             if use_tread:
                 known = step.value == step.value
@@ -1487,5 +1499,6 @@ class ReferenceRunner(ModelRunner):
                     tread_std[k] = math.sqrt(ts.std * ts.std + t_bias * t_bias)
         self._corr = [sxx, sxy, e_prev]
         self._fallback_bias = [fb_share, fb_bias]
+        self._pressure_sensitivity = p_sens
         self.n_outliers += int(gated.sum())
         return {"columns": cols, "gated": gated, "fallback": used}

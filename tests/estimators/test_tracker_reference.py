@@ -280,8 +280,11 @@ def _compare(a: dict, b: dict) -> None:
     ["lost", "lost", "scale", "contact", "spike_radial", "saturation_radial", "nan_radial"]),
     st.floats(-3.0, 3.0)), max_size=15),
     cuts=st.lists(st.integers(1, 69), max_size=4, unique=True),
-    resume=st.integers(0, 4))
-def test_the_runner_equals_the_reference(small_model, drive_data, faults, cuts, resume):
+    resume=st.integers(0, 4), pressure=st.sampled_from([0.0, 0.04]))
+def test_the_runner_equals_the_reference(small_model, drive_data, faults, cuts, resume,
+                                         pressure):
+    # pressure: the pressure channel's σ (tracking.pressure_std), 0 or a TPMS's
+    small_model = small_model.with_pressure_accuracy(pressure)
     data = _faulty(small_model, drive_data, faults)
     edges = [0, *sorted(c for c in cuts if c < len(data)), len(data)]
     old, new = ref.ReferenceRunner(small_model), ModelRunner(small_model)

@@ -22,6 +22,7 @@ __all__ = [
     "FORCE_HELP",
     "FORCE_TABLE_HELP",
     "MODEL_HINT",
+    "PRESSURE_ACCURACY_OPTION",
     "RECORDING",
     "check_folder_output",
     "check_inputs_exist",
@@ -35,8 +36,10 @@ __all__ = [
     "model_notes",
     "number",
     "reading_recording",
+    "relative_sigma",
     "table",
     "warn",
+    "with_pressure_accuracy",
 ]
 
 #: The click type of a recording argument. Existence is checked by the reader,
@@ -46,6 +49,13 @@ RECORDING = click.Path(path_type=Path)
 CHANNELS_OPTION = click.option(
     "--channels", "channel_map", type=click.Path(path_type=Path), default=None,
     help="Channel map (TOML) for a logger's own channel names and units.",
+)
+
+PRESSURE_ACCURACY_OPTION = click.option(
+    "--pressure-accuracy", "pressure_accuracy", default=None, metavar="SIGMA",
+    help="The pressure channel's relative σ (a TPMS's accuracy: 4% or 0.04). A pressure "
+         "read high reads the load high, by the load method's sensitivity to it (about "
+         "0.8); that share is added to load_std. Default: the channel taken as exact.",
 )
 
 FORCE_HELP = ("With a .csv output: replace a NAME.json beside it even if it is not a "
@@ -197,6 +207,18 @@ def _sort_key(value: Any) -> float:
     return float(value) if isinstance(value, int | float) and math.isfinite(value) else math.inf
 
 
+def relative_sigma(text: str) -> float:
+    """A relative σ in [0, 1) from ``4%`` or ``0.04``; ``ValueError`` says what is wrong."""
+    t = text.strip()
+    try:
+        value = float(t[:-1]) / 100.0 if t.endswith("%") else float(t)
+    except ValueError:
+        raise ValueError(f"{text!r} is not a relative σ (4% or 0.04)") from None
+    if not 0.0 <= value < 1.0:
+        raise ValueError(f"{text!r}: a relative σ in [0, 1) (4% or 0.04)")
+    return value
+
+
 # -- the model file -------------------------------------------------------------------
 
 
@@ -218,6 +240,17 @@ def load_model(path: Path) -> Any:
         if path.suffix.lower() in (".parquet", ".csv", ".mf4", ".mdf", ".tdms", ".mat"):
             message = "is a recording or a table, not a model file"
         raise type(exc)(f"{message} ({MODEL_HINT})", exc.source or str(path)) from None
+
+
+def with_pressure_accuracy(model: Any, text: str | None) -> Any:
+    """``model`` with ``--pressure-accuracy`` set (``model`` itself without one)."""
+    if text is None:
+        return model
+    try:
+        sigma = relative_sigma(text)
+    except ValueError as exc:
+        raise click.BadParameter(str(exc), param_hint="'--pressure-accuracy'") from None
+    return model.with_pressure_accuracy(sigma)
 
 
 def is_model_file(path: Path) -> bool:

@@ -12,12 +12,14 @@ import click
 from smarttire.cli.common import (
     CHANNELS_OPTION,
     FORCE_TABLE_HELP,
+    PRESSURE_ACCURACY_OPTION,
     RECORDING,
     check_outputs,
     load_model,
     reading_recording,
     table,
     warn,
+    with_pressure_accuracy,
 )
 from smarttire.errors import DataError
 
@@ -34,6 +36,7 @@ __all__ = ["estimate", "evaluate", "format_evaluation"]
               help="A method of the model file to fill its quantity's column instead of "
                    "the cross-validated choice.")
 @CHANNELS_OPTION
+@PRESSURE_ACCURACY_OPTION
 @click.option("--force", is_flag=True, help=FORCE_TABLE_HELP)
 @click.option("--attach", is_flag=True,
               help="RECORDING is MDF 4: write -o OUT.mf4 as a copy of it with the estimates "
@@ -44,7 +47,8 @@ __all__ = ["estimate", "evaluate", "format_evaluation"]
                    "blocks and writes the table as it goes: the same table, with memory "
                    "that does not grow with the recording's length).")
 def estimate(recording: Path, model_path: Path, output: Path, method: str | None,
-             channel_map: Path | None, force: bool, attach: bool, in_memory: bool) -> None:
+             channel_map: Path | None, pressure_accuracy: str | None, force: bool,
+             attach: bool, in_memory: bool) -> None:
     """Estimate load, slip angle, contact length, tread depth and speed per
     revolution of RECORDING, and write the per-revolution table."""
     from smarttire.io import read
@@ -60,7 +64,7 @@ def estimate(recording: Path, model_path: Path, output: Path, method: str | None
         check_attach(recording, output)
     check_outputs(output, [("the recording", recording), ("the model file", model_path),
                            ("the channel map", channel_map)], "table", force)
-    model = load_model(model_path)
+    model = with_pressure_accuracy(load_model(model_path), pressure_accuracy)
     if method is not None and method not in model.methods:
         raise click.BadParameter(
             f"method {method!r} is not in {model_path}; fitted: {', '.join(model.methods)}",
@@ -119,8 +123,9 @@ def format_evaluation(evaluation: Any) -> str:
               help="Model file from `smarttire calibrate`.")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
 @CHANNELS_OPTION
+@PRESSURE_ACCURACY_OPTION
 def evaluate(recording: Path, model_path: Path, as_json: bool,
-             channel_map: Path | None) -> None:
+             channel_map: Path | None, pressure_accuracy: str | None) -> None:
     """Estimate RECORDING and print the errors against its labels: load error
     [%] and convergence [revolutions] of both load models, slip angle error
     [deg], tread depth error [mm]."""
@@ -128,7 +133,7 @@ def evaluate(recording: Path, model_path: Path, as_json: bool,
     from smarttire.pipeline import evaluate as run
     from smarttire.progress import stages
 
-    model = load_model(model_path)
+    model = with_pressure_accuracy(load_model(model_path), pressure_accuracy)
     with stages(["read", "estimate and evaluate"], "evaluate") as step:
         step("read")
         with reading_recording(recording):

@@ -88,16 +88,13 @@ def _starting_models(model: Path | None, designation: str | None, pressure: str 
 
 def _parse_drift(text: str) -> float:
     """A relative σ from ``2%`` or ``0.02``."""
+    from smarttire.cli.common import relative_sigma
     from smarttire.errors import DataError
 
-    t = text.strip()
     try:
-        value = float(t[:-1]) / 100.0 if t.endswith("%") else float(t)
-    except ValueError:
-        raise DataError(f"--drift {text!r} is not a relative σ (2% or 0.02)") from None
-    if not 0.0 <= value < 1.0:
-        raise DataError(f"--drift {text!r}: a relative σ in [0, 1) (2% or 0.02)")
-    return value
+        return relative_sigma(text)
+    except ValueError as exc:
+        raise DataError(f"--drift {exc}") from None
 
 
 @click.command("calibrate-in-service")

@@ -8,7 +8,7 @@ from typing import Any
 
 import click
 
-from smarttire.cli.common import load_model
+from smarttire.cli.common import PRESSURE_ACCURACY_OPTION, load_model, with_pressure_accuracy
 
 __all__ = ["CappedWarnings", "stream"]
 
@@ -27,8 +27,9 @@ __all__ = ["CappedWarnings", "stream"]
 @click.option("--no-lateral", is_flag=True, help="Frames have no acc_lateral.")
 @click.option("--with-pressure", is_flag=True,
               help="With --binary: each frame ends with the pressure [kPa].")
+@PRESSURE_ACCURACY_OPTION
 def stream(model_path: Path, binary: bool, sample_rate: float | None, pressure: float | None,
-           no_lateral: bool, with_pressure: bool) -> None:
+           no_lateral: bool, with_pressure: bool, pressure_accuracy: str | None) -> None:
     """Blocks in, revolutions out: read frames from standard input and write one
     JSON line per revolution to standard output the moment it is complete.
 
@@ -56,7 +57,7 @@ def stream(model_path: Path, binary: bool, sample_rate: float | None, pressure: 
 
     if binary and sample_rate is None:
         raise click.UsageError("--binary needs --sample-rate")
-    model = load_model(model_path)
+    model = with_pressure_accuracy(load_model(model_path), pressure_accuracy)
     n_acc = 2 if no_lateral else 3
     metadata = {} if pressure is None else {"pressure": pressure}
     messages: list[str] = []

@@ -27,9 +27,10 @@ allowed. No pickle: a model file may come from anywhere.
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -79,6 +80,14 @@ class TrackingSettings:
     range_margin : float
         Fraction by which an input or estimate may leave the campaign's range
         before the revolution is flagged ``out_of_range``.
+    pressure_std : float
+        Relative σ of the pressure channel the load is read with [-] (a
+        TPMS's accuracy, say 0.04; 0, the default: taken as exact, as a rig's
+        gauge is). A pressure read high is a stiffer tyre, and the load method
+        reads the load high by its sensitivity to the pressure (about 0.8 of
+        the pressure's error); that share, ``|∂ln F/∂ln p|·pressure_std``, is
+        added to ``load_std`` in quadrature. Set at estimate time
+        (``--pressure-accuracy``, :meth:`CalibratedModel.with_pressure_accuracy`).
     """
 
     load: TrackerSettings = field(default_factory=lambda: TrackerSettings(process_noise=1e4))
@@ -89,6 +98,7 @@ class TrackingSettings:
     load_bias: float = 0.0
     range_margin: float = 0.05
     tread_bias: float = 0.0
+    pressure_std: float = 0.0
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict."""
@@ -99,6 +109,7 @@ class TrackingSettings:
             "load_bias": self.load_bias,
             "range_margin": self.range_margin,
             "tread_bias": self.tread_bias,
+            "pressure_std": self.pressure_std,
         }
 
     @classmethod
@@ -107,7 +118,7 @@ class TrackingSettings:
         if not isinstance(data, Mapping):
             raise ValueError("must be an object")
         unknown = set(data) - {"load", "tread_depth", "initial_tread_depth", "load_bias",
-                               "range_margin", "tread_bias"}
+                               "range_margin", "tread_bias", "pressure_std"}
         if unknown:
             raise ValueError(f"unknown tracking settings: {', '.join(sorted(unknown))}")
         init = data.get("initial_tread_depth")
@@ -118,6 +129,7 @@ class TrackingSettings:
             load_bias=float(data.get("load_bias", 0.0)),
             range_margin=float(data.get("range_margin", 0.05)),
             tread_bias=float(data.get("tread_bias", 0.0)),
+            pressure_std=float(data.get("pressure_std", 0.0)),
         )
 
 
@@ -195,6 +207,13 @@ class CalibratedModel:
         """Cross-validated error of the method that fills ``output``, or None."""
         name = self.chosen.get(output)
         return self.selection.get(name) if name else None
+
+    def with_pressure_accuracy(self, pressure_std: float) -> CalibratedModel:
+        """This model (the same methods, not copied) with the pressure channel's
+        relative σ set (:attr:`TrackingSettings.pressure_std`)."""
+        if not (math.isfinite(pressure_std) and 0.0 <= pressure_std < 1.0):
+            raise ValueError(f"pressure_std {pressure_std!r}: a relative σ in [0, 1)")
+        return replace(self, tracking=replace(self.tracking, pressure_std=float(pressure_std)))
 
     # -- the file ----------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:

@@ -116,6 +116,10 @@ INPUT_AXES = {
 OFFSET_FORGETTING = 0.95
 #: Revolutions (weight) before the learned spread replaces the CV-based noise.
 OFFSET_MIN_WEIGHT = 5.0
+#: Relative step of the pressure by which the load method's sensitivity to it
+#: is read (``tracking.pressure_std``): small against a TPMS's few percent, the
+#: methods being smooth in the pressure, and large against rounding.
+PRESSURE_STEP = 0.01
 #: A method's mean absolute error [%] to its σ (Gaussian errors: √(π/2)).
 _MEAN_ABS_TO_STD = math.sqrt(math.pi / 2.0)
 
@@ -209,6 +213,9 @@ class ModelRunner:
         #: The outputs whose chosen method needs the pressure.
         self.pressure_outputs = tuple(o for o, name in self.chosen.items()
                                       if "pressure" in model.methods[name].required_inputs())
+        #: The pressure channel's relative σ, where the chosen load method reads it.
+        self._pressure_std = (tracking.pressure_std if "load" in self.pressure_outputs
+                              else 0.0)
         # What depends only on the model, once: a stream calls process() on
         # every revolution.
         rng = model.campaign.get("range", {})
@@ -313,6 +320,9 @@ class ModelRunner:
         #: Per fallback: exponentially weighted count, sum and sum of squares of
         #: chosen / fallback - 1 where both measured.
         self._offsets: dict[str, list[float]] = {}
+        #: The chosen load method's latest relative sensitivity to the
+        #: pressure, ∂ln F/∂ln p (NaN before one; ``tracking.pressure_std``).
+        self._pressure_sensitivity = math.nan
         return self
 
     def warnings(self, has_lateral: bool) -> list[str]:
@@ -407,7 +417,9 @@ class ModelRunner:
         load_m = self._measure("load", data, present)
         tread_m = self._measure("tread_depth", data, present)  # affine in the load, given below
         fallbacks = self._fallback_measurements(data, present) if load_m is not None else []
-        tracked = self._track_load_tread(load_m, tread_m, dt, valid, fallbacks)
+        pressure_step = (self._pressure_step(data, load_m, present)
+                         if load_m is not None and self._pressure_std > 0.0 else None)
+        tracked = self._track_load_tread(load_m, tread_m, dt, valid, fallbacks, pressure_step)
         out.update(tracked["columns"])
         _add_flag(flags, tracked["fallback"], f"{FLAG_FALLBACK}_load")
         _add_flag(flags, tracked["gated"], f"{FLAG_OUTLIER}_load")
@@ -447,6 +459,21 @@ class ModelRunner:
         self.n_processed += n
         return self._table(out, n)
 
+    def _pressure_step(self, data: RevolutionData, load_m: Measurement,
+                       present: dict[str, bool]) -> tuple[list[float], list[float]] | None:
+        """What a relative change of the pressure does to the chosen load
+        method's measurement, per unit of it: the value's and the tread
+        slope's derivatives [N], from a step of :data:`PRESSURE_STEP` (None
+        without a pressure column)."""
+        pressure = data.columns.get("pressure")
+        if pressure is None:
+            return None
+        h = PRESSURE_STEP
+        shifted = data.with_columns(pressure=np.asarray(pressure, dtype=np.float64) * (1.0 + h))
+        up = self._measure("load", shifted, dict(present))
+        return (((up.value - load_m.value) / h).tolist(),
+                ((up.slope - load_m.slope) / h).tolist())
+
     @staticmethod
     def _table(out: dict[str, Any], n: int) -> dict[str, Any]:
         """``out``'s columns in the table's order, NaN for those it lacks."""
@@ -455,6 +482,7 @@ class ModelRunner:
     def _track_load_tread(self, load_m: Any, tread_m: Any, dt: np.ndarray,
                           valid: np.ndarray,
                           fallbacks: list[tuple[str, Any, float]] | None = None,
+                          pressure_step: tuple[list[float], list[float]] | None = None,
                           ) -> dict[str, Any]:
         """The load and tread depth trackers, revolution by revolution, coupled
         where a measurement depends on the other's tracked value.
@@ -469,7 +497,13 @@ class ModelRunner:
         the spread, once learned, is its extra noise (before, the difference
         of the two methods' CV errors). The tread depth, a slow state, learns
         only from clean revolutions: not from one whose load came from a
-        fallback."""
+        fallback.
+
+        ``pressure_step`` (:meth:`_pressure_step`), with ``tracking.pressure_std``:
+        the pressure channel's share of the load's σ, the method's relative
+        sensitivity to the pressure (the latest measured one where it does not
+        measure: the tyre's stiffness does not change with the sensor's axis)
+        times that σ, in quadrature with the rest."""
         n = dt.size
         if load_m is None:
             cols = {name: np.full(n, np.nan) for name in
@@ -517,6 +551,9 @@ class ModelRunner:
         add = rows.append
         sxx, sxy, e_prev = self._corr
         fb_share, fb_bias = self._fallback_bias
+        p_std, p_sens = self._pressure_std, self._pressure_sensitivity
+        if pressure_step is not None:
+            p_value, p_slope = pressure_step
         rho = CORRELATION_FORGETTING
         nan, inf, sqrt = math.nan, math.inf, math.sqrt
         # Without tread depth measurements the tracker never moves: its value is fixed.
@@ -532,6 +569,10 @@ class ModelRunner:
                 t_now = t_fixed
             b = lb[k]
             z = la[k] + b * t_now if b != 0.0 else la[k]
+            if pressure_step is not None and z == z and z != 0.0:
+                d = p_value[k] + p_slope[k] * t_now
+                if d == d:
+                    p_sens = d / z
             lr_k = lr[k]
             r = lr_k if lr_k == lr_k and lr_k > 0 else None
             ok_k = ok[k]
@@ -590,7 +631,11 @@ class ModelRunner:
                 # what the filter took in from an unlearned fallback, and kept
                 fb_share = (1.0 - gain) * fb_share + (gain if unlearned else 0.0)
             b = (1.0 - fb_share) * bias + fb_share * fb_bias if fb_share > 0.0 else bias
-            v_std = sqrt(var * inflate + (b * value) ** 2)
+            if p_std > 0.0 and p_sens == p_sens:
+                bp = p_sens * p_std
+                v_std = sqrt(var * inflate + (b * value) ** 2 + (bp * value) ** 2)
+            else:
+                v_std = sqrt(var * inflate + (b * value) ** 2)
             if use_tread:
                 known = value == value
                 zt = ta[k] + tb[k] * value if known else nan
@@ -606,6 +651,7 @@ class ModelRunner:
                 add((value, v_std, z, m_std, nan, nan, gated, used))
         self._corr = [sxx, sxy, e_prev]
         self._fallback_bias = [fb_share, fb_bias]
+        self._pressure_sensitivity = p_sens
         table = np.fromiter(chain.from_iterable(rows), dtype=np.float64,
                             count=8 * n).reshape(n, 8)
         cols = {name: table[:, j].copy() for j, name in enumerate(
@@ -629,6 +675,8 @@ class ModelRunner:
             "correlation": [None if x != x else x for x in self._corr],
             "fallback_offsets": {k: list(v) for k, v in self._offsets.items()},
             "fallback_bias": list(self._fallback_bias),
+            "pressure_sensitivity": (None if math.isnan(self._pressure_sensitivity)
+                                     else self._pressure_sensitivity),
         }
 
     def set_state(self, state: dict[str, Any]) -> ModelRunner:
@@ -647,4 +695,6 @@ class ModelRunner:
         self._offsets = {str(k): [float(x) for x in v] for k, v in offsets.items()}
         share, fb_bias = state.get("fallback_bias") or [0.0, 0.0]
         self._fallback_bias = [float(share), float(fb_bias)]
+        sens = state.get("pressure_sensitivity")
+        self._pressure_sensitivity = math.nan if sens is None else float(sens)
         return self

@@ -200,6 +200,7 @@ class TrackingSchema(_Strict):
     load_bias: number(0.0, 1.0) = 0.0
     range_margin: number(0.0, 10.0) = 0.05
     tread_bias: number(0.0, 1000.0) = 0.0
+    pressure_std: number(0.0, 1.0) = 0.0
 
 
 class SettingsSchema(_Strict):
