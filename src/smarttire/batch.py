@@ -302,6 +302,7 @@ def run_batch(
     channels: str | os.PathLike[str] | None = None,
     progress: Callable[[Iterable[Any], int], Iterable[Any]] | None = None,
     resume: bool = False,
+    pressure_std: float = 0.0,
 ) -> BatchResult:
     """Estimate every recording of ``inputs`` with one model.
 
@@ -328,6 +329,11 @@ def run_batch(
         channel map, file size and modification time, and whose table is
         there): the batch that was killed goes on where it stopped. Without
         it, every recording is processed and the journal starts anew.
+    pressure_std : float
+        The pressure channels' relative σ (a TPMS's accuracy), whose share of
+        the load goes into ``load_std``
+        (:meth:`~smarttire.estimators.model.CalibratedModel.with_pressure_accuracy`);
+        0: taken as exact. A resumed batch reuses only tables made with the same.
 
     Returns
     -------
@@ -355,7 +361,7 @@ def run_batch(
     target = None if not scheduler else parse_scheduler(scheduler)
     check_not_an_input([outdir / INDEX_NAME, outdir / COMBINED_NAME],
                        [("the model file", model_path), ("the channel map", channels)])
-    model = CalibratedModel.load(model_path).to_dict()
+    model = CalibratedModel.load(model_path).with_pressure_accuracy(pressure_std).to_dict()
     files, notes = _select_inputs(batch_files(inputs), outdir)
     tables = outdir / TABLES_FOLDER
     tables.mkdir(parents=True, exist_ok=True)
@@ -364,7 +370,7 @@ def run_batch(
     jobs = [(str(f), str(tables / f"{_table_name(f, taken, tables, keys)}.parquet"))
             for f in files]
     chan = None if channels is None else str(channels)
-    journal = Journal(outdir / JOURNAL_NAME, model_path, channels)
+    journal = Journal(outdir / JOURNAL_NAME, model_path, channels, pressure_std)
     rows = journal.finished(jobs) if resume else []
     if rows:
         notes.append(f"--resume: {len(rows)} of {len(jobs)} recording(s) finished by an "
@@ -460,9 +466,12 @@ class Journal:
     """
 
     def __init__(self, path: Path, model_path: str | os.PathLike[str],
-                 channels: str | os.PathLike[str] | None) -> None:
+                 channels: str | os.PathLike[str] | None, pressure_std: float = 0.0) -> None:
         self.path = path
-        self.run = {"model": _digest(model_path), "channels": _digest(channels)}
+        self.run: dict[str, Any] = {"model": _digest(model_path),
+                                    "channels": _digest(channels)}
+        if pressure_std:  # (a journal from before has no such key: the same as 0)
+            self.run["pressure_std"] = pressure_std
 
     def finished(self, jobs: list[tuple[str, str]]) -> list[dict[str, Any]]:
         """The index rows of the ``(recording, table)`` jobs already finished."""

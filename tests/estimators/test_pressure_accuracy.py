@@ -139,3 +139,27 @@ def test_the_commands_take_it(tmp_path, drive, small_model_file):
     ev = runner.invoke(main, ["evaluate", str(path), "-m", str(small_model_file), "--json",
                               "--pressure-accuracy", "0.04"])
     assert ev.exit_code == 0, ev.output
+
+
+def test_a_batch_takes_it_and_resumes_only_alike(tmp_path, drive, small_model_file):
+    from smarttire import io
+
+    fleet = tmp_path / "fleet"
+    fleet.mkdir()
+    io.write(drive, fleet / "car_fl.parquet")
+    runner = CliRunner()
+    args = ["batch", str(fleet), "-m", str(small_model_file), "-o", str(tmp_path / "out"),
+            "--workers", "1"]
+    plain = runner.invoke(main, args)
+    assert plain.exit_code == 0, plain.output
+    table = tmp_path / "out" / "revolutions.parquet"
+    before = pd.read_parquet(table)["load_std"].to_numpy()
+    # a resume with a σ does not reuse the table made without one
+    wide = runner.invoke(main, [*args, "--resume", "--pressure-accuracy", "4%"])
+    assert wide.exit_code == 0, wide.output
+    assert "finished by an earlier batch" not in wide.output
+    after = pd.read_parquet(table)["load_std"].to_numpy()
+    assert (after[10:] > before[10:]).all()
+    again = runner.invoke(main, [*args, "--resume", "--pressure-accuracy", "0.04"])
+    assert again.exit_code == 0
+    assert "finished by an earlier batch" in again.output

@@ -6,7 +6,13 @@ from pathlib import Path
 
 import click
 
-from smarttire.cli.common import CHANNELS_OPTION, check_inputs_exist, load_model
+from smarttire.cli.common import (
+    CHANNELS_OPTION,
+    PRESSURE_ACCURACY_OPTION,
+    check_inputs_exist,
+    load_model,
+    with_pressure_accuracy,
+)
 from smarttire.errors import DataError
 
 __all__ = ["batch"]
@@ -43,11 +49,13 @@ def _named_once(line: str) -> str:
 @click.option("--workers", type=click.IntRange(1), default=None,
               help="Local worker processes (default: the CPU count).")
 @CHANNELS_OPTION
+@PRESSURE_ACCURACY_OPTION
 @click.option("--resume", is_flag=True,
               help="Go on with a batch into OUTDIR that was stopped: skip the recordings it "
                    "finished (same model, channel map and file), process the others.")
 def batch(inputs: tuple[Path, ...], model_path: Path, outdir: Path, scheduler: str | None,
-          workers: int | None, channel_map: Path | None, resume: bool) -> None:
+          workers: int | None, channel_map: Path | None, pressure_accuracy: str | None,
+          resume: bool) -> None:
     """Estimate every recording in INPUTS (files or folders) with one model:
     a per-revolution table each, an index and one table of all revolutions.
     A recording that fails is listed with its error; the others go on."""
@@ -55,10 +63,12 @@ def batch(inputs: tuple[Path, ...], model_path: Path, outdir: Path, scheduler: s
     from smarttire.progress import progress_factory
 
     check_inputs_exist(list(inputs), "give recordings, or folders of them")
-    load_model(model_path)  # a bad model file fails before any work
+    # a bad model file or σ fails before any work
+    model = with_pressure_accuracy(load_model(model_path), pressure_accuracy)
     result = run_batch(list(inputs), model_path, outdir, scheduler=scheduler,
                        workers=workers, channels=channel_map,
-                       progress=progress_factory("batch"), resume=resume)
+                       progress=progress_factory("batch"), resume=resume,
+                       pressure_std=model.tracking.pressure_std)
     index = result.index
     ok = int((index["status"] == "ok").sum())
     click.echo(
