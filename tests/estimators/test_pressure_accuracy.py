@@ -163,3 +163,22 @@ def test_a_batch_takes_it_and_resumes_only_alike(tmp_path, drive, small_model_fi
     again = runner.invoke(main, [*args, "--resume", "--pressure-accuracy", "0.04"])
     assert again.exit_code == 0
     assert "finished by an earlier batch" in again.output
+
+
+def test_the_stream_command_takes_it(small_model_file):
+    rec = simulate_drive("straight", seed=43, duration=2.0)
+    frames = np.column_stack([rec.time, rec.acc_radial, rec.acc_tangential, rec.acc_lateral,
+                              rec.value("pressure")])
+    text = "time,acc_radial,acc_tangential,acc_lateral,pressure\n" + "".join(
+        ",".join(repr(float(x)) for x in row) + "\n" for row in frames)
+    runner = CliRunner()
+    stds = []
+    for extra in ([], ["--pressure-accuracy", "4%"]):
+        result = runner.invoke(main, ["stream", "-m", str(small_model_file), *extra],
+                               input=text)
+        assert result.exit_code == 0, result.output
+        rows = [json.loads(line) for line in result.stdout.splitlines()
+                if line.startswith("{") and '"revolution"' in line]
+        stds.append(np.array([r["load_std"] for r in rows], dtype=float))
+    assert stds[0].size >= 10 and stds[0].size == stds[1].size
+    assert (stds[1][5:] > stds[0][5:]).all()

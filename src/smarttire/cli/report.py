@@ -9,10 +9,12 @@ import click
 
 from smarttire.cli.common import (
     CHANNELS_OPTION,
+    PRESSURE_ACCURACY_OPTION,
     RECORDING,
     check_outputs,
     load_model,
     reading_recording,
+    with_pressure_accuracy,
 )
 from smarttire.errors import DataError
 
@@ -25,7 +27,8 @@ __all__ = ["plot", "report"]
               help="Model file from `smarttire calibrate`.")
 @click.option("-o", "--output", "output", required=True, type=click.Path(path_type=Path),
               help="HTML file to write (self-contained: images embedded, no network).")
-def report(source: Path, model_path: Path, output: Path) -> None:
+@PRESSURE_ACCURACY_OPTION
+def report(source: Path, model_path: Path, output: Path, pressure_accuracy: str | None) -> None:
     """Write one self-contained HTML report of RECORDING (summary, estimates
     against labels, errors, flags, the model's fit) or of CAMPAIGN, a folder
     (the paper's Figures 5, 6, 9, 10, 12, 13, Table 3 and the model's fit)."""
@@ -35,7 +38,7 @@ def report(source: Path, model_path: Path, output: Path) -> None:
     if output.suffix.lower() not in (".html", ".htm"):
         raise click.BadParameter(f"{output}: the report is written as .html",
                                  param_hint="'-o'")
-    model = load_model(model_path)
+    model = with_pressure_accuracy(load_model(model_path), pressure_accuracy)
     if source.is_dir():
         write_report(output, model, campaign=source, name=source.name,
                      progress=progress_factory("report"))
