@@ -83,8 +83,10 @@ def _profile_piece(profile: Any, start: float, duration: float) -> Any:
     return DriveProfile(t[sel] - start, profile.speed[sel], profile.ax[sel], profile.ay[sel])
 
 
-#: A folder to keep simulated drives in (``--cache``): a drive is a pure function
-#: of its world, vehicle, duration and seed, so a later run reads it back.
+#: A folder to keep simulated drives in (``--cache``): a drive's revolutions are
+#: a pure function of its world, vehicle, duration and seed and of the front
+#: end's settings (in the key: a drive cached before a change of them is not
+#: read back), so a later run reads it back.
 CACHE: Path | None = None
 
 
@@ -96,7 +98,12 @@ def drive_data(world: Any, vehicle: Any, duration: float, seed: int) -> dict[str
     import hashlib
     import pickle
 
+    from smarttire.features import FeatureSettings
+
     key = repr((world.seed, world.attempt, world.drive, vehicle, float(duration), int(seed)))
+    settings = FeatureSettings().to_dict()
+    if settings != {**settings, "anti_alias": 0}:  # (the key of the drives cached before it)
+        key += repr(settings)
     path = CACHE / f"drive_{hashlib.sha1(key.encode()).hexdigest()[:16]}.pkl"
     if path.is_file():
         with path.open("rb") as f:

@@ -77,15 +77,30 @@ def _grid_one(start, centre, stop, n):
     return _when(centre, omega, alpha, theta), omega, alpha, theta
 
 
-def _profile_one(time, acc, start, centre, stop, n, n_drop):
-    """One revolution: interpolate at the angle grid's times, scale by
-    (ω̄/ω)², remove the drift measured on the scaled signal at the grid's
-    ends (±π), integrate by its own FFT."""
+def _cell_means_one(t, time, acc):
+    """Each grid point's cell (between the midpoints to its neighbours, the ends
+    half a step outward): the trapezoid integral of the linearly interpolated
+    signal through the samples inside and the two ends, over its length."""
+    edges = np.concatenate([[1.5 * t[0] - 0.5 * t[1]], 0.5 * (t[1:] + t[:-1]),
+                            [1.5 * t[-1] - 0.5 * t[-2]]])
+    out = np.empty(t.size)
+    for j in range(t.size):
+        lo, hi = edges[j], edges[j + 1]
+        points = np.concatenate([[lo], time[(time > lo) & (time < hi)], [hi]])
+        out[j] = np.trapezoid(np.interp(points, time, acc), points) / (hi - lo)
+    return out
+
+
+def _profile_one(time, acc, start, centre, stop, n, n_drop, cells=False):
+    """One revolution: interpolate at the angle grid's times (``cells``: the
+    mean over each point's cell), scale by (ω̄/ω)², remove the drift measured
+    on the scaled signal at the grid's ends (±π), integrate by its own FFT."""
     period = stop - start
     t, omega, alpha, _ = _grid_one(start, centre, stop, n)
     omega_bar = 2 * np.pi / period
     scale = (omega_bar / (omega + alpha * (t - centre))) ** 2
-    grid = np.interp(t, time, acc) * scale
+    on_grid = _cell_means_one(t, time, acc) if cells else np.interp(t, time, acc)
+    grid = on_grid * scale
     w = DRIFT_WINDOW * period
     first, last = t[0], _when(centre, omega, alpha, np.pi)
     a = _scaled_mean_in(time, acc, first - w, first + w, centre, omega, alpha, omega_bar)
@@ -99,15 +114,16 @@ def _profile_one(time, acc, start, centre, stop, n, n_drop):
 
 
 @settings(max_examples=6, deadline=None)
-@given(seed=st.integers(0, 10_000), jitter=st.booleans(), n_points=st.sampled_from([128, 512]))
-def test_profiles_equal_a_per_revolution_interp_and_fft(seed, jitter, n_points):
+@given(seed=st.integers(0, 10_000), jitter=st.booleans(), n_points=st.sampled_from([128, 512]),
+       cells=st.booleans())
+def test_profiles_equal_a_per_revolution_interp_and_fft(seed, jitter, n_points, cells):
     rec = _recording(seed, jitter)
     revs = segment_revolutions(rec.time, rec.acc_radial, rec.acc_tangential, rec.sample_rate)
     assert revs.n_revolutions >= 3
-    got = profiles(rec.time, rec.acc_radial, revs, n_points, 1)
+    got = profiles(rec.time, rec.acc_radial, revs, n_points, 1, anti_alias=cells)
     for k in range(revs.n_revolutions):
         want = _profile_one(rec.time, rec.acc_radial, revs.start[k], revs.centre[k],
-                            revs.stop[k], n_points, 1)
+                            revs.stop[k], n_points, 1, cells)
         scale = np.abs(want).max()
         np.testing.assert_allclose(got[k], want, rtol=0, atol=RTOL * scale)
 
@@ -127,10 +143,10 @@ def test_resampling_equals_numpy_interp_per_revolution(seed, jitter):
 
 
 @settings(max_examples=5, deadline=None)
-@given(seed=st.integers(0, 10_000), jitter=st.booleans())
-def test_features_and_windows_equal_a_per_revolution_computation(seed, jitter):
+@given(seed=st.integers(0, 10_000), jitter=st.booleans(), cells=st.booleans())
+def test_features_and_windows_equal_a_per_revolution_computation(seed, jitter, cells):
     rec = _recording(seed, jitter)
-    fs = FeatureSettings(n_points=256)
+    fs = FeatureSettings(n_points=256, anti_alias=int(cells))
     window = WindowSettings(n_points=512, half_width=0.1)
     data = front_end(rec, fs, window, rolling_circumference=2 * np.pi * 0.31)
     revs = segment_revolutions(rec.time, rec.acc_radial, rec.acc_tangential, rec.sample_rate)
@@ -154,7 +170,7 @@ def test_features_and_windows_equal_a_per_revolution_computation(seed, jitter):
         cols = [j for j in range(n) if lo <= j <= hi]
         for name, channel, signed, value in (("radial", rec.acc_radial, False, radial[k]),
                                              ("lateral", rec.acc_lateral, True, lateral[k])):
-            prof = _profile_one(rec.time, channel, start, centre, stop, n, fs.n_drop)
+            prof = _profile_one(rec.time, channel, start, centre, stop, n, fs.n_drop, cells)
             key = [abs(prof[j]) if signed else prof[j] for j in cols]
             i = int(np.clip(cols[int(np.argmax(key))], 1, n - 2))
             off = float(parabolic_peak(prof, np.array([i]))[0])
@@ -164,7 +180,8 @@ def test_features_and_windows_equal_a_per_revolution_computation(seed, jitter):
         # The initial lateral slope: ordinary least squares over the points
         # from the leading edge to slope_fraction of the patch, against the
         # distance rolled (the speed times the angle's share of the period).
-        prof = _profile_one(rec.time, rec.acc_lateral, start, centre, stop, n, fs.n_drop)
+        prof = _profile_one(rec.time, rec.acc_lateral, start, centre, stop, n, fs.n_drop,
+                            cells)
         t0 = revs.leading[k]
         pick = (t >= t0) & (t <= t0 + fs.slope_fraction * duration[k])
         if pick.sum() >= 3:

@@ -23,7 +23,11 @@ VALUES = [-1, 0, 1, 8, 9, 63, 64, 512, 65536, 65537, 0.0, 1e-9, 0.25, 0.5, 0.500
 @pytest.mark.parametrize(("settings", "schema", "limits"), CASES)
 def test_every_setting_has_its_limits(settings, schema, limits) -> None:
     assert set(settings().to_dict()) == set(limits) == set(schema.model_fields)
-    assert schema().model_dump() == settings().to_dict()
+    # a key a file from before lacks reads as its old behaviour: the schema's
+    # default and from_dict's are that, a new object's is the new one
+    old = {"anti_alias": 0} if settings is FeatureSettings else {}
+    assert schema().model_dump() == {**settings().to_dict(), **old}
+    assert settings.from_dict({}).to_dict() == {**settings().to_dict(), **old}
 
 
 @pytest.mark.parametrize(("settings", "schema", "limits"), CASES)

@@ -116,12 +116,22 @@ class FeatureSettings:
         A period that differs by more than this fraction from the one the
         previous periods predict (their median, moved along their trend) is
         flagged (a missed or a false patch).
+    anti_alias : int
+        1: each point of the angle grid is the mean of the signal over its
+        cell (:class:`_CellMeans`), the decimation's anti-alias filter; 0: the
+        signal at the point, linearly interpolated (as model files from
+        before the setting were made, which read as 0). A revolution holds
+        more samples than the grid has points (3000 against 512 at 40 km/h and
+        16 kHz), and vibration above the grid's rate (a road's texture on the
+        lateral axis, at 0.3-3 kHz) folds onto its lowest harmonics, which the
+        double integration amplifies most.
     """
 
     n_points: int = 512
     n_drop: int = 1
     slope_fraction: float = 0.4
     period_tolerance: float = 0.25
+    anti_alias: int = 1
 
     def to_dict(self) -> dict[str, Any]:
         """The settings as a JSON-ready dict."""
@@ -139,7 +149,9 @@ class FeatureSettings:
         unknown = set(data) - known
         if unknown:
             raise ValueError(f"unknown feature settings: {', '.join(sorted(unknown))}")
-        return cls(**checked_settings(data, FEATURE_LIMITS, asdict(cls())))
+        # a file from before anti_alias was made with the points interpolated
+        defaults = {**asdict(cls()), "anti_alias": 0}
+        return cls(**checked_settings(data, FEATURE_LIMITS, defaults))
 
 
 def _window_sums(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -613,6 +625,85 @@ class _Samples:
         return out.reshape(self._shape)
 
 
+class _CellMeans:
+    """Where a grid's cells fall among the samples: the mean of the signal over
+    each cell, the decimation's anti-alias filter (a box one cell wide, whose
+    nulls sit on the multiples of the grid's rate: what would fold onto the
+    lowest harmonics is taken out most).
+
+    Cell ``j`` of a row runs between the midpoints to the grid points either
+    side (the first and last half a step outward); its mean is the exact
+    integral of the linearly interpolated signal over it, over its length.
+    The integral is the sum of the whole sample intervals inside (one
+    :func:`numpy.add.reduceat` pass, a few terms each, no running total: a
+    stream's buffer and a whole recording give the same sums) and the two
+    partial intervals at its ends. A cell shorter than a sample interval is
+    the interpolated value at its middle, as near as makes no difference.
+    A cell that touches a NaN sample is NaN.
+    """
+
+    def __init__(self, time: np.ndarray, t: np.ndarray) -> None:
+        n_rev, n = t.shape
+        edges = np.empty((n_rev, n + 1))
+        edges[:, 1:-1] = t[:, 1:]
+        edges[:, 1:-1] += t[:, :-1]
+        edges[:, 1:-1] *= 0.5
+        edges[:, 0] = 1.5 * t[:, 0] - 0.5 * t[:, 1]
+        edges[:, -1] = 1.5 * t[:, -1] - 0.5 * t[:, -2]
+        self._length = np.diff(edges, axis=1)
+        self._shape = (n_rev, n)
+        i, w = _bracket(time, edges.ravel())  # consumes ``edges``
+        # only the samples the cells cover are read (a block of a long drive)
+        lo = int(i.min()) if i.size else 0
+        hi = min(int(i.max()) + 2, time.size) if i.size else time.size
+        self._span = slice(lo, hi)
+        i -= lo
+        self._i, self._w = i, w
+        self._i1 = i + 1 if hi - lo > 1 else i
+        local = time[lo:hi]
+        self._dt = np.diff(local) if local.size > 1 else np.zeros(1)
+        # the whole intervals of each cell: i[j] .. i[j+1] - 1 (none when equal)
+        rows_i = i.reshape(n_rev, n + 1)
+        self._inner = rows_i[:, 1:] > rows_i[:, :-1]
+        self._starts = np.minimum(i, self._dt.size - 1)
+
+    def resample(self, x: np.ndarray) -> np.ndarray:
+        """The mean of ``x`` over each cell, one row per revolution."""
+        n_rev, n = self._shape
+        x = x[self._span]
+        bad = ~np.isfinite(x)
+        any_bad = bool(bad.any())
+        x0 = np.where(bad, 0.0, x) if any_bad else x
+        dt = self._dt
+        area = x0[:-1] + x0[1:] if x0.size > 1 else np.zeros(1)
+        area *= 0.5
+        area *= dt
+        # sums over [i_j, i_(j+1)) for consecutive edges; the last edge of a row
+        # pairs with the next row's first, which is dropped
+        whole = np.add.reduceat(area, self._starts).reshape(n_rev, n + 1)[:, :-1]
+        whole = np.where(self._inner, whole, 0.0)
+        # the integral from sample i to each edge: dt·(x_i·w + (x_(i+1) − x_i)·w²/2)
+        xi = np.take(x0, self._i)
+        part = np.take(x0, self._i1)
+        part -= xi
+        part *= 0.5 * self._w
+        part += xi
+        part *= self._w
+        part *= np.take(dt, self._starts)
+        part = part.reshape(n_rev, n + 1)
+        out = whole - part[:, :-1]
+        out += part[:, 1:]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            out /= self._length
+        if any_bad:
+            pair = (bad[:-1] | bad[1:]) if x.size > 1 else bad
+            hit = np.add.reduceat(pair.astype(np.int64), self._starts)
+            touched = np.where(self._inner, hit.reshape(n_rev, n + 1)[:, :-1], 0)
+            ends = (np.take(bad, self._i) | np.take(bad, self._i1)).reshape(n_rev, n + 1)
+            out[(touched > 0) | ends[:, :-1] | ends[:, 1:]] = np.nan
+        return out
+
+
 class AngleGrid(_DriftWindows):
     """Where each revolution's angle grid falls among the samples.
 
@@ -628,13 +719,15 @@ class AngleGrid(_DriftWindows):
     """
 
     def __init__(self, time: np.ndarray, revs: Revolutions, n_points: int,
-                 rotation: _Rotation | None = None) -> None:
+                 rotation: _Rotation | None = None, anti_alias: bool = False) -> None:
         super().__init__(time, revs, rotation)
         self.n_points = n_points
         self._frac = _grid_fractions(n_points)
         self._t: np.ndarray | None = None
         shape = (revs.n_revolutions, n_points)
         times, self._scale = self._times()  # the scale (ω̄/ω)²: None when steady
+        #: The cells' means where the displacement is made (``anti_alias``).
+        self._cells = _CellMeans(time, times) if anti_alias and n_points > 1 else None
         self._samples = _Samples(time, times, shape)  # consumes ``times``
 
     def _theta(self) -> np.ndarray:
@@ -676,7 +769,7 @@ class AngleGrid(_DriftWindows):
         has it (:meth:`drift`)."""
         revs = self.revs
         period = revs.period
-        acc_grid = self.resample(acc)
+        acc_grid = self.resample(acc) if self._cells is None else self._cells.resample(acc)
         if self._scale is not None:
             acc_grid *= self._scale
         slope = self.drift(acc) if drift is None else drift
@@ -735,6 +828,7 @@ def profiles(
     revs: Revolutions,
     n_points: int,
     n_drop: int,
+    anti_alias: bool = False,
 ) -> np.ndarray:
     """Displacement profile of every revolution on the angle grid [m].
 
@@ -758,10 +852,13 @@ def profiles(
     for what does not grow with ω² and is scaled with the rest: gravity and
     the sensor's offset leak past harmonic 1 and read a little low (about
     0.1 % at u = 12 %, up to 0.65 % at 25 % on the closed-form toy at 20 km/h).
+
+    ``anti_alias``: each grid point the mean of ``acc`` over its cell
+    (:class:`_CellMeans`) instead of its value at the point.
     """
     if revs.n_revolutions == 0:
         return np.zeros((0, n_points))
-    return AngleGrid(time, revs, n_points).displacement(acc, n_drop)
+    return AngleGrid(time, revs, n_points, anti_alias=anti_alias).displacement(acc, n_drop)
 
 
 def _column_windows(
@@ -1136,7 +1233,8 @@ def _profile_features(
     time = recording.time
     acc_lateral = recording.acc_lateral
     rotation = _Rotation(revs) if rotation is None else rotation
-    whole = AngleGrid(time, revs, n, rotation) if n_rev <= REVOLUTION_BLOCK else None
+    cells = bool(settings.anti_alias)
+    whole = AngleGrid(time, revs, n, rotation, cells) if n_rev <= REVOLUTION_BLOCK else None
     drift_grid = whole if whole is not None else _DriftWindows(time, revs, rotation)
     if acc_lateral is not None:
         radial_drift, lateral_drift = drift_grid.drifts([recording.acc_radial, acc_lateral])
@@ -1150,7 +1248,7 @@ def _profile_features(
         rows = slice(first, first + REVOLUTION_BLOCK)
         block = revs if whole is not None else revs.subset(rows)
         turning = rotation if whole is not None else rotation.subset(rows)
-        grid = whole if whole is not None else AngleGrid(time, block, n, turning)
+        grid = whole if whole is not None else AngleGrid(time, block, n, turning, cells)
         patch = _column_windows(n, lo[rows], hi[rows])
         profile = grid.displacement(recording.acc_radial, settings.n_drop, radial_drift[rows])
         radial[rows] = _peak_value(_finite_or_zero(profile), lo[rows], hi[rows], signed=False,

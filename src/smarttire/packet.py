@@ -50,7 +50,7 @@ from __future__ import annotations
 
 import math
 import struct
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -173,6 +173,7 @@ def sensor_features(
     n_points: int = 512,
     n_drop: int = 1,
     slope_fraction: float = 0.4,
+    anti_alias: bool = False,
 ) -> dict[str, np.ndarray]:
     """The radial and lateral features of each revolution, in float32.
 
@@ -180,7 +181,10 @@ def sensor_features(
     removal, frequency-domain double integration, peak, initial slope), with
     every array operation in single precision, as a sensor's DSP would run
     it. Times are taken relative to each revolution's start, so float32 keeps
-    sub-microsecond resolution however long the stream has run.
+    sub-microsecond resolution however long the stream has run. With
+    ``anti_alias`` each grid point is the mean of the signal over its cell
+    (:class:`smarttire.features._CellMeans`: the sums of a few sample
+    intervals each, which float32 keeps to its precision), else its value.
 
     Returns
     -------
@@ -208,10 +212,10 @@ def sensor_features(
         t_rel = _f32(time[lo:hi] - start)  # relative time: float32 is fine
         steady = frac * np.float32(period)  # the steady grid: rolled distance
         grid = rot.when(theta)  # when the wheel is at each angle
-        # Linear interpolation onto the grid, by hand, in float32.
-        j = np.clip(np.searchsorted(t_rel, grid, side="right") - 1, 0, max(t_rel.size - 2, 0))
-        step = t_rel[j + 1] - t_rel[j]
-        wgt = np.clip((grid - t_rel[j]) / np.where(step > 0, step, np.float32(1)), 0, 1)
+        # Onto the grid, by hand, in float32: the cells' means, or the points
+        # linearly interpolated.
+        sample = (_cells32(t_rel, grid) if anti_alias and n_points > 1
+                  else _points32(t_rel, grid))
         omega = np.float32(2 * np.pi) * k / np.float32(period)
         with np.errstate(divide="ignore"):
             gain = np.where(k > n_drop, np.float32(-1) / (omega * omega), np.float32(0))
@@ -224,7 +228,7 @@ def sensor_features(
         scale_stop = rot.scale(rot.angle(t_rel[near_stop]))
 
         def profile(x: np.ndarray) -> np.ndarray:
-            return _profile32(_f32(x), j, wgt, scale, near_start, scale_start,  # noqa: B023
+            return _profile32(_f32(x), sample, scale, near_start, scale_start,  # noqa: B023
                               near_stop, scale_stop, steady, gain, period)  # noqa: B023
 
         centre_col = round(float(rot.column(np.float32(float(revs.centre[r]) - start))) *
@@ -290,10 +294,46 @@ class _Rotation32:
         return np.float32(0.5) + self.angle(t) / np.float32(2 * np.pi)
 
 
+def _points32(t_rel: np.ndarray, grid: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
+    """A signal linearly interpolated at the grid's times (float32)."""
+    j = np.clip(np.searchsorted(t_rel, grid, side="right") - 1, 0, max(t_rel.size - 2, 0))
+    step = t_rel[j + 1] - t_rel[j]
+    wgt = np.clip((grid - t_rel[j]) / np.where(step > 0, step, np.float32(1)), 0, 1)
+
+    def sample(x: np.ndarray) -> np.ndarray:
+        return x[j] + wgt * (x[j + 1] - x[j])
+
+    return sample
+
+
+def _cells32(t_rel: np.ndarray, grid: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
+    """A signal's mean over each grid cell (float32), as
+    :class:`smarttire.features._CellMeans` takes it: the whole sample
+    intervals inside a cell summed (a few terms), the partial ones at its
+    ends added."""
+    edges = np.empty(grid.size + 1, dtype=np.float32)
+    edges[1:-1] = np.float32(0.5) * (grid[1:] + grid[:-1])
+    edges[0] = np.float32(1.5) * grid[0] - np.float32(0.5) * grid[1]
+    edges[-1] = np.float32(1.5) * grid[-1] - np.float32(0.5) * grid[-2]
+    last = max(t_rel.size - 2, 0)
+    i = np.clip(np.searchsorted(t_rel, edges, side="right") - 1, 0, last)
+    dt = t_rel[1:] - t_rel[:-1]
+    w = np.clip((edges - t_rel[i]) / np.where(dt[i] > 0, dt[i], np.float32(1)), 0, 1)
+    length = edges[1:] - edges[:-1]
+    inner = i[1:] > i[:-1]
+
+    def sample(x: np.ndarray) -> np.ndarray:
+        area = np.float32(0.5) * (x[:-1] + x[1:]) * dt
+        whole = np.where(inner, np.add.reduceat(area, i)[:-1], np.float32(0))
+        part = dt[i] * w * (x[i] + np.float32(0.5) * w * (x[i + 1] - x[i]))
+        return (whole - part[:-1] + part[1:]) / length
+
+    return sample
+
+
 def _profile32(
     x: np.ndarray,
-    j: np.ndarray,
-    wgt: np.ndarray,
+    sample: Callable[[np.ndarray], np.ndarray],
     scale: np.ndarray,
     near_start: np.ndarray,
     scale_start: np.ndarray,
@@ -306,7 +346,7 @@ def _profile32(
     """One axis of one revolution: resample, scale by (ω̄/ω)², remove the
     drift (measured on the drift windows' samples, scaled), integrate twice
     (float32)."""
-    on_grid = (x[j] + wgt * (x[j + 1] - x[j])) * scale
+    on_grid = sample(x) * scale
     drift = ((x[near_stop] * scale_stop).mean()
              - (x[near_start] * scale_start).mean()) / np.float32(period)
     on_grid = on_grid - drift * steady
@@ -381,7 +421,7 @@ class SensorNode(RevolutionStream):
         s = self.settings
         feats = sensor_features(
             recording.time, recording.acc_radial, recording.acc_lateral, revs,
-            s.n_points, s.n_drop, s.slope_fraction,
+            s.n_points, s.n_drop, s.slope_fraction, bool(s.anti_alias),
         )
         found = compute_flags(recording, revs, s, period_history, spikes)
         flags, bad = found.flags, found.bad

@@ -68,7 +68,7 @@ from smarttire.flags import (
 from smarttire.io import read
 from smarttire.io.chunked import iter_blocks
 from smarttire.recording import CHANNEL_UNITS, Recording, notices
-from smarttire.revolutions import lowest_level
+from smarttire.revolutions import lowest_level, radial_sign_note
 from smarttire.streaming import StreamingEstimator
 
 if TYPE_CHECKING:  # pandas is imported where a DataFrame is made: `estimate FILE` makes none
@@ -214,12 +214,16 @@ class CampaignData:
         Each recording's metadata (tyre, sensor).
     sample_rates : list of float
         [Hz]
+    radial_means : list of float
+        Each recording's mean radial reading [m/s²] (NaN without one): what
+        says an axis was mounted the other way round (:func:`radial_sign_note`).
     """
 
     data: RevolutionData
     files: list[str] = field(default_factory=list)
     metadata: list[dict[str, Any]] = field(default_factory=list)
     sample_rates: list[float] = field(default_factory=list)
+    radial_means: list[float] = field(default_factory=list)
 
     @property
     def n_recordings(self) -> int:
@@ -253,7 +257,7 @@ def campaign_data(
     iterator: Iterable[Recording | Path] = items
     if progress is not None:
         iterator = progress(items, len(items))
-    parts, names, metas, rates = [], [], [], []
+    parts, names, metas, rates, radial = [], [], [], [], []
     for i, item in enumerate(iterator):
         if isinstance(item, Recording):
             recording, name = item, str(item.metadata.get("scenario", f"recording {i}"))
@@ -266,10 +270,20 @@ def campaign_data(
         names.append(name)
         metas.append(dict(recording.metadata))
         rates.append(float(recording.sample_rate))
+        radial.append(_mean_radial(recording))
         parts.append(front_end(recording, features, window))
     if not parts:
         raise DataError("the campaign holds no recordings")
-    return CampaignData(RevolutionData.concat(parts), names, metas, rates)
+    return CampaignData(RevolutionData.concat(parts), names, metas, rates, radial)
+
+
+def _mean_radial(recording: Recording) -> float:
+    """The radial reading's mean [m/s²] (NaN without one)."""
+    acc = recording.acc_radial
+    if acc is None or not np.size(acc):
+        return math.nan
+    with np.errstate(invalid="ignore"):
+        return float(np.nanmean(acc)) if np.isfinite(acc).any() else math.nan
 
 
 def campaign_features(
@@ -385,6 +399,13 @@ def calibrate(
     if data is None:
         data = campaign_data(campaign, features, window, progress, channels)
     rd = data.data
+    if len(rd) == 0:
+        means = [m for m in data.radial_means if m == m]
+        raise MissingInputError(
+            f"no complete revolution in any of the campaign's {data.n_recordings} "
+            "recording(s): a rig's conditions must run the wheel at a speed whose radial "
+            f"level v²/R is over {lowest_level() / G:.0f} g"
+            + radial_sign_note(float(np.median(means)) if means else math.nan))
     # A campaign with camber conditions: the slip angle methods fit and are
     # scored at zero camber; camber's share is measured on the rest below.
     rd_fit = camber.hide_cambered_slip(rd)
@@ -862,7 +883,7 @@ def estimate(
     has_lateral = recording.acc_lateral is not None
     warnings = runner.warnings(has_lateral)
     if len(data) == 0:
-        warnings.insert(0, NO_REVOLUTION)
+        warnings.insert(0, NO_REVOLUTION + radial_sign_note(_mean_radial(recording)))
     warnings += world_warnings(recording, model, data)
     warnings = notices(recording.history) + warnings
     columns = runner.process(data, has_lateral)
@@ -1064,8 +1085,12 @@ def estimate_chunked_result(
     if progress is not None and sizes:  # a bar when the format says how long the file is
         every = progress(every, -(-sizes[0] // block))
     peak = 0.0
+    radial_sum, radial_n = 0.0, 0  # the radial mean, for a file without revolutions
     for rec in every:
         peak = max(peak, _acc_peak(rec))
+        if rec.acc_radial is not None:
+            radial_sum += float(np.nansum(rec.acc_radial))
+            radial_n += int(np.count_nonzero(np.isfinite(rec.acc_radial)))
         take(stream.push(rec))
     take(stream.flush())
     if summary.n_revolutions == 0:
@@ -1073,7 +1098,8 @@ def estimate_chunked_result(
     runner: ModelRunner = stream._estimator  # the stream's runner: its counts and trackers
     warnings = told + runner.warnings(lateral) + stream.input_warnings()
     if summary.n_revolutions == 0:
-        warnings.insert(0, NO_REVOLUTION)
+        warnings.insert(0, NO_REVOLUTION + radial_sign_note(
+            radial_sum / radial_n if radial_n else math.nan))
     warnings += world_lines(sample_rate, metadata, model, summary.ranges,
                             has_camber=has_camber)
     flag_note = flag_line(summary.flag_counts, summary.n_revolutions, metadata,

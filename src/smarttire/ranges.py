@@ -97,6 +97,7 @@ FEATURE_LIMITS: dict[str, Limits] = {
     "n_drop": Limits(0, 8, integer=True),
     "slope_fraction": Limits(0.0, 1.0, open_lo=True),
     "period_tolerance": Limits(0.0, 1.0, open_lo=True),
+    "anti_alias": Limits(0, 1, integer=True),
 }
 #: :class:`smarttire.features.WindowSettings`.
 WINDOW_LIMITS: dict[str, Limits] = {

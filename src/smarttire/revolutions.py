@@ -41,6 +41,7 @@ __all__ = [
     "level_horizon",
     "lowest_level",
     "parabolic_peak",
+    "radial_sign_note",
     "segment_revolutions",
 ]
 
@@ -279,6 +280,25 @@ def lowest_level(threshold: float = DIP_THRESHOLD) -> float:
     ``level − 2 g > threshold·level``, so at ``2 g / (1 − threshold)``.
     """
     return 2.0 * G / (1.0 - threshold) if threshold < 1.0 else math.inf
+
+
+def radial_sign_note(mean_radial: float) -> str:
+    """What to say of a recording without revolutions whose radial reading
+    averages ``mean_radial`` [m/s²]: '' unless that is below −2 g.
+
+    Away from the patch a radial axis reads the centripetal acceleration
+    +v²/R (outward positive), over 4 g wherever patches are looked for
+    (:func:`lowest_level`), and gravity averages out over
+    a turn; standing, it reads about ±1 g. A mean below −2 g is an axis read
+    the other way round (a logger's inward-positive convention, or a sensor
+    mounted upside down), which no dip of the segmentation can find.
+    """
+    if not mean_radial < -0.5 * lowest_level():
+        return ""
+    return (f". acc_radial averages {mean_radial / G:+.1f} g: a turning wheel's radial axis "
+            "reads about +v²/R (outward positive), so this one reads the other way round. "
+            "Invert it with a channel map, --channels MAP.toml: keep_unmapped = true, and "
+            "under [channels.acc_radial] its source and invert = true")
 
 
 def find_patch_centres(

@@ -45,6 +45,7 @@ from smarttire.revolutions import (
     MAX_PERIOD,
     SMOOTHING,
     level_horizon,
+    radial_sign_note,
     segment_revolutions,
 )
 from smarttire.signal import median_1d
@@ -282,6 +283,9 @@ class RevolutionStream:
         self._no_patch_since = math.nan
         self._next_status = math.nan
         self._last_noise = -math.inf
+        #: Whether a radial axis read the other way round was said (once a
+        #: stream, not kept in the state: a resumed stream may say it again).
+        self._sign_told = False
         #: Work done (counted, for the bound on it): samples segmented, and
         #: checks that found no plausible patch.
         self.n_segmented = 0
@@ -313,10 +317,17 @@ class RevolutionStream:
         if not math.isfinite(self._no_patch_since):
             self._no_patch_since, self._next_status = now, now + STATUS_INTERVAL
         if now >= self._next_status:
+            if level is None:
+                level = float(np.median(recent)) if recent.size else math.nan
             self.status.append({"status": "no_patch", "time": now,
                                 "seconds": round(now - self._no_patch_since, 6),
-                                "revolutions": self.n_revolutions})
+                                "revolutions": self.n_revolutions,
+                                "radial_level": level if math.isfinite(level) else None})
             self._next_status = now + STATUS_INTERVAL
+            note = radial_sign_note(level)
+            if note and not self._sign_told:
+                self._sign_told = True
+                self.messages.append("no contact patch: the radial level is below 0" + note)
         self.n_implausible += 1
         return False
 

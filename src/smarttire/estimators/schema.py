@@ -154,6 +154,7 @@ class FeaturesSchema(_Strict):
     slope_fraction: limited(FEATURE_LIMITS["slope_fraction"]) = FeatureSettings.slope_fraction
     period_tolerance: limited(FEATURE_LIMITS["period_tolerance"]) = (
         FeatureSettings.period_tolerance)
+    anti_alias: limited(FEATURE_LIMITS["anti_alias"]) = 0  # files from before: interpolated
 
 
 class WindowSchema(_Strict):

@@ -459,7 +459,8 @@ def figure_integration(recording: Recording, n_revolutions: int = 5,
     ax_a.grid(alpha=0.3)
     ax_b.plot(t, filt * 1e3, color="C0", lw=1.0,
               label=f"time domain, high-pass {cutoff:.1f} Hz (Figure 7 chain)")
-    prof = profiles(rec.time, rec.acc_radial, revs, settings.n_points, settings.n_drop)
+    prof = profiles(rec.time, rec.acc_radial, revs, settings.n_points, settings.n_drop,
+                    bool(settings.anti_alias))
     for k in range(n):
         tk = revs.start[k] - t0 + revs.period[k] * np.arange(settings.n_points) / settings.n_points
         ax_b.plot(tk, prof[k] * 1e3, color="C1", lw=1.2,
