@@ -1088,7 +1088,7 @@ def estimate_chunked_result(
     radial_sum, radial_n = 0.0, 0  # the radial mean, for a file without revolutions
     for rec in every:
         peak = max(peak, _acc_peak(rec))
-        if rec.acc_radial is not None:
+        if rec.acc_radial is not None and summary.n_revolutions == 0:  # needed only then
             radial_sum += float(np.nansum(rec.acc_radial))
             radial_n += int(np.count_nonzero(np.isfinite(rec.acc_radial)))
         take(stream.push(rec))
