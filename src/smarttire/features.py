@@ -724,11 +724,17 @@ class AngleGrid(_DriftWindows):
         self.n_points = n_points
         self._frac = _grid_fractions(n_points)
         self._t: np.ndarray | None = None
-        shape = (revs.n_revolutions, n_points)
+        self._shape = (revs.n_revolutions, n_points)
         times, self._scale = self._times()  # the scale (ω̄/ω)²: None when steady
-        #: The cells' means where the displacement is made (``anti_alias``).
-        self._cells = _CellMeans(time, times) if anti_alias and n_points > 1 else None
-        self._samples = _Samples(time, times, shape)  # consumes ``times``
+        #: The cells' means where the displacement is made (``anti_alias``); the
+        #: points where :meth:`resample` is asked for them (made when first asked
+        #: where the cells are made: the displacement does not read them).
+        self._cells: _CellMeans | None = None
+        self._samples: _Samples | None = None
+        if anti_alias and n_points > 1:
+            self._cells = _CellMeans(time, times)
+        else:
+            self._samples = _Samples(time, times, self._shape)  # consumes ``times``
 
     def _theta(self) -> np.ndarray:
         """Angle of each grid column from the patch [rad]."""
@@ -759,6 +765,8 @@ class AngleGrid(_DriftWindows):
 
     def resample(self, x: np.ndarray) -> np.ndarray:
         """``x`` linearly interpolated onto the grid, one row per revolution."""
+        if self._samples is None:
+            self._samples = _Samples(self.time, self._times()[0], self._shape)
         return self._samples.resample(x)
 
     def displacement(
