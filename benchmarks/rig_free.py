@@ -73,6 +73,17 @@ MASS_SIGMA = 0.02
 #: ±2 % of :data:`MASS_SIGMA` sets: with the weight four wheels' common level
 #: is set no better than the mass is known.
 SCALES_SIGMA = 0.002
+#: The salts of the two draws of a given mass (:func:`given_mass`).
+MASS_SALT, SCALES_SALT = 0x3A55, 0x5CA1E
+
+
+def given_mass(seed: int, mass: float, sigma: float, salt: int = MASS_SALT
+               ) -> tuple[float, float]:
+    """A vehicle's mass as the user gives it: drawn about the truth with the
+    relative σ ``sigma``, and that σ [kg] (each ``salt`` a draw of its own, so
+    the ±0.2 % rows leave the ±2 % rows' draws as they were)."""
+    rng = np.random.default_rng([seed, salt])
+    return mass * (1.0 + sigma * float(rng.standard_normal())), sigma * mass
 
 
 def _profile_piece(profile: Any, start: float, duration: float) -> Any:
@@ -85,8 +96,8 @@ def _profile_piece(profile: Any, start: float, duration: float) -> Any:
 
 #: A folder to keep simulated drives in (``--cache``): a drive's revolutions are
 #: a pure function of its world, vehicle, duration and seed and of the front
-#: end's settings (in the key: a drive cached before a change of them is not
-#: read back), so a later run reads it back.
+#: end's settings (all in the key: a drive cached before a change of them is
+#: not read back), so a later run reads it back.
 CACHE: Path | None = None
 
 
@@ -100,10 +111,8 @@ def drive_data(world: Any, vehicle: Any, duration: float, seed: int) -> dict[str
 
     from smarttire.features import FeatureSettings
 
-    key = repr((world.seed, world.attempt, world.drive, vehicle, float(duration), int(seed)))
-    settings = FeatureSettings().to_dict()
-    if settings != {**settings, "anti_alias": 0}:  # (the key of the drives cached before it)
-        key += repr(settings)
+    key = repr((world.seed, world.attempt, world.drive, vehicle, float(duration), int(seed),
+                FeatureSettings().to_dict()))
     path = CACHE / f"drive_{hashlib.sha1(key.encode()).hexdigest()[:16]}.pkl"
     if path.is_file():
         with path.open("rb") as f:
@@ -262,13 +271,8 @@ def run_world(seed: int, minutes: float, curve: tuple[float, ...] = (),
     calib = drive_data(world, vehicle, 60.0 * max((minutes, *curve)), seed)
     evaluation = drive_data(world, vehicle, EVAL_DURATION, seed + 7_000_000)
 
-    rng = np.random.default_rng([seed, 0x3A55])
-    given = (vehicle.mass * (1.0 + MASS_SIGMA * float(rng.standard_normal())),
-             MASS_SIGMA * vehicle.mass)
-    # a separate draw, so the ±2 % rows keep theirs
-    scales_rng = np.random.default_rng([seed, 0x5CA1E])
-    scales = (vehicle.mass * (1.0 + SCALES_SIGMA * float(scales_rng.standard_normal())),
-              SCALES_SIGMA * vehicle.mass)
+    given = given_mass(seed, vehicle.mass, MASS_SIGMA)
+    scales = given_mass(seed, vehicle.mass, SCALES_SIGMA, SCALES_SALT)
     out: dict[str, Any] = {"seed": seed, "size": world.tire.size,
                            "sample_rate": world.sample_rate, "mass": vehicle.mass,
                            "cg_height": vehicle.cg_height, "cg_to_front": vehicle.cg_to_front,

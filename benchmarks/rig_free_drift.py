@@ -93,9 +93,7 @@ def run_world(seed: int, minutes: float) -> list[dict[str, Any]]:
 
     world = draw_world(seed)
     vehicle = draw_vehicle(np.random.default_rng([int(seed), 0xCA2]))
-    rng = np.random.default_rng([seed, 0x3A55])
-    mass = (vehicle.mass * (1.0 + MASS_SIGMA * float(rng.standard_normal())),
-            MASS_SIGMA * vehicle.mass)
+    mass = rig_free.given_mass(seed, vehicle.mass, MASS_SIGMA)
     prior = {w: prior_model(world.tire.size, world.drive.pressure) for w in WHEELS}
     frozen: dict[str, Any] | None = None
     followed = prior
@@ -152,12 +150,8 @@ def run_wear(seed: int, minutes: float, cache: Any = None) -> dict[str, Any]:
 
     world = draw_world(seed)
     vehicle = draw_vehicle(np.random.default_rng([int(seed), 0xCA2]))
-    rng = np.random.default_rng([seed, 0x3A55])
-    mass = (vehicle.mass * (1.0 + MASS_SIGMA * float(rng.standard_normal())),
-            MASS_SIGMA * vehicle.mass)
-    scales_rng = np.random.default_rng([seed, 0x5CA1E])  # its own draw: the ±2 % keep theirs
-    scales = (vehicle.mass * (1.0 + SCALES_SIGMA * float(scales_rng.standard_normal())),
-              SCALES_SIGMA * vehicle.mass)
+    mass = rig_free.given_mass(seed, vehicle.mass, MASS_SIGMA)
+    scales = rig_free.given_mass(seed, vehicle.mass, SCALES_SIGMA, rig_free.SCALES_SALT)
     new = rig_at(world, NEW, 0)
     fresh = rig_at(world, WORN, 7)
     worn = replace(world, drive=replace(world.drive, tread_depth=WORN))
