@@ -7,6 +7,7 @@ with status ``ok``.
 
 from __future__ import annotations
 
+import json
 import shutil
 from pathlib import Path
 
@@ -57,6 +58,11 @@ def _growing(tmp_path: Path, cut: int) -> Path:
     path = write(simulate_drive("straight", seed=5, duration=2.0), tmp_path / "grow.csv")
     text = path.read_text()
     path.write_text(text[: len(text) - cut])
+    # a logger's sidecar: without the hash of a finished CSV (smarttire's own would refuse it)
+    sidecar = path.with_suffix(".json")
+    meta = json.loads(sidecar.read_text())
+    del meta["csv_sha256"]
+    sidecar.write_text(json.dumps(meta))
     return path
 
 

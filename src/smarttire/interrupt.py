@@ -17,8 +17,13 @@ and status 1) or while it imports the package's ``__init__`` and
 ``__main__`` (a ``KeyboardInterrupt`` traceback). Neither can be helped
 from here.
 
+SIGTERM (``kill``, a service manager stopping the program) is handled the
+same way, with exit status 143: while a command runs it is a
+:class:`Terminated` (a :class:`KeyboardInterrupt`), so that a write in
+progress removes its temporary files before the program ends.
+
 A library caller, or a test, that never calls :func:`install` keeps its own
-SIGINT handling: :class:`command_running` changes nothing then.
+SIGINT and SIGTERM handling: :class:`command_running` changes nothing then.
 """
 
 from __future__ import annotations
@@ -28,12 +33,21 @@ from __future__ import annotations
 import _signal
 import os
 
-__all__ = ["EXIT_INTERRUPTED", "command_running", "install"]
+__all__ = ["EXIT_INTERRUPTED", "EXIT_TERMINATED", "Terminated", "command_running", "install"]
 
 #: Exit status after an interrupt (SIGINT): 128 + its number, as shells report it.
 EXIT_INTERRUPTED = 130
+#: Exit status after SIGTERM: 128 + its number.
+EXIT_TERMINATED = 128 + int(_signal.SIGTERM)
 
 _running = 0
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM while a command runs: unwinds as an interrupt (temporary files removed)."""
+
+    #: The program's exit status.
+    status = EXIT_TERMINATED
 
 
 def _on_sigint(signum: int, frame: object) -> None:
@@ -42,9 +56,29 @@ def _on_sigint(signum: int, frame: object) -> None:
     os._exit(EXIT_INTERRUPTED)
 
 
+#: The process that installed the handlers (a forked worker inherits them).
+_installer: int | None = None
+_terminating = False
+
+
+def _on_sigterm(signum: int, frame: object) -> None:
+    # Once, and in the process that installed it: a second SIGTERM (a cleanup
+    # that takes too long) or one sent to a forked worker ends it at once.
+    global _terminating
+    if _running and not _terminating and os.getpid() == _installer:
+        _terminating = True
+        raise Terminated
+    os._exit(EXIT_TERMINATED)
+
+
 def install() -> bool:
-    """Handle SIGINT from now on as the module says; False (nothing done) when
-    SIGINT is ignored, as in a job started in the background by a shell."""
+    """Handle SIGINT and SIGTERM from now on as the module says; False (nothing
+    done for SIGINT) when SIGINT is ignored, as in a job started in the
+    background by a shell. An ignored SIGTERM stays ignored."""
+    global _installer
+    _installer = os.getpid()
+    if _signal.getsignal(_signal.SIGTERM) != _signal.SIG_IGN:
+        _signal.signal(_signal.SIGTERM, _on_sigterm)
     if _signal.getsignal(_signal.SIGINT) == _signal.SIG_IGN:
         return False
     _signal.signal(_signal.SIGINT, _on_sigint)

@@ -13,7 +13,7 @@ import copy
 import difflib
 import json
 import numbers
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -498,13 +498,15 @@ def _json_default(value: Any) -> Any:
 def _validate_channels(channels: Mapping[str, Any]) -> dict[str, np.ndarray]:
     missing = [name for name in REQUIRED_CHANNELS if name not in channels]
     if missing:
-        found = ", ".join(map(str, channels)) or "none"
+        found = name_list(map(str, channels)) or "none"
         hints = []
         for name in missing:
             close = difflib.get_close_matches(name, [str(c) for c in channels], n=1)
             if close:
                 hints.append(f"{close[0]!r} for {name!r}?")
-        hint = f" (did you mean {' '.join(hints)})" if hints else ""
+        mapped = ("a file in its own names and units needs --channels MAP.toml, a channel "
+                  "map such as the source's examples/channel_maps/vehicle_logger.toml")
+        hint = f" (did you mean {' '.join(hints)} {mapped})" if hints else f" ({mapped})"
         raise DataError(
             f"missing column{'s' if len(missing) > 1 else ''} {', '.join(missing)}; "
             f"found columns: {found}{hint}"
@@ -550,11 +552,54 @@ def validated_sample_rate(sample_rate: Any) -> float:
     """``sample_rate`` as a positive finite float, or a DataError saying what it is."""
     try:
         rate = float(sample_rate)
+    except OverflowError:  # an integer of hundreds of digits
+        raise DataError(f"sample_rate {quoted_value(sample_rate)} out of range") from None
     except (TypeError, ValueError):
-        raise DataError(f"sample_rate must be a number, not {sample_rate!r}") from None
+        raise DataError(f"sample_rate must be a number, not {quoted_value(sample_rate)}") \
+            from None
     if not np.isfinite(rate) or rate <= 0:
-        raise DataError(f"sample_rate must be positive and finite, not {sample_rate!r}")
+        raise DataError(f"sample_rate must be positive and finite, not "
+                        f"{quoted_value(sample_rate)}")
     return rate
+
+
+#: Longest quotation of a value in a message [characters].
+QUOTE_LIMIT = 80
+
+
+def name_list(names: Iterable[str], limit: int = 20) -> str:
+    """``names`` joined by commas for a message: the first ``limit``, each cut to
+    about 40 characters, and how many there are in all if more.
+
+    >>> name_list(["time", "acc_radial"])
+    'time, acc_radial'
+    >>> name_list([f"c{i}" for i in range(1000)], limit=3)
+    'c0, c1, c2, … (1000 in all)'
+    """
+    names = list(names)
+    shown = [n if len(n) <= 40 else n[:39] + "…" for n in names[:limit]]
+    more = f", … ({len(names)} in all)" if len(names) > limit else ""
+    return ", ".join(shown) + more
+
+
+def quoted_value(value: Any, limit: int = QUOTE_LIMIT) -> str:
+    """``repr(value)`` for a message: an integer too long to read as ``1e+400``,
+    anything else cut to about ``limit`` characters with "…".
+
+    Examples
+    --------
+    >>> quoted_value(10 ** 400)
+    '1e+400'
+    >>> quoted_value("x" * 200)[-5:]
+    'xxxx…'
+    """
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) > 10 ** 20:
+        digits = str(abs(value)) if abs(value).bit_length() < 13000 else None
+        if digits is None:
+            return "an integer of thousands of digits"
+        return f"{'-' if value < 0 else ''}{digits[0]}e+{len(digits) - 1}"
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 1] + "…"
 
 
 def _validate_metadata(metadata: Mapping[str, Any]) -> dict[str, Any]:
@@ -568,9 +613,15 @@ def _validate_metadata(metadata: Mapping[str, Any]) -> dict[str, Any]:
         if name in metadata:
             value = metadata[name]
             if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Real):
-                raise DataError(f"metadata constant {name!r} must be a number, not {value!r}")
-            if not np.isfinite(float(value)):
-                raise DataError(f"metadata constant {name!r} must be finite, not {value!r}")
+                raise DataError(f"metadata constant {name!r} must be a number, not "
+                                f"{quoted_value(value)}")
+            try:
+                finite = bool(np.isfinite(float(value)))
+            except OverflowError:  # an integer of hundreds of digits
+                finite = False
+            if not finite:
+                raise DataError(f"metadata constant {name!r} must be finite, not "
+                                f"{quoted_value(value)}")
     # Metadata is stored as JSON in every format; normalise it through JSON here
     # (tuples become lists, numpy scalars plain numbers) so a round trip through
     # a file gives back an equal object, and so what cannot be stored fails now.

@@ -35,12 +35,14 @@ from smarttire.errors import DataError
 
 __all__ = [
     "INFERRED_RATE_DIGITS",
+    "INFERRED_RATE_RANGE",
     "JITTER_TOLERANCE",
     "RATE_TOLERANCE",
     "REGULARISED",
     "SAMPLE_RATE_INFERRED",
     "TIME_NOTE",
     "TimeCheck",
+    "check_inferred_rate",
     "check_time",
     "infer_sample_rate",
     "median_rate",
@@ -69,6 +71,9 @@ ON_GRID = 0.01
 GAP_STEPS = 1.5
 #: Fewest time steps on which the stamps are judged (rate and jitter).
 MIN_STEPS = 16
+#: The sample rates [Hz] a recording's time steps may give (an in-tyre
+#: accelerometer samples at kHz): outside, the time column is not in seconds.
+INFERRED_RATE_RANGE = (1.0, 1e6)
 
 
 def median_rate(time: np.ndarray) -> float:
@@ -93,6 +98,12 @@ def infer_sample_rate(time: np.ndarray, why: str) -> tuple[float, str]:
         Why the rate had to be inferred, for the history entry (e.g. "no
         sidecar run.json").
 
+    Raises
+    ------
+    DataError
+        With fewer than two samples, or when the rate is outside
+        :data:`INFERRED_RATE_RANGE` (time steps of 1e-300 s, say).
+
     Examples
     --------
     >>> rate, note = infer_sample_rate(np.arange(10) * 1e-4, "no sidecar")
@@ -109,8 +120,41 @@ def infer_sample_rate(time: np.ndarray, why: str) -> tuple[float, str]:
     rate = median_rate(time)
     refined = stamps_rate(time, rate)  # the median step is fooled by jitter; the mean is not
     rate = float(f"{refined if np.isfinite(refined) else rate:.{INFERRED_RATE_DIGITS}g}")
+    check_inferred_rate(rate, float(np.median(np.diff(time))),
+                        f"give the sample rate in the metadata: {why}")
     note = f"{SAMPLE_RATE_INFERRED}: {rate:.{INFERRED_RATE_DIGITS}g} Hz from the median time step"
     return rate, f"{note} ({why})"
+
+
+def check_inferred_rate(rate: float, step: float, hint: str) -> None:
+    """Refuse a rate inferred from time steps outside :data:`INFERRED_RATE_RANGE`.
+
+    Parameters
+    ----------
+    rate : float
+        The inferred rate [Hz].
+    step : float
+        The median time step it came from [s], for the message.
+    hint : str
+        What to do instead, in parentheses at the end of the message.
+
+    Raises
+    ------
+    DataError
+        Saying the step, the rate and the range (time steps of 1e-300 s: a
+        time column not in seconds, or not time at all).
+
+    >>> check_inferred_rate(1e4, 1e-4, "give --sample-rate")
+    >>> check_inferred_rate(1e300, 1e-300, "give --sample-rate")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    smarttire.errors.DataError: the time steps (median 1e-300 s) give ... Hz: is 'time' ...
+    """
+    low, high = INFERRED_RATE_RANGE
+    if not low <= rate <= high:  # NaN too
+        raise DataError(
+            f"the time steps (median {step:.3g} s) give a sample rate of {rate:.3g} Hz, "
+            f"outside {low:g} Hz .. {high:g} Hz: is 'time' in seconds? ({hint})")
 
 
 def stamps_rate(time: np.ndarray, sample_rate: float,
@@ -173,7 +217,9 @@ def rate_mismatch(time: np.ndarray, sample_rate: float,
     off = stamps / sample_rate - 1.0
     if abs(off) <= tolerance:
         return None
-    return (f"{TIME_NOTE} run at {stamps:.6g} Hz, {abs(off) * 100:.1f} % from "
+    percent = abs(off) * 100  # 1e+300 % from a declared rate of 1e-300 Hz, not 300 digits
+    shown = f"{percent:.1f}" if percent < 1e6 else f"{percent:.2g}"
+    return (f"{TIME_NOTE} run at {stamps:.6g} Hz, {shown} % from "
             f"the declared {sample_rate:.6g} Hz: check the logger clock or the declared "
             "sample_rate")
 

@@ -134,17 +134,28 @@ def _temp_file(folder: Path, pid: int, age: float, name: str = "run.parquet") ->
     return path
 
 
-def test_stale_temporary_files_are_removed_at_the_next_write(tmp_path: Path) -> None:
+def test_leftover_temporary_files_are_kept_and_named_once(tmp_path: Path) -> None:
+    from smarttire.io.outputs import LeftoverFileWarning
+
     dead = 999_999_999  # above any pid_max: no such process
     stale = _temp_file(tmp_path, dead, age=3600.0)
     recent = _temp_file(tmp_path, dead, age=-3600.0, name="b.csv")  # after our start
     ours = _temp_file(tmp_path, os.getpid(), age=3600.0, name="c.csv")
-    other = tmp_path / ".run.parquet.0123abcd.tmp"  # not our prefix: not ours to remove
+    other = tmp_path / ".run.parquet.0123abcd.tmp"  # not our prefix: not ours
     other.write_text("someone's")
     os.utime(other, (0, 0))
-    write_table(pd.DataFrame({"revolution": [0]}), tmp_path / "t.parquet")
-    assert not stale.exists()
+    with pytest.warns(LeftoverFileWarning) as caught:
+        write_table(pd.DataFrame({"revolution": [0]}), tmp_path / "t.parquet")
+    assert [str(w.message).split(": ")[0] for w in caught] == [str(stale)]
+    # kept: it may be the only copy of a file an interrupted write was replacing
+    assert stale.read_text() == "half a file"
     assert recent.exists() and ours.exists() and other.exists()
+    import warnings
+
+    with warnings.catch_warnings():  # once per folder and process
+        warnings.simplefilter("error", LeftoverFileWarning)
+        write_table(pd.DataFrame({"revolution": [1]}), tmp_path / "t.parquet")
+    assert stale.exists()
 
 
 def _mode(path: Path) -> int:

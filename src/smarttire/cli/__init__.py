@@ -30,9 +30,13 @@ sub-group below it:
 - ``--debug`` (or ``SMARTTIRE_DEBUG=1``) shows the full traceback instead.
 
 No command replaces one of its own inputs (the recording, the model, a
-channel map, a CSV input's sidecar), and none replaces a ``NAME.json`` that is
-not a recording's sidecar unless ``--force``: each command calls
-:func:`~smarttire.cli.common.check_outputs` before any work.
+channel map, a CSV input's sidecar), and none replaces a file that smarttire
+did not write, or one of another kind (a recording where a model goes),
+unless ``--force`` (:mod:`smarttire.io.outputs`): each command calls
+:func:`~smarttire.cli.common.check_outputs` before any work, and every write
+inside a command checks again (:func:`smarttire.io.outputs.guarding`). An
+input that cannot be read (permission denied) is a failure of the data, as a
+missing one: exit status 1, naming the file.
 
 Adding a command group is one module and one line here:
 
@@ -53,8 +57,11 @@ floor.
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import importlib
+import warnings
+from collections.abc import Iterator
 from typing import Any
 
 import click
@@ -62,12 +69,45 @@ import click
 from smarttire import __version__
 from smarttire.cli.common import RECORDING, fail, load_model
 from smarttire.errors import DataError
-from smarttire.interrupt import EXIT_INTERRUPTED, command_running
+from smarttire.interrupt import EXIT_INTERRUPTED, Terminated, command_running
 
 __all__ = ["EXIT_INTERRUPTED", "RECORDING", "SmarttireGroup", "fail", "main"]
 
 #: The old private name of :func:`smarttire.cli.common.load_model` (benchmarks use it).
 _load_model = load_model
+
+
+@contextlib.contextmanager
+def _warnings_as_lines() -> Iterator[None]:
+    """Inside, a :class:`~smarttire.io.outputs.LeftoverFileWarning` is printed as
+    ``smarttire: warning: FILE: ...``; other warnings as Python shows them."""
+    from smarttire.io.outputs import LeftoverFileWarning
+
+    shown = warnings.showwarning
+
+    def show(message: Warning | str, category: type[Warning], *args: Any,
+             **kwargs: Any) -> None:
+        if issubclass(category, LeftoverFileWarning):
+            click.echo(f"smarttire: warning: {message}", err=True)
+        else:
+            shown(message, category, *args, **kwargs)
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("always", LeftoverFileWarning)
+        warnings.showwarning = show
+        yield
+
+
+def _inputs_read_by_readers(command: click.Command) -> None:
+    """Let the readers find an unreadable input: click's own check of a path's
+    readability is a usage error (exit 2), where an input that cannot be read
+    is a failure of the data, like a missing one (exit 1, naming the file)."""
+    for param in command.params:
+        if isinstance(param.type, click.Path):
+            param.type.readable = False
+    if isinstance(command, click.Group):
+        for sub in command.commands.values():
+            _inputs_read_by_readers(sub)
 
 
 def _describe_os_error(exc: OSError) -> str:
@@ -100,17 +140,25 @@ class SmarttireGroup(click.Group):
             command = getattr(importlib.import_module(module_name), attribute)
             if not isinstance(command, click.Command):
                 raise TypeError(f"{self.lazy_commands[cmd_name]} is not a click command")
+            _inputs_read_by_readers(command)
             self.add_command(command, cmd_name)
         return command
 
     def invoke(self, ctx: click.Context) -> Any:
+        from smarttire.io.outputs import guarding
+
         try:
-            with command_running():  # a SIGINT is a KeyboardInterrupt here, so cleanups run
+            # a SIGINT (SIGTERM) is a KeyboardInterrupt here, so cleanups run; no write
+            # replaces a file smarttire did not write, unless the command's --force
+            with command_running(), guarding(), _warnings_as_lines():
                 return super().invoke(ctx)
-        except KeyboardInterrupt:
+        except KeyboardInterrupt as exc:
             if ctx.params.get("debug"):
                 raise
             click.echo("", err=True)
+            if isinstance(exc, Terminated):
+                click.echo("smarttire: terminated", err=True)
+                raise click.exceptions.Exit(exc.status) from None
             click.echo("smarttire: interrupted", err=True)
             raise click.exceptions.Exit(EXIT_INTERRUPTED) from None
         except DataError as exc:

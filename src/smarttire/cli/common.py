@@ -19,7 +19,10 @@ from smarttire.errors import DataError
 
 __all__ = [
     "CHANNELS_OPTION",
+    "FORCE_FOLDER_HELP",
     "FORCE_HELP",
+    "FORCE_MODEL_HELP",
+    "FORCE_PAGE_HELP",
     "FORCE_TABLE_HELP",
     "MODEL_HINT",
     "PRESSURE_ACCURACY_OPTION",
@@ -27,6 +30,7 @@ __all__ = [
     "check_folder_output",
     "check_inputs_exist",
     "check_outputs",
+    "check_planned_outputs",
     "fail",
     "fmt",
     "format_model",
@@ -58,10 +62,19 @@ PRESSURE_ACCURACY_OPTION = click.option(
          "0.8); that share is added to load_std. Default: the channel taken as exact.",
 )
 
-FORCE_HELP = ("With a .csv output: replace a NAME.json beside it even if it is not a "
-              "recording's sidecar (a model file, say).")
-FORCE_TABLE_HELP = ("Write the table even over a CSV recording (a NAME.csv whose NAME.json is "
-                    "a recording's sidecar).")
+FORCE_HELP = ("Replace an existing output that smarttire did not write, or one of another "
+              "kind (a model where a recording goes; with a .csv output, a NAME.json beside "
+              "it that is not a recording's sidecar). Never an input.")
+FORCE_TABLE_HELP = ("Write the table even over a file smarttire did not write, or over one of "
+                    "another kind (a recording, a CSV recording's sidecar NAME.json). Never "
+                    "an input.")
+FORCE_MODEL_HELP = ("Write the model file even over a file smarttire did not write, or over "
+                    "one of another kind (a recording, a CSV recording's sidecar NAME.json). "
+                    "Never an input.")
+FORCE_PAGE_HELP = ("Write the HTML file even over one smarttire did not write, or over a file "
+                   "of another kind. Never an input.")
+FORCE_FOLDER_HELP = ("Replace files in the output folder that smarttire did not write, or of "
+                     "another kind. Never an input.")
 
 
 def fail(message: str) -> NoReturn:
@@ -128,6 +141,10 @@ def reading_recording(path: Path | None) -> Iterator[None]:
 # -- outputs never replace what the user has ------------------------------------------
 
 
+#: The kinds of :func:`check_outputs` as :mod:`smarttire.io.outputs` names them.
+_OUTPUT_KINDS = {"html": "HTML page", "png": "figure"}
+
+
 def check_outputs(
     output: Path,
     inputs: list[tuple[str, Path | None]],
@@ -135,6 +152,10 @@ def check_outputs(
     force: bool,
 ) -> None:
     """Refuse, before any work, an output that would replace what the user has.
+
+    The rule is :func:`smarttire.io.outputs.check_output`'s: an existing file
+    is replaced only if smarttire wrote it and it is of the kind written, or
+    with ``--force``; an input never.
 
     Parameters
     ----------
@@ -144,11 +165,12 @@ def check_outputs(
         What each input is and its path (a CSV's sidecar counts too).
     kind : str
         What is written: ``"recording"`` (a CSV also writes its sidecar),
-        ``"table"`` (a per-revolution table), ``"model"`` (JSON) or another
-        word (``"html"``: only the inputs are protected).
+        ``"table"`` (a per-revolution table, a CSV with its sidecar),
+        ``"model"`` (JSON), ``"html"`` (a report or a plot), ``"png"`` (a
+        figure), or a kind of :mod:`smarttire.io.outputs`.
     force : bool
-        ``--force``: replace a foreign sidecar, a CSV recording by a table,
-        a recording's sidecar by a model. Never an input.
+        ``--force``: replace any file but an input, here and in every write
+        of the command (:func:`smarttire.io.outputs.allow_replacing`).
 
     Raises
     ------
@@ -156,6 +178,7 @@ def check_outputs(
         Naming the output (or the sidecar it would replace).
     """
     from smarttire.io import csv as csv_format
+    from smarttire.io import outputs as rule
     from smarttire.io._files import check_not_an_input
     from smarttire.io.tables import check_table_path
 
@@ -170,6 +193,23 @@ def check_outputs(
         check_table_path(output, force)
     elif kind == "model":
         csv_format.check_not_a_sidecar(output, force)
+    rule.check_output(output, _OUTPUT_KINDS.get(kind, kind), force)
+    if force:
+        rule.allow_replacing()
+
+
+def check_planned_outputs(
+    planned: list[tuple[Path, str]],
+    inputs: list[tuple[str, Path | None]],
+    force: bool,
+) -> None:
+    """:func:`check_outputs` for each file a command writes into a folder.
+
+    ``planned`` lists each file and its kind, as :func:`check_outputs` takes
+    them (a CSV recording's sidecar is checked with it).
+    """
+    for path, kind in planned:
+        check_outputs(path, inputs, kind, force)
 
 
 # -- tables of text -------------------------------------------------------------------
@@ -197,10 +237,13 @@ def table(rows: list[list[str]], right: set[int]) -> list[str]:
 
 
 def fmt(value: Any) -> str:
-    """A score for a table: 3 significant digits, ``-`` when there is none."""
+    """A score for a table: 3 significant digits (trailing zeros kept, so a
+    column reads alike: ``20.0`` beside ``8.51``), ``-`` when there is none."""
     if not isinstance(value, int | float) or not math.isfinite(value):
         return "-"
-    return f"{value:.3g}"
+    from smarttire.units import significant
+
+    return significant(value, 3)
 
 
 def _sort_key(value: Any) -> float:
@@ -296,8 +339,13 @@ def model_notes(model: Any) -> list[str]:
 
 def format_model(model: Any) -> str:
     """What a model file holds: per output its method and expected error, the
-    cross-validation table, the paper's fits, and the campaign."""
-    rows = [["output", "method", "expected error (CV mean)", "95th percentile"]]
+    cross-validation table, the paper's fits, and what it was calibrated on (a
+    campaign, or the size prior's grid; a refinement in service)."""
+    from smarttire.pipeline import model_origin, origin_lines, ranges_heading, selection_heading
+    from smarttire.units import QUANTITY_UNITS, interval
+
+    mean_of = "held-out worlds' mean" if model_origin(model) == "prior" else "CV mean"
+    rows = [["output", "method", f"expected error ({mean_of})", "95th percentile"]]
     for output in ("load", "tread_depth", "slip_angle", "load_contact_length"):
         name = model.chosen.get(output)
         if name is None:
@@ -309,7 +357,7 @@ def format_model(model: Any) -> str:
         rows.append([output, name, f"{mean} {unit}".strip() if mean != "-" else "not scored",
                      f"{fmt(score.get('cv_error_p95'))} {unit}".strip()])
     lines = table(rows, right=set())
-    lines += ["", "cross-validation on held-out campaign conditions:"]
+    lines += ["", f"{selection_heading(model)}:"]
     lines += ["  " + line for line in format_selection(model).splitlines()]
     fits = [["paper's fit", "target", "R²", "RMSE", "unit", "n"]]
     parts = [
@@ -329,16 +377,17 @@ def format_model(model: Any) -> str:
                      f"{rmse * scale:.4g}" if isinstance(rmse, int | float) else "-",
                      unit, str(n) if isinstance(n, int) else fmt(n)])
     lines += ["", *table(fits, right={2, 3, 5})]
+    if model_origin(model) == "prior":
+        lines.append("  (fitted on the size prior's predicted grid: n counts its points, "
+                     "not measured revolutions)")
     lines += [f"note: {note}" for note in model_notes(model)]
     campaign = model.campaign
     lines.append("")
-    lines.append(
-        f"campaign: {campaign.get('n_recordings', '?')} recordings, "
-        f"{campaign.get('n_clean_revolutions', '?')} clean revolutions of "
-        f"{campaign.get('n_revolutions', '?')}"
-    )
+    lines += origin_lines(model)
+    if campaign.get("range"):
+        lines.append(f"{ranges_heading(model)}:")
     for name, (lo, hi) in campaign.get("range", {}).items():
-        lines.append(f"  {name}: {number(lo)} .. {number(hi)}")
+        lines.append(f"  {name}: {interval(lo, hi, QUANTITY_UNITS.get(name, ''))}")
     if model.rolling_circumference:
         lines.append(f"rolling circumference: {model.rolling_circumference * 1e3:.1f} mm")
     return "\n".join(lines)

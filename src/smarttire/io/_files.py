@@ -1,23 +1,37 @@
 """Helpers shared by the format modules: atomic writes, sample-rate inference,
-and the checks that an output never replaces what the user has."""
+and the checks that an output never replaces what the user has.
+
+A write (:func:`atomic_paths`) goes to temporary files beside its targets,
+which are flushed to the disk (``fsync``) and then renamed onto the targets
+in order, the folder flushed last: after a crash or a power cut each target
+is the old file or the new one, whole. A CSV and its sidecar are two renames;
+the sidecar, renamed last, holds the CSV's hash (``csv_sha256``), so that a
+crash between the two leaves a pair the reader refuses instead of a new CSV
+read with the old sidecar's sample rate (:func:`smarttire.io.csv.read`).
+"""
 
 from __future__ import annotations
 
 import contextlib
 import contextvars
+import errno
+import hashlib
 import json
 import os
 import re
 import secrets
 import stat
 import time
+import warnings
 from collections.abc import Iterable, Iterator
 from pathlib import Path
+from typing import IO
 
 import numpy as np
 
 from smarttire.errors import DataError, ModelFileError
 from smarttire.io.formats import sidecars
+from smarttire.io.outputs import LeftoverFileWarning
 
 # The sample rate inferred from the time column is decided in one place (smarttire.timebase).
 from smarttire.timebase import INFERRED_RATE_DIGITS as INFERRED_RATE_DIGITS
@@ -25,16 +39,22 @@ from smarttire.timebase import infer_sample_rate as infer_sample_rate
 
 #: Every temporary file smarttire writes is named ``.smarttire-tmp-PID-TOKEN-NAME.tmp``
 #: beside its target. One that is older than the start of the running process
-#: and whose process is gone (a crash, a power cut) is stale: it is removed at
-#: the next write into its folder.
+#: and whose process is gone (a crash, a power cut, ``kill -9``) is a leftover:
+#: the next write into its folder names it in a warning
+#: (:class:`LeftoverFileWarning`) and keeps it, since it may be the only copy
+#: of a file that was being replaced. A write that fails, or is interrupted
+#: (SIGINT, SIGTERM), removes its own.
 TEMP_PREFIX = ".smarttire-tmp-"
 #: Name of a file moved aside while it is replaced, where hard links are not supported.
 BACKUP_PREFIX = ".smarttire-backup-"
 _TEMP_NAME = re.compile(re.escape(TEMP_PREFIX) + r"(\d+)-[0-9a-f]+-")
+_BACKUP_NAME = re.compile(re.escape(BACKUP_PREFIX) + r"(\d+)-[0-9a-f]+-")
 #: Longest part of the target's name kept in a temporary name (a file name has 255 bytes).
 _TEMP_NAME_KEEP = 120
-#: Folders already cleaned of stale temporary files by this process.
+#: Folders already looked at for leftover temporary files by this process.
 _CLEANED: set[str] = set()
+
+
 
 _replace_foreign = contextvars.ContextVar("smarttire_replace_foreign", default=False)
 
@@ -74,25 +94,27 @@ def _process_alive(pid: int) -> bool:
     return True
 
 
-def remove_stale_temps(folder: Path) -> list[Path]:
-    """Remove smarttire's stale temporary files from ``folder``; return those removed.
+def leftover_temps(folder: Path) -> list[Path]:
+    """smarttire's leftover temporary files in ``folder``, which are kept.
 
-    A temporary file (see :data:`TEMP_PREFIX`) is stale when it was last
+    A temporary file (see :data:`TEMP_PREFIX`), or a file moved aside while
+    it was replaced (:data:`BACKUP_PREFIX`), is a leftover when it was last
     written before this process started and the process that made it no
-    longer runs. Anything else is left alone. Each folder is looked at once
-    per process.
+    longer runs. Nothing is removed: the file may be the only copy of what
+    an interrupted write was replacing. Each folder is looked at once per
+    process (later calls return an empty list).
     """
     key = os.path.realpath(folder)
     if key in _CLEANED:
         return []
     _CLEANED.add(key)
-    removed: list[Path] = []
+    found: list[Path] = []
     try:
         entries = list(os.scandir(folder))
     except OSError:
-        return removed
+        return found
     for entry in entries:
-        match = _TEMP_NAME.match(entry.name)
+        match = _TEMP_NAME.match(entry.name) or _BACKUP_NAME.match(entry.name)
         if match is None:
             continue
         try:
@@ -102,11 +124,22 @@ def remove_stale_temps(folder: Path) -> list[Path]:
                 continue
             if _process_alive(int(match.group(1))):
                 continue
-            os.unlink(entry.path)
         except OSError:
             continue
-        removed.append(Path(entry.path))
-    return removed
+        found.append(Path(entry.path))
+    return sorted(found)
+
+
+def warn_leftovers(folder: Path) -> list[Path]:
+    """Warn (:class:`LeftoverFileWarning`) once for each leftover in ``folder``
+    (:func:`leftover_temps`); return them."""
+    found = leftover_temps(folder)
+    for path in found:
+        warnings.warn(LeftoverFileWarning(
+            f"{path}: a temporary file left by an earlier write that was interrupted "
+            "(kept: it may hold the only copy of a file being replaced; delete it once "
+            "you no longer need it)"), stacklevel=3)
+    return found
 
 
 def _keep_mode(tmp: Path, path: Path) -> None:
@@ -140,12 +173,42 @@ def _backup(path: Path) -> Path | None:
     return backup
 
 
+def _fsync_file(path: Path) -> None:
+    """Flush the file ``path`` (written and closed by whatever wrote it) to the disk."""
+    # Windows flushes only a handle open for writing; POSIX any descriptor of the file.
+    fd = os.open(path, os.O_RDWR if os.name == "nt" else os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def _fsync_folder(folder: Path) -> None:
+    """Flush the folder's entries (a rename) to the disk, where the system allows it."""
+    if os.name == "nt":  # no fsync of a folder there; NTFS journals the rename itself
+        return
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:  # a file system that does not sync folders (some network mounts)
+        pass
+    finally:
+        os.close(fd)
+
+
 def _commit(tmps: list[Path], paths: list[Path]) -> None:
     """Rename each temporary file onto its path, in order; all or none.
 
-    Every file but the last is kept under a temporary name before it is
-    replaced, so that a failed rename puts back the files already replaced.
+    Each temporary file is flushed to the disk first, and the folders after
+    the renames. Every file but the last is kept under a temporary name
+    before it is replaced, so that a failed rename puts back the files
+    already replaced.
     """
+    for tmp in tmps:
+        _fsync_file(tmp)
     done: list[tuple[Path, Path | None]] = []
     try:
         for i, (tmp, path) in enumerate(zip(tmps, paths, strict=True)):
@@ -170,10 +233,25 @@ def _commit(tmps: list[Path], paths: list[Path]) -> None:
                 else:
                     os.replace(backup, path)
         raise
+    for folder in dict.fromkeys(path.parent for path in paths):
+        _fsync_folder(folder)
     for _, backup in done:
         if backup is not None:
             with contextlib.suppress(OSError):
                 backup.unlink(missing_ok=True)
+
+
+#: Errors of a write that say nothing of a file (the disk is full): they are of the
+#: file being written. Any other error without a file may be of an input read meanwhile.
+_WRITE_ERRORS = tuple(code for code in (getattr(errno, name, None) for name in (
+    "ENOSPC", "EDQUOT", "EFBIG", "EROFS")) if code is not None)
+
+
+def _is_write_error(exc: OSError) -> bool:
+    if exc.errno is not None:
+        return exc.errno in _WRITE_ERRORS
+    text = str(exc)
+    return any(os.strerror(code) in text for code in _WRITE_ERRORS)
 
 
 def _name_requested(exc: BaseException, tmps: list[Path], paths: list[Path]) -> None:
@@ -190,6 +268,12 @@ def _name_requested(exc: BaseException, tmps: list[Path], paths: list[Path]) -> 
         return text
 
     if isinstance(exc, OSError):
+        if getattr(exc, "filename", None) is None and _is_write_error(exc):
+            with contextlib.suppress(AttributeError, TypeError):
+                exc.filename = str(paths[0]) if len(paths) == 1 else ", ".join(
+                    map(str, paths))
+            if exc.strerror is None:  # OSError("text") (pyarrow): the text is what happened
+                exc.strerror = " ".join(str(exc.args[0] if exc.args else exc).split())
         for attr in ("filename", "filename2"):
             value = getattr(exc, attr, None)
             if value is not None:
@@ -210,18 +294,25 @@ def atomic_paths(*paths: Path) -> Iterator[list[Path]]:
     """Temporary names beside ``paths``, renamed onto them when the block succeeds.
 
     The renames happen in the order given, after the block has written every
-    file: put the file that tells the others apart (a sidecar) last. If a
-    rename fails, the files already renamed are put back, so ``paths`` are
-    either all new or all as they were; the temporary files are removed on
-    any error. A replaced file's permission bits are kept. Errors name the
-    requested paths, never a temporary name. Stale temporary files of an
-    earlier process (:func:`remove_stale_temps`) are removed from the folders
-    written to.
+    file and each is flushed to the disk: put the file that tells the others
+    apart (a sidecar) last. If a rename fails, the files already renamed are
+    put back, so ``paths`` are either all new or all as they were; the
+    temporary files are removed on any error and on an interrupt (SIGINT,
+    SIGTERM while a command runs: :mod:`smarttire.interrupt`). A replaced
+    file's permission bits are kept. Errors name the requested paths, never a
+    temporary name. Leftover temporary files of an earlier process in the
+    folders written to are named in a :class:`LeftoverFileWarning` and kept.
+    Inside :func:`smarttire.io.outputs.guarding` (a command), a path that
+    smarttire did not write is refused before anything is written.
     """
+    from smarttire.io.outputs import check_replace
+
+    for path in paths:
+        check_replace(path)
     for path in paths:
         path.parent.mkdir(parents=True, exist_ok=True)
     for folder in dict.fromkeys(path.parent for path in paths):
-        remove_stale_temps(folder)
+        warn_leftovers(folder)
     tmps = [temp_path(p) for p in paths]
     try:
         yield tmps
@@ -233,6 +324,59 @@ def atomic_paths(*paths: Path) -> Iterator[list[Path]]:
         for tmp in tmps:
             with contextlib.suppress(OSError):
                 tmp.unlink(missing_ok=True)
+
+
+class HashingFile:
+    """A binary file written through, and the SHA-256 of what was written.
+
+    Text written (:meth:`write` of ``str``) is encoded as UTF-8, so that
+    ``pandas.DataFrame.to_csv`` and :mod:`csv` can write into it.
+
+    Examples
+    --------
+    >>> import io
+    >>> out = HashingFile(io.BytesIO())
+    >>> out.write("a,b\\n")
+    4
+    >>> out.hexdigest() == hashlib.sha256(b"a,b\\n").hexdigest()
+    True
+    """
+
+    def __init__(self, raw: IO[bytes]) -> None:
+        self.raw = raw
+        self._hash = hashlib.sha256()
+
+    def write(self, data: str | bytes) -> int:
+        """Write ``data`` (text as UTF-8) and add it to the hash."""
+        chunk = data.encode("utf-8") if isinstance(data, str) else bytes(data)
+        self._hash.update(chunk)
+        self.raw.write(chunk)
+        return len(data)
+
+    def flush(self) -> None:
+        """Flush the file."""
+        self.raw.flush()
+
+    def close(self) -> None:
+        """Close the file."""
+        self.raw.close()
+
+    def hexdigest(self) -> str:
+        """The SHA-256 of everything written, as 64 hexadecimal digits."""
+        return self._hash.hexdigest()
+
+
+#: Bytes read at a time to hash a file.
+_HASH_BLOCK = 1 << 20
+
+
+def sha256_file(path: Path) -> str:
+    """The SHA-256 of the file ``path``, as 64 hexadecimal digits."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(_HASH_BLOCK), b""):
+            digest.update(block)
+    return digest.hexdigest()
 
 
 @contextlib.contextmanager

@@ -81,6 +81,7 @@ import math
 import os
 import re
 import reprlib
+import tokenize
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -94,6 +95,7 @@ from smarttire.recording import CHANNEL_UNITS, CONSTANT_CHANNELS, nesting_depth_
 __all__ = [
     "ChannelMap",
     "ChannelSpec",
+    "check_unit_text",
     "load_channel_map",
     "unit_conversion",
 ]
@@ -330,7 +332,7 @@ def unit_conversion(from_unit: str, to_unit: str, what: str = "a value") -> tupl
     try:
         one = ureg.Quantity(1.0, source).to(target).magnitude
         zero = ureg.Quantity(0.0, source).to(target).magnitude
-    except pint.DimensionalityError:
+    except (pint.DimensionalityError, pint.errors.OffsetUnitCalculusError, KeyError):
         raise DataError(
             f"{what}: cannot convert {from_unit!r} to {to_unit!r} "
             f"({source.dimensionality} is not {target.dimensionality})"
@@ -338,14 +340,100 @@ def unit_conversion(from_unit: str, to_unit: str, what: str = "a value") -> tupl
     return float(one - zero), float(zero)
 
 
+#: Longest unit text read (``"kilogram * meter / second ** 2"`` has 30 characters).
+MAX_UNIT_LENGTH = 100
+#: Largest magnitude of an exponent in a unit (``s^-4`` in a capacitance).
+MAX_UNIT_EXPONENT = 4
+#: Deepest nesting of parentheses in a unit.
+MAX_UNIT_NESTING = 2
+#: What a unit text may hold: names (letters, digits, ``_``, ``°``, ``µ``,
+#: ``Ω``, ``%``, superscript powers), blanks, ``*``, ``/``, ``·``, ``^``,
+#: ``**``, parentheses, and numbers in exponents.
+_UNIT_CHARACTERS = re.compile(r"[\w °%µΩ·*/^().+\-⁰¹²³⁴⁵⁶⁷⁸⁹⁻⁺]*")
+#: An exponent: ``**`` or ``^`` and what follows it, or a run of superscripts.
+_EXPONENT = re.compile(r"(?:\*\*|\^)\s*(?P<power>[^\s*/^()·]*)|(?P<super>[⁻⁺]?[⁰¹²³⁴⁵⁶⁷⁸⁹]+)")
+_NUMBER = re.compile(r"[+-]?(?:\d+(?:\.\d*)?|\.\d+)")
+_SUPERSCRIPTS = str.maketrans("⁰¹²³⁴⁵⁶⁷⁸⁹⁻⁺", "0123456789-+")
+
+
+def check_unit_text(unit: str, what: str) -> None:
+    """Refuse a unit text that is not a plain product of units with small powers.
+
+    pint parses a unit by evaluating it as an expression with Python numbers,
+    so ``"m/s^2 * 10**10**10"`` would compute a number of ten billion digits
+    and ``"m/s^2*"`` repeated 20,000 times would exhaust the recursion limit.
+    A unit is therefore at most :data:`MAX_UNIT_LENGTH` characters of names,
+    ``*``, ``/``, blanks and parentheses (nested at most
+    :data:`MAX_UNIT_NESTING` deep), with each exponent a number of magnitude
+    at most :data:`MAX_UNIT_EXPONENT`, never itself raised to a power.
+
+    Parameters
+    ----------
+    unit : str
+        The unit text.
+    what : str
+        Whose unit it is, for the message (``"channels.acc_radial"``).
+
+    Raises
+    ------
+    DataError
+        ``"unit 'm/s^2 ** 99999999' of channels.acc_radial: exponent out of range ..."``.
+
+    Examples
+    --------
+    >>> check_unit_text("m/s^2", "channels.acc_radial")
+    >>> check_unit_text("m/s^2 ** 99999999", "channels.acc_radial")
+    Traceback (most recent call last):
+    ...
+    smarttire.errors.DataError: unit 'm/s^2 ** 99999999' of channels.acc_radial: exponent \
+out of range (a unit's powers are numbers from -4 to 4)
+    """
+    def refuse(why: str) -> DataError:
+        return DataError(f"unit {_short_unit(unit)} of {what}: {why}")
+
+    if len(unit) > MAX_UNIT_LENGTH:
+        raise refuse(f"longer than {MAX_UNIT_LENGTH} characters")
+    if not _UNIT_CHARACTERS.fullmatch(unit):
+        bad = next(ch for ch in unit if not _UNIT_CHARACTERS.fullmatch(ch))
+        raise refuse(f"{bad!r} is not a character of a unit (names, *, /, ^ and "
+                     "parentheses)")
+    depth = deepest = 0
+    for ch in unit:
+        depth += (ch == "(") - (ch == ")")
+        deepest = max(deepest, depth)
+    if deepest > MAX_UNIT_NESTING:
+        raise refuse(f"parentheses nested {deepest} deep (at most {MAX_UNIT_NESTING})")
+    exponents = list(_EXPONENT.finditer(unit))
+    for match in exponents:
+        power = match.group("power")
+        power = (match.group("super").translate(_SUPERSCRIPTS) if power is None
+                 else power)
+        if not _NUMBER.fullmatch(power) or len(power) > 8 \
+                or abs(float(power)) > MAX_UNIT_EXPONENT:
+            raise refuse(f"exponent out of range (a unit's powers are numbers from "
+                         f"-{MAX_UNIT_EXPONENT} to {MAX_UNIT_EXPONENT})")
+    for match in exponents:
+        rest = unit[match.end():].lstrip()
+        if rest.startswith(("**", "^", *"⁰¹²³⁴⁵⁶⁷⁸⁹⁻⁺")):
+            raise refuse("a power of a power (write one exponent)")
+
+
+def _short_unit(unit: str) -> str:
+    quoted = repr(unit)
+    return quoted if len(quoted) <= 80 else quoted[:79] + "…"
+
+
 def _parse(ureg: Any, unit: str, what: str) -> Any:
     import pint
 
+    check_unit_text(unit, what)
     try:
         return ureg.parse_units(unit)
     except (pint.UndefinedUnitError, pint.errors.DefinitionSyntaxError, AttributeError,
-            TypeError, ValueError, AssertionError) as exc:
-        detail = f" ({exc})" if not isinstance(exc, pint.UndefinedUnitError) else ""
+            TypeError, ValueError, AssertionError, ArithmeticError, RecursionError,
+            KeyError, tokenize.TokenError) as exc:
+        detail = (f" ({str(exc)[:120]})" if not isinstance(exc, pint.UndefinedUnitError)
+                  else "")
         raise DataError(f"{what}: unit {unit!r} is not a unit pint knows{detail}") from None
 
 

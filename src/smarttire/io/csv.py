@@ -27,16 +27,30 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from smarttire.errors import DataError
-from smarttire.io._files import atomic_paths, check_not_empty, foreign_files_allowed
+from smarttire.io._files import (
+    HashingFile,
+    atomic_paths,
+    check_not_empty,
+    foreign_files_allowed,
+    sha256_file,
+)
 from smarttire.io.sources import Source, read_source
-from smarttire.recording import FORMAT_NAME, PARTIAL_ROW, Recording, metadata_from_text
+from smarttire.recording import (
+    FORMAT_NAME,
+    PARTIAL_ROW,
+    Recording,
+    metadata_from_text,
+    quoted_value,
+)
 
 if TYPE_CHECKING:  # pandas is imported when a CSV is read: writing a table needs none
     import pandas as pd
 
 __all__ = [
+    "HASH_KEY",
     "CsvSource",
     "check_csv_recording",
+    "check_hash",
     "check_not_a_sidecar",
     "check_sidecar",
     "is_recording_sidecar",
@@ -203,25 +217,57 @@ def check_csv_recording(path: Path, force: bool | None = None) -> None:
 def write(recording: Recording, path: Path, force: bool | None = None) -> None:
     """Write ``recording`` to ``path`` and its metadata to the sidecar ``NAME.json``.
 
-    Both are written under temporary names and renamed when complete, the
-    CSV first and the sidecar last; if either rename fails, both files are
-    as they were. An existing sidecar that is not a recording's is refused
+    Both are written under temporary names, flushed to the disk and renamed
+    when complete, the CSV first and the sidecar last; if either rename
+    fails, both files are as they were. The sidecar holds the CSV's SHA-256
+    (:data:`HASH_KEY`), so that after a crash between the two renames the
+    new CSV is not read with the old sidecar (:func:`check_hash`). An
+    existing sidecar that is not a recording's is refused
     (:func:`check_sidecar`, ``force`` to replace it).
     """
-    meta = json.dumps(recording.metadata_json(), indent=2, allow_nan=False) + "\n"
+    meta = recording.metadata_json()
     columns = list(recording.channels.values())
     header = io.StringIO()
     csv.writer(header, lineterminator="\n").writerow(recording.channel_names)
     sidecar = sidecar_path(path)
     with atomic_paths(path, sidecar) as (tmp_csv, tmp_meta):
-        with open(tmp_csv, "w", encoding="utf-8", newline="") as out:
+        with open(tmp_csv, "wb") as raw:
+            out = HashingFile(raw)
             out.write(header.getvalue())
             for start in range(0, recording.n_samples, _CHUNK):
                 block = [_format_column(c[start : start + _CHUNK]) for c in columns]
                 out.write("\n".join(map(",".join, zip(*block, strict=True))))
                 out.write("\n")
-        tmp_meta.write_text(meta, encoding="utf-8")
+        meta[HASH_KEY] = out.hexdigest()
+        tmp_meta.write_text(json.dumps(meta, indent=2, allow_nan=False) + "\n",
+                            encoding="utf-8")
         check_sidecar(path, force)  # just before the renames: what is there now
+
+
+#: Key of a sidecar (a recording's or a table's) that holds the SHA-256 of its CSV.
+HASH_KEY = "csv_sha256"
+
+
+def check_hash(path: Path, sidecar: Path, expected: object) -> None:
+    """Refuse the CSV ``path`` if its SHA-256 is not ``expected`` (its sidecar's
+    :data:`HASH_KEY`): the sidecar describes another CSV. A sidecar without the
+    key (written by hand, or by an earlier smarttire) is not checked.
+
+    The file is read once more to hash it (about 1 s per GB).
+
+    Raises
+    ------
+    DataError
+        Naming the sidecar.
+    """
+    if expected is None:
+        return
+    if not isinstance(expected, str) or sha256_file(path) != expected.lower():
+        raise DataError(
+            f"the sidecar {sidecar.name} does not belong to {path.name} (the CSV changed "
+            f"after it was written, or a write was interrupted: its {HASH_KEY} is not the "
+            f"CSV's; if the CSV was changed on purpose, delete the {HASH_KEY!r} line of "
+            f"{sidecar.name})", str(sidecar))
 
 
 def complete_rows(path: Path) -> tuple[int | None, str | None]:
@@ -247,6 +293,41 @@ def complete_rows(path: Path) -> tuple[int | None, str | None]:
                f"written?); read to its last complete row, {n} rows")
 
 
+#: Longest line (header or row) of a CSV file read [bytes]: a row of a recording
+#: is a few hundred bytes, and a longer line is not a recording's.
+MAX_LINE_BYTES = 1 << 20
+
+
+def check_line_lengths(path: Path, limit: int = MAX_LINE_BYTES) -> None:
+    """Refuse a file with a line (or a field) longer than ``limit`` bytes.
+
+    One pass over the file by blocks of ``limit`` bytes, looking only for the
+    first and last line end of each (a line within one block is shorter than
+    the limit), so it costs about as much as reading the file.
+
+    Raises
+    ------
+    DataError
+        Naming the line and the limit.
+    """
+    with open(path, "rb") as f:
+        start = 0  # offset of the current line's first byte
+        line = 1
+        offset = 0
+        for block in iter(lambda: f.read(limit), b""):
+            first = block.find(b"\n")
+            end = offset + (first if first >= 0 else len(block))
+            if end - start > limit:
+                raise DataError(
+                    f"line {line} is longer than {limit // 2**20} MiB (at least "
+                    f"{end - start} bytes): not a recording's CSV (a row of one is a few "
+                    "hundred bytes)")
+            if first >= 0:
+                line += block.count(b"\n")
+                start = offset + block.rfind(b"\n") + 1
+            offset += len(block)
+
+
 class CsvSource(Source):
     """A CSV file and its sidecar ``NAME.json``, read in chunks of rows (pandas), or whole.
 
@@ -257,8 +338,11 @@ class CsvSource(Source):
     ------
     DataError
         If the file is empty, has no header line, is not UTF-8 text or not
-        CSV, has a column without a name, or its sidecar is not a recording's
-        (naming the sidecar); (:meth:`blocks`) if a column read is not numeric.
+        CSV, has a line longer than :data:`MAX_LINE_BYTES`, a header of one
+        column holding ``;`` or tabs (another dialect), a column without a
+        name, or its sidecar is not a recording's (naming the sidecar);
+        (:meth:`blocks`) if a column read is not numeric (naming the row and
+        the value).
     """
 
     format = "csv"
@@ -266,6 +350,7 @@ class CsvSource(Source):
     def __init__(self, path: Path) -> None:
         super().__init__(path)
         check_not_empty(path)
+        check_line_lengths(path)
         import pandas as pd
 
         with _csv_errors():
@@ -273,6 +358,7 @@ class CsvSource(Source):
         for i, name in enumerate(header.columns):
             if str(name).startswith("Unnamed: "):
                 raise DataError(f"a column has no name (column {i + 1})")
+        _check_separator([str(c) for c in header.columns])
         self.available = self.columns = [str(c) for c in header.columns]
         sidecar = sidecar_path(path)
         if sidecar.exists():
@@ -282,6 +368,7 @@ class CsvSource(Source):
                 message = exc.message if isinstance(exc, DataError) else "not UTF-8 text"
                 raise DataError(f"{message} (the sidecar of {path.name})", str(sidecar)) \
                     from None
+            check_hash(path, sidecar, self.metadata.pop(HASH_KEY, None))
         self.no_rate_reason = f"no sidecar {sidecar.name}"
         # A file still being written: read to its last complete row, and say so last.
         self.nrows, partial = complete_rows(path)
@@ -316,18 +403,40 @@ def _csv_errors() -> Iterator[None]:
     except pd.errors.EmptyDataError:
         raise DataError("the file has no header line") from None
     except pd.errors.ParserError as exc:
-        raise DataError(f"not a valid CSV file: {str(exc).strip()}") from None
+        raise DataError(f"not a valid CSV file: {str(exc).strip()[:200]}") from None
     except UnicodeDecodeError:
         raise DataError("not a text (UTF-8) CSV file") from None
 
 
+#: Separators of other CSV dialects, which a one-column header betrays.
+_OTHER_SEPARATORS = {";": "';'", "\t": "tabs", "|": "'|'"}
+
+
+def _check_separator(names: list[str]) -> None:
+    """Refuse a header of one column that holds another dialect's separator."""
+    if len(names) != 1:
+        return
+    for sep, what in _OTHER_SEPARATORS.items():
+        if sep in names[0]:
+            raise DataError(
+                f"the header has one column {quoted_value(names[0])}: is the file separated "
+                f"by {what}? smarttire reads comma-separated CSV (convert it, e.g. with "
+                f"pandas.read_csv(path, sep={sep!r}).to_csv(out, index=False))")
+
+
 def _float_column(column: pd.Series, name: str) -> np.ndarray:
-    """A numeric column as float64 (empty fields NaN), or a DataError saying what it holds."""
+    """A numeric column as float64 (empty fields NaN), or a DataError naming the first
+    value that is not a number and its row (1 is the row after the header)."""
     import pandas as pd
 
     if len(column) and not pd.api.types.is_numeric_dtype(column):
-        sample = column.dropna().iloc[0] if column.notna().any() else ""
-        raise DataError(f"column {name!r} is not numeric (it holds {sample!r})")
+        numbers = pd.to_numeric(column, errors="coerce")
+        bad = np.flatnonzero((numbers.isna() & column.notna()).to_numpy())
+        first = int(bad[0]) if bad.size else int(np.argmax(column.notna().to_numpy()))
+        row = column.index[first]
+        where = f"row {row + 1} holds" if isinstance(row, int | np.integer) else "it holds"
+        raise DataError(f"column {quoted_value(name)} is not numeric: {where} "
+                        f"{quoted_value(column.iloc[first])}")
     return column.to_numpy(dtype=np.float64, na_value=np.nan)
 
 

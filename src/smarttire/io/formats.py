@@ -208,14 +208,17 @@ def readable_format(path: Path) -> Format:
     ------
     DataError
         If no format is registered for the extension.
-    FileNotFoundError, IsADirectoryError
-        If there is no such file, or it is a folder.
+    FileNotFoundError, IsADirectoryError, PermissionError
+        If there is no such file, it is a folder, or it cannot be read
+        (each naming ``path``, whatever the format's reader would say).
     """
     fmt = format_for(path)
     if not path.exists():
         raise FileNotFoundError(errno.ENOENT, "no such file", str(path))
     if path.is_dir():
         raise IsADirectoryError(errno.EISDIR, "is a directory, not a recording file", str(path))
+    with open(path, "rb"):  # permission denied: the system's error, naming the file
+        pass
     return fmt
 
 

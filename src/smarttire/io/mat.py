@@ -16,7 +16,11 @@ variables (or fields):
   (the recording file contract) makes the file a smarttire recording.
 
 v7.3 files (HDF5 inside) need h5py (extra ``mat``); there, long vectors are
-read in slices (:mod:`smarttire.io.chunked`). v5 files are read whole.
+read in slices (:mod:`smarttire.io.chunked`). In a v5 file, the plain
+numeric vectors are read in slices too, straight from the file: as stored
+(what :func:`write` and MATLAB's ``save -v6`` write), or inflated as they
+are read (MATLAB's default ``save -v7`` compresses each variable). A struct
+of channels is read whole by scipy, so its memory grows with its length.
 
 Writing gives a v5 file of plain variables for colleagues who stay in
 MATLAB: each channel as a column vector, ``units`` and ``smarttire`` as above.
@@ -28,6 +32,7 @@ from __future__ import annotations
 import contextlib
 import json
 import re
+import zlib
 from collections import Counter
 from collections.abc import Iterator
 from pathlib import Path
@@ -136,7 +141,18 @@ class MatSource(Source):
     def _open_v5(self, path: Path) -> dict[str, Any]:
         import scipy.io
 
+        vectors = _v5_vectors(path)
         try:
+            if vectors is not None:
+                # The plain numeric vectors stay in the file (read by slices); scipy
+                # reads the rest, skipping over those vectors' data.
+                rest = [name for name, value in vectors.items() if value is None]
+                data = (scipy.io.loadmat(path, simplify_cells=True, variable_names=rest)
+                        if rest else {})
+                variables = {name: data[name] if value is None else value
+                             for name, value in vectors.items()
+                             if value is not None or name in data}
+                return _unwrap_struct(variables)
             data = scipy.io.loadmat(path, simplify_cells=True)
         except (ValueError, TypeError, OSError, NotImplementedError, EOFError,
                 AssertionError) as exc:
@@ -187,6 +203,202 @@ class MatSource(Source):
                 raise DataError(f"cannot read the data (truncated or corrupt?): {exc}") from None
 
 
+#: MAT v5 data types of numeric data (the type of an element's tag) as numpy types.
+_MI_TYPES = {1: "i1", 2: "u1", 3: "i2", 4: "u2", 5: "i4", 6: "u4", 7: "f4", 9: "f8",
+             12: "i8", 13: "u8"}
+#: The data types of a variable (an array) and of a compressed variable.
+_MI_MATRIX, _MI_COMPRESSED = 14, 15
+#: MATLAB's numeric array classes (mxDOUBLE_CLASS to mxUINT64_CLASS).
+_NUMERIC_CLASSES = range(6, 16)
+#: Array flags: complex and logical.
+_COMPLEX, _LOGICAL = 0x800, 0x200
+
+
+class _FileVector:
+    """A real numeric vector of a MAT v5 file, read from the file by slices."""
+
+    def __init__(self, path: Path, offset: int, dtype: np.dtype, size: int,
+                 logical: bool) -> None:
+        self.path, self.offset, self.stored, self.logical = path, offset, dtype, logical
+        self.shape = (size,)
+        self.dtype = np.dtype(bool) if logical else dtype
+
+    def read(self, start: int, stop: int) -> np.ndarray:
+        """Samples ``start:stop``."""
+        count = max(stop - start, 0)
+        with open(self.path, "rb") as f:
+            f.seek(self.offset + start * self.stored.itemsize)
+            data = np.fromfile(f, dtype=self.stored, count=count)
+        if data.size != count:
+            raise DataError("cannot read the data (the file is truncated)")
+        return data.astype(bool) if self.logical else data
+
+    def __getitem__(self, index: Any) -> np.ndarray:
+        return self.read(0, self.shape[0])[index]
+
+
+def _v5_vectors(path: Path) -> dict[str, _FileVector | None] | None:
+    """The variables of a MAT v5 file in order: each plain (uncompressed) real numeric
+    vector as a :class:`_FileVector`, the others as None (for scipy to read).
+
+    Only the tags and headers of the variables are read. None when the file
+    is not one whose vectors can be found this way (compressed, v4, or
+    anything unexpected): scipy then reads it whole.
+    """
+    try:
+        with open(path, "rb") as f:
+            header = f.read(128)
+            order = {b"IM": "<", b"MI": ">"}.get(header[126:128])
+            if len(header) < 128 or order is None:
+                return None
+            f.seek(0, 2)
+            size = f.tell()
+            out: dict[str, _FileVector | None] = {}
+            pos = 128
+            while pos + 8 <= size:
+                f.seek(pos)
+                kind, nbytes = np.frombuffer(f.read(8), dtype=f"{order}u4").tolist()
+                end = pos + 8 + nbytes
+                if kind not in (_MI_MATRIX, _MI_COMPRESSED) or end > size:
+                    return None  # not what this reader knows: scipy says what is wrong
+                if kind == _MI_COMPRESSED:
+                    # One variable, deflated: its tag and headers are the first bytes.
+                    inflated = _inflate_head(f, nbytes, _HEAD_BYTES + 8)
+                    inner, _ = np.frombuffer(inflated[:8], dtype=f"{order}u4").tolist()
+                    if inner != _MI_MATRIX:
+                        return None
+                    head = inflated[8:]
+                else:
+                    head = f.read(min(nbytes, _HEAD_BYTES))
+                found = _v5_matrix(head, order)
+                if found is None:
+                    return None
+                name, vector = found
+                out[name] = None
+                if vector is not None:
+                    offset, dtype, count, logical = vector
+                    out[name] = (
+                        _FileVector(path, pos + 8 + offset, dtype, count, logical)
+                        if kind == _MI_MATRIX else
+                        _DeflatedVector(path, (pos + 8, end), 8 + offset, dtype, count,
+                                        logical))
+                pos = end if kind == _MI_COMPRESSED else end + (-end % 8)
+            return out
+    except (OSError, ValueError, IndexError, KeyError, zlib.error):
+        return None
+
+
+#: Bytes of a variable's start read for its headers (flags, dimensions, name).
+_HEAD_BYTES = 4096
+#: Bytes read from the file, and inflated, at a time.
+_INFLATE_BLOCK = 1 << 20
+
+
+def _inflate_head(f: Any, nbytes: int, want: int) -> bytes:
+    """The first ``want`` inflated bytes of the ``nbytes`` deflated ones at ``f``'s position."""
+    inflate = zlib.decompressobj()
+    out = b""
+    left = nbytes
+    while len(out) < want and left > 0:
+        chunk = f.read(min(left, 1 << 16))
+        if not chunk:
+            break
+        left -= len(chunk)
+        out += inflate.decompress(chunk, want - len(out))
+    return out
+
+
+class _DeflatedVector(_FileVector):
+    """A real numeric vector of a compressed MAT v5 variable, inflated as it is read.
+
+    Reading goes forward through the deflated stream, :data:`_INFLATE_BLOCK`
+    bytes at a time, so consecutive slices (blocks) cost one pass and a
+    megabyte or so of memory; a slice before the last one read starts over.
+    """
+
+    def __init__(self, path: Path, span: tuple[int, int], offset: int, dtype: np.dtype,
+                 size: int, logical: bool) -> None:
+        super().__init__(path, offset, dtype, size, logical)
+        self.span = span
+        self._restart()
+
+    def _restart(self) -> None:
+        self._inflate = zlib.decompressobj()
+        self._raw = self.span[0]  # next deflated byte to read from the file
+        self._at = 0  # inflated bytes taken so far
+        self._buffer = b""
+
+    def _take(self, n: int) -> bytes:
+        """The next ``n`` inflated bytes."""
+        parts = []
+        while n > 0:
+            if not self._buffer:
+                data = self._inflate.unconsumed_tail
+                if not data and self._raw < self.span[1]:
+                    with open(self.path, "rb") as f:
+                        f.seek(self._raw)
+                        data = f.read(min(_INFLATE_BLOCK, self.span[1] - self._raw))
+                    self._raw += len(data)
+                if not data:
+                    raise DataError("cannot read the data (the file is truncated)")
+                try:
+                    self._buffer = self._inflate.decompress(data, _INFLATE_BLOCK)
+                except zlib.error as exc:
+                    raise DataError(f"cannot read the data (corrupt?): {exc}") from None
+                continue
+            piece = self._buffer[:n]
+            self._buffer = self._buffer[n:]
+            parts.append(piece)
+            n -= len(piece)
+            self._at += len(piece)
+        return b"".join(parts)
+
+    def read(self, start: int, stop: int) -> np.ndarray:
+        count = max(stop - start, 0)
+        target = self.offset + start * self.stored.itemsize
+        if target < self._at:
+            self._restart()
+        while self._at < target:
+            self._take(min(target - self._at, _INFLATE_BLOCK))
+        data = np.frombuffer(self._take(count * self.stored.itemsize), dtype=self.stored)
+        return data.astype(bool) if self.logical else data
+
+
+def _v5_matrix(head: bytes, order: str) -> tuple[str, tuple[int, np.dtype, int, bool] | None] \
+        | None:
+    """Name of the array whose element's data starts ``head``, and where its real data
+    is (offset in the element, stored type, count, logical) if it is a numeric vector."""
+
+    def element(pos: int) -> tuple[int, int, int, int]:
+        """Type, size, data offset and next offset of the sub-element at ``pos``."""
+        kind, nbytes = np.frombuffer(head[pos:pos + 8], dtype=f"{order}u4").tolist()
+        if kind >> 16:  # a small element: size and type in one word, data in the next
+            return kind & 0xFFFF, kind >> 16, pos + 4, pos + 8
+        return kind, nbytes, pos + 8, pos + 8 + nbytes + (-nbytes % 8)
+
+    kind, nbytes, data, pos = element(0)
+    if kind != 6 or nbytes != 8:
+        return None
+    flags = int(np.frombuffer(head[data:data + 4], dtype=f"{order}u4")[0])
+    kind, nbytes, data, pos = element(pos)
+    if kind != 5 or nbytes % 4:
+        return None
+    dims = np.frombuffer(head[data:data + nbytes], dtype=f"{order}i4").tolist()
+    kind, nbytes, data, pos = element(pos)
+    if kind not in (1, 2) or data + nbytes > len(head):
+        return None
+    name = head[data:data + nbytes].decode("ascii")
+    count = int(np.prod(dims)) if dims else 0
+    if ((flags & 0xFF) not in _NUMERIC_CLASSES or flags & _COMPLEX or len(dims) != 2
+            or min(dims) != 1 or count <= 1 or pos + 8 > len(head)):
+        return name, None
+    kind, nbytes, data, _ = element(pos)
+    stored = _MI_TYPES.get(kind)
+    if stored is None or nbytes != count * np.dtype(stored).itemsize or data != pos + 8:
+        return name, None
+    return name, (data, np.dtype(order + stored), count, bool(flags & _LOGICAL))
+
+
 def _unwrap_struct(variables: dict[str, Any]) -> dict[str, Any]:
     """The fields of the one struct variable, if that is all there is."""
     if len(variables) == 1:
@@ -228,7 +440,9 @@ def _length(value: Any) -> int:
 
 
 def _slice(value: Any, start: int, stop: int) -> np.ndarray:
-    """Samples ``start:stop`` of a vector of any orientation (numpy or h5py)."""
+    """Samples ``start:stop`` of a vector of any orientation (numpy, h5py or a v5 file's)."""
+    if isinstance(value, _FileVector):
+        return np.asarray(value.read(start, stop), dtype=np.float64)
     shape = value.shape
     axis = int(np.argmax(shape))
     index = tuple(slice(start, stop) if i == axis else 0 for i in range(len(shape)))

@@ -11,6 +11,10 @@ A Parquet file without ``smarttire`` metadata (e.g. written by
 ``pandas.DataFrame.to_parquet``) is read with the sample rate inferred from the
 median time step, which the processing history records.
 
+The footer is checked against the file's size before anything is read
+(:func:`check_footer`): a row count the file's bytes cannot hold is refused
+as a damaged file, never allocated.
+
 Reading goes from the file's column chunks straight to float64 numpy arrays
 that share the Arrow buffers (:func:`column_to_float64`): neither
 :func:`pyarrow.parquet.read_table` (which imports ``pyarrow.dataset`` and with it
@@ -37,7 +41,8 @@ from smarttire.io._files import atomic_paths, check_not_empty
 from smarttire.io.sources import Source, read_source
 from smarttire.recording import REQUIRED_CHANNELS, Recording, metadata_from_text
 
-__all__ = ["METADATA_KEY", "ParquetSource", "column_to_float64", "open_source", "read", "write"]
+__all__ = ["METADATA_KEY", "ParquetSource", "check_footer", "column_to_float64", "open_source",
+           "read", "write"]
 
 #: Key of the schema metadata that holds the recording's metadata JSON.
 METADATA_KEY = b"smarttire"
@@ -64,9 +69,10 @@ class ParquetSource(Source):
     Raises
     ------
     DataError
-        If the file is not Parquet (empty, truncated, corrupt), a column name
-        is duplicated, its ``smarttire`` metadata is not a recording's, or
-        (:meth:`select`) a column read is not numeric.
+        If the file is not Parquet (empty, truncated, corrupt), its footer
+        claims more rows than its bytes can hold (:func:`check_footer`), a
+        column name is not UTF-8 or is duplicated, its ``smarttire`` metadata
+        is not a recording's, or (:meth:`select`) a column read is not numeric.
     """
 
     format = "parquet"
@@ -76,6 +82,8 @@ class ParquetSource(Source):
         check_not_empty(path)
         try:
             self._file = pq.ParquetFile(path)
+        except UnicodeDecodeError as exc:
+            raise DataError(_not_utf8(exc)) from None
         except pa.ArrowException as exc:
             if _footer_missing(path):
                 raise DataError(
@@ -88,7 +96,11 @@ class ParquetSource(Source):
                 f"not a readable Parquet file (truncated or corrupt?): {reason} (check that "
                 "it is the file the logger wrote, whole; `smarttire info` opens any "
                 "supported file)") from None
-        schema = self._file.schema_arrow
+        check_footer(path, self._file.metadata)
+        try:
+            schema = self._file.schema_arrow
+        except UnicodeDecodeError as exc:
+            raise DataError(_not_utf8(exc)) from None
         names = [str(n) for n in schema.names]
         duplicates = sorted({n for n in names if names.count(n) > 1})
         if duplicates:
@@ -136,6 +148,87 @@ class ParquetSource(Source):
                 yield {n: column_to_float64(batch.column(n)) for n in self.selected}
         except (pa.ArrowException, OSError) as exc:
             raise DataError(f"cannot read the data (truncated or corrupt?): {exc}") from None
+
+
+#: Most rows a column chunk is taken to encode per byte of its decoded pages. The
+#: densest encodings (a constant column as a dictionary and RLE runs, or an
+#: all-null column) reach a few hundred rows per byte with pyarrow's page of
+#: 20,000 rows; this bound leaves a hundredfold margin above that.
+MAX_ROWS_PER_BYTE = 1 << 16
+#: Largest ratio of a column chunk's decoded size to its size in the file
+#: (zstd on a constant column reaches about 1,600).
+MAX_COMPRESSION_RATIO = 1 << 16
+
+
+def check_footer(path: Path, metadata: pq.FileMetaData) -> None:
+    """Refuse a Parquet footer whose row counts the file's bytes cannot hold.
+
+    The footer says how many rows each row group has, and the readers
+    allocate by it: a damaged or forged count (10**12 rows in a file of a
+    few hundred kilobytes) would take all the memory before a byte is
+    decoded. Checked from the footer alone, before anything is read: every
+    column chunk lies within the file; a row group has at most
+    :data:`MAX_ROWS_PER_BYTE` rows per decoded byte of each of its column
+    chunks, a decoded byte counted for at most :data:`MAX_COMPRESSION_RATIO`
+    per byte in the file; a flat column chunk holds a value (or null) for
+    each row; and the file's row count is the sum of its row groups'. A
+    footer forged consistently in every one of these fields still passes;
+    pyarrow then fails on the pages, as on any corrupt file.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The file (for its size).
+    metadata : pyarrow.parquet.FileMetaData
+        Its footer.
+
+    Raises
+    ------
+    DataError
+        ``"the file's footer claims N rows in M bytes: the file is damaged"``.
+    """
+    size = path.stat().st_size
+    flat = [metadata.schema.column(i).max_repetition_level == 0
+            for i in range(metadata.num_columns)]
+    total = 0
+    for g in range(metadata.num_row_groups):
+        group = metadata.row_group(g)
+        rows = group.num_rows
+        for c in range(group.num_columns):
+            chunk = group.column(c)
+            stored, decoded = chunk.total_compressed_size, chunk.total_uncompressed_size
+            offsets = [o for o in (chunk.dictionary_page_offset, chunk.data_page_offset)
+                       if o is not None]
+            start = min(offsets, default=0)
+            if stored < 0 or decoded < 0 or start < 0 or start + stored > size:
+                raise DataError(
+                    f"the file's footer puts column {_short(chunk.path_in_schema)} of row "
+                    f"group {g} at bytes {start} to {start + stored} of a file of {size} "
+                    "bytes: the file is damaged")
+            capacity = min(decoded, stored * MAX_COMPRESSION_RATIO) * MAX_ROWS_PER_BYTE
+            if rows > capacity or (c < len(flat) and flat[c] and chunk.num_values < rows):
+                raise DataError(_damaged(rows, size))
+        if rows < 0:
+            raise DataError(_damaged(rows, size))
+        total += rows
+    if metadata.num_rows != total:
+        raise DataError(_damaged(metadata.num_rows, size))
+
+
+def _damaged(rows: int, size: int) -> str:
+    return f"the file's footer claims {rows} rows in {size} bytes: the file is damaged"
+
+
+def _short(text: object, limit: int = 80) -> str:
+    """``repr(text)``, cut to about ``limit`` characters for a message."""
+    quoted = repr(text)
+    return quoted if len(quoted) <= limit else quoted[: limit - 1] + "…"
+
+
+def _not_utf8(exc: UnicodeDecodeError) -> str:
+    """The message for a name in the footer that is not UTF-8 (``exc.object``: its bytes)."""
+    return (f"column name {_short(bytes(exc.object))} is not UTF-8: the file is damaged, "
+            "or its writer did not encode its names as Parquet requires")
 
 
 def _footer_missing(path: Path) -> bool:

@@ -39,6 +39,8 @@ from smarttire.recording import (
     REQUIRED_CHANNELS,
     Recording,
     check_metadata_header,
+    name_list,
+    quoted_value,
     validated_sample_rate,
 )
 
@@ -159,7 +161,8 @@ class Source:
         close = difflib.get_close_matches(name, self.available, n=1)
         hint = f" (did you mean {close[0]!r}?)" if close else ""
         return DataError(
-            f"{what} {name!r} is not in the file{hint}; the file has: {', '.join(names)}"
+            f"{what} {quoted_value(name)} is not in the file{hint}; the file has: "
+            f"{name_list(names)}"
         )
 
     def select(self, names: Sequence[str], primary: Sequence[str],

@@ -22,8 +22,14 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from smarttire.errors import DataError
-from smarttire.io._files import atomic_paths, foreign_files_allowed
-from smarttire.io.csv import TABLE_SIDECAR_FORMAT, check_csv_recording, sidecar_path
+from smarttire.io._files import HashingFile, atomic_paths, foreign_files_allowed
+from smarttire.io.csv import (
+    HASH_KEY,
+    TABLE_SIDECAR_FORMAT,
+    check_csv_recording,
+    check_hash,
+    sidecar_path,
+)
 from smarttire.io.formats import named
 from smarttire.io.mdf import MDF_VERSION, _asammdf, _quiet, open_mdf
 
@@ -264,6 +270,11 @@ def _parquet_with_units(table: pd.DataFrame, path: Path) -> None:
     pq.write_table(arrow.cast(_with_units(arrow.schema)), path)
 
 
+#: The key-value metadata ``smarttire`` of a Parquet table: what it is
+#: (:func:`smarttire.io.outputs.identify`).
+PARQUET_MARK = json.dumps({"format": TABLE_FORMAT, "version": 1}).encode()
+
+
 def _check(path: Path) -> str:
     suffix = path.suffix.lower()
     if suffix not in TABLE_EXTENSIONS:
@@ -324,9 +335,11 @@ def write_table(
     suffix = path.suffix.lower()
     if suffix == ".csv":
         with atomic_paths(path, sidecar_path(path)) as (tmp, tmp_meta):
-            table.to_csv(tmp, index=False, float_format="%.17g")
-            tmp_meta.write_text(json.dumps(table_sidecar(table), indent=2) + "\n",
-                                encoding="utf-8")
+            with open(tmp, "wb") as raw:
+                out = HashingFile(raw)
+                out.write(table.to_csv(index=False, float_format="%.17g"))
+            sidecar = {**table_sidecar(table), HASH_KEY: out.hexdigest()}
+            tmp_meta.write_text(json.dumps(sidecar, indent=2) + "\n", encoding="utf-8")
             check_table_path(path, force)  # just before the renames: what is there now
         return path
     with atomic_paths(path) as (tmp,):
@@ -448,8 +461,8 @@ class TableWriter:
             table = self._joined()
             first = self._writer is None
             if first:
-                self._writer = open(tmp, "w", encoding="utf-8", newline="")
-            table.to_csv(self._writer, index=False, header=first, float_format="%.17g")
+                self._writer = HashingFile(open(tmp, "wb"))
+            self._writer.write(table.to_csv(index=False, header=first, float_format="%.17g"))
             return
         parts, self._pending, self._n_pending = self._pending, [], 0
         arrow = [_arrow(part) for part in parts]
@@ -496,16 +509,20 @@ class TableWriter:
             self._flush()
         if self._writer is None:  # no rows at all: the table of no revolutions
             if self.suffix == ".csv":
-                _no_rows(columns).to_csv(self._tmps[0], index=False)
+                self._writer = HashingFile(open(self._tmps[0], "wb"))
+                self._writer.write(_no_rows(columns).to_csv(index=False))
             elif isinstance(self._empty, Mapping):  # typed columns, and no pandas
                 arrow = _arrow(self._empty)
                 pq.write_table(arrow.cast(_with_units(arrow.schema)), self._tmps[0])
             else:
                 _parquet_with_units(_no_rows(columns), self._tmps[0])
         if self.suffix == ".csv":
+            assert isinstance(self._writer, HashingFile)
+            digest = self._writer.hexdigest()
             self._close_writer()
             sidecar = table_sidecar(_no_rows(columns))
             sidecar["n_revolutions"] = self.n_rows
+            sidecar[HASH_KEY] = digest
             self._tmps[1].write_text(json.dumps(sidecar, indent=2) + "\n", encoding="utf-8")
             check_table_path(self.path, self.force)  # just before the renames
 
@@ -580,7 +597,7 @@ def _with_units(schema: Any) -> Any:
         if unit or description:
             meta.update({b"unit": unit.encode(), b"description": description.encode()})
         fields.append(field.with_metadata(meta))
-    return pa.schema(fields, metadata=schema.metadata)
+    return pa.schema(fields, metadata={**(schema.metadata or {}), b"smarttire": PARQUET_MARK})
 
 
 def read_table(path: str | os.PathLike[str]) -> pd.DataFrame:
@@ -607,11 +624,18 @@ def read_table(path: str | os.PathLike[str]) -> pd.DataFrame:
         if suffix == ".mf4":
             table = _read_mdf_table(path)
         elif suffix == ".csv":
+            from smarttire.io.csv import check_line_lengths
+
+            check_line_lengths(path)
+            _check_table_hash(path)
             table = _float_columns(pd.read_csv(path, converters={"flags": str}))
         else:
+            from smarttire.io.parquet import check_footer
+
+            check_footer(path, pq.ParquetFile(path).metadata)  # before pandas allocates
             table = pd.read_parquet(path)
-    except DataError:
-        raise
+    except DataError as exc:
+        raise exc.with_source(str(path)) from None
     except Exception as exc:  # each reader's own error: the file is not a table
         detail = " ".join(str(exc).split())[:200]
         raise DataError(f"cannot be read as a {suffix[1:]} per-revolution table ({detail})",
@@ -629,6 +653,16 @@ def read_table(path: str | os.PathLike[str]) -> pd.DataFrame:
         flags = table["flags"].astype(object)
         table["flags"] = flags.where(flags.notna(), "").astype(str)
     return table
+
+
+def _check_table_hash(path: Path) -> None:
+    """Refuse a CSV table whose sidecar holds the hash of another CSV
+    (:func:`smarttire.io.csv.check_hash`)."""
+    sidecar = sidecar_path(path)
+    if _json_format(sidecar) != TABLE_FORMAT:
+        return
+    meta = json.loads(sidecar.read_text(encoding="utf-8"))
+    check_hash(path, sidecar, meta.get(HASH_KEY))
 
 
 #: Columns of a per-revolution table that hold integers (every other number is a float).

@@ -22,6 +22,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pandas as pd
 
+from smarttire.io.outputs import HTML_MARK, PNG_MARK
+
 if TYPE_CHECKING:
     import plotly.graph_objects as go
     from matplotlib.figure import Figure
@@ -31,17 +33,21 @@ __all__ = ["Section", "figure_png", "html_table", "plotly_div", "plotly_script",
 
 
 def figure_png(fig: Figure) -> bytes:
-    """The figure as PNG bytes."""
+    """The figure as PNG bytes, marked as smarttire's (:data:`~smarttire.io.outputs.PNG_MARK`)."""
     buf = io.BytesIO()
-    fig.savefig(buf, format="png")
+    fig.savefig(buf, format="png", metadata=dict(PNG_MARK))
     return buf.getvalue()
 
 
 def save_figure(fig: Figure, path: str | os.PathLike[str]) -> Path:
-    """Write the figure as a PNG file (folders created) and return its path."""
+    """Write the figure as a PNG file (folders created; a temporary name, then
+    renamed) and return its path."""
+    from smarttire.io._files import atomic_paths
+
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_bytes(figure_png(fig))
+    png = figure_png(fig)
+    with atomic_paths(path) as (tmp,):
+        tmp.write_bytes(png)
     return path
 
 
@@ -141,7 +147,7 @@ def render_html(title: str, sections: Sequence[Section], intro: str | None = Non
     library = plotly_script() if any(s.plotly for s in sections) else ""
     out = [
         "<!DOCTYPE html>",
-        '<html lang="en"><head><meta charset="utf-8">',
+        f'<html lang="en"><head><meta charset="utf-8">{HTML_MARK}',  # smarttire's mark
         f"<title>{html.escape(title)}</title><style>{_CSS}</style>{library}</head><body>",
         f"<h1>{html.escape(title)}</h1>",
     ]

@@ -206,5 +206,19 @@ def write_campaign(
         paths.append(path)
         files.append(path.name)
     index = design_df.drop(columns=["name"]).assign(file=files)
-    index.to_csv(out / "campaign.csv", index=False)
+    from smarttire.io._files import atomic_paths
+
+    with atomic_paths(out / "campaign.csv") as (tmp,):
+        index.to_csv(tmp, index=False)
     return paths
+
+
+def campaign_outputs(outdir: str | os.PathLike[str], *, seed: int = 0, fmt: str = "parquet",
+                     design: str = "default", cambers: Sequence[float] = ()
+                     ) -> list[tuple[Path, str]]:
+    """The files :func:`write_campaign` writes into ``outdir``, each with its kind
+    (``"recording"``, ``"campaign index"``), for a check before any work."""
+    names = campaign_design(design, seed, cambers)["name"]
+    out = Path(outdir)
+    return [*((out / f"{name}.{fmt}", "recording") for name in names),
+            (out / "campaign.csv", "campaign index")]

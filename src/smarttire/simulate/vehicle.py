@@ -46,7 +46,6 @@ Units: SI, loads [N], angles [deg], pressure [kPa].
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -465,7 +464,9 @@ def write_vehicle(
              "pressure": float(world.drive.pressure), "duration": T,
              "files": {w: p.name for w, p in paths.items()}}
     path = out / "vehicle.json"
-    path.write_text(json.dumps(truth, indent=2, allow_nan=False) + "\n")
+    from smarttire.io._files import write_json
+
+    write_json(path, truth)
     paths["vehicle"] = path
     say(f"wrote {path} (mass {vehicle.mass:.0f} kg, CG {vehicle.cg_height:.2f} m high, "
         f"{vehicle.cg_to_front:.2f} m behind the front axle; {world.tire.size} at "

@@ -744,7 +744,9 @@ def write_world(
                          "simulator_version": SIMULATOR_VERSION,
                          "smarttire_version": __version__}
     path = out / "world.json"
-    path.write_text(json.dumps(record, indent=2, allow_nan=False) + "\n")
+    from smarttire.io._files import write_json
+
+    write_json(path, record)
     paths["world"] = path
     note = f", redrawn {world.attempt}×" if world.attempt else ""
     say(f"wrote {path} (seed {world.seed}: {world.tire.size}, "
