@@ -62,7 +62,7 @@ def test_in_this_process_gives_the_same(fleet, small_model, small_model_file, tm
 def test_on_a_dask_cluster(fleet, small_model, small_model_file, tmp_path):
     import dask.distributed as distributed
     with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
-                                  dashboard_address=None) as cluster:
+                                  dashboard_address=":0") as cluster:
         result = run_batch([fleet], small_model_file, tmp_path / "out",
                            scheduler=cluster.scheduler_address)
     _check(result, fleet, small_model)
@@ -194,7 +194,7 @@ def test_resume_after_a_stop_on_local_processes_and_dask(tmp_path, small_model_f
             import dask.distributed as distributed
 
             cluster = stack.enter_context(distributed.LocalCluster(
-                n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None))
+                n_workers=2, threads_per_worker=1, processes=False, dashboard_address=":0"))
             where = {"scheduler": cluster.scheduler_address}
         else:
             where = {"workers": 2}
@@ -352,3 +352,67 @@ def test_a_worker_that_joins_later_is_set_up_as_a_batch_worker(fleet, small_mode
         cluster.scale(2)
         client.wait_for_workers(2, timeout=60)
         assert list(client.run(imported).values()) == [True, True]
+
+
+def test_batch_outputs_carry_their_units(fleet, small_model_file, tmp_path):
+    """revolutions.parquet's fields carry the tables' units; batch.csv has its units in
+    the sidecar batch.json and 6 significant digits."""
+    import json
+
+    import pyarrow.parquet as pq
+
+    out = tmp_path / "out"
+    run_batch([fleet], small_model_file, out, workers=1)
+    schema = pq.read_schema(out / "revolutions.parquet")
+    assert schema.field("load").metadata[b"unit"] == b"N"
+    assert schema.field("slip_angle").metadata[b"unit"] == b"deg"
+    assert schema.field("time").metadata[b"unit"] == b"s"
+    assert b"recording" in schema.field("file").metadata[b"description"]
+    table = pq.read_schema(pd.read_csv(out / "batch.csv")["table"][0])
+    assert table.field("load").metadata == schema.field("load").metadata
+    sidecar = json.loads((out / "batch.json").read_text())
+    assert sidecar["format"] == "smarttire-batch-index"
+    assert sidecar["n_recordings"] == 3
+    units = {name: c["unit"] for name, c in sidecar["columns"].items()}
+    assert units["duration"] == "s" and units["seconds"] == "s"
+    assert units["load_mean"] == "N" and units["slip_angle_mean"] == "deg"
+    assert list(sidecar["columns"]) == list(pd.read_csv(out / "batch.csv").columns)
+    for line in (out / "batch.csv").read_text().splitlines()[1:]:
+        for field in line.split(","):
+            try:
+                float(field)
+            except ValueError:
+                continue
+            digits = field.lstrip("-").split("e")[0].replace(".", "").lstrip("0")
+            assert len(digits) <= 6, line
+
+
+def test_table_names_keep_the_input_suffix(tmp_path, small_model_file):
+    """drive.mf4 and drive.parquet in one fleet: each table says which it came from;
+    --resume finds them again."""
+    folder = tmp_path / "in"
+    rec = simulate_drive("straight", seed=80, duration=1.0)
+    write(rec, folder / "drive.parquet")
+    write(rec, folder / "drive.csv")
+    write(rec, folder / "sub" / "drive.csv")
+    out = tmp_path / "out"
+    first = run_batch([folder, folder / "sub"], small_model_file, out, workers=1)
+    assert [os.path.basename(t) for t in first.index["table"]] == [
+        "drive.csv.parquet", "drive.parquet.parquet", "drive_2.csv.parquet"]
+    assert sorted(p.name for p in (out / "tables").iterdir()) == [
+        "drive.csv.parquet", "drive.parquet.parquet", "drive_2.csv.parquet"]
+    again = run_batch([folder, folder / "sub"], small_model_file, out, workers=1, resume=True)
+    assert any("3 of 3 recording(s) finished by an earlier batch" in n for n in again.notes)
+    assert list(again.index["table"]) == list(first.index["table"])
+
+
+def test_a_foreign_batch_json_is_not_replaced(fleet, small_model_file, tmp_path):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "batch.json").write_text('{"mine": 1}')
+    result = CliRunner().invoke(main, ["batch", str(fleet), "-m", str(small_model_file),
+                                       "-o", str(out), "--workers", "1"])
+    assert result.exit_code == 1
+    assert f"smarttire: error: {out / 'batch.json'}: exists" in result.stderr
+    assert (out / "batch.json").read_text() == '{"mine": 1}'
+    assert not (out / "batch.csv").exists()

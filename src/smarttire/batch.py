@@ -4,7 +4,7 @@ The fleet data engineer's job: thousands of recordings,
 one model, one table. Each recording is one task — read block by block and
 estimated revolution by revolution (:func:`smarttire.pipeline.estimate_chunked_result`,
 so a long file needs no more memory than a short one), its per-revolution
-table written to ``OUTDIR/tables/NAME.parquet`` — and the tasks run on local
+table written to ``OUTDIR/tables/FILE.parquet`` — and the tasks run on local
 worker processes (:class:`concurrent.futures.ProcessPoolExecutor`) or on a
 Dask cluster (``dask.distributed.Client(address)``; :func:`local_cluster`
 starts one on this machine). A recording that fails does not stop the
@@ -12,11 +12,14 @@ others: its row in the index says what was wrong.
 
 Outputs in ``OUTDIR``:
 
-- ``tables/NAME.parquet``: the per-revolution table of each recording;
+- ``tables/FILE.parquet``: the per-revolution table of each recording, named
+  after the recording's file name, suffix kept (``drive.mf4.parquet``);
 - ``batch.csv``: one row per recording (file, status, revolutions, flagged,
-  duration, mean load and slip angle, the error when it failed);
+  duration, mean load and slip angle, the error when it failed), numbers to
+  6 significant digits, with the sidecar ``batch.json`` giving each column's
+  unit (as a CSV table's ``NAME.json``);
 - ``revolutions.parquet``: every recording's revolutions in one table, with a
-  ``file`` column.
+  ``file`` column; its fields carry their units, as the tables' do.
 
 Whatever goes wrong with one recording (bad data, a missing file, a bug, a
 worker that ran out of memory or died) is that recording's row, with status
@@ -42,10 +45,12 @@ import pandas as pd
 
 from smarttire.errors import DataError
 from smarttire.io._files import atomic_paths, check_not_an_input, plain_message
+from smarttire.io.outputs import check_replace
+from smarttire.jsonsafe import json_safe
 from smarttire.recording import PARTIAL_ROW
 
-__all__ = ["LOCAL_CLUSTER_CONFIG", "BatchResult", "batch_files", "local_cluster",
-           "parse_scheduler", "run_batch"]
+__all__ = ["LOCAL_CLUSTER_CONFIG", "BatchResult", "batch_files", "exit_with_parent",
+           "local_cluster", "parse_scheduler", "run_batch", "worker_count"]
 
 #: Seconds to wait for a Dask scheduler to answer.
 CONNECT_TIMEOUT = 5
@@ -54,8 +59,27 @@ INDEX_COLUMNS = (
     "file", "status", "n_revolutions", "n_flagged", "duration", "load_mean",
     "slip_angle_mean", "seconds", "error", "table",
 )
+#: Unit and meaning of each column of the index ``batch.csv``, in its sidecar
+#: ``batch.json`` (as a CSV table's units are in its ``NAME.json``).
+INDEX_UNITS: dict[str, tuple[str, str]] = {
+    "file": ("", "the recording, as given"),
+    "status": ("", "ok, partial (a file still being written) or error"),
+    "n_revolutions": ("", "revolutions in its table"),
+    "n_flagged": ("", "revolutions with a flag"),
+    "duration": ("s", "from the first revolution's time to the last's"),
+    "load_mean": ("N", "mean of the finite loads"),
+    "slip_angle_mean": ("deg", "mean of the finite slip angles"),
+    "seconds": ("s", "time the recording took to process"),
+    "error": ("", "what was wrong, when it failed"),
+    "table": ("", "its per-revolution table"),
+}
+#: The ``format`` of the index's sidecar ``batch.json``.
+INDEX_FORMAT = "smarttire-batch-index"
+#: Significant digits of the numbers in ``batch.csv``.
+INDEX_DIGITS = 6
 #: The batch's own files in OUTDIR (the tables go to OUTDIR/tables).
 INDEX_NAME = "batch.csv"
+INDEX_SIDECAR = "batch.json"
 COMBINED_NAME = "revolutions.parquet"
 TABLES_FOLDER = "tables"
 #: Protocols of a Dask scheduler address ``PROTOCOL://host:port``.
@@ -150,15 +174,17 @@ def _select_inputs(files: list[Path], outdir: Path) -> tuple[list[Path], list[st
 
 def _table_name(path: Path, taken: set[str], folder: Path | None = None,
                 inputs: set[tuple[Any, ...]] | None = None) -> str:
-    """A table name for ``path`` not yet taken, nor that of an input (``_file_key``)
-    in ``folder``."""
-    stem = path.stem
-    name, k = stem, 1
+    """The name (without ``.parquet``) of the table of ``path``: the recording's file
+    name, suffix kept (``drive.mf4``: ``drive.mf4.parquet``), so that the tables of
+    ``drive.mf4`` and ``drive.parquet`` say which is which. A name taken already, or
+    that of an input (``_file_key``) in ``folder``, gets ``_2``, ``_3``, ... after
+    the stem (``drive_2.mf4``)."""
+    name, k = path.name, 1
     while name in taken or (
         folder is not None and inputs and _file_key(folder / f"{name}.parquet") in inputs
     ):
         k += 1
-        name = f"{stem}_{k}"
+        name = f"{path.stem}_{k}{path.suffix}"
     taken.add(name)
     return name
 
@@ -277,6 +303,101 @@ def init_worker() -> None:
     import smarttire.pipeline  # noqa: F401  (the first task then pays no import)
 
 
+#: Linux's ``prctl`` option that has the kernel send a signal when the parent dies.
+_PR_SET_PDEATHSIG = 1
+#: Seconds between two looks at the parent where the kernel cannot be asked (not Linux).
+PARENT_POLL = 0.5
+
+
+def _set_parent_death_signal() -> bool:
+    """Have the kernel send SIGTERM to this process when its parent dies (Linux
+    ``prctl(PR_SET_PDEATHSIG)``); whether that was set (False on other systems)."""
+    import sys
+
+    if not sys.platform.startswith("linux"):
+        return False
+    import ctypes
+    import signal
+
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        return bool(libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0) == 0)
+    except (OSError, AttributeError):  # pragma: no cover - a libc without prctl
+        return False
+
+
+def _watch_parent(parent_pid: int) -> None:
+    """Exit this process as soon as the one that started it is gone (a daemon thread's loop).
+
+    On POSIX an orphan is handed to another process (init, a subreaper): its
+    parent pid changes. On Windows the parent's pid stays; the wait is on the
+    parent's handle that multiprocessing gives each child.
+    """
+    import multiprocessing
+
+    parent = multiprocessing.parent_process()
+    while True:
+        if os.name == "nt" and parent is not None:
+            parent.join(PARENT_POLL)  # returns at once when the parent is gone
+            if not parent.is_alive():
+                os._exit(1)
+        else:
+            time.sleep(PARENT_POLL)
+            if os.getppid() != parent_pid:
+                os._exit(1)
+
+
+def exit_with_parent(parent_pid: int, direct: bool = True) -> None:
+    """Make this worker process end when the batch process ``parent_pid`` ends.
+
+    A worker whose batch was killed (``kill -9``, an out-of-memory kill, a
+    closed terminal) would otherwise run on for good, holding its memory
+    and the batch's standard output. On Linux the kernel sends it SIGTERM
+    when its parent dies (``PR_SET_PDEATHSIG``); elsewhere a daemon thread
+    looks at the parent every :data:`PARENT_POLL` seconds. A worker whose
+    parent is gone already when it starts (``direct``: the batch is its
+    parent, not a fork server) exits at once.
+    """
+    import threading
+
+    kernel = _set_parent_death_signal()
+    ppid = os.getppid()
+    if direct and ppid != parent_pid:  # gone before the signal was set
+        os._exit(1)
+    if kernel:
+        return
+    threading.Thread(target=_watch_parent, args=(ppid,), daemon=True,
+                     name="smarttire-parent-watch").start()
+
+
+def init_local_worker(parent_pid: int, direct: bool = True) -> None:
+    """Make this process a local batch worker of the batch process ``parent_pid``:
+    one that ends with it (:func:`exit_with_parent`), then :func:`init_worker`."""
+    exit_with_parent(parent_pid, direct)
+    init_worker()
+
+
+def worker_count(requested: int | None, n_files: int) -> tuple[int, str | None]:
+    """Local worker processes for ``n_files`` recordings: ``requested`` (default the
+    CPU count) capped to the files and the cores, and a note when it was capped.
+
+    More processes than files would wait for nothing, and more than cores would
+    fight over them, each holding a worker's memory.
+
+    Examples
+    --------
+    >>> n, note = worker_count(1000, 2)
+    >>> n
+    2
+    """
+    cores = os.cpu_count() or 1
+    n = max(1, min(requested or cores, n_files, cores))
+    if requested is None or n == requested:
+        return n, None
+    return n, (f"--workers {requested} capped to {n} ({n_files} file"
+               f"{'' if n_files == 1 else 's'}, {cores} core{'' if cores == 1 else 's'})")
+
+
 @dataclass
 class BatchResult:
     """What :func:`run_batch` did: the index (one row per recording) and where."""
@@ -303,6 +424,7 @@ def run_batch(
     progress: Callable[[Iterable[Any], int], Iterable[Any]] | None = None,
     resume: bool = False,
     pressure_std: float = 0.0,
+    on_note: Callable[[str], None] | None = None,
 ) -> BatchResult:
     """Estimate every recording of ``inputs`` with one model.
 
@@ -318,7 +440,9 @@ def run_batch(
         its cluster (needs the ``dask`` extra). Without it, local processes.
     workers : int, optional
         Local worker processes (default: the CPU count; 1 runs in this
-        process).
+        process), at most one per recording and per core
+        (:func:`worker_count`). Each ends when this process ends, however it
+        ends (:func:`exit_with_parent`).
     channels : path, optional
         A channel map for every recording.
     progress : callable, optional
@@ -334,6 +458,9 @@ def run_batch(
         the load goes into ``load_std``
         (:meth:`~smarttire.estimators.model.CalibratedModel.with_pressure_accuracy`);
         0: taken as exact. A resumed batch reuses only tables made with the same.
+    on_note : callable, optional
+        ``on_note(text)`` is called, before any work, with what the batch
+        changed of what was asked (``--workers 1000 capped to 2 ...``).
 
     Returns
     -------
@@ -352,15 +479,18 @@ def run_batch(
     >>> done.index["status"].tolist(), done.failed
     (['ok', 'ok'], [])
     >>> sorted(p.name for p in (fleet / "out").iterdir())
-    ['batch-journal.jsonl', 'batch.csv', 'revolutions.parquet', 'tables']
+    ['batch-journal.jsonl', 'batch.csv', 'batch.json', 'revolutions.parquet', 'tables']
+    >>> sorted(p.name for p in (fleet / "out" / "tables").iterdir())
+    ['car1_fl.parquet.parquet', 'car1_fr.parquet.parquet']
     >>> folder.cleanup()
     """
     from smarttire.estimators.model import CalibratedModel
 
     outdir = Path(outdir)
     target = None if not scheduler else parse_scheduler(scheduler)
-    check_not_an_input([outdir / INDEX_NAME, outdir / COMBINED_NAME],
+    check_not_an_input([outdir / INDEX_NAME, outdir / INDEX_SIDECAR, outdir / COMBINED_NAME],
                        [("the model file", model_path), ("the channel map", channels)])
+    check_replace(outdir / INDEX_SIDECAR)  # before any work: not over another tool's file
     model = CalibratedModel.load(model_path).with_pressure_accuracy(pressure_std).to_dict()
     files, notes = _select_inputs(batch_files(inputs), outdir)
     tables = outdir / TABLES_FOLDER
@@ -382,10 +512,14 @@ def run_batch(
         completed: Iterable[dict[str, Any]] = []
     elif target is not None:
         completed = _on_dask(target, todo, model, chan, progress)
-    elif (workers or os.cpu_count() or 1) == 1 or len(todo) == 1:
-        completed = _in_this_process(todo, model, chan, progress)
     else:
-        completed = _on_processes(todo, model, chan, workers, progress)
+        n_workers, capped = worker_count(workers, len(todo))
+        if capped is not None and on_note is not None:
+            on_note(capped)
+        if n_workers == 1:
+            completed = _in_this_process(todo, model, chan, progress)
+        else:
+            completed = _on_processes(todo, model, chan, n_workers, progress)
     for row in completed:  # each one in the journal as soon as it is done
         journal.add(row)
         rows.append(row)
@@ -393,10 +527,12 @@ def run_batch(
     rows.sort(key=lambda r: order[r["file"]])
     combined = _combine(rows)
     index = pd.DataFrame(rows, columns=list(INDEX_COLUMNS))
-    with atomic_paths(outdir / INDEX_NAME) as (tmp,):
-        index.to_csv(tmp, index=False)
+    with atomic_paths(outdir / INDEX_NAME, outdir / INDEX_SIDECAR) as (tmp, tmp_meta):
+        index.to_csv(tmp, index=False, float_format=f"%.{INDEX_DIGITS}g")
+        tmp_meta.write_text(json.dumps(index_sidecar(index), indent=2) + "\n",
+                            encoding="utf-8")
     with atomic_paths(outdir / COMBINED_NAME) as (tmp,):
-        combined.to_parquet(tmp, index=False)
+        _write_combined(combined, tmp)
     failed = [f"{r['file']}: {r['error']}" for r in rows if r["status"] == "error"]
     notes = [*notes, *(f"{r['file']}: {r['error']}" for r in rows if r["status"] == "partial")]
     return BatchResult(index, outdir, failed, notes)
@@ -413,10 +549,16 @@ def _in_this_process(jobs: list[tuple[str, str]], model: dict[str, Any], chan: s
 
 
 def _on_processes(jobs: list[tuple[str, str]], model: dict[str, Any], chan: str | None,
-                  workers: int | None,
+                  workers: int,
                   progress: Callable[[Iterable[Any], int], Iterable[Any]] | None,
                   ) -> Iterator[dict[str, Any]]:
-    with ProcessPoolExecutor(max_workers=workers, initializer=init_worker) as pool:
+    import multiprocessing
+
+    context = multiprocessing.get_context()
+    direct = context.get_start_method() != "forkserver"  # a fork server's child is not ours
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=context,
+                               initializer=init_local_worker, initargs=(os.getpid(), direct))
+    try:
         futures: dict[Future[dict[str, Any]], str] = {
             pool.submit(process_one, path, model, out, chan): path for path, out in jobs
         }
@@ -425,6 +567,31 @@ def _on_processes(jobs: list[tuple[str, str]], model: dict[str, Any], chan: str 
             done = progress(done, len(futures))
         for f in done:
             yield _result(f, futures[f])
+    except BaseException:
+        _stop_pool(pool)
+        raise
+    pool.shutdown(wait=True)
+
+
+def _stop_pool(pool: ProcessPoolExecutor) -> None:
+    """Stop a batch's workers now: the queued recordings dropped, the running ones
+    ended (SIGTERM), never waited for (a stopped batch: Ctrl-C, SIGTERM, an error).
+
+    Waiting would hold the stopped batch until every running recording is
+    done, and at the interpreter's exit too (it joins the pool's threads).
+    """
+    workers = dict(getattr(pool, "_processes", None) or {})
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in workers.values():
+        try:
+            process.terminate()
+        except (OSError, AttributeError, ValueError):  # gone already
+            pass
+    for process in workers.values():
+        try:
+            process.join(5.0)
+        except (OSError, AssertionError, ValueError):
+            pass
 
 
 #: The batch's journal in OUTDIR: one JSON line per recording finished, written
@@ -512,11 +679,9 @@ class Journal:
         if row.get("status") == "error":
             return
         entry = {"format": JOURNAL_FORMAT, "real": os.path.realpath(row["file"]),
-                 "stamp": _stamp(row["file"]), "run": self.run,
-                 "row": {k: (None if isinstance(v, float) and v != v else v)
-                         for k, v in row.items()}}
-        with open(self.path, "a", encoding="utf-8") as f:
-            f.write(json.dumps(entry) + "\n")
+                 "stamp": _stamp(row["file"]), "run": self.run, "row": row}
+        with open(self.path, "a", encoding="utf-8") as f:  # NaN and inf as null
+            f.write(json.dumps(json_safe(entry), allow_nan=False) + "\n")
             f.flush()
             os.fsync(f.fileno())
 
@@ -675,8 +840,11 @@ def local_cluster(n_workers: int | None = None) -> Any:
         raise DataError("a Dask cluster needs dask.distributed: pip install "
                         "'smarttire[dask]'") from None
     with dask.config.set(LOCAL_CLUSTER_CONFIG):  # the nannies pass it to their workers
+        # No dashboard, and the scheduler's HTTP server (which starts without a
+        # dashboard too) on a free port, not 8787, which another cluster may hold.
         return LocalCluster(n_workers=n_workers or os.cpu_count() or 1, threads_per_worker=1,
-                            processes=True, dashboard_address=None)
+                            processes=True, dashboard_address=":0",
+                            scheduler_kwargs={"dashboard": False})
 
 
 def _init_dask_worker(client_pid: int) -> None:
@@ -703,6 +871,47 @@ def _worker_plugin(client_pid: int) -> Any:
             _init_dask_worker(self.client_pid)
 
     return BatchWorker(client_pid)
+
+
+def index_sidecar(index: pd.DataFrame) -> dict[str, Any]:
+    """The sidecar ``batch.json`` of the index: each column's unit and meaning.
+
+    Returns
+    -------
+    dict
+        ``{"format": "smarttire-batch-index", "version": 1, "n_recordings": n,
+        "columns": {name: {"unit": ..., "description": ...}}}``, as a CSV
+        table's sidecar (:func:`smarttire.io.tables.table_sidecar`).
+    """
+    columns = {}
+    for name in index.columns:
+        unit, description = INDEX_UNITS.get(str(name), ("", ""))
+        columns[str(name)] = {"unit": unit, "description": description}
+    return {"format": INDEX_FORMAT, "version": 1, "n_recordings": len(index),
+            "columns": columns}
+
+
+#: Meaning of the ``file`` column of ``revolutions.parquet`` (its other columns are
+#: the per-revolution table's, with their units).
+FILE_COLUMN = "the recording the revolution is of, as given"
+
+
+def _write_combined(combined: pd.DataFrame, path: Path) -> None:
+    """Write ``revolutions.parquet``: each field with its unit and description, as in
+    the per-recording tables (:func:`smarttire.io.tables.write_table`)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from smarttire.io.tables import _with_units
+
+    arrow = pa.Table.from_pandas(combined, preserve_index=False)
+    schema = _with_units(arrow.schema)
+    i = schema.get_field_index("file")
+    if i >= 0:
+        field = schema.field(i)
+        schema = schema.set(i, field.with_metadata({**(field.metadata or {}), b"unit": b"",
+                                                    b"description": FILE_COLUMN.encode()}))
+    pq.write_table(arrow.cast(schema), path)
 
 
 def _combine(rows: list[dict[str, Any]]) -> pd.DataFrame:

@@ -108,10 +108,15 @@ def _common_grid(tables: Mapping[str, pd.DataFrame], column: str, step: float) -
     starts, stops = [], []
     for wheel in WHEELS:
         t = tables[wheel]["time"].to_numpy(dtype=np.float64)
+        y = tables[wheel][column].to_numpy(dtype=np.float64)
         if t.size < 2:
             raise DataError(f"wheel {wheel}: fewer than two revolutions")
-        starts.append(t[0])
-        stops.append(t[-1])
+        ok = np.isfinite(t) & np.isfinite(y)
+        if np.count_nonzero(ok) < 2:
+            raise DataError(f"wheel {wheel}: no finite {column} (fewer than two revolutions "
+                            f"with a finite time and {column})")
+        starts.append(t[ok][0])
+        stops.append(t[ok][-1])
     lo, hi = max(starts), min(stops)
     if hi - lo < 10 * step:
         raise DataError("the four wheels' tables barely overlap in time")
@@ -154,7 +159,8 @@ def estimate_vehicle(
     Raises
     ------
     DataError
-        If a wheel is missing, lacks a column, or the tables do not overlap.
+        If a wheel is missing, lacks a column or a finite load or speed, or
+        the tables do not overlap.
 
     Examples
     --------

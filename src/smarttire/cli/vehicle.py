@@ -8,20 +8,22 @@ from pathlib import Path
 import click
 
 from smarttire.cli.common import table
+from smarttire.cli.types import TRACK, WHEELBASE
 from smarttire.errors import DataError
 
 __all__ = ["vehicle"]
 
 
-@click.command()
+@click.command(short_help="Vehicle mass and centre of gravity from the four wheels' per-"
+                          "revolution load tables.")
 @click.option("--fl", type=click.Path(path_type=Path), required=True,
               help="Per-revolution table (smarttire estimate) of the front left wheel.")
 @click.option("--fr", type=click.Path(path_type=Path), required=True, help="Front right.")
 @click.option("--rl", type=click.Path(path_type=Path), required=True, help="Rear left.")
 @click.option("--rr", type=click.Path(path_type=Path), required=True, help="Rear right.")
-@click.option("--wheelbase", type=click.FloatRange(0.0, min_open=True), required=True,
+@click.option("--wheelbase", type=WHEELBASE, required=True,
               help="Wheelbase [m].")
-@click.option("--track", type=click.FloatRange(0.0, min_open=True), required=True,
+@click.option("--track", type=TRACK, required=True,
               help="Track width [m].")
 @click.option("--json", "as_json", is_flag=True, help="Print the estimate as JSON.")
 def vehicle(fl: Path, fr: Path, rl: Path, rr: Path, wheelbase: float, track: float,
@@ -29,6 +31,8 @@ def vehicle(fl: Path, fr: Path, rl: Path, rr: Path, wheelbase: float, track: flo
     """Vehicle mass and centre of gravity (behind the front axle, left of the
     centreline, height) from the four wheels' per-revolution loads of one
     drive on level road."""
+    import numpy as np
+
     from smarttire.io.tables import read_table
     from smarttire.vehicle import VehicleGeometry, estimate_vehicle
 
@@ -44,9 +48,15 @@ def vehicle(fl: Path, fr: Path, rl: Path, rr: Path, wheelbase: float, track: flo
             raise DataError(
                 "not a per-revolution table of `smarttire estimate` (a recording? run "
                 "`smarttire estimate` on it first)", str(path))
+        if "load" in tables[wheel] and not np.isfinite(
+                tables[wheel]["load"].to_numpy(dtype=np.float64)).any():
+            raise DataError("no finite load in the table (every revolution's load is NaN)",
+                            str(path))
     est = estimate_vehicle(tables, VehicleGeometry(wheelbase, track))
     if as_json:
-        click.echo(json.dumps(est.as_dict(), indent=2))
+        from smarttire.jsonsafe import json_safe
+
+        click.echo(json.dumps(json_safe(est.as_dict()), indent=2, allow_nan=False))
         return
     rows = [["quantity", "value", "± std", "unit"],
             ["mass", f"{est.mass:.1f}", f"{est.mass_std:.1f}", "kg"],
