@@ -148,7 +148,7 @@ def test_calibrate_prior_writes_a_model_estimate_reads(tmp_path):
 
 @pytest.mark.parametrize("args, exit_code, text", [
     (["--prior", "22/60R16", "--pressure", "2.4"], 1, "not a tyre designation"),
-    (["--prior", "225/60R16", "--pressure", "25"], 1, "give the unit"),
+    (["--prior", "225/60R16", "--pressure", "25"], 2, "give the unit"),
     (["--prior", "225/60R16"], 2, "go together"),
     ([], 2, "Missing argument"),
 ])

@@ -384,11 +384,13 @@ def test_repeated_warnings_are_capped(stream_frames: np.ndarray, small_model_fil
     assert result.exit_code == 0, result.output
     warnings = _warnings(result)
     assert sum("does not increase" in w for w in warnings) == 10
-    assert sum("not a frame of numbers" in w for w in warnings) == 3
+    # malformed frames: the first said as it comes, then the count at the end
+    assert sum("not a frame of numbers" in w for w in warnings) == 2
+    assert "3 malformed frame(s) skipped (first at line" in warnings[-2]
     assert warnings[-1].endswith("15 more warning(s) not shown (only the first 10 of each "
                                  "kind are)")
     assert "sample_rate inferred: 10000 Hz from the time steps of the first" in warnings[0]
-    assert len(warnings) == 15
+    assert len(warnings) == 14
     assert len(rows) >= 6
 
 
@@ -408,7 +410,10 @@ def test_a_csv_written_by_convert_pipes_into_stream(tmp_path: Path, small_model_
     assert len(rows) >= 6
     plain = np.column_stack([rec.time, rec.acc_radial, rec.acc_tangential, rec.acc_lateral,
                              rec.value("pressure")])
-    _, expected = _stream(_lines(plain), small_model_file)
+    # every input channel the CSV has is read, as `smarttire estimate` reads it
+    inputs = np.column_stack([plain, rec.value("speed"), rec.value("temperature")])
+    _, expected = _stream("time,acc_radial,acc_tangential,acc_lateral,pressure,speed,"
+                          "temperature\n" + _lines(inputs), small_model_file)
     assert [r["load"] for r in rows] == [r["load"] for r in expected]
     # Columns in any order; a header without acc_lateral asks for --no-lateral.
     shuffled = "acc_tangential,pressure,time,acc_radial\n" + "".join(
@@ -458,7 +463,7 @@ def test_batch_survives_any_exception_of_one_recording(fleet: Path, small_model_
     assert list(index["status"]) == ["error", "ok", "error"]
     assert index["error"][0] == "MemoryError: Unable to allocate 74.5 GiB for an array"
     assert index["error"][2] == "RuntimeError: a bug at 0.5"
-    assert (out / "tables" / "b.parquet").exists()
+    assert (out / "tables" / "b.parquet.parquet").exists()
     combined = pd.read_parquet(out / "revolutions.parquet")
     assert set(combined["file"]) == {str(fleet / "b.parquet")}
     assert "Traceback" not in result.output
@@ -485,7 +490,7 @@ def test_batch_ignores_its_own_outputs_and_duplicates(fleet: Path, small_model_f
     assert "2 input(s) given more than once, processed once" in again.stderr
     assert "of the batch's own output ignored" in again.stderr
     assert sorted(p.name for p in (fleet / "tables").iterdir()) == [
-        "a.parquet", "b.parquet", "c.parquet"]
+        "a.parquet.parquet", "b.parquet.parquet", "c.csv.parquet"]
 
 
 def test_batch_refuses_to_replace_a_recording_named_like_its_index(fleet: Path,
@@ -565,7 +570,7 @@ def test_batch_on_a_dask_cluster_given_by_its_scheduler_file(fleet: Path, small_
     from smarttire.batch import run_batch
 
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
-                                  dashboard_address=None) as cluster:
+                                  dashboard_address=":0") as cluster:
         scheduler = tmp_path / "scheduler.json"
         scheduler.write_text(json.dumps({"address": cluster.scheduler_address}))
         result = run_batch([fleet], small_model_file, tmp_path / "out",

@@ -55,6 +55,7 @@ from smarttire.errors import DataError
 from smarttire.estimators.model import CalibratedModel, TrackingSettings
 from smarttire.estimators.selection import fit_methods
 from smarttire.estimators.tracking import TrackerSettings
+from smarttire.pressure import parse_pressure as _parse_pressure
 
 __all__ = [
     "FEATURES",
@@ -168,32 +169,16 @@ def parse_designation(text: str) -> Designation:
 
 
 def parse_pressure(text: str | float) -> float:
-    """An inflation pressure [kPa] from ``2.4bar``, ``35psi``, ``240kPa`` or a bare number.
-
-    A bare number up to 10 is read as bar and from 100 as kPa; between, it
-    could be psi or bar and the unit must be said.
+    """An inflation pressure [kPa] from ``2.4bar``, ``35psi``, ``240kPa`` or a bare
+    number, by :func:`smarttire.pressure.parse_pressure` (the rule of every
+    command), within the plausible :data:`PRESSURE_RANGE` of a tyre.
 
     Examples
     --------
     >>> parse_pressure("2.4"), parse_pressure("35psi"), parse_pressure("230 kPa")
     (240.0, 241.3, 230.0)
     """
-    s = str(text).strip().lower().replace(" ", "")
-    m = re.fullmatch(r"([0-9]*\.?[0-9]+)(bar|psi|kpa)?", s)
-    if m is None:
-        raise DataError(f"pressure {text!r} is not a number with an optional unit "
-                        "(2.4bar, 35psi, 240kPa)")
-    value, unit = float(m.group(1)), m.group(2)
-    if unit is None:
-        if value <= 10.0:
-            unit = "bar"
-        elif value >= 100.0:
-            unit = "kpa"
-        else:
-            raise DataError(f"pressure {text!r}: give the unit (bar, psi or kPa); a bare "
-                            "number is bar up to 10 and kPa from 100")
-    kpa = value * {"bar": 100.0, "psi": 6.894757, "kpa": 1.0}[unit]
-    kpa = round(kpa, 1)
+    kpa = _parse_pressure(text)
     if not PRESSURE_RANGE[0] <= kpa <= PRESSURE_RANGE[1]:
         raise DataError(f"pressure {text!r} ({kpa:g} kPa) is outside the plausible "
                         f"{PRESSURE_RANGE[0]:g}-{PRESSURE_RANGE[1]:g} kPa of a tyre")

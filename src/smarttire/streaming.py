@@ -36,7 +36,8 @@ import numpy as np
 from smarttire.errors import DataError
 from smarttire.estimators.model import CalibratedModel
 from smarttire.estimators.runner import ModelRunner
-from smarttire.features import PERIOD_HISTORY, despike_recording, front_end
+from smarttire.features import PERIOD_HISTORY, WINDOW_CHANNELS, despike_recording, front_end
+from smarttire.io.csv import MAX_LINE_BYTES  # the CSV readers' line cap
 from smarttire.recording import CHANNEL_UNITS, Recording
 from smarttire.revolutions import (
     DIP_THRESHOLD,
@@ -55,12 +56,14 @@ from smarttire.timebase import (
     ON_GRID,
     REGULARISED,
     SAMPLE_RATE_INFERRED,
+    check_inferred_rate,
     rate_from_steps,
     rate_mismatch,
     stamps_rate,
 )
 
-__all__ = ["STATE_FORMAT", "FrameReader", "StampGrid", "StreamingEstimator"]
+__all__ = ["MAX_LINE_BYTES", "STATE_FORMAT", "CsvFrames", "FrameReader", "StampGrid",
+           "StreamingEstimator"]
 
 STATE_FORMAT = "smarttire-stream-state"
 #: Channels a block may carry, in the order of a plain 2-D array's columns.
@@ -79,34 +82,44 @@ PLAUSIBLE_SNR = 4.0
 STATUS_INTERVAL = 1.0
 #: Stretch [s] judged at a time where the noise ends and the signal comes back.
 NOISE_STEP = LEVEL_BLOCK / 4
+#: Signal [s] without a revolution, though a patch looked plausible, after which
+#: the ``no_patch`` status lines are given too (each :data:`STATUS_INTERVAL`):
+#: longer than the first revolution takes to come at the slowest speed.
+QUIET_LIMIT = 3.0 * MAX_PERIOD
 
 
 def _plausible_level(radial: np.ndarray) -> bool | None:
     """Whether a stretch of radial reading [m/s²] can hold a contact patch: its
     level (median) positive and above :data:`PLAUSIBLE_SNR` times its noise (σ of
-    the sample-to-sample steps, from their median absolute deviation). None when
-    there are too few samples to judge."""
-    return _plausible_finite(radial[np.isfinite(radial)])
+    the sample-to-sample steps, from their median absolute deviation), and not
+    one value throughout (a stuck or saturated sensor) nor mostly NaN or
+    infinite. None when there are too few samples to judge."""
+    return _plausible_finite(radial[np.isfinite(radial)], n=radial.size)
 
 
-def _plausible_finite(finite: np.ndarray, level: float | None = None) -> bool | None:
-    """:func:`_plausible_level` of the finite readings ``finite``; ``level`` is
-    their median when the caller has it."""
+def _plausible_finite(finite: np.ndarray, level: float | None = None,
+                      n: int | None = None) -> bool | None:
+    """:func:`_plausible_level` of the finite readings ``finite`` of ``n`` readings
+    (default: as many); ``level`` is their median when the caller has it."""
     if finite.size < LEVEL_SAMPLES:
-        return None
+        # too few to judge, unless the stretch has enough readings that are NaN or inf
+        return False if n is not None and n >= LEVEL_SAMPLES else None
     if level is None:
         level = median_1d(finite)
+    if not level > 0.0 or finite.min() == finite.max():
+        return False
     steps = np.diff(finite)
     sigma = 1.4826 * median_1d(np.abs(steps - median_1d(steps))) / math.sqrt(2)
-    return level > 0.0 and level > PLAUSIBLE_SNR * sigma
+    return level > PLAUSIBLE_SNR * sigma
 
 
-def _last_block(time: np.ndarray, radial: np.ndarray) -> np.ndarray:
+def _last_block(time: np.ndarray, radial: np.ndarray) -> tuple[np.ndarray, int]:
     """The finite radial readings of the last :data:`LEVEL_BLOCK` of ``time``
-    (increasing): those at or after ``time[-1] - LEVEL_BLOCK``."""
+    (increasing), those at or after ``time[-1] - LEVEL_BLOCK``, and how many
+    readings that stretch has (the non-finite ones included)."""
     recent = radial[int(np.searchsorted(time, time[-1] - LEVEL_BLOCK, side="left")):]
     finite = np.isfinite(recent)
-    return recent if finite.all() else recent[finite]
+    return (recent if finite.all() else recent[finite]), int(recent.size)
 
 
 def _end_of_noise(time: np.ndarray, radial: np.ndarray, since: float) -> float:
@@ -236,8 +249,10 @@ class RevolutionStream:
         stream goes on, and the revolution around it is flagged (a dropped
         frame leaves a gap). A step forward in time beyond
         :data:`GAP_LIMIT` is a gap: the revolutions before it are reported
-        and the segmentation starts anew after it. A single frame whose time
-        jumps ahead and back (one bad time stamp) is dropped: the frame after
+        and the segmentation starts anew after it; so is a step back beyond
+        it followed by frames that go on from there (a clock reset, also
+        given as a ``clock_reset`` status line). A single frame whose time
+        jumps ahead or back (one bad time stamp) is dropped: the frame after
         a jump decides which it was.
     n_revolutions : int
         Revolutions reported so far.
@@ -283,6 +298,8 @@ class RevolutionStream:
         self._no_patch_since = math.nan
         self._next_status = math.nan
         self._last_noise = -math.inf
+        self._quiet_since = math.nan  # the last revolution reported, or the segment's start
+        self._next_quiet = -math.inf
         #: Whether a radial axis read the other way round was said (once a
         #: stream, not kept in the state: a resumed stream may say it again).
         self._sign_told = False
@@ -298,7 +315,7 @@ class RevolutionStream:
         return out
 
     def _plausible(self, time: np.ndarray, recent: np.ndarray,
-                   level: float | None = None) -> bool:
+                   level: float | None = None, n: int | None = None) -> bool:
         """Can the last level block hold a contact patch? (O(block), no segmentation.)
 
         A patch is the radial reading dipping from its level ``v²/R`` to about
@@ -306,14 +323,16 @@ class RevolutionStream:
         times the noise (σ of the sample-to-sample steps, from their median
         absolute deviation), the half-level crossings are noise, so there is
         nothing to segment. While so, a ``no_patch`` status line is given
-        each :data:`STATUS_INTERVAL` of signal. ``recent`` holds the finite
-        radial readings of the last block (:func:`_last_block`), ``level``
-        their median.
+        each :data:`STATUS_INTERVAL` of signal. A reading that is one value
+        throughout (stuck, saturated) or mostly NaN or infinite holds no patch
+        either. ``recent`` holds the finite radial readings of the last block
+        (:func:`_last_block`), ``level`` their median, ``n`` the block's
+        readings.
         """
-        if _plausible_finite(recent, level) is not False:
+        if _plausible_finite(recent, level, n) is not False:
             return True
         now = float(time[-1])
-        self._last_noise = now
+        self._last_noise = self._quiet_since = now
         if not math.isfinite(self._no_patch_since):
             self._no_patch_since, self._next_status = now, now + STATUS_INTERVAL
         if now >= self._next_status:
@@ -353,6 +372,8 @@ class RevolutionStream:
             "no_patch_since": num(self._no_patch_since),
             "next_status": num(self._next_status),
             "last_noise": num(self._last_noise),
+            "quiet_since": num(self._quiet_since),
+            "next_quiet": num(self._next_quiet),
             "prev_radial": num(self._prev_radial),
             "held": None if self._held is None else {
                 k: [None if not np.isfinite(v) else float(v) for v in values]
@@ -390,6 +411,8 @@ class RevolutionStream:
         self._no_patch_since = num(state.get("no_patch_since"), math.nan)
         self._next_status = num(state.get("next_status"), math.nan)
         self._last_noise = num(state.get("last_noise"), -math.inf)
+        self._quiet_since = num(state.get("quiet_since"), math.nan)
+        self._next_quiet = num(state.get("next_quiet"), -math.inf)
         self._prev_radial = num(state["prev_radial"], math.nan)
         held = state.get("held")  # the frame after a jump, if one waits (not in older states)
         if held:
@@ -432,7 +455,7 @@ class RevolutionStream:
             raise DataError(f"a block lacks {', '.join(missing)}")
         n = cols["time"].size
         for name, col in cols.items():
-            if name not in CHANNEL_UNITS:
+            if name not in CHANNEL_UNITS and name not in WINDOW_CHANNELS:
                 raise DataError(f"unknown channel {name!r} in a block")
             if col.size != n:
                 raise DataError(f"channel {name!r} has {col.size} values, time has {n}")
@@ -446,10 +469,11 @@ class RevolutionStream:
         """The frames to keep, in pieces, each with whether a gap comes before it.
 
         Drops frames whose time is NaN or not after the last one, and a single
-        frame whose time jumps ahead and comes back; says so in
-        :attr:`messages`. A frame after a jump beyond :data:`GAP_LIMIT` is held
-        until the next frame tells whether the jump is a gap (time goes on
-        from it) or one bad time stamp (time goes on from before it).
+        frame whose time jumps away and comes back; says so in
+        :attr:`messages`. A frame after a jump beyond :data:`GAP_LIMIT`, ahead
+        or back, is held until the next frame tells whether the jump is a gap
+        or a clock reset (time goes on from it) or one bad time stamp (time
+        goes on from before it).
         """
         t = cols["time"]
         last = self._last_time
@@ -460,7 +484,8 @@ class RevolutionStream:
         gap = np.zeros(n, dtype=bool)
         n_nan = n_back = 0
         first_back: tuple[float, float] | None = None
-        bad_jumps: list[float] = []
+        bad_jumps: list[float] = []  # a frame ahead, then time from before it
+        bad_backs: list[float] = []  # a frame back, then time from after the last
         held: int | None = None
         for i, ti in enumerate(t.tolist()):
             if not math.isfinite(ti):
@@ -472,16 +497,16 @@ class RevolutionStream:
                     keep[held] = gap[held] = True
                     last, held = th, None
                 elif ti > th or ti > last:  # the held frame was alone: one bad time stamp
-                    bad_jumps.append(th)
+                    (bad_jumps if th > last else bad_backs).append(th)
                     held = None
                 # else: back in time from both; dropped below, the frame stays held
+            if math.isfinite(last) and abs(ti - last) > GAP_LIMIT:
+                held = i  # a gap ahead, a clock reset back, or one bad time stamp
+                continue
             if ti <= last:
                 n_back += 1
                 if first_back is None:
                     first_back = (ti, last)
-                continue
-            if math.isfinite(last) and ti - last > GAP_LIMIT:
-                held = i
                 continue
             keep[i] = True
             last = ti
@@ -500,6 +525,11 @@ class RevolutionStream:
                 f"dropped {len(bad_jumps)} frame(s) whose time jumps ahead and back "
                 f"(first at t={bad_jumps[0]:.6g} s): a bad time stamp"
             )
+        if bad_backs:
+            self.messages.append(
+                f"dropped {len(bad_backs)} frame(s) whose time jumps back and ahead "
+                f"(first at t={bad_backs[0]:.6g} s): a bad time stamp"
+            )
         kept = np.flatnonzero(keep)
         if kept.size == 0:
             return []
@@ -512,13 +542,34 @@ class RevolutionStream:
         return pieces
 
     def _restart_after_gap(self, t_next: float) -> list[dict[str, Any]]:
-        """A gap before ``t_next`` [s]: report what the buffer completes, start anew."""
-        self.messages.append(
-            f"gap: time jumps forward by {t_next - self._last_time:.6g} s (from "
-            f"t={self._last_time:.6g} s to t={t_next:.6g} s); the revolutions start anew "
-            "after it"
-        )
+        """A gap (or a clock reset) before ``t_next`` [s]: report what the buffer
+        completes, start anew.
+
+        A clock reset (time going back by more than :data:`GAP_LIMIT` and on
+        from there) is said in :attr:`messages` and as a status line
+        ``{"status": "clock_reset", "time": t_next, "after": last time, ...}``;
+        the time trackers start again on the new clock.
+        """
         rows = self._process(final=True)
+        if t_next < self._last_time:
+            self.messages.append(
+                f"clock reset: time goes back by {self._last_time - t_next:.6g} s (from "
+                f"t={self._last_time:.6g} s to t={t_next:.6g} s); a new segment starts, "
+                "the revolutions start anew after it"
+            )
+            self.status.append({"status": "clock_reset", "time": t_next,
+                                "after": self._last_time, "revolutions": self.n_revolutions})
+            self._last_centre = -math.inf
+            self._no_patch_since = self._next_status = math.nan
+            self._last_noise = -math.inf
+            self._next_quiet = -math.inf
+        else:
+            self.messages.append(
+                f"gap: time jumps forward by {t_next - self._last_time:.6g} s (from "
+                f"t={self._last_time:.6g} s to t={t_next:.6g} s); the revolutions start anew "
+                "after it"
+            )
+        self._quiet_since = math.nan
         self.reset_buffer()
         self._next_check = -math.inf
         self._last_processed = -math.inf
@@ -605,8 +656,8 @@ class RevolutionStream:
         t = float(values[0])
         if self._held is not None or (
             math.isfinite(t) and math.isfinite(self._last_time)
-            and t - self._last_time > GAP_LIMIT
-        ):  # a jump ahead: the block path decides (rare, so its cost does not matter)
+            and abs(t - self._last_time) > GAP_LIMIT
+        ):  # a jump ahead or back: the block path decides (rare, so its cost does not matter)
             return self.push({name: [float(v)] for name, v in zip(names, values, strict=True)})
         if not math.isfinite(t):
             self.messages.append("dropped 1 frame(s) with a non-finite time")
@@ -688,9 +739,9 @@ class RevolutionStream:
         self._next_check = math.inf
         # The radial level of the last block: for the plausibility check, and
         # for the next trigger.
-        recent = _last_block(time, data["acc_radial"])
-        level = median_1d(recent)
-        if not self._plausible(time, recent, level if recent.size else None):
+        recent, n_recent = _last_block(time, data["acc_radial"])
+        level = median_1d(recent) if recent.size else math.nan
+        if not self._plausible(time, recent, level if recent.size else None, n_recent):
             # Bounded cost on noise: no segmentation, no trigger until the next
             # fallback check (the level is unknown), the buffer trimmed.
             self._level = math.nan
@@ -706,8 +757,8 @@ class RevolutionStream:
             self._no_patch_since = math.nan
             if time.size < 3:
                 return []
-            recent = _last_block(time, data["acc_radial"])
-            level = median_1d(recent)
+            recent, n_recent = _last_block(time, data["acc_radial"])
+            level = median_1d(recent) if recent.size else math.nan
         self.n_segmented += time.size
         despiked = despike_recording(self._recording(data))
         recording, spikes = despiked.recording, despiked.spikes
@@ -735,6 +786,7 @@ class RevolutionStream:
             )
             del self._periods[:-PERIOD_HISTORY]
             self._last_centre = float(chosen.centre[-1])
+        self._quiet(time, rows, level)
         # The radial level for the next trigger: the median of the last block.
         if recent.size:
             self._level = level
@@ -742,6 +794,21 @@ class RevolutionStream:
         if final:
             self.reset_buffer()
         return rows
+
+    def _quiet(self, time: np.ndarray, rows: list[Any], level: float) -> None:
+        """The ``no_patch`` status of a signal that looked as if it could hold a
+        patch: each :data:`STATUS_INTERVAL` once :data:`QUIET_LIMIT` of it has
+        passed without a revolution (since the last one, or the start)."""
+        now = float(time[-1])
+        if rows or not math.isfinite(self._quiet_since):
+            self._quiet_since = now if rows else float(time[0])
+            return
+        if now - self._quiet_since >= QUIET_LIMIT and now >= self._next_quiet:
+            self.status.append({"status": "no_patch", "time": now,
+                                "seconds": round(now - self._quiet_since, 6),
+                                "revolutions": self.n_revolutions,
+                                "radial_level": level if math.isfinite(level) else None})
+            self._next_quiet = now + STATUS_INTERVAL
 
     def _recording(self, data: dict[str, np.ndarray]) -> Recording:
         """The buffer as a :class:`Recording`, without checking it again.
@@ -893,81 +960,238 @@ def _rows(columns: Mapping[str, Any]) -> list[dict[str, Any]]:
 # -- the `smarttire stream` loop ---------------------------------------------------
 
 
+#: Characters of a bad line quoted in a message.
+QUOTE_CHARS = 60
+#: Bytes of an over-long line read at a time while it is skipped.
+_SKIP_CHUNK = 1 << 16
+
+
+def _quote(text: str) -> str:
+    """``text`` for a message: at most :data:`QUOTE_CHARS` characters of it, quoted."""
+    if len(text) <= QUOTE_CHARS:
+        return repr(text)
+    return repr(text[:QUOTE_CHARS]) + f"... ({len(text)} characters)"
+
+
+class CsvFrames:
+    """Frames from CSV text: ``time,acc_radial,acc_tangential[,acc_lateral][,pressure]``.
+
+    A first line that is not numbers is a header: its names choose the
+    columns of ``channels``, in any order, the others being left out (a CSV
+    written by ``smarttire convert`` or ``smarttire simulate`` pipes in as it
+    is, and every channel of ``channels`` it has is read). Without a header
+    the values are taken in the order of ``channels``, their number being
+    one of ``n_values``. A UTF-8 byte order mark before the first line is
+    ignored, as the batch CSV reader ignores it.
+
+    A line that does not parse, has another number of values than the
+    header (or the first frame), or is longer than :data:`MAX_LINE_BYTES`
+    (skipped in chunks, never read whole) is a malformed frame: it is
+    skipped and counted, the first of each kind is said in ``messages``, and
+    :meth:`summary` gives the count; the stream goes on.
+
+    Parameters
+    ----------
+    source : binary stream or iterable of str
+        Bytes read line by line with a bounded ``readline`` (standard
+        input's ``buffer``), or lines of text.
+    n_values : tuple of int
+        Values a frame without a header may have (time included).
+    messages : list of str
+        Where the warnings go.
+    channels : sequence of str
+        The channel of each value, in the order wanted.
+    optional : collection of str
+        Channels of ``channels`` a header may lack.
+    channel_map : ChannelMap, optional
+        Which column holds each channel (its ``source``, a header's name or,
+        without a header, the channel's own), in what unit, scaled and
+        offset, as :mod:`smarttire.io.channel_map` says for a file; the
+        channels it does not name are taken by their own names only with
+        ``keep_unmapped``.
+
+    Attributes
+    ----------
+    names : tuple of str
+        The channel of each value of the frames yielded (known once the
+        header or the first frame is read).
+    n_malformed : int
+        Malformed frames skipped so far.
+
+    Examples
+    --------
+    >>> messages = []
+    >>> lines = ["time,acc_radial,acc_tangential,speed\\n", "0,1,2,3\\n", "1,2\\n", "2,3,4,5\\n"]
+    >>> frames = CsvFrames(lines, (4,), messages, ["time", "acc_radial", "acc_tangential",
+    ...                                            "speed"], optional=("speed",))
+    >>> list(frames), frames.names, frames.summary()
+    ([[0.0, 1.0, 2.0, 3.0], [2.0, 3.0, 4.0, 5.0]], ('time', 'acc_radial', 'acc_tangential', \
+'speed'), ['1 malformed frame(s) skipped (first at line 3: 2 values, 4 expected)'])
+    """
+
+    def __init__(self, source: Any, n_values: tuple[int, ...], messages: list[str],
+                 channels: Sequence[str], optional: Sequence[str] = ("pressure",),
+                 channel_map: Any = None) -> None:
+        self.source = source
+        self.channel_map = channel_map
+        # (gain, offset) of each value yielded, from the channel map's scale,
+        # offset and unit; None: the values as they are
+        self._linear: list[tuple[float, float]] | None = None
+        self._linear_of: dict[str, tuple[float, float]] = {}
+        self.n_values = n_values
+        self.messages = messages
+        self.channels = tuple(channels)
+        self.optional = tuple(optional)
+        self.names: tuple[str, ...] = ()
+        self.n_malformed = 0
+        self._first: str | None = None
+        self._kinds: set[str] = set()
+
+    def _lines(self) -> Any:
+        """(line number, text) of each line; text None for a line over the cap."""
+        binary = hasattr(self.source, "readline") and isinstance(self.source.read(0), bytes)
+        if not binary:
+            for number, line in enumerate(self.source, start=1):
+                text = line.decode("utf-8", "replace") if isinstance(line, bytes) else line
+                yield number, (None if len(text) > MAX_LINE_BYTES else text)
+            return
+        read = self.source.readline
+        number = 0
+        while True:
+            line = read(MAX_LINE_BYTES + 1)
+            if not line:
+                return
+            number += 1
+            if len(line) > MAX_LINE_BYTES and not line.endswith(b"\n"):
+                while True:  # the rest of the line, a chunk at a time, unkept
+                    rest = read(_SKIP_CHUNK)
+                    if not rest or rest.endswith(b"\n"):
+                        break
+                yield number, None
+                continue
+            yield number, line.decode("utf-8", "replace")
+
+    def _malformed(self, number: int, kind: str, what: str) -> None:
+        self.n_malformed += 1
+        if self._first is None:
+            self._first = f"line {number}: {what}"
+        if kind not in self._kinds:  # the first of each kind is said as it comes
+            self._kinds.add(kind)
+            self.messages.append(f"line {number}: {what}: skipped (malformed frames are "
+                                 "counted; the count is given at the end)")
+
+    def summary(self) -> list[str]:
+        """One line: how many malformed frames were skipped (none if none were)."""
+        if not self.n_malformed:
+            return []
+        return [f"{self.n_malformed} malformed frame(s) skipped (first at {self._first})"]
+
+    def __iter__(self) -> Any:
+        columns: list[int] | None = None
+        width = 0
+        first = True
+        for number, line in self._lines():
+            if line is None:
+                self._malformed(number, "long", f"longer than {MAX_LINE_BYTES} bytes")
+                continue
+            if number == 1 and line.startswith("\ufeff"):
+                line = line[1:]
+            text = line.strip()
+            if not text or text.startswith("#"):
+                continue
+            parts = text.split(",")
+            try:
+                values = [float(p) for p in parts]
+            except ValueError:
+                if first:
+                    first = False
+                    columns, width = self._header(parts), len(parts)
+                    continue
+                self._malformed(number, "text", f"not a frame of numbers: {_quote(text)}")
+                continue
+            if first:
+                first = False
+                if len(values) not in self.n_values:
+                    self._malformed(number, "count", f"{len(values)} values, "
+                                    f"{' or '.join(map(str, self.n_values))} expected")
+                    first = True  # the width is the first good frame's
+                    continue
+                width = len(values)
+                self.names = self.channels[:width]
+                if self.channel_map is not None:  # the map's sources are the channels' names
+                    columns = self._header(list(self.names))
+            if len(values) != width:
+                self._malformed(number, "count", f"{len(values)} values, {width} expected")
+                continue
+            if columns is None:
+                yield values
+            elif self._linear is None:
+                yield [values[i] for i in columns]
+            else:
+                yield [values[i] * a + b
+                       for i, (a, b) in zip(columns, self._linear, strict=True)]
+
+    def _header(self, names: list[str]) -> list[int]:
+        """Index in a header line of each of :attr:`channels` it has (the optional
+        ones may be absent); sets :attr:`names`."""
+        header = [name.strip().strip('"').strip() for name in names]
+        where = {name: i for i, name in reversed(list(enumerate(header)))}
+        if self.channel_map is not None:
+            where = self._mapped(where, header)
+        missing = [c for c in self.channels if c not in where and c not in self.optional]
+        if missing:
+            hint = (" (give --no-lateral for frames without it)"
+                    if missing == ["acc_lateral"] else "")
+            raise DataError(
+                f"the header line has no {', '.join(missing)}{hint}; it names "
+                f"{_quote(', '.join(header))}",
+                "stdin",
+            )
+        self.names = tuple(c for c in self.channels if c in where)
+        if self._linear is not None:
+            self._linear = [self._linear_of[c] for c in self.names]
+        return [where[c] for c in self.names]
+
+    def _mapped(self, where: dict[str, int], header: list[str]) -> dict[str, int]:
+        """The column of each channel under :attr:`channel_map`, and its (gain,
+        offset) in :attr:`_linear_of`."""
+        from smarttire.io.channel_map import unit_conversion
+
+        cmap = self.channel_map
+        out: dict[str, int] = {}
+        self._linear_of = {}
+        for target, spec in cmap.channels.items():
+            if spec.source not in where:
+                raise DataError(f"channel map {cmap.name}: channel {target!r} is "
+                                f"{spec.source!r}, which the header line does not name; it "
+                                f"names {_quote(', '.join(header))}", "stdin")
+            a, b = 1.0, 0.0
+            if spec.unit and target in CHANNEL_UNITS:
+                a, b = unit_conversion(spec.unit, CHANNEL_UNITS[target],
+                                       f"channel {target!r} ({spec.source})")
+            out[target] = where[spec.source]
+            self._linear_of[target] = (a * spec.scale, a * spec.offset + b)
+        if cmap.keep_unmapped:
+            sources = {spec.source for spec in cmap.channels.values()}
+            for name, i in where.items():
+                if name not in out and name not in sources:
+                    out[name] = i
+                    self._linear_of[name] = (1.0, 0.0)
+        self._linear = []  # filled once the names are known
+        return out
+
+
 def csv_frames(
     lines: Any,
     n_values: tuple[int, ...],
     messages: list[str],
     channels: Sequence[str] | None = None,
-) -> Any:
-    """Frames from CSV text lines: ``time,acc_radial,acc_tangential[,acc_lateral][,pressure]``.
-
-    A first line that is not numbers is a header. With ``channels`` (the
-    channel of each value, in the order wanted; ``pressure`` optional) the
-    header's names choose the columns, in any order, the others being left
-    out: a CSV written by ``smarttire convert`` can be piped in as it is.
-    Without a header the values are taken in that order. A line that does
-    not parse (or has another number of values than ``n_values`` allows, or
-    than the header names) is reported in ``messages`` and skipped; the
-    stream goes on.
-
-    Yields
-    ------
-    list of float
-        The values in the order of ``channels`` (those the header has).
-
-    Raises
-    ------
-    DataError
-        If the header lacks a channel of ``channels`` other than ``pressure``.
-    """
-    columns: list[int] | None = None
-    width = 0
-    first = True
-    for number, line in enumerate(lines, start=1):
-        text = line.strip()
-        if not text or text.startswith("#"):
-            continue
-        parts = text.split(",")
-        try:
-            values = [float(p) for p in parts]
-        except ValueError:
-            if first:
-                first = False
-                if channels is not None:
-                    columns, width = _header_columns(parts, channels), len(parts)
-                continue  # a header
-            messages.append(f"line {number}: not a frame of numbers: {text[:60]!r}")
-            continue
-        first = False
-        if columns is not None:
-            if len(values) != width:
-                messages.append(f"line {number}: {len(values)} values, expected {width} "
-                                "(as the header names)")
-                continue
-            yield [values[i] for i in columns]
-            continue
-        if len(values) not in n_values:
-            messages.append(
-                f"line {number}: {len(values)} values, expected "
-                f"{' or '.join(map(str, n_values))}"
-            )
-            continue
-        yield values
-
-
-def _header_columns(names: list[str], channels: Sequence[str]) -> list[int]:
-    """Index in a header line of each of ``channels`` it has (``pressure`` may be absent)."""
-    header = [name.strip().strip('"').strip() for name in names]
-    where = {name: i for i, name in reversed(list(enumerate(header)))}
-    missing = [c for c in channels if c not in where and c != "pressure"]
-    if missing:
-        hint = " (give --no-lateral for frames without it)" if missing == ["acc_lateral"] else ""
-        raise DataError(
-            f"the header line has no {', '.join(missing)}{hint}; it names "
-            f"{', '.join(header)}",
-            "stdin",
-        )
-    return [where[c] for c in channels if c in where]
+) -> CsvFrames:
+    """:class:`CsvFrames` of ``lines`` (``channels`` by default time, the
+    accelerations and pressure, as many as ``n_values`` allows)."""
+    if channels is None:
+        channels = FRAME_CHANNELS[: max(n_values)]
+    return CsvFrames(lines, n_values, messages, channels)
 
 
 def binary_frames(
@@ -1010,12 +1234,12 @@ def binary_frames(
 
 
 def json_line(row: Mapping[str, Any]) -> str:
-    """One revolution as a JSON line (NaN as null)."""
+    """One revolution as a JSON line: strict JSON, NaN and ±inf as null (numpy values too)."""
     import json
 
-    clean = {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
-             for k, v in row.items()}
-    return json.dumps(clean, separators=(",", ":"))
+    from smarttire.jsonsafe import json_safe
+
+    return json.dumps(json_safe(row), separators=(",", ":"), allow_nan=False)
 
 
 # -- frames in: the head, the sample rate, the time grid (`smarttire stream`) ----------
@@ -1170,6 +1394,8 @@ class StampGrid:
         out = self._raw(self._pending[: -self._window])
         self._pending = []
         self._locked = True
+        if t[0] < self._last_out - GAP_LIMIT:  # a clock reset: a grid on the new clock
+            self._last_out = -math.inf
         self._t0 = float(t[0])
         self._n = 0
         self._mean_k = self._mean_u = self._ckk = self._cku = 0.0
@@ -1195,9 +1421,10 @@ class StampGrid:
                         out = self._raw(self._pending)
                         self._pending = []
                         return [*out, self._emit(frame, k, residual)]
-                    if step <= 0 and not self._pending:  # at or before the last one
+                    if -self._window <= step <= 0 and not self._pending:  # at or before the last
                         return [frame if t <= self._last_out else [self._last_out, *frame[1:]]]
-                    # far ahead: held until the next frames tell a gap from a bad stamp
+                    # far ahead or back: held until the next frames tell a gap or a
+                    # clock reset from a bad stamp
                 elif -0.5 < residual < 0.5 and step == 1:
                     # its grid point is plain, but it is further from it than the
                     # tolerance: left as it is, and in the line (leaving it out of
@@ -1379,4 +1606,8 @@ class FrameReader:
         refined = stamps_rate(np.asarray(self._stamps), rate)
         if math.isfinite(refined) and abs(refined / rate - 1.0) < GRID_RATE_TOLERANCE:
             rate = float(f"{refined:.{INFERRED_RATE_DIGITS}g}")
+        try:
+            check_inferred_rate(rate, float(np.median(self.steps)), "give --sample-rate")
+        except DataError as exc:
+            raise exc.with_source(self.source) from None
         return rate
