@@ -174,7 +174,7 @@ def test_figure_rls_and_estimates(drive_evaluation):
     fig = R.figure_rls(table, "load steps")
     assert suptitle(fig).startswith("Figure 11")
     labels = [ln.get_label() for ln in fig.axes[0].lines]
-    assert "truth" in labels and "RLS, deflection model" in labels
+    assert "truth" in labels and "load, tracked" in labels  # no model: no method named
     est = R.figure_estimates(table, "x")
     assert "against the labels" in suptitle(est)
     bare = table.drop(columns=[c for c in table if c.startswith("true_")])

@@ -52,6 +52,7 @@ from smarttire.features import front_end
 from smarttire.io import read
 from smarttire.pipeline import CampaignData, calibrate, campaign_files, load_error_summary
 from smarttire.recording import Recording
+from smarttire.units import significant
 
 __all__ = ["Comparison", "compare", "drive_errors"]
 
@@ -140,10 +141,12 @@ class Comparison:
             conv = "" if not np.isfinite(convergence) else f"{convergence:.0f}"
             cv = float(r.cv_error)  # type: ignore[arg-type]
             rows.append([
-                str(r.method), str(r.quantity), f"{r.error_mean:.3g} {r.unit}",
-                f"{r.error_max:.3g} {r.unit}", conv,
-                "" if not np.isfinite(cv) else f"{cv:.3g} {r.unit}",
-                "yes" if r.chosen else "", f"{r.cost:.0f}", str(r.source),
+                str(r.method), str(r.quantity),
+                f"{significant(float(r.error_mean))} {r.unit}",  # type: ignore[arg-type]
+                f"{significant(float(r.error_max))} {r.unit}", conv,  # type: ignore[arg-type]
+                "" if not np.isfinite(cv) else f"{significant(cv)} {r.unit}",
+                "yes" if r.chosen else "",
+                significant(float(r.cost), 2), str(r.source),  # type: ignore[arg-type]
             ])
         widths = [max(len(row[i]) for row in rows) for i in range(len(head))]
         lines = ["  ".join(c.ljust(w) if i in (0, 1, 6, 8) else c.rjust(w)
@@ -151,7 +154,8 @@ class Comparison:
                  for row in rows]
         if len(self.table):
             lines.append(f"front end (segmentation, features, windows), shared: "
-                         f"{np.nanmedian(self.table['front_end_cost']):.0f} µs/rev")
+                         f"{significant(np.nanmedian(self.table['front_end_cost']), 2)} "
+                         "µs/rev")
         for name, why in self.skipped.items():
             lines.append(f"skipped {name}: {why}")
         for name, drive, why in self.missing:
@@ -188,8 +192,13 @@ class Comparison:
 
     def save_figure(self, path: str | os.PathLike[str]) -> Path:
         """Write :meth:`figure` as PNG."""
+        from smarttire.io._files import atomic_paths
+        from smarttire.io.outputs import PNG_MARK
+
         path = Path(path)
-        self.figure().savefig(path, dpi=110)
+        figure = self.figure()
+        with atomic_paths(path) as (tmp,):
+            figure.savefig(tmp, dpi=110, format="png", metadata=dict(PNG_MARK))
         return path
 
 

@@ -270,6 +270,11 @@ def _clear_campaign(folder: Path) -> None:
         files = pd.read_csv(index)["file"].astype(str).tolist()
     except (KeyError, ValueError, OSError) as exc:
         raise DataError(f"cannot read the earlier campaign's index ({exc})", str(index)) from None
+    from smarttire.io.outputs import check_replace
+
+    check_replace(index)
+    for name in files:
+        check_replace(folder / os.path.basename(name))  # within a command: ours only
     for name in files:
         (folder / os.path.basename(name)).unlink(missing_ok=True)
     index.unlink()
@@ -340,7 +345,7 @@ def run_demo(
     # 2. calibration
     t = time.perf_counter()
     features = campaign_data(files, progress=progress_factory("campaign", enabled))
-    model = calibrate(files, data=features)
+    model = calibrate(files, data=features, progress=progress_factory("calibrate", enabled))
     model_path = model.save(out / "model.json")
     timings["calibrate"] = time.perf_counter() - t
     stats = model.deflection.stats_
@@ -370,8 +375,8 @@ def run_demo(
             ev.table, table_dir / f"estimate_{spec.slug}.csv")
         figs: dict[str, bytes] = {}
         if quick:
-            figs["estimates"] = figure_png(figure_estimates(ev.table, spec.name))
-            figs["rls"] = figure_png(figure_rls(ev.table, spec.name))
+            figs["estimates"] = figure_png(figure_estimates(ev.table, spec.name, model=model))
+            figs["rls"] = figure_png(figure_rls(ev.table, spec.name, model=model))
         else:
             head = Section(f"Drive: {spec.name}")
             head.add_text(f"{spec.description}; scenario {spec.scenario!r}, seed "
@@ -409,7 +414,8 @@ def run_demo(
     fig_paths: dict[str, Path] = {}
     for name in sorted(figures):
         path = fig_dir / f"{name}.png"
-        path.write_bytes(figures[name])
+        with atomic_paths(path) as (tmp,):
+            tmp.write_bytes(figures[name])
         fig_paths[name] = path
     signal = Section("The signal and its integration (Figures 4 and 8)")
     signal.add_text("A held-out steady condition: 5 kN, 220 kPa, 8 mm tread, 2° slip, "

@@ -67,9 +67,12 @@ from smarttire.flags import (
 )
 from smarttire.io import read
 from smarttire.io.chunked import iter_blocks
+from smarttire.progress import staged
 from smarttire.recording import CHANNEL_UNITS, Recording, notices
 from smarttire.revolutions import lowest_level, radial_sign_note
 from smarttire.streaming import StreamingEstimator
+from smarttire.units import count, significant
+from smarttire.units import interval as range_text
 
 if TYPE_CHECKING:  # pandas is imported where a DataFrame is made: `estimate FILE` makes none
     import pandas as pd
@@ -352,7 +355,10 @@ def calibrate(
     params : mapping, optional
         Options per method.
     progress : callable, optional
-        ``progress(iterable, total)`` wrapping the loop over recordings.
+        ``progress(iterable, total)`` wrapping the loops over the recordings
+        (their front end), the methods (fitting) and the cross-validation's
+        folds; one of :func:`smarttire.progress.progress_factory` names each
+        in its label.
     channels : channel map or its TOML path, optional
         For campaign files in a logger's own channel names and units.
     data : CampaignData, optional
@@ -397,7 +403,8 @@ def calibrate(
     window = window or WindowSettings()
     names = base.parse_methods(methods)
     if data is None:
-        data = campaign_data(campaign, features, window, progress, channels)
+        data = campaign_data(campaign, features, window, staged(progress, "front end"),
+                             channels)
     rd = data.data
     if len(rd) == 0:
         means = [m for m in data.radial_means if m == m]
@@ -410,7 +417,13 @@ def calibrate(
     # scored at zero camber; camber's share is measured on the rest below.
     rd_fit = camber.hide_cambered_slip(rd)
     wants_load = any(base.get(n).quantity == "load" for n in names)
-    fitted, skipped = fit_methods(rd_fit, names, params)
+    fitted, skipped = {}, {}
+    # one method at a time, so that a progress bar moves as each is fitted
+    fitting = names if progress is None else staged(progress, "fitting")(names, len(names))
+    for name in fitting:
+        one, why = fit_methods(rd_fit, [name], params)
+        fitted.update(one)
+        skipped.update(why)
     if require_load and wants_load and not any(e.quantity == "load" for e in fitted.values()):
         missing = [n for n in ("load", "pressure") if not rd.has(n)]
         raise MissingInputError(
@@ -434,7 +447,8 @@ def calibrate(
         ),
         initial_tread_depth=float(np.mean(tread_range)) if tread_range else None,
     )
-    selection = cross_validate(rd_fit, list(fitted), tracking, params)
+    selection = cross_validate(rd_fit, list(fitted), tracking, params,
+                               progress=staged(progress, "cross-validation"))
     chosen: dict[str, str] = {}
     for output, quantity in OUTPUTS.items():
         if output == "load_contact_length":
@@ -474,7 +488,7 @@ def calibrate(
     campaign_info: dict[str, Any] = {
         "n_recordings": data.n_recordings,
         "n_revolutions": len(rd),
-        "n_clean_revolutions": int(np.sum(np.array(rd.flags()) == "")),
+        "n_clean_revolutions": int(np.sum((np.array(rd.flags()) == "") & rd.clean())),
         "range": {
             name: rng
             for name in ("load", "pressure", "tread_depth", "slip_angle", "speed", "camber")
@@ -546,15 +560,16 @@ def _acc_peak(recording: Recording) -> float:
                default=np.nan)
 
 
-def flag_warning(flags: Sequence[str], recording: Recording) -> str | None:
+def flag_warning(flags: Sequence[str], recording: Recording,
+                 model: CalibratedModel | None = None) -> str | None:
     """One line when more than half the revolutions carry the same flag, with its likely
-    cause."""
+    cause (under ``model``: a size prior's ranges are its grid's, not a campaign's)."""
     return flag_line(flag_counts(flags), len(flags), recording.metadata,
-                     lambda: _acc_peak(recording))
+                     lambda: _acc_peak(recording), model)
 
 
 def flag_line(counts: Mapping[str, int], n: int, metadata: Mapping[str, Any],
-              peak: Callable[[], float]) -> str | None:
+              peak: Callable[[], float], model: CalibratedModel | None = None) -> str | None:
     """:func:`flag_warning` from the flag counts of ``n`` revolutions, the recording's
     metadata and ``peak()``, its largest radial or tangential reading [m/s²]."""
     if n == 0 or not counts:
@@ -566,6 +581,9 @@ def flag_line(counts: Mapping[str, int], n: int, metadata: Mapping[str, Any],
     if count <= n / 2:
         return None
     cause = _FLAG_CAUSES.get(flag, "")
+    if flag == FLAG_OUT_OF_RANGE and model is not None and model_origin(model) == "prior":
+        cause = ("the drive is outside the size prior's grid of conditions (load, pressure "
+                 "or slip angle), where its model extrapolates")
     if flag == "saturation":
         sensor = metadata.get("sensor") or {}
         rng = sensor.get("range") if isinstance(sensor, dict) else None
@@ -574,6 +592,118 @@ def flag_line(counts: Mapping[str, int], n: int, metadata: Mapping[str, Any],
                      f"{peak() / G:.0f} g: check [sensor] range in the channel map or "
                      "the metadata")
     return f"{count} of {n} revolutions flagged {flag}: {cause}"
+
+
+def model_origin(model: CalibratedModel) -> str:
+    """What ``model`` was calibrated on, as its file says: ``"prior"`` (``calibrate
+    --prior``: ``campaign.prior`` holds the tyre, its ranges are the size prior's
+    grid of predicted conditions, no recording) or ``"campaign"`` (a rig campaign's
+    recordings). Either may since have been refined in service
+    (``calibrate-in-service``: ``campaign.in_service``, see :func:`refined_in_service`)."""
+    return "prior" if isinstance(model.campaign.get("prior"), Mapping) else "campaign"
+
+
+def refined_in_service(model: CalibratedModel) -> bool:
+    """Whether ``calibrate-in-service`` refined ``model`` (``campaign.in_service``)."""
+    return isinstance(model.campaign.get("in_service"), Mapping)
+
+
+def origin_lines(model: CalibratedModel) -> list[str]:
+    """What ``model`` was calibrated on, in a few lines for ``info`` and the report.
+
+    A campaign: its recordings and revolutions; a size prior: the tyre, and
+    that its methods are fitted on the prior's predicted grid with the error
+    measured on held-out worlds; a refinement in service: the wheel, the
+    drive, the load's gain and offset and the expected error before and after.
+    """
+    campaign = model.campaign
+    lines = []
+    if model_origin(model) == "prior":
+        prior = campaign["prior"]
+        pressure = prior.get("pressure")
+        lines.append(
+            f"size prior for {prior.get('designation', '?')}"
+            + (f" at {range_text(pressure, pressure, 'kPa')}"
+               if isinstance(pressure, int | float) else "")
+            + ": no campaign of this tyre; the methods are fitted on the prior's predicted "
+            "grid of conditions"
+            + (f" (the prior is fitted on the rig campaigns of "
+               f"{count(prior['n_fit_worlds'], 'world')})"
+               if isinstance(prior.get("n_fit_worlds"), int) else "")
+            + (f", its expected error measured on "
+               f"{count(prior['n_held_out_worlds'], 'held-out world')}"
+               if isinstance(prior.get("n_held_out_worlds"), int) else ""))
+    else:
+        n_rec, n_rev = campaign.get("n_recordings"), campaign.get("n_revolutions")
+        clean = campaign.get("n_clean_revolutions")
+        lines.append(
+            "campaign: "
+            + (count(n_rec, "recording") if isinstance(n_rec, int) else "? recordings")
+            + (f", {clean} clean revolutions of {n_rev}" if isinstance(n_rev, int)
+               and isinstance(clean, int) else ""))
+    if refined_in_service(model):
+        info = campaign["in_service"]
+        wheel = f" wheel {info['wheel']}" if info.get("wheel") else ""
+        seconds = info.get("duration")
+        over = (f" over {range_text(seconds, seconds)} s of one drive"
+                if isinstance(seconds, int | float) else "")
+        line = f"refined in service (calibrate-in-service) on{wheel}{over}"
+        gain, offset = info.get("gain"), info.get("offset")
+        if isinstance(gain, int | float) and isinstance(offset, int | float):
+            shift = f"{offset:+.0f}"
+            line += f": load gain {gain:.4f}, offset {'0' if int(shift) == 0 else shift} N"
+        before, after = info.get("load_error_before"), info.get("load_error_after")
+        if isinstance(before, int | float) and isinstance(after, int | float):
+            line += (f"; expected load error {significant(before)} % before, "
+                     f"{significant(after)} % after")
+        lines.append(line)
+    return lines
+
+
+def ranges_heading(model: CalibratedModel) -> str:
+    """Whose ``campaign.range`` the model holds, as a heading."""
+    if model_origin(model) == "prior":
+        return "the size prior's grid of conditions (predicted, not measured)"
+    return "ranges seen by the campaign"
+
+
+def selection_heading(model: CalibratedModel) -> str:
+    """What the model's ``selection`` scores are, as a heading: a cross-validation
+    on held-out campaign conditions, or why there is none, or the prior's error."""
+    refined = (f"; the load method's ({model.chosen.get('load')}) is the refinement's in "
+               "service" if refined_in_service(model) else "")
+    if model_origin(model) == "prior":
+        return ("expected error of the size prior, measured on held-out worlds (held out: "
+                f"worlds, not conditions of this tyre; '-': not measured){refined}")
+    if refined:
+        return f"cross-validation on held-out campaign conditions{refined}"
+    if not model.selection:
+        return ("cross-validation: not run, the campaign has fewer than two distinct "
+                "conditions (whole conditions are held out): no method is scored, each "
+                "quantity takes the paper's method where it was fitted, else the first")
+    return "cross-validation on held-out campaign conditions"
+
+
+def _no_noise_prior(model: CalibratedModel) -> str:
+    """Why the model has no noise prior for the load tracker (its measurement
+    noise comes from the chosen load method's cross-validation)."""
+    learned = "the noise is learned from the first revolutions of the drive instead"
+    if not model.selection:
+        n = model.campaign.get("n_recordings")
+        held = (f"its campaign of {count(int(n), 'recording')}" if isinstance(n, int)
+                else "its campaign")
+        return (f"the model has no noise prior for the load tracker: {held} has fewer than "
+                "two distinct conditions, so calibrate could not cross-validate (whole "
+                f"conditions are held out), and the noise prior comes from that: {learned}; "
+                "calibrate on several conditions (loads, pressures) to have one")
+    name = model.chosen.get("load", "")
+    if name not in model.selection:
+        return (f"the model has no noise prior for the load tracker: its load method {name} "
+                f"was not scored by the cross-validation, where the prior comes from: "
+                f"{learned}")
+    return ("the model has no noise prior for the load tracker (calibrated before the "
+            f"cross-validation set one): {learned}; rebuild it with smarttire calibrate to "
+            "have one")
 
 
 def world_warnings(recording: Recording, model: CalibratedModel,
@@ -603,7 +733,12 @@ def world_lines(sample_rate: float, metadata: Mapping[str, Any], model: Calibrat
     if isinstance(tire, dict) and isinstance(drive_tire, dict):
         a, b = tire.get("size"), drive_tire.get("size")
         if a and b and a != b:
-            out.append(f"the model was calibrated on a {a} tyre, this drive is a {b}")
+            out.append(f"the model is the size prior's for a {a} tyre, this drive is a {b}"
+                       if model_origin(model) == "prior" else
+                       f"the model was calibrated on a {a} tyre, this drive is a {b}")
+        elif a and not b:
+            out.append(f"the drive gives no tyre size (no tire.size in its metadata): "
+                       f"whether it is the {a} tyre of the model could not be checked")
     rate = campaign.get("sample_rate")
     if rate and sample_rate and not 0.5 <= sample_rate / rate <= 2.0:
         out.append(f"the sample rate {sample_rate:g} Hz is more than 2x away from "
@@ -616,12 +751,13 @@ def world_lines(sample_rate: float, metadata: Mapping[str, Any], model: Calibrat
             vmin, vmax = seen
             span = max(hi - lo, 1e-9)
             if vmin < lo - 0.05 * span or vmax > hi + 0.05 * span:
-                out.append(f"{name} {vmin:.4g}..{vmax:.4g} {unit} leaves the "
-                           f"campaign's {lo:.4g}..{hi:.4g} {unit}")
+                given, known = range_text(vmin, vmax, unit), range_text(lo, hi, unit)
+                out.append(f"{name} {given} leaves the {known} of the size prior's grid (the "
+                           "conditions its model was fitted on: it has no campaign, and "
+                           "extrapolates)" if model_origin(model) == "prior" else
+                           f"{name} {given} leaves the campaign's {known}")
     if model.tracking.load.measurement_noise is None and model.chosen.get("load"):
-        out.append("the model has no noise prior for the load tracker (calibrated before the "
-                   "cross-validation set one): the noise is learned from the first "
-                   "revolutions instead; rebuild it with smarttire calibrate to have one")
+        out.append(_no_noise_prior(model))
     return out
 
 
@@ -667,9 +803,40 @@ def estimate_channels(model: CalibratedModel, method: str | None = None) -> tupl
     return tuple(dict.fromkeys([*ESTIMATE_INPUT_CHANNELS, *inputs]))
 
 
+def with_pressure(recording: Recording,
+                  pressure: float | None) -> tuple[Recording, list[str]]:
+    """``recording`` with the constant inflation ``pressure`` [kPa] (``--pressure``)
+    where it has none, and the warnings.
+
+    A recording with a pressure of its own (a channel or a metadata constant)
+    keeps it, and a warning says that ``pressure`` is not used.
+    """
+    if pressure is None:
+        return recording, []
+    own = _own_pressure(recording)
+    if own is not None:
+        return recording, [own.format(pressure=pressure)]
+    metadata = {**recording.metadata, "pressure": float(pressure)}
+    return Recording(recording.channels, recording.sample_rate, metadata,
+                     [*recording.history, f"pressure constant {pressure:g} kPa (--pressure)"]), []
+
+
+def _own_pressure(recording: Recording) -> str | None:
+    """The warning of a ``--pressure`` that ``recording`` does not need (with a
+    ``{pressure}`` field), None when it has no pressure of its own."""
+    if "pressure" in recording.channels:
+        what = "a pressure channel"
+    elif recording.constant("pressure") is not None:
+        what = f"the pressure constant {recording.constant('pressure'):g} kPa"
+    else:
+        return None
+    return "--pressure {pressure:g} kPa is not used: the recording has " + what
+
+
 #: The error of a recording without a pressure, which every load method needs.
 NO_PRESSURE = ("no 'pressure' (neither a column nor a metadata constant): the load "
-               "models need the inflation pressure [kPa]")
+               "models need the inflation pressure [kPa] (give --pressure 2.2bar, a "
+               "pressure column, or a `pressure` constant in the sidecar NAME.json)")
 #: The warning of a recording without a revolution.
 NO_REVOLUTION = ("no complete revolution found (a recording needs at least three contact "
                  "patches, about two revolutions, each at a speed whose radial level v²/R is "
@@ -888,7 +1055,7 @@ def estimate(
     warnings = notices(recording.history) + warnings
     columns = runner.process(data, has_lateral)
     warnings += runner.input_warnings()
-    flag_note = flag_warning(columns["flags"], recording)
+    flag_note = flag_warning(columns["flags"], recording, model)
     if flag_note is not None:
         warnings.append(flag_note)
     import pandas as pd  # the in-memory estimate's table is a DataFrame
@@ -1009,6 +1176,7 @@ def estimate_chunked_result(
     sink: Callable[[pd.DataFrame], None] | None = None,
     progress: ProgressFactory | None = None,
     column_sink: Callable[[Columns], None] | None = None,
+    pressure: float | None = None,
 ) -> EstimateResult:
     """:func:`estimate_chunked` with the warnings and a summary (an ``EstimateResult``).
 
@@ -1035,6 +1203,9 @@ def estimate_chunked_result(
         DataFrame (what ``smarttire estimate`` writes with
         :class:`~smarttire.io.tables.TableWriter`): pandas is then not
         imported at all. Give one of ``sink`` and ``column_sink``.
+    pressure : float, optional
+        A constant inflation pressure [kPa] for a recording without one
+        (:func:`with_pressure`).
 
     Other parameters are :func:`estimate_chunked`'s.
     """
@@ -1072,12 +1243,14 @@ def estimate_chunked_result(
         raise MissingInputError("the file holds no samples", str(path))
     if any(name not in CHANNEL_UNITS for name in first.channel_names):
         blocks.close()  # a channel the stream does not carry: the whole recording
-        return _estimate_whole(path, model, channels, method, needed, sink, column_sink)
+        return _estimate_whole(path, model, channels, method, needed, sink, column_sink,
+                               pressure)
+    first, pressure_notes = with_pressure(first, pressure)
     if not first.has("pressure"):
         raise MissingInputError(NO_PRESSURE, str(path))
     lateral = first.acc_lateral is not None
     has_camber = first.has("camber")
-    told = notices(first.history)  # what the reader assumed (an inferred rate, say)
+    told = notices(first.history) + pressure_notes  # what the reader assumed (a rate, say)
     stream = StreamingEstimator(streamed, first.sample_rate, first.metadata, lateral)
     sample_rate, metadata = first.sample_rate, first.metadata
     every: Iterable[Recording] = itertools.chain([first], blocks)
@@ -1103,7 +1276,7 @@ def estimate_chunked_result(
     warnings += world_lines(sample_rate, metadata, model, summary.ranges,
                             has_camber=has_camber)
     flag_note = flag_line(summary.flag_counts, summary.n_revolutions, metadata,
-                          lambda: peak if peak > 0 else np.nan)
+                          lambda: peak if peak > 0 else np.nan, model)
     if flag_note is not None:
         warnings.append(flag_note)
     if method is not None:
@@ -1137,13 +1310,15 @@ def _frame(columns: Columns) -> pd.DataFrame:
 def _estimate_whole(path: str | os.PathLike[str], model: CalibratedModel, channels: Any,
                     method: str | None, needed: Sequence[str],
                     sink: Callable[[pd.DataFrame], None] | None,
-                    column_sink: Callable[[Columns], None] | None = None) -> EstimateResult:
+                    column_sink: Callable[[Columns], None] | None = None,
+                    pressure: float | None = None) -> EstimateResult:
     """:func:`estimate_chunked_result` for a model whose methods read a channel the
     stream does not carry (a second sensor's, outside the contract): the recording
     read whole and :func:`estimate` run on it."""
     try:
-        recording = read(path, channels, columns=needed)
+        recording, notes = with_pressure(read(path, channels, columns=needed), pressure)
         result = estimate(recording, model, method)
+        result.warnings[:0] = notes
     except DataError as exc:
         raise exc.with_source(str(path)) from None
     if sink is not None or column_sink is not None:

@@ -44,12 +44,27 @@ def progress(iterable: Iterable[T], total: int | None = None, desc: str | None =
 
 
 def progress_factory(desc: str, enabled: bool | None = None) -> Any:
-    """A ``progress(iterable, total)`` callable with a fixed label, for the pipeline."""
+    """A ``progress(iterable, total)`` callable with a fixed label, for the pipeline.
+
+    Its attribute ``stage(name)`` gives the same with the label ``desc (name)``:
+    a command whose work runs in several loops (``calibrate``: the recordings'
+    front end, fitting the methods, the cross-validation's folds) names each
+    (:func:`staged`).
+    """
 
     def make(iterable: Iterable[T], total: int) -> Iterable[T]:
         return progress(iterable, total, desc, enabled)
 
+    make.stage = lambda name: progress_factory(f"{desc} ({name})", enabled)  # type: ignore[attr-defined]
     return make
+
+
+def staged(factory: Any, name: str) -> Any:
+    """``factory`` with the step ``name`` in its label, where it names steps
+    (:func:`progress_factory`'s); any other ``progress(iterable, total)``
+    callable as it is, and None as None."""
+    stage = getattr(factory, "stage", None)
+    return stage(name) if callable(stage) else factory
 
 
 @contextlib.contextmanager

@@ -140,7 +140,7 @@ def test_chunked_warnings_of_another_world(tmp_path: Path, drive: Recording,
     # the tracker's σ (the estimate itself is NaN in both).
     chunked = estimate_chunked_result(path, small_model, block_samples=40_000)
     _same_table(whole.table, chunked.table)
-    assert any(w.startswith("pressure 400..400 kPa leaves") for w in whole.warnings)
+    assert any(w.startswith("pressure 400 kPa leaves the campaign's") for w in whole.warnings)
     assert any("revolutions flagged saturation: range" in w for w in whole.warnings)
     assert chunked.warnings == whole.warnings
 

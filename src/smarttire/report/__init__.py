@@ -10,6 +10,10 @@ The package, by what each part does:
                                           of tables, arrays and recordings
 :mod:`smarttire.report.html`              :class:`Section`, :func:`render_html`,
                                           :func:`figure_png`: the document
+:mod:`smarttire.report.legends`           what each estimate is called (the
+                                          method that filled it, its source,
+                                          its tracker: from the model) and
+                                          the unit of each number shown
 :mod:`smarttire.report.interactive`       the per-revolution estimates against
                                           time and distance, interactive
                                           (Plotly): :func:`figure_interactive`,
@@ -39,7 +43,7 @@ recording (summary, estimates, errors, flags, the model's fit) or a campaign
 from __future__ import annotations
 
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -92,6 +96,7 @@ from smarttire.report.interactive import (
     write_interactive,
 )
 from smarttire.report.sections import (
+    RECORDING_STEPS,
     campaign_sections,
     error_table,
     model_section,
@@ -137,6 +142,7 @@ __all__ = [
     "model_table",
     "recording_sections",
     "render_html",
+    "report_steps",
     "save_figure",
     "selection_table",
     "sensitivity_table",
@@ -178,6 +184,15 @@ def campaign_recordings(files: Sequence[str], table: pd.DataFrame) -> list[Recor
     return [read(files[i]) for i in slip_condition_recordings(table)]
 
 
+def report_steps(*, recording: bool = False, campaign: bool = False) -> list[str]:
+    """The steps :func:`write_report` names to ``step``, in order, for a report of
+    a recording or a campaign (for :func:`smarttire.progress.stages`)."""
+    names = ["front end", "campaign figures"] if campaign else []
+    if recording:
+        names += ["estimate", *RECORDING_STEPS]
+    return [*names, "write"]
+
+
 def write_report(
     path: str | os.PathLike[str],
     model: CalibratedModel,
@@ -188,6 +203,7 @@ def write_report(
     title: str | None = None,
     sections: Sequence[Section] = (),
     progress: Any = None,
+    step: Callable[[str], None] | None = None,
 ) -> Path:
     """Write the self-contained HTML report of a recording or a campaign.
 
@@ -214,6 +230,9 @@ def write_report(
         Added first (the demo's comparison table, say).
     progress : callable, optional
         ``progress(iterable, total)`` over the campaign's recordings.
+    step : callable, optional
+        ``step(name)`` called as each step starts, with the names of
+        :func:`report_steps` (a progress bar's: :func:`smarttire.progress.stages`).
 
     Returns
     -------
@@ -223,16 +242,22 @@ def write_report(
         anything outside it. It is written to a temporary name
         and renamed.
     """
+    step = step or (lambda name: None)
     out: list[Section] = list(sections)
     if campaign is not None:
         items = [campaign] if isinstance(campaign, str | os.PathLike) else list(campaign)
+        step("front end")
         data = campaign_features(items, model.features, progress)
+        step("campaign figures")
         out += campaign_sections(data.table, model, campaign_recordings(data.files, data.table))
     if recording is not None:
+        step("estimate")
+        evaluation = evaluate_recording(recording, model)
         out += recording_sections(recording, model, name or "recording",
-                                  evaluation=evaluate_recording(recording, model))
+                                  evaluation=evaluation, step=step)
     if campaign is None:
         out.append(model_section(model))
+    step("write")
     head = title or f"smarttire report: {name or 'recording'}"
     text = render_html(head, out, "Singh & Taheri's method for tyre load and slip angle from "
                        "an in-tyre tri-axial accelerometer; figures numbered as in the paper.")

@@ -17,7 +17,7 @@ function                                    the paper's
 :func:`figure_integration`                  Figure 8: integration without/with filter
 :func:`figure_deflection_load`              Figure 9: radial deflection, load, pressure
 :func:`figure_model_surface`                Figure 10: the fitted equation (1)
-:func:`figure_rls`                          Figure 11: RLS load against the truth
+:func:`figure_rls`                          Figure 11: tracked load against the truth
 :func:`figure_lateral_profiles`             Figure 12: lateral profiles, slip angles
 :func:`figure_lateral_features`             Figure 13: lateral features, slip angle
 :func:`figure_sensitivity`                  Table 3: sensitivity summary
@@ -32,7 +32,7 @@ length in mm, acceleration in g, slip angle in degrees.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -53,6 +53,13 @@ from smarttire.report.analysis import (
     nominal_pressure,
     slip_subset,
     steady_conditions,
+)
+from smarttire.report.legends import (
+    PLAIN_LEGENDS,
+    estimate_legends,
+    estimate_methods,
+    method_source,
+    tracker_name,
 )
 from smarttire.revolutions import segment_revolutions
 from smarttire.signal import double_integrate_highpass
@@ -342,6 +349,8 @@ def figure_model_surface(table: pd.DataFrame, model: CalibratedModel) -> Figure:
     fig = _figure(11.0, 4.8)
     head = "Figure 10 — model fit: equation (1), peak deflection = f(load, pressure)"
     problem = _check_columns(table, ["radial_deflection", "load", "pressure"])
+    if model.deflection is None:
+        problem = "the model has no equation (1) on the deflection (deflection_rls not fitted)"
     if problem:
         return _no_data(fig, head, problem)
     data = clean_revolutions(table)
@@ -480,29 +489,46 @@ def figure_integration(recording: Recording, n_revolutions: int = 5,
     return fig
 
 
-# -- Figure 11: RLS load --------------------------------------------------------------
+# -- Figure 11: the tracked load ------------------------------------------------------
 
 
-def figure_rls(table: pd.DataFrame, title: str | None = None) -> Figure:
-    """RLS load estimate over revolutions against the truth (the paper's Figure 11).
+def figure_rls(table: pd.DataFrame, title: str | None = None, *,
+               model: CalibratedModel | None = None,
+               chosen: Mapping[str, str] | None = None) -> Figure:
+    """The tracked load over revolutions against the truth (the paper's Figure 11).
 
     Parameters
     ----------
     table : pandas.DataFrame
         Per-revolution table of :func:`smarttire.pipeline.evaluate` (or
-        ``estimate``): ``revolution``, ``load`` and ``load_std`` [N] (RLS on
-        the deflection), ``load_revolution`` [N] (each revolution's
-        equation (2) measurement), ``load_contact_length`` [N] and, when the
-        recording was labelled, ``true_load`` [N].
+        ``estimate``): ``revolution``, ``load`` and ``load_std`` [N] (the
+        chosen load method, tracked), ``load_revolution`` [N] (each
+        revolution's own measurement), ``load_contact_length`` [N] and, when
+        the recording was labelled, ``true_load`` [N].
     title : str, optional
         Appended to the title (e.g. the drive's name).
+    model : CalibratedModel, optional
+        The model the table was made with: the legends and the title name its
+        methods, their sources and the tracker
+        (:func:`~smarttire.report.legends.estimate_legends`); without it they
+        say what each line is and name no method.
+    chosen : mapping, optional
+        Output → method that overrode the model's choice for the table.
 
     Returns
     -------
     matplotlib.figure.Figure
     """
     fig = _figure(8.5, 4.6)
-    head = "Figure 11 — load prediction: RLS on the peak radial deflection"
+    methods = estimate_methods(model, chosen)
+    load_name, contact_name = methods.get("load"), methods.get("load_contact_length")
+    names = dict(PLAIN_LEGENDS)
+    if load_name is not None:
+        names.update(load=f"{load_name}, tracked", load_std=f"{load_name} ± 2σ",
+                     load_revolution=f"{load_name}, each revolution's own")
+    if contact_name is not None:
+        names["load_contact_length"] = f"{contact_name}, tracked"
+    head = "Figure 11 — load prediction"
     if title:
         head += " ({})".format(title.replace("$", r"\$"))  # a name is no mathtext
     if "load" not in table or not np.isfinite(table["load"].to_numpy(dtype=float)).any():
@@ -511,23 +537,26 @@ def figure_rls(table: pd.DataFrame, title: str | None = None) -> Figure:
     rev = table["revolution"].to_numpy()
     if "load_revolution" in table:
         ax.plot(rev, table["load_revolution"] * 1e-3, ".", color="0.6", ms=3,
-                label="per revolution, equation (2)")
+                label=names["load_revolution"])
     if "load_contact_length" in table and np.isfinite(
             table["load_contact_length"].to_numpy(dtype=float)).any():
         ax.plot(rev, table["load_contact_length"] * 1e-3, color="C2", lw=1.0,
-                label="RLS, contact length model")
+                label=names["load_contact_length"])
     load = table["load"].to_numpy(dtype=float) * 1e-3
     if "load_std" in table:
         std = table["load_std"].to_numpy(dtype=float) * 1e-3
         ax.fill_between(rev, load - 2 * std, load + 2 * std, color="C0", alpha=0.2,
-                        label="RLS ± 2 σ")
-    ax.plot(rev, load, color="C0", lw=1.5, label="RLS, deflection model")
+                        label=names["load_std"])
+    ax.plot(rev, load, color="C0", lw=1.5, label=names["load"])
     if "true_load" in table:
         ax.plot(rev, table["true_load"] * 1e-3, color="k", lw=1.2, ls="--", label="truth")
     ax.set_xlabel("wheel revolution")
     ax.set_ylabel("load [kN]")
     ax.legend(fontsize=8, ncols=2)
     ax.grid(alpha=0.3)
+    if load_name is not None:
+        ax.set_title(f"{method_source(model, load_name)}, tracked by a "
+                     f"{tracker_name(model, 'load')}", fontsize=8)
     fig.suptitle(head, fontsize=11)
     return fig
 
@@ -702,7 +731,9 @@ def figure_sensitivity(sensitivity: pd.DataFrame) -> Figure:
 # -- per-revolution estimates of a recording -------------------------------------------
 
 
-def figure_estimates(table: pd.DataFrame, title: str | None = None) -> Figure:
+def figure_estimates(table: pd.DataFrame, title: str | None = None, *,
+                     model: CalibratedModel | None = None,
+                     chosen: Mapping[str, str] | None = None) -> Figure:
     """Every per-revolution estimate against its label, where there is one.
 
     Parameters
@@ -713,6 +744,13 @@ def figure_estimates(table: pd.DataFrame, title: str | None = None) -> Figure:
         [mm]; the wheel speed channel in ``speed`` [m/s]) or of ``estimate``.
     title : str, optional
         Appended to the title.
+    model : CalibratedModel, optional
+        The model the table was made with: each estimate's legend names the
+        method that filled it, its source and its tracker
+        (:func:`~smarttire.report.legends.estimate_legends`); without it the
+        legends name no method.
+    chosen : mapping, optional
+        Output → method that overrode the model's choice for the table.
 
     Returns
     -------
@@ -725,21 +763,22 @@ def figure_estimates(table: pd.DataFrame, title: str | None = None) -> Figure:
     def finite(name: str) -> bool:
         return name in table and bool(np.isfinite(table[name].to_numpy(dtype=float)).any())
 
+    names = {**PLAIN_LEGENDS, **estimate_legends(model, chosen)}
     panels: list[tuple[str, list[tuple[str, str, float, dict[str, Any]]]]] = []
     if finite("load"):
         panels.append(("load [kN]", [
-            ("load", "deflection + RLS", 1e-3, {"color": "C0"}),
-            ("load_contact_length", "contact length + RLS", 1e-3, {"color": "C2"}),
+            ("load", names["load"], 1e-3, {"color": "C0"}),
+            ("load_contact_length", names["load_contact_length"], 1e-3, {"color": "C2"}),
             ("true_load", "truth", 1e-3, {"color": "k", "ls": "--"}),
         ]))
     if finite("slip_angle"):
         panels.append(("slip angle [deg]", [
-            ("slip_angle", "estimate (MLR)", 1.0, {"color": "C1"}),
+            ("slip_angle", names["slip_angle"], 1.0, {"color": "C1"}),
             ("true_slip_angle", "truth", 1.0, {"color": "k", "ls": "--"}),
         ]))
     if finite("tread_depth"):
         panels.append(("tread depth [mm]", [
-            ("tread_depth", "estimate", 1.0, {"color": "C4"}),
+            ("tread_depth", names["tread_depth"], 1.0, {"color": "C4"}),
             ("true_tread_depth", "truth", 1.0, {"color": "k", "ls": "--"}),
         ]))
     if finite("speed_from_period"):

@@ -19,8 +19,8 @@ from __future__ import annotations
 
 import html
 import os
-from collections.abc import Sequence
-from dataclasses import dataclass
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -30,6 +30,7 @@ import pandas as pd
 from smarttire.io._files import atomic_paths
 from smarttire.recording import Recording
 from smarttire.report.html import Section, render_html
+from smarttire.units import count
 
 if TYPE_CHECKING:
     import plotly.graph_objects as go
@@ -203,7 +204,8 @@ def _title(name: str | None, against: str, labelled: bool) -> str:
 
 
 def figure_interactive(table: pd.DataFrame, x: str = "time", name: str | None = None,
-                       labels: pd.DataFrame | None = None) -> go.Figure:
+                       labels: pd.DataFrame | None = None,
+                       legends: Mapping[str, str] | None = None) -> go.Figure:
     """Every estimate of a per-revolution table against time or distance.
 
     Parameters
@@ -221,6 +223,9 @@ def figure_interactive(table: pd.DataFrame, x: str = "time", name: str | None = 
         ``true_*`` columns aligned with ``table`` (:func:`label_columns`),
         drawn as the labels; the table's own ``true_*`` columns are used
         otherwise.
+    legends : mapping, optional
+        Column → legend, in place of :data:`PANELS`' names (the methods that
+        filled them: :func:`smarttire.report.legends.estimate_legends`).
 
     Returns
     -------
@@ -271,6 +276,8 @@ def figure_interactive(table: pd.DataFrame, x: str = "time", name: str | None = 
             values = _values(table, line.column)
             if values is None:
                 continue
+            if legends and line.column in legends:
+                line = replace(line, name=legends[line.column])
             y = values * panel.scale
             std = _values(table, line.std)
             if std is not None:
@@ -358,7 +365,7 @@ def interactive_html(table: pd.DataFrame, name: str | None = None,
         sections.append(sec)
     n = len(table)
     n_flagged = int((_flag_text(table) != "").sum())
-    intro = f"{n} revolutions, {n_flagged} flagged. " + " ".join(notes)
+    intro = f"{count(n, 'revolution')}, {n_flagged} flagged. " + " ".join(notes)
     head = f"smarttire: {name}" if name else "smarttire: per-revolution estimates"
     return render_html(head, sections, intro.strip())
 

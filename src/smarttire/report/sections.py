@@ -14,13 +14,14 @@ import html
 import itertools
 import json
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Protocol
 
 import numpy as np
 import pandas as pd
 
 from smarttire.estimators.model import CalibratedModel
+from smarttire.pipeline import model_origin, origin_lines, ranges_heading, selection_heading
 from smarttire.recording import Recording
 from smarttire.report.analysis import (
     FEATURE_LABELS,
@@ -43,11 +44,17 @@ from smarttire.report.figures import (
 )
 from smarttire.report.html import Section, figure_png
 from smarttire.report.interactive import figure_interactive
+from smarttire.report.legends import COEFFICIENT_UNITS, error_unit, estimate_legends
+from smarttire.units import QUANTITY_UNITS, count, interval, significant
+
+#: The steps of :func:`recording_sections`, in order, for a progress bar.
+RECORDING_STEPS = ("Figure 4", "Figure 8", "estimates", "interactive figures", "Figure 11")
 
 #: Numbers the interactive figures, so their elements' ids are unique in a document.
 _FIGURE_IDS = itertools.count()
 
 __all__ = [
+    "RECORDING_STEPS",
     "RecordingResult",
     "campaign_sections",
     "error_table",
@@ -71,7 +78,8 @@ class RecordingResult(Protocol):
 
 
 def model_table(model: CalibratedModel) -> pd.DataFrame:
-    """Fit statistics of every sub-model: R², RMSE (in the target's unit), n."""
+    """Fit statistics of every sub-model: R² (no unit), RMSE (in ``unit``, the
+    target's), n (revolutions fitted), as text to fixed significant figures."""
     parts = [
         ("deflection (equation 1)", "radial_deflection", model.deflection, "mm", 1e3),
         ("contact length (equation 1 form)", "contact_length", model.contact_length, "mm", 1e3),
@@ -86,9 +94,10 @@ def model_table(model: CalibratedModel) -> pd.DataFrame:
                          "unit": unit, "n": "not fitted"})
             continue
         stats = sub.stats_
-        rows.append({"model": name, "target": target, "R²": float(stats.get("r2", np.nan)),
-                     "RMSE": float(stats.get("rmse", np.nan)) * scale, "unit": unit,
-                     "n": str(stats.get("n", ""))})
+        rows.append({"model": name, "target": target,
+                     "R²": significant(float(stats.get("r2", np.nan)), 4),
+                     "RMSE": significant(float(stats.get("rmse", np.nan)) * scale, 3),
+                     "unit": unit, "n": str(stats.get("n", ""))})
     return pd.DataFrame(rows)
 
 
@@ -121,33 +130,49 @@ def selection_table(model: CalibratedModel) -> pd.DataFrame:
     return table
 
 
+def _shown_selection(model: CalibratedModel) -> pd.DataFrame:
+    """:func:`selection_table` with its errors as text, three significant figures
+    each (a column reads alike: ``20.0`` beside ``8.51``)."""
+    table = selection_table(model)
+    for column in ("CV error mean", "CV error p95"):
+        table[column] = [significant(v, 3) for v in table[column]]
+    return table
+
+
 def model_section(model: CalibratedModel, title: str = "Model fit statistics") -> Section:
     """The model's choice of methods, fit statistics, coefficients and the campaign it saw."""
     sec = Section(title)
+    prior = model_origin(model) == "prior"
     if model.selection:
-        sec.add_table(selection_table(model), "{:.3g}",
-                      caption="grouped cross-validation on the campaign (whole conditions "
-                      "held out): load error in %, slip angle in deg, tread depth in mm; "
-                      "the lowest mean is chosen for each quantity")
-    sec.add_table(model_table(model))
+        caption = selection_heading(model) + (
+            "" if prior else ", grouped (whole conditions held out); the lowest mean is "
+            "chosen for each quantity")
+        sec.add_table(_shown_selection(model), caption=caption)
+    else:
+        sec.add_text(selection_heading(model), "note")
+    sec.add_table(model_table(model),
+                  caption="fitted on the size prior's predicted grid: n counts its points, "
+                  "not measured revolutions" if prior else None)
     for note in model_notes(model):
         sec.add_text(f"note: {note}", "warn")
-    coef = pd.DataFrame([{"term": k, "value": v} for k, v in model.deflection.coef_.items()])
-    sec.add_table(coef, "{:.6e}", caption="equation (1) on the peak radial deflection [m]; "
-                  "load in N, pressure in kPa")
+    if model.deflection is not None:
+        coef = pd.DataFrame([{"term": k, "value": f"{v:.6e}",
+                              "unit": COEFFICIENT_UNITS.get(k, "")}
+                             for k, v in model.deflection.coef_.items()])
+        sec.add_table(coef, caption="equation (1) on the peak radial deflection [m]; "
+                      "load in N, pressure in kPa")
     campaign = model.campaign
-    sec.add_text(
-        f"campaign: {campaign.get('n_recordings', '?')} recordings, "
-        f"{campaign.get('n_clean_revolutions', '?')} clean revolutions of "
-        f"{campaign.get('n_revolutions', '?')}"
-        + (f"; rolling circumference {model.rolling_circumference * 1e3:.1f} mm"
-           if model.rolling_circumference else "")
-    )
+    lines = origin_lines(model)
+    if model.rolling_circumference:
+        lines[0] += f"; rolling circumference {model.rolling_circumference * 1e3:.1f} mm"
+    for line in lines:
+        sec.add_text(line)
     ranges = campaign.get("range", {})
     if ranges:
-        sec.add_table(pd.DataFrame([{"quantity": k, "min": v[0], "max": v[1]}
+        sec.add_table(pd.DataFrame([{"quantity": k, "range": interval(v[0], v[1]),
+                                     "unit": QUANTITY_UNITS.get(k, "")}
                                     for k, v in ranges.items()]),
-                      caption="ranges seen by the campaign (N, kPa, mm, deg, m/s)")
+                      caption=ranges_heading(model))
     return sec
 
 
@@ -180,19 +205,22 @@ def _summary_section(recording: Recording, name: str) -> Section:
 
 
 def error_table(summary: dict[str, dict[str, float]]) -> pd.DataFrame:
-    """The error summary of :func:`smarttire.pipeline.evaluate` as rows
-    (``value`` as text: revolutions whole, the rest to three decimals)."""
-    units = {"convergence": "rev", "recovery": "rev", "n": "rev"}
+    """The error summary of :func:`smarttire.pipeline.evaluate` as rows.
+
+    ``value`` as text: revolutions whole, the rest to three significant
+    figures (never ``-0``); ``unit`` per metric
+    (:func:`~smarttire.report.legends.error_unit`: ``%`` of the true load,
+    ``rev``, ``–`` for the coverages, which are shares, deg, mm, m/s).
+    """
     rows = []
     for quantity, metrics in summary.items():
         for metric, value in metrics.items():
             if metric == "n":
                 continue
-            unit = units.get(metric, "%" if quantity.startswith("load") else
-                             "deg" if quantity == "slip_angle" else
-                             "mm" if quantity == "tread_depth" else "m/s")
+            unit = error_unit(quantity, metric)
             v = float(value)
-            text = "–" if not math.isfinite(v) else (f"{v:.0f}" if unit == "rev" else f"{v:.3f}")
+            text = "–" if not math.isfinite(v) else (
+                f"{v:.0f}" if unit == "rev" else significant(v, 3))
             rows.append({"quantity": quantity, "metric": metric, "value": text, "unit": unit})
     return pd.DataFrame(rows, columns=["quantity", "metric", "value", "unit"])
 
@@ -206,6 +234,8 @@ def recording_sections(
     *,
     evaluation: RecordingResult,
     signal: bool = True,
+    chosen: Mapping[str, str] | None = None,
+    step: Callable[[str], None] | None = None,
 ) -> list[Section]:
     """The report of one recording under ``model``.
 
@@ -233,7 +263,15 @@ def recording_sections(
         evaluation's ``summary``.
     signal : bool
         Draw Figures 4 and 8 of the recording's signal.
+    chosen : mapping, optional
+        Output → method that overrode the model's choice in ``evaluation``
+        (``method`` of :func:`smarttire.pipeline.evaluate`): the legends name
+        the methods that ran (:func:`~smarttire.report.legends.estimate_legends`).
+    step : callable, optional
+        ``step(name)`` called as each figure is started, with the names of
+        :data:`RECORDING_STEPS` (a progress bar's, :func:`smarttire.progress.stages`).
     """
+    step = step or (lambda name: None)
     figures = {} if figures is None else figures
     sections = [_summary_section(recording, name)]
     sections[0].level = level
@@ -241,41 +279,53 @@ def recording_sections(
     summary: dict[str, dict[str, float]] = getattr(evaluation, "summary", None) or {}
     if signal:
         sig = Section(f"Signal: {name}", level=level)
+        step("Figure 4")
         figures["revolution"] = figure_png(figure_revolution(recording, title=name))
         sig.add_figure(figures["revolution"], "Figure 4: one revolution")
+        step("Figure 8")
         figures["integration"] = figure_png(figure_integration(recording,
                                                                settings=model.features))
         sig.add_figure(figures["integration"], "Figure 8: integration")
         sections.append(sig)
     est = Section(f"Estimates: {name}", level=level)
-    est.add_text(f"{len(table)} revolutions; "
+    est.add_text(f"{count(len(table), 'revolution')}; "
                  f"{int((table['flags'] != '').sum()) if len(table) else 0} flagged.")
-    figures["estimates"] = figure_png(figure_estimates(table, name))
+    step("estimates")
+    figures["estimates"] = figure_png(figure_estimates(table, name, model=model,
+                                                       chosen=chosen))
+    legends = estimate_legends(model, chosen)
     n = next(_FIGURE_IDS)
+    step("interactive figures")
     for x in ("time", "distance"):
         try:
-            fig = figure_interactive(table, x, name)
+            fig = figure_interactive(table, x, name, legends=legends)
         except ValueError as exc:  # no speed: no distance
             est.add_text(f"not drawn against {x}: {exc}", "note")
         else:
             est.add_plotly(fig, f"estimates-{x}-{n}")
     if "load" in table and len(table):
-        figures["rls"] = figure_png(figure_rls(table, name))
-        est.add_figure(figures["rls"], "Figure 11: RLS load")
+        step("Figure 11")
+        figures["rls"] = figure_png(figure_rls(table, name, model=model, chosen=chosen))
+        est.add_figure(figures["rls"], f"Figure 11: {legends.get('load', 'tracked load')}")
     sections.append(est)
     if summary:
         err = Section(f"Errors against the labels: {name}", level=level)
-        err.add_table(error_table(summary), "{:.3f}")
+        err.add_table(error_table(summary))
         err.add_text("load errors in % of the true load (mean and max over the revolutions "
                      "after convergence; steady: without the transients after load steps); "
-                     "convergence and recovery in revolutions (error within 5 %).", "note")
+                     "convergence and recovery in revolutions (error within 5 %); "
+                     "coverage_1sigma and coverage_2sigma: the share of revolutions whose "
+                     "true load is within 1σ and 2σ of the estimate (a fraction, 0.68 and "
+                     "0.95 when load_std is calibrated).", "note")
         sections.append(err)
     flags = Section(f"Flags raised: {name}", level=level)
     fs = flag_summary(table)
     if fs.empty:
         flags.add_text("no revolution flagged.")
     else:
-        flags.add_table(fs, "{:.3f}")
+        flags.add_table(fs.rename(columns={"n_revolutions": "n [rev]",
+                                           "first_time": "first [s]",
+                                           "last_time": "last [s]"}), "{:.3f}")
     for w in warnings:
         flags.add_text(f"warning: {w}", "warn")
     sections.append(flags)
@@ -303,9 +353,10 @@ def campaign_sections(
         Filled with the PNG bytes of each figure drawn, by name.
     """
     figures = {} if figures is None else figures
-    n_rec = features["recording"].nunique() if "recording" in features else "?"
+    n_rec = int(features["recording"].nunique()) if "recording" in features else None
     sec = Section("Campaign")
-    sec.add_text(f"{n_rec} recordings, {len(features)} revolutions "
+    sec.add_text(f"{count(n_rec, 'recording') if n_rec is not None else '? recordings'}, "
+                 f"{count(len(features), 'revolution')} "
                  f"({int((features['flags'] == '').sum())} clean).")
     draw = [
         ("fig05_contact_length_load", lambda: figure_contact_length_load(features)),
