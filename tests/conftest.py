@@ -6,7 +6,15 @@ same every run) and kept in pytest's temporary folder.
 
 from __future__ import annotations
 
+import os
+
 import pytest
+
+# numexpr (imported by pandas) logs "NumExpr defaulting to N threads" when its
+# thread count is not configured; this configures it as it defaults (one thread a
+# core), for the tests and the commands they start.
+os.environ.setdefault("NUMEXPR_MAX_THREADS", str(os.cpu_count() or 1))
+os.environ.setdefault("NUMEXPR_NUM_THREADS", os.environ["NUMEXPR_MAX_THREADS"])
 
 
 @pytest.fixture(scope="session")

@@ -17,7 +17,8 @@ ROOT = Path(__file__).resolve().parents[1] / "src" / "smarttire"
 #: Floors from the ground up; a room may import its own floor and those below.
 LAYERS: tuple[tuple[str, ...], ...] = (
     ("constants", "errors", "flags", "ranges", "progress", "signal", "revolutions",
-     "models", "vehicle", "timebase", "interrupt"),  # pure
+     "models", "vehicle", "timebase", "interrupt", "jsonsafe",
+     "units", "pressure"),  # pure
     ("recording",),  # the data object
     ("io",),  # one module per file format
     ("smarttire",),  # the package's face: read, write, __version__

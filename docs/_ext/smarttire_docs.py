@@ -5,6 +5,8 @@
   dependency, whether the sensor packet carries its inputs, summary and source.
 - ``.. smarttire-cli::`` — every command and sub-command of ``smarttire``
   with the text its ``--help`` prints.
+- ``.. smarttire-commands::`` — every command in one table, synopsis and
+  short help (:mod:`smarttire.cli._doc`, which makes the README's table too).
 - ``.. smarttire-formats::`` — every recording format of the registry
   (:mod:`smarttire.io.formats`) with its extensions and where it keeps the
   metadata.
@@ -20,6 +22,7 @@ until the page follows the code.
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable
 from typing import Any
 
@@ -127,6 +130,24 @@ class FormatsDirective(SphinxDirective):
         return _parse(self, lines)
 
 
+class CommandsDirective(SphinxDirective):
+    """Every command in one table: its synopsis and short help
+    (:func:`smarttire.cli._doc.command_rows`, which the README's table is made of)."""
+
+    has_content = False
+
+    def run(self) -> list[nodes.Node]:
+        from smarttire.cli._doc import command_rows
+
+        lines = [".. list-table::", "   :header-rows: 1", "   :widths: 45 55", "",
+                 "   * - command", "     - what"]
+        for usage, what in command_rows():
+            # an option in the text as code, so that "--prior" keeps its two dashes
+            what = re.sub(r"(?<![\w`-])(--[A-Za-z][\w-]*)", r"``\1``", _cell(what))
+            lines += [f"   * - ``{usage}``", f"     - {what}"]
+        return _parse(self, lines)
+
+
 class CliDirective(SphinxDirective):
     """One section per command: ``smarttire COMMAND --help``, verbatim."""
 
@@ -228,6 +249,7 @@ def _check_contract_tables(app: Any, doctree: nodes.document) -> None:
 def setup(app: Any) -> dict[str, Any]:
     app.add_directive("smarttire-methods", MethodsDirective)
     app.add_directive("smarttire-cli", CliDirective)
+    app.add_directive("smarttire-commands", CommandsDirective)
     app.add_directive("smarttire-formats", FormatsDirective)
     app.connect("doctree-read", _check_contract_tables)
     return {"version": "1", "parallel_read_safe": True, "parallel_write_safe": True}

@@ -8,12 +8,15 @@ import click
 
 from smarttire.cli.common import (
     CHANNELS_OPTION,
+    FORCE_MODEL_HELP,
     check_inputs_exist,
     check_outputs,
     format_model,
     warn,
 )
+from smarttire.cli.types import PRESSURE
 from smarttire.errors import DataError
+from smarttire.pressure import PRESSURE_HELP
 
 __all__ = ["calibrate"]
 
@@ -30,14 +33,16 @@ def _parse_use(text: str | None) -> dict[str, str]:
     return out
 
 
-@click.command()
+@click.command(short_help="Fit every method on a rig campaign and choose by cross-validation; "
+                          "with --prior, a model from the tyre's size alone.")
 @click.argument("campaign", nargs=-1, required=False, type=click.Path(path_type=Path))
 @click.option("-o", "--output", "output", required=True, type=click.Path(path_type=Path),
-              help="Model file to write (JSON).")
+              metavar="MODEL.json", help="Model file to write (JSON).")
 @click.option("--prior", default=None, metavar="SIZE",
               help="No campaign: the model from the tyre's designation (225/60R16) and "
                    "--pressure (2.4 bar, 35psi, 240kPa), by the size prior.")
-@click.option("--pressure", "prior_pressure", default=None, help="Pressure, with --prior.")
+@click.option("--pressure", "prior_pressure", type=PRESSURE, default=None, metavar="P",
+              help="With --prior: the inflation pressure, " + PRESSURE_HELP + ".")
 @click.option("--methods", default="all", show_default=True,
               help="Candidate methods (comma-separated names, or 'all'; see `smarttire "
                    "compare`). Each is fitted and cross-validated.")
@@ -45,12 +50,10 @@ def _parse_use(text: str | None) -> dict[str, str]:
               help="Override the cross-validated choice, e.g. "
                    "'load=deflection_rls,slip_angle=lateral_mlr'.")
 @CHANNELS_OPTION
-@click.option("--force", is_flag=True,
-              help="Write the model file even where a CSV recording's sidecar NAME.json is "
-                   "(beside NAME.csv).")
+@click.option("--force", is_flag=True, help=FORCE_MODEL_HELP)
 def calibrate(campaign: tuple[Path, ...], output: Path, methods: str, use: str | None,
               channel_map: Path | None, force: bool, prior: str | None,
-              prior_pressure: str | None) -> None:
+              prior_pressure: float | None) -> None:
     """Fit every method CAMPAIGN (folders or recording files) supports, choose
     per quantity by grouped cross-validation, and write MODEL.json."""
     if prior is not None or prior_pressure is not None or not campaign:
@@ -67,7 +70,10 @@ def calibrate(campaign: tuple[Path, ...], output: Path, methods: str, use: str |
     except DataError:
         files = []  # the calibration below says what is wrong with the campaign
     check_outputs(output, [("the channel map", channel_map),
-                           *(("the recording", f) for f in files)], "model", force)
+                           *(("the recording", f) for f in files),
+                           *(("the campaign's index", folder / "campaign.csv")
+                             for folder in campaign if (folder / "campaign.csv").is_file())],
+                  "model", force)
     check_inputs_exist(list(campaign), "give the campaign folder, or its recordings")
     for folder, note in campaign_notes(list(campaign)):
         warn([note], folder)

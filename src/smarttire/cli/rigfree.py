@@ -14,7 +14,9 @@ from typing import TYPE_CHECKING
 
 import click
 
-from smarttire.cli.common import check_outputs
+from smarttire.cli.common import FORCE_MODEL_HELP, check_outputs
+from smarttire.cli.types import PRESSURE, WHEELBASE
+from smarttire.pressure import PRESSURE_HELP
 
 if TYPE_CHECKING:
     from smarttire.estimators.model import CalibratedModel
@@ -23,9 +25,9 @@ __all__ = ["calibrate_in_service", "calibrate_prior"]
 
 
 def calibrate_prior(campaign: tuple[Path, ...], output: Path, designation: str | None,
-                    pressure: str | None, force: bool) -> None:
+                    pressure: float | None, force: bool) -> None:
     """``calibrate --prior SIZE --pressure P``: write the size prior's model."""
-    from smarttire.prior import parse_designation, parse_pressure, prior_model, prior_summary
+    from smarttire.prior import parse_designation, prior_model, prior_summary
 
     if designation is None and pressure is None:
         raise click.UsageError("Missing argument 'CAMPAIGN...' (or give --prior SIZE "
@@ -35,7 +37,7 @@ def calibrate_prior(campaign: tuple[Path, ...], output: Path, designation: str |
     if designation is None or pressure is None:
         raise click.UsageError("--prior SIZE and --pressure P go together")
     d = parse_designation(designation)
-    p = parse_pressure(pressure)
+    p = float(pressure)  # kPa (PRESSURE); prior_model checks it is a tyre's
     check_outputs(output, [], "model", force)
     model = prior_model(d, p)
     model.save(output)
@@ -44,13 +46,13 @@ def calibrate_prior(campaign: tuple[Path, ...], output: Path, designation: str |
     click.echo(f"wrote {output}")
 
 
-def _starting_models(model: Path | None, designation: str | None, pressure: str | None,
+def _starting_models(model: Path | None, designation: str | None, pressure: float | None,
                      recordings: dict[str, Path]) -> dict[str, CalibratedModel]:
     """The four starting models: one file for all, a folder of FL.json ..., or the prior."""
     from smarttire.errors import DataError
     from smarttire.estimators.model import CalibratedModel
     from smarttire.in_service import WHEELS
-    from smarttire.prior import parse_designation, parse_pressure, prior_model
+    from smarttire.prior import parse_designation, prior_model
 
     if (model is None) == (designation is None):
         raise click.UsageError("give the starting models: --model MODEL.json (or a folder of "
@@ -69,7 +71,7 @@ def _starting_models(model: Path | None, designation: str | None, pressure: str 
     assert designation is not None
     d = parse_designation(designation)
     if pressure is not None:
-        kpa = parse_pressure(pressure)
+        kpa = float(pressure)
         return {w: prior_model(d, kpa) for w in WHEELS}
     import numpy as np
 
@@ -97,12 +99,14 @@ def _parse_drift(text: str) -> float:
         raise DataError(f"--drift {exc}") from None
 
 
-@click.command("calibrate-in-service")
+@click.command("calibrate-in-service", short_help="Refine four wheels' models together from "
+                                                  "one drive: their loads carry the vehicle's "
+                                                  "weight and follow the load transfer.")
 @click.argument("fl", type=click.Path(path_type=Path))
 @click.argument("fr", type=click.Path(path_type=Path))
 @click.argument("rl", type=click.Path(path_type=Path))
 @click.argument("rr", type=click.Path(path_type=Path))
-@click.option("-o", "--output", "outdir", required=True,
+@click.option("-o", "--output", "outdir", required=True, metavar="OUTDIR",
               type=click.Path(file_okay=False, path_type=Path),
               help="Folder for the four refined models (FL.json ... RR.json).")
 @click.option("-m", "--model", "model", type=click.Path(path_type=Path), default=None,
@@ -110,21 +114,21 @@ def _parse_drift(text: str) -> float:
                    "FL.json ... RR.json (an old rig calibration).")
 @click.option("--prior", "designation", default=None, metavar="SIZE",
               help="Start from the size prior of this designation (225/60R16).")
-@click.option("--pressure", default=None,
-              help="With --prior: the pressure (2.4 bar, 35psi, 240kPa); default: each "
-                   "recording's pressure channel.")
+@click.option("--pressure", type=PRESSURE, default=None, metavar="P",
+              help="With --prior: the inflation pressure, " + PRESSURE_HELP + "; default: "
+                   "each recording's pressure channel.")
 @click.option("--mass", default=None, metavar="KG[±SIGMA]",
               help="The vehicle's mass, e.g. 1650±30 (σ 1 % if not given); without it the "
                    "mass is a state and its scale is not observable.")
-@click.option("--wheelbase", type=click.FloatRange(0.0, min_open=True), default=None,
+@click.option("--wheelbase", type=WHEELBASE, default=None,
               help="Wheelbase [m]: then the centre of gravity's height and position too.")
 @click.option("--drift", default=None, metavar="SIGMA",
               help="How far the four tyres may have moved together since the starting "
-                   "models were made (wear, ageing), e.g. 2%% or 0.02: their bias σ widened "
+                   "models were made (wear, ageing), e.g. 2% or 0.02: their bias σ widened "
                    "by it, common to the four; 'auto' (with --mass): the most likely, from "
                    "the weight.")
 @click.option("--switch-method", is_flag=True,
-              help="Where the chosen load method measures fewer than 80 %% of a wheel's "
+              help="Where the chosen load method measures fewer than 80 % of a wheel's "
                    "revolutions (a channel saturating at speed), refine and choose the one "
                    "that measures more (the contact length drifts with wear: refine again).")
 @click.option("--keep-method", is_flag=True,
@@ -133,10 +137,12 @@ def _parse_drift(text: str) -> float:
                    "agree (by default that one is refined and chosen: a worn tyre's "
                    "contact length).")
 @click.option("--json", "as_json", is_flag=True, help="Print the result as JSON.")
+@click.option("--force", is_flag=True, help=FORCE_MODEL_HELP)
 def calibrate_in_service(fl: Path, fr: Path, rl: Path, rr: Path, outdir: Path,
-                         model: Path | None, designation: str | None, pressure: str | None,
+                         model: Path | None, designation: str | None, pressure: float | None,
                          mass: str | None, wheelbase: float | None, drift: str | None,
-                         switch_method: bool, keep_method: bool, as_json: bool) -> None:
+                         switch_method: bool, keep_method: bool, as_json: bool,
+                         force: bool = False) -> None:
     """Refine four wheels' models together from their recordings FL FR RL RR of one
     drive: the four quasi-static loads carry the vehicle's weight (--mass, when known),
     and move between the wheels as the bus's accelerations say. Writes
@@ -160,7 +166,7 @@ def calibrate_in_service(fl: Path, fr: Path, rl: Path, rr: Path, outdir: Path,
                    if model.is_dir() else [("the starting model", model)])
     paths = [outdir / f"{w}.json" for w in WHEELS]
     for path in paths:  # before any work: never over an input
-        check_outputs(path, inputs, "model", False)
+        check_outputs(path, inputs, "model", force)
     result, refined = run(recordings, models, known, wheelbase, drift=spread,
                           switch_method=switch_method, fit_drift=auto,
                           weigh_method=not keep_method)
@@ -173,7 +179,9 @@ def calibrate_in_service(fl: Path, fr: Path, rl: Path, rr: Path, outdir: Path,
         refined[w].save(path)
         written.append(path)
     if as_json:
-        click.echo(json.dumps({**result.as_dict(), "files": [str(p) for p in written]},
+        from smarttire.jsonsafe import json_safe
+
+        click.echo(json.dumps(json_safe({**result.as_dict(), "files": [str(p) for p in written]}),
                               indent=2, allow_nan=False))
         return
     for line in summary_lines(result):

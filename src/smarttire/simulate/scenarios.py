@@ -27,7 +27,7 @@ before those existed, bit for bit.
 =============  ===========================================================
 scenario       what happens (defaults; ``duration`` stretches it)
 =============  ===========================================================
-straight       constant 60 km/h, steady load with road roughness (20 s)
+straight       60 km/h ±2 % (one slow sine), steady load, road roughness (20 s)
 load-steps     load steps of ±20–30 % (passengers, cargo), 60 km/h (30 s)
 speed-ramp     30 → 100 km/h, braking to 40 km/h, with load transfer (30 s)
 slip-sweep     slow triangle sweep of the slip angle over ±6° (30 s)
