@@ -237,3 +237,12 @@ def test_a_version_of_true_is_not_version_1():
     with pytest.raises(DataError, match="version"):
         check_metadata_header({"format": "smarttire-recording", "version": True,
                                "sample_rate": 100.0})
+
+
+@pytest.mark.parametrize("rate", [1e-300, 0.5, 2e6, 1e300])
+def test_a_declared_sample_rate_outside_what_a_sensor_samples_is_refused(rate):
+    from smarttire.recording import validated_sample_rate
+
+    with pytest.raises(DataError, match="outside 1 Hz"):
+        validated_sample_rate(rate)
+    assert validated_sample_rate(10000) == 10000.0

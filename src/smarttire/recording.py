@@ -20,6 +20,7 @@ import numpy as np
 
 from smarttire.constants import GAP_FACTOR
 from smarttire.errors import DataError, MissingInputError
+from smarttire.timebase import INFERRED_RATE_RANGE as _RATE_RANGE
 from smarttire.timebase import SAMPLE_RATE_INFERRED as _SAMPLE_RATE_INFERRED
 from smarttire.timebase import TIME_NOTE as _TIME_NOTE
 
@@ -549,7 +550,7 @@ def _validate_channels(channels: Mapping[str, Any]) -> dict[str, np.ndarray]:
 
 
 def validated_sample_rate(sample_rate: Any) -> float:
-    """``sample_rate`` as a positive finite float, or a DataError saying what it is."""
+    """``sample_rate`` as a finite float within 1 Hz .. 1 MHz, or a DataError saying what it is."""
     try:
         rate = float(sample_rate)
     except OverflowError:  # an integer of hundreds of digits
@@ -560,6 +561,10 @@ def validated_sample_rate(sample_rate: Any) -> float:
     if not np.isfinite(rate) or rate <= 0:
         raise DataError(f"sample_rate must be positive and finite, not "
                         f"{quoted_value(sample_rate)}")
+    low, high = _RATE_RANGE
+    if not low <= rate <= high:
+        raise DataError(f"sample_rate {rate:g} Hz is outside {low:g} Hz .. {high:g} Hz "
+                        "(an in-tyre accelerometer samples at kHz: is it in Hz?)")
     return rate
 
 
