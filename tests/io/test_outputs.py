@@ -289,3 +289,82 @@ def test_a_csv_table_changed_after_it_was_written_is_refused(tmp_path: Path) -> 
     path.write_text(path.read_text() + "0.2,1,\n")
     with pytest.raises(DataError, match=r"t\.json does not belong to t\.csv"):
         read_table(path)
+
+
+def test_a_temp_file_of_a_process_killed_just_before_is_named(tmp_path: Path) -> None:
+    # a process makes its temporary file and dies (as under kill -9) ...
+    done = _in_child(f"""
+        import os
+        name = ".smarttire-tmp-%d-0123abcd-x.csv.tmp" % os.getpid()
+        with open(os.path.join({str(tmp_path)!r}, name), "w") as f:
+            f.write("half")
+        os._exit(9)
+    """)
+    assert done.returncode == 9, done.stderr
+    # ... and the next process, started at once, finds it: its start is not put up to
+    # a second early (the boot time of /proc/stat is in whole seconds)
+    done = _in_child(f"""
+        from pathlib import Path
+        from smarttire.io import _files
+        print(*(p.name for p in _files.leftover_temps(Path({str(tmp_path)!r}))))
+    """)
+    assert done.returncode == 0, done.stderr
+    left = [p.name for p in tmp_path.iterdir()]
+    assert done.stdout.split() == left and len(left) == 1
+
+
+def test_a_parquet_table_whose_footer_finds_the_disk_full_names_it(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import errno
+
+    import pyarrow.parquet as pq
+
+    from smarttire.io.tables import TableWriter
+
+    path = tmp_path / "t.parquet"
+    with TableWriter(path) as out:
+        out.write(pd.DataFrame({"time": [0.1], "revolution": [0], "flags": [""]}))
+    old = path.read_bytes()
+    real_close = pq.ParquetWriter.close
+
+    def close(self: pq.ParquetWriter) -> None:
+        real_close(self)
+        raise OSError(errno.ENOSPC, "Error writing bytes to file. Detail: [errno 28] "
+                      "No space left on device")  # pyarrow's, as the footer is written
+
+    monkeypatch.setattr(pq.ParquetWriter, "close", close)
+    writer = TableWriter(path)
+    with pytest.raises(OSError) as info, writer as out:
+        out.write(pd.DataFrame({"time": [0.2], "revolution": [1], "flags": [""]}))
+    assert info.value.filename == str(path)
+    assert path.read_bytes() == old
+    assert [p.name for p in tmp_path.iterdir()] == ["t.parquet"]
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_an_interrupt_after_the_renames_leaves_the_new_pair_and_no_temp_file(
+        tmp_path: Path, sig: signal.Signals) -> None:
+    out = tmp_path / "drive.csv"
+    old = smarttire.write(_recording(1000.0), out).read_bytes()
+    done = _in_child(f"""
+        import os, signal, sys
+        signal.signal(signal.SIGINT, signal.SIG_DFL)  # as from a terminal, even in a job
+        from smarttire import interrupt
+        interrupt.install()
+        from smarttire.io import _files
+        real = _files._fsync_folder
+        def interrupted_fsync(folder):  # the signal comes after both renames
+            os.kill(os.getpid(), {int(sig)})
+            real(folder)
+        _files._fsync_folder = interrupted_fsync
+        sys.argv = ["smarttire", "simulate", "drive", {str(out)!r}, "--duration", "1",
+                    "--sample-rate", "2000"]
+        from smarttire.cli import main
+        main()
+    """)
+    assert done.returncode == 128 + sig, done.stderr
+    assert done.stderr.strip() == ("smarttire: terminated" if sig == signal.SIGTERM
+                                   else "smarttire: interrupted")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["drive.csv", "drive.json"]
+    assert out.read_bytes() != old
+    assert smarttire.read(out).sample_rate == 2000.0  # the new pair, whole

@@ -20,12 +20,14 @@ import json
 import os
 import re
 import secrets
+import signal
 import stat
+import threading
 import time
 import warnings
 from collections.abc import Iterable, Iterator
 from pathlib import Path
-from typing import IO
+from typing import IO, Any
 
 import numpy as np
 
@@ -60,14 +62,20 @@ _replace_foreign = contextvars.ContextVar("smarttire_replace_foreign", default=F
 
 
 def _process_start() -> float:
-    """Start of this process [s since the epoch]; the import of this module if unknown."""
+    """Start of this process [s since the epoch]; the import of this module if unknown.
+
+    The start in clock ticks since boot (``/proc/self/stat``) is counted back
+    from the boot-time clock read now, rounded up to the next tick: never
+    before the true start. (The boot time of ``/proc/stat`` is in whole
+    seconds and would put the start up to 1 s early, so that a temporary file
+    of a process killed just before this one started would not be a leftover.)
+    """
     try:
         with open("/proc/self/stat", encoding="ascii") as f:
             ticks = int(f.read().rpartition(")")[2].split()[19])
-        with open("/proc/stat", encoding="ascii") as f:
-            boot = next(int(line.split()[1]) for line in f if line.startswith("btime "))
-        return boot + ticks / os.sysconf("SC_CLK_TCK")
-    except (OSError, ValueError, IndexError, StopIteration):
+        since = time.clock_gettime(time.CLOCK_BOOTTIME) - (ticks + 1) / os.sysconf("SC_CLK_TCK")
+        return time.time() - max(since, 0.0)
+    except (OSError, ValueError, IndexError, AttributeError):
         return time.time()
 
 
@@ -199,46 +207,79 @@ def _fsync_folder(folder: Path) -> None:
         os.close(fd)
 
 
+@contextlib.contextmanager
+def _interrupts_held() -> Iterator[None]:
+    """Within the block, SIGINT and SIGTERM wait; each arrives, to the handler
+    it had, when the block ends.
+
+    Python runs signal handlers in the main thread only: in another thread
+    the block holds nothing (an interrupt goes to the main thread anyway).
+    An ignored signal stays ignored.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught: list[int] = []
+
+    def hold(signum: int, frame: object) -> None:
+        caught.append(signum)
+
+    saved: dict[int, Any] = {}
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        if signal.getsignal(sig) not in (signal.SIG_IGN, None):
+            saved[sig] = signal.signal(sig, hold)
+    try:
+        yield
+    finally:
+        for number, handler in saved.items():
+            signal.signal(number, handler)
+        for number in dict.fromkeys(caught):
+            signal.raise_signal(number)
+
+
 def _commit(tmps: list[Path], paths: list[Path]) -> None:
     """Rename each temporary file onto its path, in order; all or none.
 
     Each temporary file is flushed to the disk first, and the folders after
     the renames. Every file but the last is kept under a temporary name
     before it is replaced, so that a failed rename puts back the files
-    already replaced.
+    already replaced. From the first rename to the removal of those names,
+    an interrupt (SIGINT, SIGTERM) waits: it arrives once every path is new
+    and nothing temporary is left, never between two renames.
     """
     for tmp in tmps:
         _fsync_file(tmp)
-    done: list[tuple[Path, Path | None]] = []
-    try:
-        for i, (tmp, path) in enumerate(zip(tmps, paths, strict=True)):
-            _keep_mode(tmp, path)
-            backup = _backup(path) if i < len(paths) - 1 else None
-            try:
-                os.replace(tmp, path)
-            except BaseException:
-                if backup is not None:
-                    with contextlib.suppress(OSError):
-                        if os.path.lexists(path):
-                            backup.unlink()  # a hard link: the file is still there
-                        else:
-                            os.replace(backup, path)
-                raise
-            done.append((path, backup))
-    except BaseException:
-        for path, backup in reversed(done):
-            with contextlib.suppress(OSError):  # a backup not put back is left for the user
-                if backup is None:
-                    path.unlink()
-                else:
-                    os.replace(backup, path)
-        raise
-    for folder in dict.fromkeys(path.parent for path in paths):
-        _fsync_folder(folder)
-    for _, backup in done:
-        if backup is not None:
-            with contextlib.suppress(OSError):
-                backup.unlink(missing_ok=True)
+    with _interrupts_held():
+        done: list[tuple[Path, Path | None]] = []
+        try:
+            for i, (tmp, path) in enumerate(zip(tmps, paths, strict=True)):
+                _keep_mode(tmp, path)
+                backup = _backup(path) if i < len(paths) - 1 else None
+                try:
+                    os.replace(tmp, path)
+                except BaseException:
+                    if backup is not None:
+                        with contextlib.suppress(OSError):
+                            if os.path.lexists(path):
+                                backup.unlink()  # a hard link: the file is still there
+                            else:
+                                os.replace(backup, path)
+                    raise
+                done.append((path, backup))
+        except BaseException:
+            for path, backup in reversed(done):
+                with contextlib.suppress(OSError):  # a backup not put back is left for the user
+                    if backup is None:
+                        path.unlink()
+                    else:
+                        os.replace(backup, path)
+            raise
+        for folder in dict.fromkeys(path.parent for path in paths):
+            _fsync_folder(folder)
+        for _, backup in done:
+            if backup is not None:
+                with contextlib.suppress(OSError):
+                    backup.unlink(missing_ok=True)
 
 
 #: Errors of a write that say nothing of a file (the disk is full): they are of the

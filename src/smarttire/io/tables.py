@@ -488,12 +488,12 @@ class TableWriter:
         try:
             if exc is None:
                 self._write_rest()
+            self._close_writer()  # a Parquet footer is written here: the disk may be full
         except BaseException as error:
             self._close_writer()
             if not stack.__exit__(type(error), error, error.__traceback__):
                 raise
             return
-        self._close_writer()
         if exc is None:
             stack.close()
         else:
