@@ -91,6 +91,18 @@ CARRIED_CHANNELS = (
     "pressure", "load", "load_dynamic", "slip_angle", "tread_depth", "temperature", "camber",
 )
 
+#: The largest magnitude of a channel's mean over a revolution on any tyre
+#: (speed [m/s], pressure [kPa], load [N], angles [deg], tread depth [mm],
+#: temperature [°C]). A mean beyond it, or infinite, is a logger's absurd
+#: number (a sample of 1e100): it is NaN in the features and the revolution
+#: is unsound in the ``sound`` column, so no fit, no campaign range and no
+#: tracker takes it (the runner flags it ``out_of_range``). Its flags text
+#: does not say so: the runner's flag does.
+PLAUSIBLE_LIMITS = {
+    "speed": 1000.0, "pressure": 1e4, "load": 1e7, "load_dynamic": 1e7, "slip_angle": 90.0,
+    "camber": 90.0, "tread_depth": 1000.0, "temperature": 1000.0,
+}
+
 #: Previous periods the period check compares with.
 PERIOD_HISTORY = 8
 
@@ -1119,8 +1131,10 @@ def _feature_columns(
     duration = np.where(no_edges | bad["acc_tangential"], np.nan, duration)
 
     # Speed: the wheel speed channel when there is one, else circumference / period.
+    implausible = np.zeros(n_rev, dtype=bool)
     if "speed" in recording:
         speed = _window_means(time, recording["speed"], revs.start, revs.stop)
+        speed = _plausible(speed, "speed", implausible)
     else:
         if rolling_circumference is None:
             radius = (recording.metadata.get("tire", {}) or {}).get("outer_radius")
@@ -1180,10 +1194,27 @@ def _feature_columns(
             table[name] = _window_means(time, recording[name], revs.start, revs.stop)
         elif recording.constant(name) is not None:
             table[name] = np.full(n_rev, recording.constant(name))
+        else:
+            continue
+        table[name] = _plausible(table[name], name, implausible)
     if "speed" in recording:
         table["speed_channel"] = speed
     table["flags"] = flag_text
+    if implausible.any():
+        sound = sound & ~implausible
     return table, bad, sound
+
+
+def _plausible(values: np.ndarray, name: str, implausible: np.ndarray) -> np.ndarray:
+    """``values`` (channel ``name``'s revolution means) with NaN where their
+    magnitude is over :data:`PLAUSIBLE_LIMITS` or infinite; those revolutions
+    are set in ``implausible``."""
+    with np.errstate(invalid="ignore"):
+        beyond = np.abs(values) > PLAUSIBLE_LIMITS[name]
+    if not beyond.any():
+        return values
+    implausible |= beyond
+    return np.where(beyond, np.nan, values)
 
 
 def _slope_bounds(

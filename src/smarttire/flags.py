@@ -54,7 +54,8 @@ FLAG_PERIOD = "period"
 
 # -- the runner's -----------------------------------------------------------------------
 
-#: An input or estimate is outside the campaign's range.
+#: An input or estimate is outside the campaign's range, or absurd (its
+#: estimates are then NaN).
 FLAG_OUT_OF_RANGE = "out_of_range"
 #: The tracker refused the measurement (``outlier_load``).
 FLAG_OUTLIER = "outlier"
@@ -119,7 +120,10 @@ FLAGS: tuple[Flag, ...] = (
          "single-sample spikes on the axis were repaired before segmentation"),
     Flag(FLAG_OUT_OF_RANGE, FLAG_OUT_OF_RANGE, "runner",
          "the pressure, the revolution's load measurement or the slip angle lies outside "
-         "the campaign's range by more than range_margin of it"),
+         "the campaign's range by more than range_margin of it; or an input or measurement "
+         "is absurd (infinite, or a channel's mean beyond any tyre's, or over "
+         "ABSURD_FACTOR times the campaign's range): then its estimates are NaN and no "
+         "tracker takes it"),
     Flag(FLAG_OUTLIER, f"{FLAG_OUTLIER}_load", "runner",
          "the load tracker's gate refused the revolution's measurement"),
     Flag(FLAG_FALLBACK, f"{FLAG_FALLBACK}_load", "runner",

@@ -2,7 +2,8 @@
 
 ``FUZZ_EXAMPLES`` (environment) sets the cases per entry point: a few in
 ``make test``, many in ``make fuzz``; ``FUZZ_REPORT`` names a JSON file for
-the counts.
+the counts, written after each entry point's test (``"finished": false``
+until the session ends, so a long run that is stopped still says where it got).
 """
 
 from __future__ import annotations
@@ -61,11 +62,20 @@ def workdir(tmp_path_factory) -> Path:
     shutil.rmtree(path, ignore_errors=True)
 
 
-def pytest_sessionfinish(session, exitstatus) -> None:
-    if not harness.COUNTS["cases"]:
-        return
-    report = {**harness.COUNTS, "bad": harness.BAD,
-              "kinds": [[*kind, n] for kind, n in harness.KINDS.most_common()]}
+def _write_report(finished: bool) -> None:
+    """The counts so far into ``FUZZ_REPORT`` (``finished`` False: after one
+    entry point's test, so a long run that is stopped still says where it got)."""
     target = os.environ.get("FUZZ_REPORT")
-    if target:
-        Path(target).write_text(json.dumps(report, indent=2) + "\n")
+    if not target or not harness.COUNTS["cases"]:
+        return
+    report = {**harness.COUNTS, "finished": finished, "bad": harness.BAD,
+              "kinds": [[*kind, n] for kind, n in harness.KINDS.most_common()]}
+    Path(target).write_text(json.dumps(report, indent=2) + "\n")
+
+
+def pytest_runtest_teardown(item, nextitem) -> None:
+    _write_report(finished=False)
+
+
+def pytest_sessionfinish(session, exitstatus) -> None:
+    _write_report(finished=True)

@@ -13,13 +13,27 @@ click's :class:`~click.testing.CliRunner`, and classifies the outcome:
   are not timed and the clock is never read: a busy machine is no hang. Only
   an alarm at :data:`GUARD_SECONDS` stays armed, so that a case that never
   ends fails the suite instead of stalling it;
-- ``rss``: the process's peak resident memory passed :data:`RSS_LIMIT` during it.
+- ``rss``: the process's peak resident memory passed :data:`RSS_LIMIT` during it,
+  or the case ran out of memory (a MemoryError).
+
+A case that, mishandled, would take the machine (a Parquet footer claiming
+10¹² rows, a unit expression ``10**10**10``) runs through :func:`run_isolated`
+instead: in a child process whose address space (:data:`ISOLATED_MEMORY`)
+and CPU time (:data:`ISOLATED_CPU_SECONDS`, a clock of its own work) are
+bounded, so that before the fix it fails fast, counted the same way.
+
+Besides the byte and tree mutations, the harness makes inputs that decoders
+meet rarely: a Parquet footer rewritten through a small Thrift compact-protocol
+codec (:func:`claim_rows`), column names that are no UTF-8
+(:func:`rename_columns`), 400-digit integers (:data:`HUGE_INT`) and unit
+expressions (:data:`UNIT_BOMBS`).
 
 The counts are kept in :data:`COUNTS` for the session's report.
 """
 
 from __future__ import annotations
 
+import copy
 import json
 import os
 import random
@@ -87,6 +101,12 @@ def _peak_rss() -> int:
 def run_case(entry: str, args: list[str], stdin: bytes | str | None = None,
              what: str = "") -> str:
     """Run ``smarttire ARGS`` once and count its outcome (see the module docstring)."""
+    outcome, message = _classify(args, stdin)
+    return _count(entry, what, outcome, message)
+
+
+def _classify(args: list[str], stdin: bytes | str | None) -> tuple[str, str]:
+    """Run ``smarttire ARGS`` in this process: its outcome and a message."""
     limit = _limit()
     before = _peak_rss()
     rang: list[bool] = []
@@ -99,8 +119,11 @@ def run_case(entry: str, args: list[str], stdin: bytes | str | None = None,
         exc = result.exception
         if isinstance(exc, Hang):
             outcome, message = "hang", f"over {limit} s"
+        elif isinstance(exc, MemoryError):
+            outcome, message = "rss", f"MemoryError: {exc}"[:300]
         elif exc is not None and not isinstance(exc, SystemExit):
-            outcome, message = "traceback", f"{type(exc).__name__}: {exc}"[:300]
+            outcome = "traceback"
+            message = f"{type(exc).__name__}{_escaped_at(result)}: {exc}"[:300]
         elif result.exit_code == 0:
             outcome, message = "ok", ""
         elif result.exit_code in (1, 2) and "Traceback" not in result.output:
@@ -111,6 +134,160 @@ def run_case(entry: str, args: list[str], stdin: bytes | str | None = None,
         outcome, message = "rss", f"peak RSS {_peak_rss() / 2**20:.0f} MB"
     if rang and outcome in ("ok", "refused"):  # the alarm rang and was swallowed
         outcome, message = "hang", f"over {limit} s (the alarm's exception swallowed)"
+    return outcome, message
+
+
+def _escaped_at(result: Result) -> str:
+    """`` in smarttire/FILE line N``: the innermost frame of the package in the
+    traceback of the exception that escaped (empty without one)."""
+    import traceback
+
+    tb = result.exc_info[2] if result.exc_info else None
+    for frame in reversed(traceback.extract_tb(tb) if tb is not None else []):
+        if "/smarttire/" in frame.filename:
+            name = frame.filename[frame.filename.rindex("smarttire/"):]
+            return f" in {name} line {frame.lineno}"
+    return ""
+
+
+#: An isolated case's process may map this much [bytes] (``RLIMIT_AS``): past
+#: it an allocation fails (a MemoryError: counted as ``rss``), the machine's
+#: memory is never at risk.
+ISOLATED_MEMORY = 3 << 30
+#: And use this much CPU time [s] (``RLIMIT_CPU``) in ``make test``: a clock of
+#: its own work, not the machine's, so a busy machine is no hang; past it the
+#: process is killed (a ``hang``). Under ``make fuzz``, :data:`HANG_SECONDS`.
+ISOLATED_CPU_SECONDS = 120
+_RESULT = "fuzz-isolated-result: "
+
+
+def run_isolated(entry: str, args: list[str], stdin: bytes | str | None = None,
+                 what: str = "") -> str:
+    """:func:`run_case` in a child process whose memory and CPU time are
+    bounded (:data:`ISOLATED_MEMORY`, :data:`ISOLATED_CPU_SECONDS`): for the
+    inputs that, mishandled, compute a number with 10¹⁰ digits or allocate a
+    claimed 10¹² rows. The parent waits at most :data:`GUARD_SECONDS`."""
+    import base64
+    import subprocess
+    import sys
+
+    cpu = HANG_SECONDS if _timed() else ISOLATED_CPU_SECONDS
+    raw = stdin.encode("utf-8", "surrogateescape") if isinstance(stdin, str) else stdin
+    spec = {"args": args, "text": isinstance(stdin, str),
+            "stdin": None if raw is None else base64.b64encode(raw).decode()}
+
+    def limits() -> None:
+        resource.setrlimit(resource.RLIMIT_AS, (ISOLATED_MEMORY, ISOLATED_MEMORY))
+        resource.setrlimit(resource.RLIMIT_CPU, (cpu, cpu + 5))
+        resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
+
+    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1",
+           "MKL_NUM_THREADS": "1"}
+    root = Path(__file__).resolve().parents[2]
+    try:
+        proc = subprocess.run([sys.executable, "-m", "tests.fuzz.harness", "--isolated"],
+                              input=json.dumps(spec).encode(), capture_output=True,
+                              preexec_fn=limits, timeout=GUARD_SECONDS, cwd=root, env=env)
+    except subprocess.TimeoutExpired:
+        return _count(entry, what, "hang", f"over {GUARD_SECONDS} s")
+    lines = [ln for ln in proc.stdout.decode("utf-8", "replace").splitlines()
+             if ln.startswith(_RESULT)]
+    if lines:
+        outcome, message = json.loads(lines[-1][len(_RESULT):])
+    elif proc.returncode in (-signal.SIGXCPU, -signal.SIGKILL):
+        outcome, message = "hang", f"over {cpu} s of CPU"
+    elif proc.returncode < 0:
+        name = signal.Signals(-proc.returncode).name
+        outcome, message = "traceback", (f"killed by {name}: "
+                                         + proc.stderr.decode("utf-8", "replace")[-250:])
+    else:
+        tail = proc.stderr.decode("utf-8", "replace")[-250:]
+        outcome = "rss" if "MemoryError" in tail else "traceback"
+        message = f"the case's process ended {proc.returncode} with no result: {tail}"
+    return _count(entry, what, outcome, message)
+
+
+def run_forked(entry: str, args: list[str], stdin: bytes | str | None = None,
+               what: str = "") -> str:
+    """:func:`run_case` in a forked child (the modules loaded already, about
+    30 ms a case): for the inputs a reader's compiled code parses (a damaged
+    Parquet file), where a fault aborts the process itself (a C++ exception
+    that escapes: ``std::terminate``). The case is then a ``traceback``
+    ("killed by SIGABRT"), counted, and the run goes on."""
+    import faulthandler
+    import tempfile
+
+    read_end, write_end = os.pipe()
+    dump = tempfile.TemporaryFile()  # where the child's fatal signal shows its stack
+    pid = os.fork()
+    if pid == 0:  # the child: one case, its outcome down the pipe, and out
+        payload = b""
+        try:
+            os.close(read_end)
+            resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
+            faulthandler.enable(file=dump, all_threads=False)
+            payload = json.dumps(list(_classify(args, stdin))).encode()
+        except BaseException as exc:  # whatever it is, it is the outcome
+            payload = json.dumps(["traceback", f"{type(exc).__name__}: {exc}"[:300]]).encode()
+        finally:
+            try:
+                os.write(write_end, payload)
+            finally:
+                os._exit(0)
+    os.close(write_end)
+    chunks = []
+    while chunk := os.read(read_end, 1 << 16):
+        chunks.append(chunk)
+    os.close(read_end)
+    _, status = os.waitpid(pid, 0)
+    if chunks:
+        outcome, message = json.loads(b"".join(chunks))
+    elif os.WIFSIGNALED(status):
+        outcome = "traceback"
+        message = f"killed by {signal.Signals(os.WTERMSIG(status)).name}" + _where(dump)
+    else:
+        outcome, message = "traceback", "the case's process ended with no result"
+    dump.close()
+    return _count(entry, what, outcome, message)
+
+
+def _where(dump: Any) -> str:
+    """`` in FILE line N``: the innermost frame of the package (else the
+    innermost of all) in the stack faulthandler wrote to ``dump`` (empty
+    without one)."""
+    import re
+
+    dump.seek(0)
+    frames = re.findall(r'File "([^"]*)", line (\d+)',
+                        dump.read().decode("utf-8", "replace"))  # innermost first
+    for path, line in frames:
+        if "/smarttire/" in path:
+            return f" in {path[path.rindex('smarttire/'):]} line {line}"
+    return f" in {Path(frames[0][0]).name} line {frames[0][1]}" if frames else ""
+
+
+def _isolated_main() -> None:
+    """The child of :func:`run_isolated`: one case from stdin, its outcome on stdout."""
+    import base64
+    import sys
+    import warnings
+
+    # as the test suite's configuration does (pyproject.toml's filterwarnings)
+    warnings.filterwarnings("error", category=RuntimeWarning, module="smarttire.*")
+    spec = json.loads(sys.stdin.read())
+    stdin: bytes | str | None = None
+    if spec["stdin"] is not None:
+        raw = base64.b64decode(spec["stdin"])
+        stdin = raw.decode("utf-8", "surrogateescape") if spec["text"] else raw
+    try:
+        outcome, message = _classify(spec["args"], stdin)
+    except MemoryError as exc:
+        outcome, message = "rss", f"MemoryError: {exc}"[:300]
+    print(_RESULT + json.dumps([outcome, message]), flush=True)
+
+
+def _count(entry: str, what: str, outcome: str, message: str) -> str:
+    """Count one case's outcome (and keep a few of each kind that is not fine)."""
     COUNTS[outcome] += 1
     COUNTS["cases"] += 1
     if outcome not in ("ok", "refused"):
@@ -176,6 +353,13 @@ def _paths(node: Any, prefix: tuple[Any, ...] = ()) -> list[tuple[Any, ...]]:
     return out
 
 
+def _weird(rng: random.Random) -> Any:
+    """One of :data:`WEIRD_VALUES`, a copy: the same list or dict put in a tree
+    twice (or a tree put into itself by a later mutation) would be a cycle,
+    and a mutation inside it would change the list for every later case."""
+    return copy.deepcopy(rng.choice(WEIRD_VALUES))
+
+
 def mutate_tree(tree: Any, rng: random.Random) -> Any:
     """A JSON-like tree with 1 to 3 nodes swapped, deleted, or nested deep."""
     tree = json.loads(json.dumps(tree))
@@ -183,7 +367,7 @@ def mutate_tree(tree: Any, rng: random.Random) -> Any:
         paths = _paths(tree)
         path = rng.choice(paths)
         if not path:
-            return rng.choice(WEIRD_VALUES)
+            return _weird(rng)
         parent = tree
         for part in path[:-1]:
             parent = parent[part]
@@ -199,7 +383,7 @@ def mutate_tree(tree: Any, rng: random.Random) -> Any:
                 deep = [deep]
             parent[key] = deep
         else:
-            parent[key] = rng.choice(WEIRD_VALUES)
+            parent[key] = _weird(rng)
     return tree
 
 
@@ -224,13 +408,222 @@ def write(path: Path, data: bytes) -> Path:
     return path
 
 
+# -- Parquet footers (Thrift compact protocol) -------------------------------------
+
+# The compact protocol's types: a struct is a list of (field id, type, value).
+_BOOL_TRUE, _BOOL_FALSE, _BYTE, _I16, _I32, _I64, _DOUBLE, _BINARY, _LIST, _SET, _MAP, \
+    _STRUCT = range(1, 13)
+
+
+def _varint(data: bytes, i: int) -> tuple[int, int]:
+    out = shift = 0
+    while True:
+        b = data[i]
+        i += 1
+        out |= (b & 0x7F) << shift
+        shift += 7
+        if not b & 0x80:
+            return out, i
+
+
+def _zigzag(n: int) -> int:
+    return (n >> 1) ^ -(n & 1)
+
+
+def _read_value(data: bytes, i: int, kind: int) -> tuple[Any, int]:
+    if kind in (_BOOL_TRUE, _BOOL_FALSE):  # in a list: one byte each
+        return data[i] == _BOOL_TRUE, i + 1
+    if kind == _BYTE:
+        return data[i], i + 1
+    if kind in (_I16, _I32, _I64):
+        n, i = _varint(data, i)
+        return _zigzag(n), i
+    if kind == _DOUBLE:
+        return data[i : i + 8], i + 8
+    if kind == _BINARY:
+        n, i = _varint(data, i)
+        return data[i : i + n], i + n
+    if kind in (_LIST, _SET):
+        head = data[i]
+        i += 1
+        size, elem = head >> 4, head & 0x0F
+        if size == 15:
+            size, i = _varint(data, i)
+        items = []
+        for _ in range(size):
+            v, i = _read_value(data, i, elem)
+            items.append(v)
+        return (elem, items), i
+    if kind == _MAP:
+        size, i = _varint(data, i)
+        if not size:
+            return (0, 0, []), i
+        kv = data[i]
+        i += 1
+        pairs = []
+        for _ in range(size):
+            k, i = _read_value(data, i, kv >> 4)
+            v, i = _read_value(data, i, kv & 0x0F)
+            pairs.append((k, v))
+        return (kv >> 4, kv & 0x0F, pairs), i
+    if kind == _STRUCT:
+        return _read_struct(data, i)
+    raise ValueError(f"thrift: unknown type {kind}")
+
+
+def _read_struct(data: bytes, i: int) -> tuple[list[list[Any]], int]:
+    fields: list[list[Any]] = []
+    last = 0
+    while True:
+        head = data[i]
+        i += 1
+        if head == 0:
+            return fields, i
+        delta, kind = head >> 4, head & 0x0F
+        if delta:
+            fid = last + delta
+        else:
+            n, i = _varint(data, i)
+            fid = _zigzag(n)
+        if kind in (_BOOL_TRUE, _BOOL_FALSE):
+            value: Any = kind == _BOOL_TRUE
+        else:
+            value, i = _read_value(data, i, kind)
+        fields.append([fid, kind, value])
+        last = fid
+
+
+def _put_varint(n: int) -> bytes:
+    out = bytearray()
+    while True:
+        b = n & 0x7F
+        n >>= 7
+        if n:
+            out.append(b | 0x80)
+        else:
+            out.append(b)
+            return bytes(out)
+
+
+def _put_int(n: int) -> bytes:
+    return _put_varint((n << 1) ^ (n >> 63) if n < 0 else n << 1)
+
+
+def _write_value(kind: int, value: Any) -> bytes:
+    if kind in (_BOOL_TRUE, _BOOL_FALSE):
+        return bytes([_BOOL_TRUE if value else _BOOL_FALSE])
+    if kind == _BYTE:
+        return bytes([value])
+    if kind in (_I16, _I32, _I64):
+        return _put_int(value)
+    if kind == _DOUBLE:
+        return bytes(value)
+    if kind == _BINARY:
+        return _put_varint(len(value)) + bytes(value)
+    if kind in (_LIST, _SET):
+        elem, items = value
+        head = (bytes([(len(items) << 4) | elem]) if len(items) < 15
+                else bytes([0xF0 | elem]) + _put_varint(len(items)))
+        return head + b"".join(_write_value(elem, v) for v in items)
+    if kind == _MAP:
+        kt, vt, pairs = value
+        if not pairs:
+            return b"\x00"
+        return (_put_varint(len(pairs)) + bytes([(kt << 4) | vt])
+                + b"".join(_write_value(kt, k) + _write_value(vt, v) for k, v in pairs))
+    if kind == _STRUCT:
+        return _write_struct(value)
+    raise ValueError(f"thrift: unknown type {kind}")
+
+
+def _write_struct(fields: list[list[Any]]) -> bytes:
+    out = bytearray()
+    last = 0
+    for fid, kind, value in fields:
+        wire = (_BOOL_TRUE if value else _BOOL_FALSE) if kind in (_BOOL_TRUE,
+                                                                   _BOOL_FALSE) else kind
+        if 0 < fid - last <= 15:
+            out.append(((fid - last) << 4) | wire)
+        else:
+            out.append(wire)
+            out += _put_int(fid)
+        if kind not in (_BOOL_TRUE, _BOOL_FALSE):
+            out += _write_value(kind, value)
+        last = fid
+    out.append(0)
+    return bytes(out)
+
+
+def parquet_footer(data: bytes) -> list[list[Any]]:
+    """The FileMetaData of a Parquet file, decoded (fields as [id, type, value])."""
+    if data[-4:] != b"PAR1":
+        raise ValueError("not a Parquet file")
+    n = int.from_bytes(data[-8:-4], "little")
+    fields, _ = _read_struct(data[-8 - n : -8], 0)
+    return fields
+
+
+def with_footer(data: bytes, fields: list[list[Any]]) -> bytes:
+    """``data`` with its footer replaced by ``fields`` (and its length fixed)."""
+    n = int.from_bytes(data[-8:-4], "little")
+    footer = _write_struct(fields)
+    return data[: -8 - n] + footer + len(footer).to_bytes(4, "little") + b"PAR1"
+
+
+def _field(fields: list[list[Any]], fid: int) -> list[Any]:
+    return next(f for f in fields if f[0] == fid)
+
+
+#: Row counts a footer may claim.
+HUGE_ROWS = [10**12, 2**62, 2**31, 2**63 - 1, -1, 0]
+
+
+def claim_rows(data: bytes, rows: int, where: str = "row_group") -> bytes:
+    """A Parquet file whose footer claims ``rows`` rows: row group 0's
+    ``num_rows`` (``where="row_group"``), the file's (``"file"``), or both."""
+    fields = parquet_footer(data)
+    if where in ("file", "both"):
+        _field(fields, 3)[2] = rows  # FileMetaData.num_rows
+    if where in ("row_group", "both"):
+        groups = _field(fields, 4)[2][1]  # FileMetaData.row_groups
+        _field(groups[0], 3)[2] = rows  # RowGroup.num_rows
+    return with_footer(data, fields)
+
+
+def rename_columns(data: bytes, names: dict[str, bytes]) -> bytes:
+    """A Parquet file whose footer names columns ``names`` (old -> new bytes,
+    same length: a byte patch of every place the footer has the name)."""
+    n = int.from_bytes(data[-8:-4], "little")
+    footer = data[-8 - n : -8]
+    for old, new in names.items():
+        assert len(new) == len(old.encode())
+        footer = footer.replace(old.encode(), new)
+    return data[: -8 - n] + footer + data[-8:]
+
+
+def non_utf8(name: str, rng: random.Random) -> bytes:
+    """Bytes of ``name``'s length that are no UTF-8 (a lone continuation or 0xff)."""
+    pool = [b"\xff", b"\xfe", b"\x80", b"\xc3", b"\xed"]
+    out = b"\xff\xfe" + b"".join(rng.choice(pool) for _ in range(len(name) - 2))
+    return out[: len(name)]
+
+
+#: A number with 400 digits, as JSON (no float holds it).
+HUGE_INT = "1" + "0" * 400
+#: Unit expressions a channel map's unit may be.
+UNIT_BOMBS = ["m/s^2 * 10**10**10", "m/s^2 ** 99999999", "(" * 500 + "m/s^2" + ")" * 500,
+              "m/s^2*" * 20000, "m/s^2 * 10**400", "m/s^2 ^ 99999999", "10**-400 * m/s^2"]
+
+
 def report(path: str) -> str:
     """The counts of a session's report file, in one paragraph."""
     data = json.loads(Path(path).read_text())
     lines = [f"fuzz: {data.get('cases', 0)} cases: {data.get('ok', 0)} ok, "
              f"{data.get('refused', 0)} refused with a message; "
              f"{data.get('traceback', 0)} tracebacks, {data.get('hang', 0)} hangs over "
-             f"{HANG_SECONDS} s, {data.get('rss', 0)} over {RSS_LIMIT >> 30} GB of RSS"]
+             f"{HANG_SECONDS} s, {data.get('rss', 0)} over {RSS_LIMIT >> 30} GB of RSS"
+             + ("" if data.get("finished", True) else
+                " (the run did not finish: the counts so far)")]
     lines += [f"  {n} x {entry} ({what}): {outcome} {first}"
               for entry, what, outcome, first, n in data.get("kinds", [])]
     lines += [f"  e.g. {entry} ({what}): {message}" for entry, what, message in data.get("bad", [])]
@@ -240,6 +633,9 @@ def report(path: str) -> str:
 if __name__ == "__main__":
     import sys
 
+    if sys.argv[1:] == ["--isolated"]:
+        _isolated_main()
+        sys.exit(0)
     if not Path(sys.argv[1]).exists():
         sys.exit("fuzz: no report written")
     print(report(sys.argv[1]))

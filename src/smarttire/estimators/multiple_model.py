@@ -115,6 +115,10 @@ _RECENT_GAIN = 1.0 - _RECENT
 _NAN = math.nan
 _INF = math.inf
 _TINY = 1e-300
+#: A measurement larger in magnitude is none (predict only): the squares of
+#: the differences the step takes stay finite (the runner's absurd limit,
+#: ``smarttire.estimators.runner.ABSURD_MAGNITUDE``, is far below).
+_LARGEST = 1e150
 #: A second difference's cap over the median of the latest squares.
 _CAP_SCALE = DIFFERENCE_CAP / _MEDIAN_CHI2_1
 
@@ -371,7 +375,7 @@ class MultipleModelTracker(TrackerBase):
             own = float(r)
             if not 0.0 < own < _INF:  # > 0 and finite
                 valid = False
-        measured = valid and -_INF < z < _INF
+        measured = valid and -_LARGEST < z < _LARGEST
         if measured and not self._noise_started:
             self._start_noise(r is not None)
         if self._x[0] != self._x[0]:
@@ -396,43 +400,47 @@ class MultipleModelTracker(TrackerBase):
         move_total = move * total
 
         c = (move_total + stay_move * m0) / total
-        if tiny > c:
-            c = tiny
-        tc = total * c
-        a = move / tc
-        b = (stay / tc - a) * m0
-        shift = a * s1 + b * d0
-        v = a * s2 + b * e0 - shift * shift
+        if tiny > c:  # no probability left to mix by (see _step)
+            c, shift, v = tiny, 0.0, s2 / total
+        else:
+            tc = total * c
+            a = move / tc
+            b = (stay / tc - a) * m0
+            shift = a * s1 + b * d0
+            v = a * s2 + b * e0 - shift * shift
         m0, x0, p0 = c, centre + shift, (0.0 if 0.0 > v else v) + q0 * dt
 
         c = (move_total + stay_move * m1) / total
-        if tiny > c:
-            c = tiny
-        tc = total * c
-        a = move / tc
-        b = (stay / tc - a) * m1
-        shift = a * s1 + b * d1
-        v = a * s2 + b * e1 - shift * shift
+        if tiny > c:  # no probability left to mix by (see _step)
+            c, shift, v = tiny, 0.0, s2 / total
+        else:
+            tc = total * c
+            a = move / tc
+            b = (stay / tc - a) * m1
+            shift = a * s1 + b * d1
+            v = a * s2 + b * e1 - shift * shift
         m1, x1, p1 = c, centre + shift, (0.0 if 0.0 > v else v) + q1 * dt
 
         c = (move_total + stay_move * m2) / total
-        if tiny > c:
-            c = tiny
-        tc = total * c
-        a = move / tc
-        b = (stay / tc - a) * m2
-        shift = a * s1 + b * d2
-        v = a * s2 + b * e2 - shift * shift
+        if tiny > c:  # no probability left to mix by (see _step)
+            c, shift, v = tiny, 0.0, s2 / total
+        else:
+            tc = total * c
+            a = move / tc
+            b = (stay / tc - a) * m2
+            shift = a * s1 + b * d2
+            v = a * s2 + b * e2 - shift * shift
         m2, x2, p2 = c, centre + shift, (0.0 if 0.0 > v else v) + q2 * dt
 
         c = (move_total + stay_move * m3) / total
-        if tiny > c:
-            c = tiny
-        tc = total * c
-        a = move / tc
-        b = (stay / tc - a) * m3
-        shift = a * s1 + b * d3
-        v = a * s2 + b * e3 - shift * shift
+        if tiny > c:  # no probability left to mix by (see _step)
+            c, shift, v = tiny, 0.0, s2 / total
+        else:
+            tc = total * c
+            a = move / tc
+            b = (stay / tc - a) * m3
+            shift = a * s1 + b * d3
+            v = a * s2 + b * e3 - shift * shift
         m3, x3, p3 = c, centre + shift, (0.0 if 0.0 > v else v) + q3 * dt
 
         mean = 0.0 + m0 * x0 + m1 * x1 + m2 * x2 + m3 * x3
@@ -555,12 +563,17 @@ class MultipleModelTracker(TrackerBase):
             dj = x[j] - centre
             c = (move_total + stay_move * mj) / total
             if _TINY > c:
-                c = _TINY
-            tc = total * c
-            a = move / tc
-            own_j = (stay / tc - a) * mj
-            shift = a * s1 + own_j * dj
-            pj = a * s2 + own_j * (p[j] + dj * dj) - shift * shift
+                # The model's predicted probability cancelled to nothing (a
+                # chain mixed through over a long dt, one model holding all the
+                # probability): there are no weights to mix by, and the
+                # model starts from the mixture's mean and spread.
+                c, shift, pj = _TINY, 0.0, s2 / total
+            else:
+                tc = total * c
+                a = move / tc
+                own_j = (stay / tc - a) * mj
+                shift = a * s1 + own_j * dj
+                pj = a * s2 + own_j * (p[j] + dj * dj) - shift * shift
             xj = centre + shift
             mu[j] = c
             x[j] = xj

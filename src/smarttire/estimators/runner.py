@@ -15,11 +15,17 @@ revolutions (a whole recording, or the few a stream has just completed) from
    NaN or saturated axis withholds the measurements read from it (the load
    then comes from the best fallback method on the other axes, flagged
    ``fallback_load``), an innovation outside the χ² gate is refused and
-   flagged ``outlier_load``,
+   flagged ``outlier_load``, a revolution with an absurd input or
+   measurement (infinite, or beyond :data:`ABSURD_FACTOR` times the
+   campaign's range or :data:`ABSURD_MAGNITUDE`) is predicted over, flagged
+   ``out_of_range`` and gives NaN estimates,
    and the tread depth is bounded to [0, new depth]. Where a method's
    measurement depends on another tracked quantity (the tread depth on the
    load, a wear-corrected load on the tread depth), the tracked value is fed
-   to it revolution by revolution;
+   to it revolution by revolution, except where the two read the same feature
+   (a wear-corrected contact-length load and the contact-length tread depth:
+   one feature, two unknowns), where the tread depth is fed the load of a
+   method on another feature (:meth:`ModelRunner.tread_feeder`);
 3. gives the per-revolution table's columns: ``load`` is the tracked
    quasi-static load and ``load_std`` its posterior σ (with the method's
    cross-validated bias), ``load_revolution`` the revolution's own
@@ -122,11 +128,45 @@ OFFSET_MIN_WEIGHT = 5.0
 PRESSURE_STEP = 0.01
 #: A method's mean absolute error [%] to its σ (Gaussian errors: √(π/2)).
 _MEAN_ABS_TO_STD = math.sqrt(math.pi / 2.0)
+#: An input or measurement whose magnitude is over this many times the
+#: largest magnitude of the campaign's range of its quantity (speed,
+#: pressure, camber, load, slip angle, tread depth) is absurd: no sensor or
+#: method reads it from a tyre (:meth:`ModelRunner.process`).
+ABSURD_FACTOR = 1000.0
+#: Any input or measurement whose magnitude is over this (in its SI or model
+#: unit: m/s, kPa, N, m, degrees, mm), or that is infinite, is absurd: far
+#: beyond every tyre, and far inside what the trackers' arithmetic takes.
+ABSURD_MAGNITUDE = 1e12
+#: The estimates an absurd revolution gives as NaN.
+_ESTIMATES = ("load", "load_std", "load_revolution", "load_revolution_std",
+              "load_contact_length", "slip_angle", "slip_angle_std", "tread_depth",
+              "tread_depth_std")
+#: The quantity of the campaign's range that bounds each checked input.
+_INPUT_QUANTITY = {"speed": "speed", "pressure": "pressure", "camber": "camber"}
 
 
 def method_axes(method: Estimator) -> set[str]:
     """The sensor axes ``method`` reads (:data:`INPUT_AXES`)."""
     return {INPUT_AXES[name] for name in method.required_inputs() if name in INPUT_AXES}
+
+
+#: Inputs that are operating conditions or tracked quantities, not a feature
+#: of the signal.
+_CONDITIONS = frozenset({"speed", "pressure", "period", "camber", "load", "tread_depth"})
+#: Inputs that are one feature under two names (the contact patch as its
+#: length and as its fraction of the revolution).
+_FEATURE_OF = {"contact_fraction": "contact_length"}
+
+
+def _features(method: Estimator) -> set[str]:
+    """The features of the signal ``method`` reads (its inputs, conditions aside)."""
+    names = set(method.inputs) | set(method.required_inputs())
+    return {_FEATURE_OF.get(n, n) for n in names - _CONDITIONS}
+
+
+def _same_feature(a: Estimator, b: Estimator) -> bool:
+    """Whether methods ``a`` and ``b`` read a feature of the signal in common."""
+    return bool(_features(a) & _features(b))
 
 
 def _range_limits(rng: Any, margin: float) -> tuple[float, float] | None:
@@ -136,6 +176,30 @@ def _range_limits(rng: Any, margin: float) -> tuple[float, float] | None:
     lo, hi = float(rng[0]), float(rng[1])
     span = max(hi - lo, abs(hi) * 1e-3)
     return lo - margin * span, hi + margin * span
+
+
+def _absurd_limit(rng: Any) -> float:
+    """The magnitude over which a value of a quantity with the campaign's
+    range ``rng`` is absurd (:data:`ABSURD_FACTOR`, :data:`ABSURD_MAGNITUDE`)."""
+    if rng:
+        scale = max(abs(float(rng[0])), abs(float(rng[1])))
+        if 0.0 < scale < math.inf:
+            return min(ABSURD_FACTOR * scale, ABSURD_MAGNITUDE)
+    return ABSURD_MAGNITUDE
+
+
+def _beyond(values: np.ndarray, limit: float) -> np.ndarray:
+    """Where ``|values| > limit``, infinities included (NaN: not)."""
+    if values.size == 1:  # a stream's revolution: compared as a float
+        v = float(values[0])
+        return np.array([v > limit or v < -limit])
+    return np.abs(values) > limit
+
+
+def _without(m: Measurement, absurd: np.ndarray) -> Measurement:
+    """``m`` with no measurement (NaN value and σ, slope 0) where ``absurd``."""
+    return Measurement(np.where(absurd, np.nan, m.value), np.where(absurd, 0.0, m.slope),
+                       np.where(absurd, np.nan, m.std))
 
 
 def _outside(values: np.ndarray, limits: tuple[float, float] | None) -> np.ndarray:
@@ -200,14 +264,23 @@ class ModelRunner:
         tread_method = self._method("tread_depth")
         upper = tracking.tread_depth.upper
         if tread_method is not None and hasattr(tread_method, "range_"):
-            upper = min(upper, float(tread_method.range_[1]))
+            # the method's deepest tread, unless the file puts it below the
+            # tracker's own lower bound (no tread depth would be left)
+            deepest = float(tread_method.range_[1])
+            if deepest >= tracking.tread_depth.lower:
+                upper = min(upper, deepest)
         self._tread_settings = replace(tracking.tread_depth, upper=upper)
         needed = {i for name in set(self.chosen.values())
                   for i in model.methods[name].required_inputs()}
         #: Load methods that take over, in this order, on a revolution where the
         #: chosen one's axis was lost (:meth:`load_fallbacks`).
         self.fallbacks = self.load_fallbacks()
-        needed |= {i for name in self.fallbacks for i in model.methods[name].required_inputs()}
+        #: The load method that feeds the tread depth method instead of the
+        #: tracked load, where the two would close an unobservable loop
+        #: (:meth:`tread_feeder`).
+        self.feeder = self.tread_feeder()
+        helpers = self.fallbacks + ((self.feeder,) if self.feeder else ())
+        needed |= {i for name in helpers for i in model.methods[name].required_inputs()}
         #: The windows of signal the chosen methods read (for the front end).
         self.window_channels = tuple(c for c in WINDOW_CHANNELS if c in needed)
         #: The outputs whose chosen method needs the pressure.
@@ -222,6 +295,19 @@ class ModelRunner:
         margin = tracking.range_margin
         self._limits = {q: _range_limits(rng.get(q), margin)
                         for q in ("pressure", "load", "slip_angle")}
+        #: The magnitude over which a value is absurd, per quantity.
+        self._absurd = {q: _absurd_limit(rng.get(q))
+                        for q in ("speed", "pressure", "camber", "load", "slip_angle",
+                                  "tread_depth")}
+        #: The per-revolution columns checked for absurd values, and their limits:
+        #: the speed, pressure and camber, and every other column a method reads.
+        inputs = {"speed", "pressure", "camber"} | {
+            i for name in self.chosen.values() for i in model.methods[name].required_inputs()
+        } | {i for name in helpers for i in model.methods[name].required_inputs()}
+        self._checked = tuple(
+            (name, self._absurd[_INPUT_QUANTITY[name]] if name in _INPUT_QUANTITY
+             else ABSURD_MAGNITUDE)
+            for name in sorted(inputs - set(WINDOW_CHANNELS)))
         self._fallback_extra = self._fallback_extras()
         #: Each fallback's bias σ while its offset is not learned: its
         #: cross-validated error as a σ [relative] (made once, as the extras).
@@ -269,6 +355,53 @@ class ModelRunner:
                         out.append(n)
                     break
         return tuple(out)
+
+    def tread_feeder(self) -> str | None:
+        """The load method that feeds the tread depth method in place of the
+        tracked load (None: the tracked load feeds it).
+
+        A load method that depends on the tread depth (a wear correction) and
+        a tread depth method that depends on the load, both reading the same
+        feature of the signal (the contact patch), close a loop that the one
+        feature cannot: the patch's length is one number for two unknowns.
+        Fed each other's tracked value, the two drift together along the loads
+        and tread depths that give the same patch, as far as the tread depth's
+        bound where the two fits differ by a little. There the tread depth
+        method is fed, as the calibration scored it, by a load method that
+        depends on no tracked quantity and reads another feature: the paper's
+        (``deflection_rls``), else the one with the smallest cross-validated
+        error. With none, the tread depth is not measured
+        (:attr:`tread_unobservable`) and the load takes the initial tread depth.
+        """
+        self.tread_unobservable = False
+        load, tread = self._method("load"), self._method("tread_depth")
+        if load is None or tread is None or load.depends_on != "tread_depth" \
+                or tread.depends_on != "load" or not _same_feature(load, tread):
+            return None
+        candidates = sorted(
+            (n for n, m in self.model.methods.items()
+             if m.quantity == "load" and m.depends_on is None
+             and not _same_feature(m, tread)),
+            key=lambda n: (n != "deflection_rls", self._cv_error(n), n))
+        if not candidates:
+            self.tread_unobservable = True
+            return None
+        return candidates[0]
+
+    def _fed_tread(self, tread_m: Measurement, data: RevolutionData,
+                   present: dict[str, bool] | None) -> Measurement | None:
+        """``tread_m`` at the load :attr:`feeder` measures on each revolution,
+        depending on no tracked quantity (NaN where the feeder has no
+        measurement); None where the loop has no feeder."""
+        if self.feeder is None:
+            return None
+        try:
+            fed = self.model.methods[self.feeder]._measure_given(
+                data, {} if present is None else present)
+        except MissingInputError:
+            nan = np.full(len(data), np.nan)
+            return Measurement(nan, np.zeros(len(data)), nan)
+        return Measurement(tread_m.at(fed.value), np.zeros(len(data)), tread_m.std)
 
     def _fallback_extras(self) -> dict[str, float]:
         """Each fallback's extra variance over the chosen method's from their CV
@@ -411,12 +544,55 @@ class ModelRunner:
         valid = sound & ~has_flag(flags, (FLAG_SPIKE,))
         if model.rolling_circumference:
             out["speed_from_period"] = model.rolling_circumference / period
+        # Absurd inputs (a logger's 1e100, an infinity) never reach a method:
+        # they are NaN there and in the table, and their revolution is flagged.
+        # The front end has made a channel's absurd mean NaN already, and its
+        # revolution unsound in the ``sound`` column, though not in the flags.
+        absurd = self._absurd_inputs(data, sound)
+        if absurd is None:
+            absurd = np.zeros(n, dtype=bool)
+        else:
+            for name, limit in self._checked:
+                if name in data.columns:
+                    clean = np.where(_beyond(data.column(name), limit), np.nan,
+                                     data.column(name))
+                    data = data.with_columns(**{name: clean})
+                    if name in out:
+                        out[name] = clean
+            # the contact length is duration × speed
+            out["contact_length"] = np.where(absurd, np.nan, out["contact_length"])
 
         # Which inputs the block has, asked once for the methods that share them.
         present: dict[str, bool] = {}
         load_m = self._measure("load", data, present)
         tread_m = self._measure("tread_depth", data, present)  # affine in the load, given below
+        if (self.feeder is not None or self.tread_unobservable) and tread_m is not None:
+            tread_m = self._fed_tread(tread_m, data, present)
         fallbacks = self._fallback_measurements(data, present) if load_m is not None else []
+        cl_m = self._measure("load_contact_length", data, present)
+        slip_m = self._measure("slip_angle", data, present) if has_lateral else None
+        # An absurd measurement (from inputs that each looked possible) is no
+        # measurement either: the trackers only predict over its revolution.
+        limit = self._absurd["load"]
+        checks = [(load_m, limit), (tread_m, self._absurd["tread_depth"]), (cl_m, limit),
+                  (slip_m, self._absurd["slip_angle"])] + [(m, limit) for _, m, _ in fallbacks]
+        if n == 1:  # a stream's revolution: compared as floats
+            if not absurd[0]:
+                for m, lim in checks:
+                    if m is not None:
+                        v, b = float(m.value[0]), float(m.slope[0])
+                        if v > lim or v < -lim or b > lim or b < -lim:
+                            absurd = np.array([True])
+                            break
+        else:
+            for m, lim in checks:
+                if m is not None:
+                    absurd |= _beyond(m.value, lim) | _beyond(m.slope, lim)
+        if absurd.any():
+            valid = valid & ~absurd
+            load_m, tread_m, cl_m, slip_m = (None if m is None else _without(m, absurd)
+                                             for m in (load_m, tread_m, cl_m, slip_m))
+            fallbacks = [(name, _without(m, absurd), extra) for name, m, extra in fallbacks]
         pressure_step = (self._pressure_step(data, load_m, present)
                          if load_m is not None and self._pressure_std > 0.0 else None)
         tracked = self._track_load_tread(load_m, tread_m, dt, valid, fallbacks, pressure_step)
@@ -424,14 +600,12 @@ class ModelRunner:
         _add_flag(flags, tracked["fallback"], f"{FLAG_FALLBACK}_load")
         _add_flag(flags, tracked["gated"], f"{FLAG_OUTLIER}_load")
 
-        cl_m = self._measure("load_contact_length", data, present)
         if cl_m is not None:
             value = cl_m.value
             out["load_contact_length"] = _tracked_values(self.contact_tracker, value, dt,
                                                          valid & np.isfinite(value))
 
         if has_lateral:
-            slip_m = self._measure("slip_angle", data, present)
             if slip_m is not None:
                 out["slip_angle"] = slip_m.value
                 out["slip_angle_std"] = slip_m.std
@@ -449,15 +623,46 @@ class ModelRunner:
             outside |= _outside(out["load_revolution"], limits["load"])
         if has_lateral and "slip_angle" in out:
             outside |= _outside(out["slip_angle"], limits["slip_angle"])
+        if absurd.any():
+            outside |= absurd
+            for name in _ESTIMATES:
+                if name in out:
+                    out[name] = np.where(absurd, np.nan, out[name])
         _add_flag(flags, outside, FLAG_OUT_OF_RANGE)
         if self.pressure_outputs:
-            no_pressure = ~np.isfinite(out["pressure"])
+            no_pressure = ~np.isfinite(out["pressure"]) & ~absurd
             _add_flag(flags, no_pressure, FLAG_NO_PRESSURE)
             self.n_no_pressure += int(no_pressure.sum())
         out["flags"] = flags
         self._last_time = float(time[-1]) if np.isfinite(time[-1]) else self._last_time
         self.n_processed += n
         return self._table(out, n)
+
+    def _absurd_inputs(self, data: RevolutionData, sound: np.ndarray) -> np.ndarray | None:
+        """Where a revolution has an absurd input (None: nowhere): one of
+        :attr:`_checked` over its limit or infinite, or a channel the front end
+        found absurd (unsound in the ``sound`` column, sound in the flags)."""
+        columns = data.columns
+        given = columns.get("sound")
+        if len(data) == 1:  # a stream's revolution: compared as floats
+            hit = given is not None and bool(sound[0]) and not bool(given[0])
+            for name, limit in self._checked:
+                if hit:
+                    break
+                col = columns.get(name)
+                if col is not None:
+                    try:
+                        v = float(col[0])
+                    except (TypeError, ValueError):
+                        continue
+                    hit = v > limit or v < -limit
+            return np.array([True]) if hit else None
+        absurd = (np.zeros(len(data), dtype=bool) if given is None
+                  else sound & ~np.asarray(given, dtype=bool))
+        for name, limit in self._checked:
+            if name in columns:
+                absurd |= _beyond(data.column(name), limit)
+        return absurd if absurd.any() else None
 
     def _pressure_step(self, data: RevolutionData, load_m: Measurement,
                        present: dict[str, bool]) -> tuple[list[float], list[float]] | None:

@@ -203,6 +203,16 @@ class TrackingSchema(_Strict):
     tread_bias: number(0.0, 1000.0) = 0.0
     pressure_std: number(0.0, 1.0) = 0.0
 
+    @model_validator(mode="after")
+    def _no_initial_std(self) -> TrackingSchema:
+        # A σ about an initial value: the runner's trackers have none (they
+        # start from their first measurements), so the file cannot mean it.
+        for name in ("load", "tread_depth"):
+            if getattr(self, name).initial_std is not None:
+                raise ValueError(f"{name}.initial_std must be null: the trackers start "
+                                 "from their first measurements, with no initial value")
+        return self
+
 
 class SettingsSchema(_Strict):
     features: FeaturesSchema = FeaturesSchema()
@@ -365,6 +375,10 @@ class LinearFitFitted(_Fitted):
     fit: LinearFitSchema
 
 
+class ContactFitFitted(LinearFitFitted):
+    circumference: Positive | None = None
+
+
 class OptionalFitFitted(_Fitted):
     fit: LinearFitSchema | None = None
 
@@ -381,8 +395,18 @@ class CurveSchema(_Strict):
         return self
 
 
+#: A half-width of a contact region, as a fraction of the revolution.
+Region = number(0.0, 0.5, open_lo=True)
+#: Options that one method takes otherwise than :data:`PARAMS` says.
+METHOD_PARAMS: dict[str, dict[str, Any]] = {
+    # None: the region chosen by cross-validation
+    "radial_amplitude_us8874386": {"region": Region | None},
+}
+
+
 class CurvesFitted(_Fitted):
     curves: Annotated[list[CurveSchema], Field(min_length=1, max_length=10_000)]
+    region: Region | None = None
 
 
 class ShapeFitted(_Fitted):
@@ -431,8 +455,8 @@ FITTED: dict[str, type[_Fitted]] = {
     "contact_length_rls": PolynomialFitted,
     "contact_length_tread": TreadFitted,
     "lateral_mlr": LinearModelFitted,
-    "contact_length_us7404317": LinearFitFitted,
-    "contact_length_wear_us7404317": LinearFitFitted,
+    "contact_length_us7404317": ContactFitFitted,
+    "contact_length_wear_us7404317": ContactFitFitted,
     "radial_amplitude_us8874386": CurvesFitted,
     "ekf_shape_teerhuis2015": ShapeFitted,
     "pca_krier2014": PCAFitted,
@@ -559,7 +583,8 @@ def _check_method(key: str, method: MethodSchema) -> None:
             known = ", ".join(options) or "none"
             raise ModelFileError(f"methods.{key}.params.{name} is not an option of {key} "
                                  f"(options: {known})")
-        _check(PARAMS[name], value, (*where, "params", name))
+        _check(METHOD_PARAMS.get(key, {}).get(name, PARAMS[name]), value,
+               (*where, "params", name))
     fitted = FITTED.get(key)
     if fitted is None:  # a method registered without a schema: its own from_dict checks
         return

@@ -28,7 +28,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from smarttire.errors import DataError
-from smarttire.estimators.base import Estimator, RevolutionData, register
+from smarttire.estimators.base import ContactOption, Estimator, RevolutionData, register
 from smarttire.estimators.paper import require_tread_span
 from smarttire.estimators.table1._linear import LinearFit
 from smarttire.estimators.table1._windows import (
@@ -46,6 +46,14 @@ __all__ = [
     "RadialAmplitudeLoad",
 ]
 
+#: The half-widths of the contact region (fractions of the revolution) among
+#: which :class:`RadialAmplitudeLoad` chooses by cross-validation: from inside
+#: a short patch's edges to past the default window's ends (±0.1: a region
+#: wider than the window is the whole window). Ties go to the narrowest.
+AMPLITUDE_REGIONS = (0.03, 0.045, 0.06, 0.075, 0.09, 0.12)
+#: Folds of that cross-validation (fewer with fewer conditions).
+AMPLITUDE_FOLDS = 5
+
 #: Reference pressure and scales of the shape model's regressors.
 P_REF = 220.0  # kPa
 P_SCALE = 10.0  # kPa
@@ -56,8 +64,22 @@ SPEED_SCALE = 10.0  # m/s
 # -- 1. contact patch length (US 7404317 family) ------------------------------------
 
 
+def rolled_distance(name: str, data: RevolutionData) -> float:
+    """The campaign's distance rolled per revolution [m]: the median of speed ×
+    period (a rig's drum speed is exact)."""
+    if not data.has("speed"):
+        raise DataError(f"method {name!r}: the campaign has no speed to tell the "
+                        "distance rolled per revolution")
+    rolled = data.column("speed") * data.column("period")
+    rolled = rolled[np.isfinite(rolled) & (rolled > 0)]
+    if rolled.size == 0:
+        raise DataError(f"method {name!r}: no revolution with a speed and a period to "
+                        "tell the distance rolled")
+    return float(np.median(rolled))
+
+
 @register
-class ContactLengthLoad(Estimator):
+class ContactLengthLoad(ContactOption):
     """Load as a stored function of the contact patch length.
 
     ``Fz = a0(P) + a1(P)·CPL + a2(P)·CPL²`` with each coefficient linear in
@@ -65,10 +87,21 @@ class ContactLengthLoad(Estimator):
     :class:`ContactLengthWearLoad`, ``c0·t + c1·t·CPL`` in the tread depth
     ``t`` [mm]. Least squares on the campaign.
 
+    The contact length is the patch's fraction of the revolution times the
+    campaign's distance rolled per revolution (the median of speed × period on
+    the rig, whose drum speed is exact), and the rolling speed that distance
+    over the period: the wheel's own timing, not a vehicle's wheel-speed
+    channel, which assumes a nominal circumference of its own and reads a few
+    per cent off (3 % of speed scale moved this load 4-5 %).
+    ``contact="length"`` is the patch's duration × the speed channel, and the
+    speed channel, which a model file from before the option keeps.
+
     Parameters
     ----------
     speed_correction : bool
         Include the speed² term.
+    contact : {"fraction", "length"}
+        How the contact length and the speed are made (above).
 
     Notes
     -----
@@ -88,15 +121,39 @@ class ContactLengthLoad(Estimator):
     #: Whether the tread depth terms are in the model.
     wear: ClassVar[bool] = False
 
-    def __init__(self, *, speed_correction: bool = True) -> None:
+    def __init__(self, *, speed_correction: bool = True, contact: str = "fraction") -> None:
         self.speed_correction = speed_correction
+        self.contact = self._checked_contact(contact)
+        self.circumference_: float | None = None
+
+    def required_inputs(self) -> tuple[str, ...]:
+        """The contact length and speed only with ``contact="length"``; the
+        fraction's design reads the period (and, on the rig, the speed for
+        the distance rolled)."""
+        if self.contact == "length":
+            return self.inputs
+        return ("contact_fraction", "period", "pressure") + (
+            ("tread_depth",) if self.wear else ())
+
+    def _length_speed(self, data: RevolutionData) -> tuple[np.ndarray, np.ndarray | None]:
+        """The contact length [m] and the rolling speed [m/s] (None without the
+        speed term)."""
+        if self.contact == "length":
+            speed = data.column("speed") if self.speed_correction else None
+            return np.asarray(data.column("contact_length"), dtype=np.float64), speed
+        assert self.circumference_ is not None
+        length = np.asarray(data.column("contact_fraction"), dtype=np.float64) * \
+            self.circumference_
+        speed = self.circumference_ / data.column("period") if self.speed_correction else None
+        return length, speed
 
     def _design(self, data: RevolutionData) -> np.ndarray:
-        cl = data.column("contact_length") * 1e3  # mm: conditioning
+        length, speed = self._length_speed(data)
+        cl = length * 1e3  # mm: conditioning
         p = data.column("pressure") - P_REF
         cols = [cl, cl**2, p, p * cl, p * cl**2]
-        if self.speed_correction:
-            cols.append(data.column("speed") ** 2)
+        if speed is not None:
+            cols.append(speed**2)
         if self.wear:
             t = data.column("tread_depth")
             cols += [t, t * cl]
@@ -105,16 +162,23 @@ class ContactLengthLoad(Estimator):
     def _fit(self, data: RevolutionData, y: np.ndarray) -> None:
         if self.wear:
             require_tread_span(self.name, data.column("tread_depth"))
+        if self.contact == "fraction":
+            self.circumference_ = rolled_distance(self.name, data)
         self.fit_ = LinearFit().fit(self._design(data), y, self.name)
 
     def _predict(self, data: RevolutionData) -> np.ndarray:
         return self.fit_.predict(self._design(data))
 
     def _fitted_state(self) -> dict[str, Any]:
-        return {"fit": self.fit_.to_dict()}
+        state: dict[str, Any] = {"fit": self.fit_.to_dict()}
+        if self.contact == "fraction":
+            state["circumference"] = self.circumference_
+        return state
 
     def _set_fitted_state(self, state: dict[str, Any]) -> None:
         self.fit_ = LinearFit.from_dict(state["fit"])
+        if self.contact == "fraction":
+            self.circumference_ = float(state["circumference"])
 
 
 @register
@@ -122,12 +186,19 @@ class ContactLengthWearLoad(ContactLengthLoad):
     """:class:`ContactLengthLoad` with the wear correction (tread depth input).
 
     The tread depth is the runner's tracked tread depth (a campaign over
-    tread depths gives the tread method that tracks it).
+    tread depths gives the tread method that tracks it). That method reads the
+    contact patch too, so the runner feeds it the load of a method on another
+    feature (:meth:`~smarttire.estimators.runner.ModelRunner.tread_feeder`,
+    the deflection's), not this method's: one patch length cannot tell load
+    and tread depth apart, and the two fed each other's tracked value drift
+    together to the tread depth's bound.
 
     Parameters
     ----------
     speed_correction : bool
         Include the speed² term.
+    contact : {"fraction", "length"}
+        As :class:`ContactLengthLoad`.
     """
 
     name = "contact_length_wear_us7404317"
@@ -189,10 +260,19 @@ class RadialAmplitudeLoad(Estimator):
     whose amplitudes bracket the measured one, and then linearly between the
     two reference pressures that bracket the measured pressure.
 
+    The amplitude holds the load only while the region holds the patch and its
+    edge peaks: a region inside a long patch sees the flat middle, whose
+    amplitude falls as the load grows, and the curves then cross. With
+    ``region=None`` (the default) the half-width is chosen among
+    :data:`AMPLITUDE_REGIONS` by grouped cross-validation on the campaign
+    (whole conditions held out, :func:`~smarttire.estimators.selection.condition_groups`):
+    the one whose held-out loads are closest to the labels.
+
     Parameters
     ----------
-    region : float
-        Half-width of the contact region, as a fraction of the revolution.
+    region : float or None
+        Half-width of the contact region, as a fraction of the revolution;
+        None: chosen by cross-validation (above).
     load_resolution : float
         Labels within this [N] are one reference load.
     pressure_resolution : float
@@ -207,9 +287,10 @@ class RadialAmplitudeLoad(Estimator):
     the in-contact portion; stored curves of amplitude against rotation speed
     per reference load and pressure; the pressure set chosen by the measured
     pressure, the load by comparing amplitudes. Inferred: linear interpolation
-    between loads and pressures, and the curve ``A(ω) = c2·ω² + c1·ω + c0``,
+    between loads and pressures, the curve ``A(ω) = c2·ω² + c1·ω + c0``,
     reduced to ``c2·ω² + c0`` when a reference condition was seen at two or
-    three speeds and to ``c2·ω²`` at one (a steady-state shape scales with ω²).
+    three speeds and to ``c2·ω²`` at one (a steady-state shape scales with ω²),
+    and the region's half-width chosen by cross-validation.
     """
 
     name = "radial_amplitude_us8874386"
@@ -221,7 +302,7 @@ class RadialAmplitudeLoad(Estimator):
     def __init__(
         self,
         *,
-        region: float = 0.06,
+        region: float | None = None,
         load_resolution: float = 50.0,
         pressure_resolution: float = 2.0,
         speed_resolution: float = 2.0,
@@ -232,9 +313,62 @@ class RadialAmplitudeLoad(Estimator):
         self.speed_resolution = speed_resolution
 
     def _fit(self, data: RevolutionData, y: np.ndarray) -> None:
-        amp = _amplitude(data, self.region)
-        omega = data.column("omega")
-        pressure = data.column("pressure")
+        omega, pressure = data.column("omega"), data.column("pressure")
+        if self.region is None:
+            self.region_, self.region_errors_ = self._choose_region(data, y, omega, pressure)
+        else:
+            self.region_, self.region_errors_ = float(self.region), {}
+        self.curves_ = self._curves(_amplitude(data, self.region_), omega, pressure, y)
+
+    def _choose_region(self, data: RevolutionData, y: np.ndarray, omega: np.ndarray,
+                       pressure: np.ndarray) -> tuple[float, dict[float, float]]:
+        """The half-width of :data:`AMPLITUDE_REGIONS` whose loads, on conditions
+        held out of the fit, are closest to the labels, and each one's error
+        (the mean of ``min(|F̂/F − 1|, 1)`` over the held-out revolutions; a
+        revolution with no estimate counts 1); ties go to the narrowest. With
+        one condition, nothing to hold out: the narrowest that fits."""
+        from smarttire.estimators.selection import condition_groups
+
+        groups = condition_groups(data)
+        unique = np.unique(groups)
+        k = min(AMPLITUDE_FOLDS, unique.size)
+        fold_of = {g: i % k for i, g in enumerate(unique)} if k >= 2 else {}
+        fold = np.array([fold_of.get(g, 0) for g in groups.tolist()], dtype=np.int64)
+        if k < 2:
+            for half in AMPLITUDE_REGIONS:
+                try:
+                    self._curves(_amplitude(data, half), omega, pressure, y)
+                except DataError:
+                    continue
+                return half, {}
+            return AMPLITUDE_REGIONS[0], {}  # the fit says why none does
+        errors: dict[float, float] = {}
+        for half in AMPLITUDE_REGIONS:
+            amp = _amplitude(data, half)
+            parts = []
+            for i in range(k):
+                held = fold == i
+                trial = RadialAmplitudeLoad(
+                    region=half, load_resolution=self.load_resolution,
+                    pressure_resolution=self.pressure_resolution,
+                    speed_resolution=self.speed_resolution)
+                try:
+                    trial.curves_ = trial._curves(amp[~held], omega[~held], pressure[~held],
+                                                  y[~held])
+                except DataError:  # no curves without this fold: no estimate in it
+                    parts.append(np.ones(int(held.sum())))
+                    continue
+                estimate = trial._loads(amp[held], omega[held], pressure[held])
+                with np.errstate(invalid="ignore", divide="ignore"):
+                    e = np.abs(estimate / y[held] - 1.0)
+                parts.append(np.where(np.isfinite(e), np.minimum(e, 1.0), 1.0))
+            errors[half] = float(np.concatenate(parts).mean())
+        return min(errors, key=lambda r: (errors[r], r)), errors
+
+    def _curves(self, amp: np.ndarray, omega: np.ndarray, pressure: np.ndarray,
+                y: np.ndarray) -> list[dict[str, Any]]:
+        """The characteristic curves of every reference pressure with two or more
+        reference loads."""
         ok = np.isfinite(amp) & np.isfinite(omega) & np.isfinite(pressure)
         p_level = np.round(pressure / self.pressure_resolution) * self.pressure_resolution
         l_level = np.round(y / self.load_resolution) * self.load_resolution
@@ -258,7 +392,7 @@ class RadialAmplitudeLoad(Estimator):
             raise DataError(
                 f"method {self.name!r}: the campaign has no pressure with two or more loads"
             )
-        self.curves_ = curves
+        return curves
 
     def _curve_arrays(self) -> tuple[list[tuple[np.ndarray, np.ndarray]], np.ndarray,
                                      np.ndarray]:
@@ -285,11 +419,14 @@ class RadialAmplitudeLoad(Estimator):
         return out
 
     def _predict(self, data: RevolutionData) -> np.ndarray:
-        amp = _amplitude(data, self.region)
+        amp = _amplitude(data, self.region_)
         if amp.size == 0:
             return np.zeros(0)
-        pressure = data.column("pressure")
-        per_set = np.column_stack(self._set_loads(amp, data.column("omega")))
+        return self._loads(amp, data.column("omega"), data.column("pressure"))
+
+    def _loads(self, amp: np.ndarray, omega: np.ndarray, pressure: np.ndarray) -> np.ndarray:
+        """Load per revolution from the amplitude, ω and pressure [N]."""
+        per_set = np.column_stack(self._set_loads(amp, omega))
         _, sets, order = self._curve_arrays()
         if sets.size == 1:
             return np.asarray(per_set[:, 0])
@@ -300,7 +437,7 @@ class RadialAmplitudeLoad(Estimator):
         return np.asarray(per_set[rows, j - 1] + w * (per_set[rows, j] - per_set[rows, j - 1]))
 
     def _fitted_state(self) -> dict[str, Any]:
-        return {"curves": self.curves_}
+        return {"curves": self.curves_, "region": self.region_}
 
     def _set_fitted_state(self, state: dict[str, Any]) -> None:
         curves = list(state["curves"])
@@ -308,7 +445,13 @@ class RadialAmplitudeLoad(Estimator):
             if len(c["loads"]) != len(c["coefficients"]):
                 raise ValueError("curves: loads and coefficients differ in length")
             float(c["pressure"])
+        # A model file from before the choice has the region of its params.
+        region = state.get("region", self.region)
+        if region is None:
+            raise ValueError("no region: neither the fitted state nor the params give one")
         self.curves_ = curves
+        self.region_ = float(region)
+        self.region_errors_ = {}
 
 
 # -- windows shared by the shape-based methods -------------------------------------------
