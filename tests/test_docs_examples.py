@@ -308,6 +308,8 @@ def test_the_speed_alone_says_the_range_is_too_small(tmp_path: Path) -> None:
     assert "reaches" not in note
     summary["ranges"]["speed"]["max"] = 10.0
     assert range_note(summary) is None
+    summary["ranges"]["speed"]["max"] = 1e200  # a damaged file: no overflow, no note
+    assert range_note(summary) is None
     del summary["metadata"]["sensor"]
     assert range_note(summary) is None
 

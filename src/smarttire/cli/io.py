@@ -32,6 +32,8 @@ __all__ = ["convert", "format_summary", "info", "range_note"]
 #: The radial acceleration at the contact patch's edges over the centripetal
 #: v²/R: about 3 to 4 on a car tyre.
 EDGE_PEAK_FACTORS = (3.0, 4.0)
+#: Above this speed [m/s] a speed channel is not a tyre's (1000 km/h is 278 m/s).
+MAX_TYRE_SPEED = 300.0
 
 
 def _tyre_radius(tire: Any) -> float | None:
@@ -94,8 +96,9 @@ def range_note(summary: dict[str, Any]) -> str | None:
     speed = summary.get("ranges", {}).get("speed") or {}
     top = speed.get("max") if speed.get("unit") == "m/s" else None
     radius = _tyre_radius(metadata.get("tire"))
-    if isinstance(top, int | float) and math.isfinite(top) and top > 0 and radius:
-        low, high = (f * top**2 / radius / G for f in EDGE_PEAK_FACTORS)
+    # A speed beyond any tyre's (1e200 m/s in a damaged file) says nothing of the range.
+    if isinstance(top, int | float) and 0 < top < MAX_TYRE_SPEED and radius:
+        low, high = (f * top * top / radius / G for f in EDGE_PEAK_FACTORS)
         if low > declared:
             reasons.append(f"{top * 3.6:.0f} km/h on a {radius:.3f} m tyre puts the contact "
                            f"patch's edges at about {low:.0f}-{high:.0f} g "
