@@ -9,9 +9,14 @@ the command line reference from the commands' own ``--help``.
 from __future__ import annotations
 
 import logging
+import os
 import sys
 from pathlib import Path
 from typing import Any
+
+# numexpr (under pandas, in the gallery's examples) logs an INFO line when its thread
+# count is not set.
+os.environ.setdefault("NUMEXPR_MAX_THREADS", str(os.cpu_count() or 1))
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE / "_ext"))
