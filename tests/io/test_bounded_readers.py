@@ -7,10 +7,10 @@ from __future__ import annotations
 import json
 import os
 import resource
-import struct
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pyarrow as pa
@@ -25,79 +25,9 @@ from smarttire.cli import main
 from smarttire.errors import DataError
 from smarttire.io import parquet, read, write
 from smarttire.recording import Recording, validated_sample_rate
+from tests.fuzz.harness import parquet_footer, with_footer
 
 # -- a Parquet footer rewritten (Thrift compact protocol) --------------------------------
-
-
-def _varint(buf: bytes, i: int) -> tuple[int, int]:
-    shift = out = 0
-    while True:
-        b = buf[i]
-        i += 1
-        out |= (b & 0x7F) << shift
-        shift += 7
-        if not b & 0x80:
-            return out, i
-
-
-def _encode_varint(n: int) -> bytes:
-    out = bytearray()
-    while True:
-        b, n = n & 0x7F, n >> 7
-        out.append(b | 0x80 if n else b)
-        if not n:
-            return bytes(out)
-
-
-def _integers(buf: bytes, i: int, kind: int, path: tuple, found: list) -> int:
-    """Walk a Thrift compact value of type ``kind`` at ``i``; note each integer's
-    field path and byte range in ``found``; return the offset after it."""
-    if kind in (1, 2):
-        return i
-    if kind == 3:
-        return i + 1
-    if kind in (4, 5, 6):
-        start = i
-        _, i = _varint(buf, i)
-        found.append((path, start, i))
-        return i
-    if kind == 7:
-        return i + 8
-    if kind == 8:
-        n, i = _varint(buf, i)
-        return i + n
-    if kind in (9, 10):
-        head = buf[i]
-        i += 1
-        n, item = head >> 4, head & 0x0F
-        if n == 15:
-            n, i = _varint(buf, i)
-        for k in range(n):
-            i = i + 1 if item in (1, 2) else _integers(buf, i, item, (*path, k), found)
-        return i
-    if kind == 11:
-        n, i = _varint(buf, i)
-        if n:
-            head = buf[i]
-            i += 1
-            for k in range(n):
-                i = _integers(buf, i, head >> 4, (*path, k, "key"), found)
-                i = _integers(buf, i, head & 0x0F, (*path, k, "value"), found)
-        return i
-    assert kind == 12, kind
-    field_id = 0
-    while True:
-        head = buf[i]
-        i += 1
-        if head == 0:
-            return i
-        delta, item = head >> 4, head & 0x0F
-        if delta:
-            field_id += delta
-        else:
-            v, i = _varint(buf, i)
-            field_id = (v >> 1) ^ -(v & 1)
-        i = _integers(buf, i, item, (*path, field_id), found)
 
 
 #: FileMetaData.num_rows, and RowGroup.num_rows of row group 0 (row_groups is field 4).
@@ -105,22 +35,25 @@ FILE_ROWS, GROUP_ROWS = (3,), (4, 0, 3)
 
 
 def forge_footer(path: Path, values: dict[tuple, int]) -> None:
-    """Rewrite integers of the Parquet footer of ``path`` (by field path), in place."""
+    """Rewrite integers of the Parquet footer of ``path``, in place.
+
+    Each key is a path of field ids through the footer's structs, with a
+    list's index where a list comes (``(4, 0, 3)``: field 4, the row groups;
+    its item 0; that row group's field 3, ``num_rows``). The footer is decoded
+    and written again by the fuzz harness's Thrift compact codec.
+    """
     data = path.read_bytes()
-    (length,) = struct.unpack("<I", data[-8:-4])
-    start = len(data) - 8 - length
-    footer = data[start:-8]
-    found: list = []
-    _integers(footer, 0, 12, (), found)
-    parts, last = [], 0
-    for field_path, lo, hi in found:
-        if field_path in values:
-            value = values[field_path]
-            parts += [footer[last:lo], _encode_varint((value << 1) ^ (value >> 63))]
-            last = hi
-    assert last, "no such field in the footer"
-    new = b"".join([*parts, footer[last:]])
-    path.write_bytes(data[:start] + new + struct.pack("<I", len(new)) + b"PAR1")
+    fields = parquet_footer(data)
+    for field_path, value in values.items():
+        node: Any = fields  # a struct: a list of [field id, type, value]
+        steps = list(field_path)
+        while len(steps) > 1:
+            fid = steps.pop(0)
+            node = next(f for f in node if f[0] == fid)[2]
+            if isinstance(node, tuple):  # a list, (element type, items): an index follows
+                node = node[1][steps.pop(0)]
+        next(f for f in node if f[0] == steps[0])[2] = value
+    path.write_bytes(with_footer(data, fields))
 
 
 def _drive(n: int = 30000, rate: float = 10000.0) -> Recording:
