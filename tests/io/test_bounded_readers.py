@@ -497,3 +497,37 @@ def test_a_truncated_compressed_mat_v5_file_is_a_data_error(tmp_path):
     path.write_bytes(data[: len(data) - 20_000])
     with pytest.raises(DataError):
         read(path)
+
+
+def _bad_level_histogram(source: Path, path: Path) -> Path:
+    """``source`` with one more entry in a column chunk's definition level histogram
+    (ColumnMetaData.size_statistics, field 16, its field 3) than the schema allows."""
+    data = source.read_bytes()
+    fields = parquet_footer(data)
+    chunk = next(f for f in next(f for f in fields if f[0] == 4)[2][1][0] if f[0] == 1)[2][1][1]
+    meta = next(f for f in chunk if f[0] == 3)[2]
+    stats = next((f for f in meta if f[0] == 16), None)
+    if stats is None:
+        pytest.skip("this pyarrow writes no size statistics")
+    histogram = next((f for f in stats[2] if f[0] == 3), None)
+    if histogram is None:
+        pytest.skip("this pyarrow writes no definition level histogram")
+    histogram[2][1].append(0)
+    path.write_bytes(with_footer(data, fields))
+    return path
+
+
+@pytest.mark.parametrize("command", ["info", "estimate"])
+def test_a_damaged_column_chunk_is_an_error_not_an_abort(drive_file, tmp_path, command,
+                                                         small_model_file):
+    # pyarrow's metadata accessor ends the process (std::terminate) on this chunk;
+    # the footer check reads the chunks itself, and the reader's error names the file.
+    bad = _bad_level_histogram(drive_file, tmp_path / "bad.parquet")
+    args = {"info": ["info", str(bad)],
+            "estimate": ["estimate", str(bad), "-m", str(small_model_file), "-o",
+                         str(tmp_path / "t.parquet")]}[command]
+    run = subprocess.run([sys.executable, "-m", "smarttire", *args], capture_output=True,
+                         text=True, preexec_fn=_capped)
+    assert run.returncode == 1, run.stderr
+    assert run.stderr.startswith(f"smarttire: error: {bad}:"), run.stderr
+    assert "Traceback" not in run.stderr and "terminate" not in run.stderr

@@ -37,6 +37,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from smarttire.errors import DataError
+from smarttire.io import _thrift
 from smarttire.io._files import atomic_paths, check_not_empty
 from smarttire.io.sources import Source, read_source
 from smarttire.recording import REQUIRED_CHANNELS, Recording, metadata_from_text
@@ -190,29 +191,53 @@ def check_footer(path: Path, metadata: pq.FileMetaData) -> None:
     size = path.stat().st_size
     flat = [metadata.schema.column(i).max_repetition_level == 0
             for i in range(metadata.num_columns)]
+    try:  # the chunks from our own decoding: pyarrow's accessor may abort on a bad one
+        footer = _thrift.parquet_footer(path)
+    except (OSError, ValueError):
+        raise DataError("the file's footer cannot be decoded: the file is damaged") from None
+    groups = _items(_thrift.field(footer, 4))
+    file_rows = _integer(_thrift.field(footer, 3))
     total = 0
-    for g in range(metadata.num_row_groups):
-        group = metadata.row_group(g)
-        rows = group.num_rows
-        for c in range(group.num_columns):
-            chunk = group.column(c)
-            stored, decoded = chunk.total_compressed_size, chunk.total_uncompressed_size
-            offsets = [o for o in (chunk.dictionary_page_offset, chunk.data_page_offset)
-                       if o is not None]
+    for g, group_fields in enumerate(groups):
+        if not isinstance(group_fields, list):
+            raise DataError(_damaged(file_rows, size))
+        rows = _integer(_thrift.field(group_fields, 3))
+        for c, chunk_fields in enumerate(_items(_thrift.field(group_fields, 1))):
+            meta = _thrift.field(chunk_fields, 3) if isinstance(chunk_fields, list) else None
+            if not isinstance(meta, list):
+                raise DataError(_damaged(rows, size))
+            stored, decoded = _integer(_thrift.field(meta, 7)), _integer(_thrift.field(meta, 6))
+            offsets = [o for o in (_thrift.field(meta, 11), _thrift.field(meta, 9))
+                       if isinstance(o, int)]
             start = min(offsets, default=0)
             if stored < 0 or decoded < 0 or start < 0 or start + stored > size:
+                name = ".".join(p.decode("utf-8", "replace") for p in
+                                _items(_thrift.field(meta, 3)) if isinstance(p, bytes))
                 raise DataError(
-                    f"the file's footer puts column {_short(chunk.path_in_schema)} of row "
+                    f"the file's footer puts column {_short(name)} of row "
                     f"group {g} at bytes {start} to {start + stored} of a file of {size} "
                     "bytes: the file is damaged")
             capacity = min(decoded, stored * MAX_COMPRESSION_RATIO) * MAX_ROWS_PER_BYTE
-            if rows > capacity or (c < len(flat) and flat[c] and chunk.num_values < rows):
+            values = _integer(_thrift.field(meta, 5))
+            if rows > capacity or (c < len(flat) and flat[c] and values < rows):
                 raise DataError(_damaged(rows, size))
         if rows < 0:
             raise DataError(_damaged(rows, size))
         total += rows
-    if metadata.num_rows != total:
+    if file_rows != total or metadata.num_rows != total:
         raise DataError(_damaged(metadata.num_rows, size))
+
+
+def _items(value: object) -> list[object]:
+    """The items of a decoded Thrift list (none when ``value`` is not one)."""
+    if isinstance(value, tuple) and len(value) == 2 and isinstance(value[1], list):
+        return value[1]
+    return []
+
+
+def _integer(value: object) -> int:
+    """A decoded Thrift integer; -1 (damaged) when the field is absent or not one."""
+    return value if isinstance(value, int) and not isinstance(value, bool) else -1
 
 
 def _damaged(rows: int, size: int) -> str:
