@@ -48,6 +48,7 @@ from typing import Any
 from click.testing import CliRunner, Result
 
 from smarttire.cli import main
+from smarttire.io import _thrift
 
 #: A case running longer than this [s] is a hang, in the counted fuzz run.
 HANG_SECONDS = 10
@@ -410,87 +411,13 @@ def write(path: Path, data: bytes) -> Path:
 
 # -- Parquet footers (Thrift compact protocol) -------------------------------------
 
-# The compact protocol's types: a struct is a list of (field id, type, value).
+# Decoding is the package's own (smarttire.io._thrift, which the footer check uses):
+# a struct is a list of [field id, type, value]. Encoding is here, for the mutations.
 _BOOL_TRUE, _BOOL_FALSE, _BYTE, _I16, _I32, _I64, _DOUBLE, _BINARY, _LIST, _SET, _MAP, \
-    _STRUCT = range(1, 13)
-
-
-def _varint(data: bytes, i: int) -> tuple[int, int]:
-    out = shift = 0
-    while True:
-        b = data[i]
-        i += 1
-        out |= (b & 0x7F) << shift
-        shift += 7
-        if not b & 0x80:
-            return out, i
-
-
-def _zigzag(n: int) -> int:
-    return (n >> 1) ^ -(n & 1)
-
-
-def _read_value(data: bytes, i: int, kind: int) -> tuple[Any, int]:
-    if kind in (_BOOL_TRUE, _BOOL_FALSE):  # in a list: one byte each
-        return data[i] == _BOOL_TRUE, i + 1
-    if kind == _BYTE:
-        return data[i], i + 1
-    if kind in (_I16, _I32, _I64):
-        n, i = _varint(data, i)
-        return _zigzag(n), i
-    if kind == _DOUBLE:
-        return data[i : i + 8], i + 8
-    if kind == _BINARY:
-        n, i = _varint(data, i)
-        return data[i : i + n], i + n
-    if kind in (_LIST, _SET):
-        head = data[i]
-        i += 1
-        size, elem = head >> 4, head & 0x0F
-        if size == 15:
-            size, i = _varint(data, i)
-        items = []
-        for _ in range(size):
-            v, i = _read_value(data, i, elem)
-            items.append(v)
-        return (elem, items), i
-    if kind == _MAP:
-        size, i = _varint(data, i)
-        if not size:
-            return (0, 0, []), i
-        kv = data[i]
-        i += 1
-        pairs = []
-        for _ in range(size):
-            k, i = _read_value(data, i, kv >> 4)
-            v, i = _read_value(data, i, kv & 0x0F)
-            pairs.append((k, v))
-        return (kv >> 4, kv & 0x0F, pairs), i
-    if kind == _STRUCT:
-        return _read_struct(data, i)
-    raise ValueError(f"thrift: unknown type {kind}")
-
-
-def _read_struct(data: bytes, i: int) -> tuple[list[list[Any]], int]:
-    fields: list[list[Any]] = []
-    last = 0
-    while True:
-        head = data[i]
-        i += 1
-        if head == 0:
-            return fields, i
-        delta, kind = head >> 4, head & 0x0F
-        if delta:
-            fid = last + delta
-        else:
-            n, i = _varint(data, i)
-            fid = _zigzag(n)
-        if kind in (_BOOL_TRUE, _BOOL_FALSE):
-            value: Any = kind == _BOOL_TRUE
-        else:
-            value, i = _read_value(data, i, kind)
-        fields.append([fid, kind, value])
-        last = fid
+    _STRUCT = (_thrift.BOOL_TRUE, _thrift.BOOL_FALSE, _thrift.BYTE, _thrift.I16, _thrift.I32,
+               _thrift.I64, _thrift.DOUBLE, _thrift.BINARY, _thrift.LIST, _thrift.SET,
+               _thrift.MAP, _thrift.STRUCT)
+_read_struct = _thrift.read_struct
 
 
 def _put_varint(n: int) -> bytes:
