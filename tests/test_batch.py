@@ -416,3 +416,26 @@ def test_a_foreign_batch_json_is_not_replaced(fleet, small_model_file, tmp_path)
     assert f"smarttire: error: {out / 'batch.json'}: exists" in result.stderr
     assert (out / "batch.json").read_text() == '{"mine": 1}'
     assert not (out / "batch.csv").exists()
+
+
+def test_a_resumed_table_whose_footer_claims_1e12_rows_becomes_an_error_row(
+        tmp_path, small_model_file):
+    # A table of an earlier run is read back like any file: its footer is checked
+    # before pandas allocates by it.
+    from tests.fuzz.harness import claim_rows
+
+    _copies(tmp_path / "in", 2)
+    out = tmp_path / "out"
+    run_batch([tmp_path / "in"], small_model_file, out, workers=1)
+    forged = pd.read_csv(out / "batch.csv")["table"][0]
+    with open(forged, "r+b") as f:
+        data = claim_rows(f.read(), 10**12)
+        f.seek(0)
+        f.write(data)
+        f.truncate()
+    result = CliRunner().invoke(main, ["batch", str(tmp_path / "in"), "-m",
+                                       str(small_model_file), "-o", str(out), "--resume",
+                                       "--workers", "1"])
+    index = pd.read_csv(out / "batch.csv", keep_default_na=False)
+    assert list(index["status"]) == ["error", "ok"], result.output
+    assert "footer claims 1000000000000 rows" in index["error"][0]

@@ -919,11 +919,17 @@ def _combine(rows: list[dict[str, Any]]) -> pd.DataFrame:
 
     A table that cannot be read back turns its row into an error.
     """
+    import pyarrow.parquet as pq
+
+    from smarttire.io.parquet import check_footer
+
     parts = []
     for row in rows:
         if row["status"] in ("ok", "partial") and row["table"]:
-            try:
-                table = pd.read_parquet(str(row["table"]))
+            try:  # a table of an earlier run (--resume) is a file like any other
+                path = Path(row["table"])
+                check_footer(path, pq.ParquetFile(path).metadata)
+                table = pd.read_parquet(path)
             except Exception as exc:
                 row.update(_error_row(row["file"], exc, row.get("seconds", np.nan)))
                 continue
