@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import select
 import signal
 import subprocess
 import sys
@@ -41,6 +42,22 @@ def _kill(pids: list[int]) -> None:
             os.kill(pid, signal.SIGKILL)
         except ProcessLookupError:
             pass
+
+
+def _wait_gone(pids: list[int], deadline: float = DEADLINE) -> bool:
+    """Whether every process of ``pids`` ends within ``deadline`` [s]: woken by each
+    one's pidfd as it ends (no polling); the deadline only bounds a failure."""
+    for pid in pids:
+        try:
+            fd = os.pidfd_open(pid)
+        except ProcessLookupError:
+            continue
+        try:
+            if not select.select([fd], [], [], deadline)[0]:
+                return False
+        finally:
+            os.close(fd)
+    return True
 
 
 def _wait_until(condition, deadline: float = DEADLINE) -> bool:
@@ -94,7 +111,7 @@ def test_workers_die_when_the_batch_is_killed(tmp_path, small_model_file):
     proc, workers = _start_batch(tmp_path, small_model_file)
     proc.send_signal(signal.SIGKILL)
     proc.wait(timeout=DEADLINE)
-    gone = _wait_until(lambda: not any(_alive(pid) for pid in workers))
+    gone = _wait_gone(workers)
     survivors = [pid for pid in workers if _alive(pid)]
     _kill(survivors)
     assert gone, f"workers {survivors} outlived their batch"
@@ -112,7 +129,7 @@ def test_workers_end_with_a_terminated_batch(tmp_path, small_model_file):
         proc.kill()
         proc.wait()
         pytest.fail("the batch did not stop within 30 s of SIGTERM")
-    gone = _wait_until(lambda: not any(_alive(pid) for pid in workers))
+    gone = _wait_gone(workers)
     survivors = [pid for pid in workers if _alive(pid)]
     _kill(survivors)
     assert gone, f"workers {survivors} outlived their batch"
@@ -139,12 +156,12 @@ def test_without_the_kernel_a_thread_watches_the_parent(tmp_path):
     """Where the kernel cannot be asked (not Linux), the worker's thread sees its
     parent gone and ends it."""
     worker = textwrap.dedent("""
-        import os, time
+        import os, threading
         import smarttire.batch as b
         b._set_parent_death_signal = lambda: False
         b.exit_with_parent(os.getppid())
         print(os.getpid(), flush=True)
-        time.sleep(120)
+        threading.Event().wait()  # until the watcher ends the process
     """)
     parent = textwrap.dedent(f"""
         import subprocess, sys
@@ -155,7 +172,7 @@ def test_without_the_kernel_a_thread_watches_the_parent(tmp_path):
     done = subprocess.run([sys.executable, "-c", parent], capture_output=True, text=True,
                           timeout=120)
     pid = int(done.stdout.strip())
-    gone = _wait_until(lambda: not _alive(pid))
+    gone = _wait_gone([pid])
     if not gone:
         _kill([pid])
     assert gone
@@ -197,13 +214,13 @@ def test_a_local_cluster_ends_with_the_process_that_started_it(tmp_path):
     pytest.importorskip("distributed")
     script = tmp_path / "cluster.py"
     script.write_text(textwrap.dedent("""
-        import os, time, psutil
+        import os, threading, psutil
         if __name__ == "__main__":
             from smarttire.batch import local_cluster
             cluster = local_cluster(2)
             kids = [p.pid for p in psutil.Process().children(recursive=True)]
             print(" ".join(map(str, kids)), flush=True)
-            time.sleep(300)
+            threading.Event().wait()  # until the test kills this process
     """))
     proc = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE,
                             stderr=subprocess.DEVNULL, text=True, cwd=tmp_path)
@@ -213,6 +230,6 @@ def test_a_local_cluster_ends_with_the_process_that_started_it(tmp_path):
     proc.wait(timeout=DEADLINE)
     proc.stdout.close()
     assert kids
-    gone = _wait_until(lambda: not any(_alive(pid) for pid in kids))
+    gone = _wait_gone(kids)
     _kill([pid for pid in kids if _alive(pid)])
     assert gone
